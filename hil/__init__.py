@@ -1,0 +1,1 @@
+"""Wiring: the `shuttle-hil` command, and later the CAN nodes of the HIL bench."""

@@ -1,0 +1,1 @@
+"""Float64 physics, the truth: vehicle, IPMSM, inverter and gear, battery, cycles, driver."""

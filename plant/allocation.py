@@ -1,0 +1,97 @@
+"""The float (reference) controller: from T_d to four shaft-torque commands.
+
+Traction: the strategy's gamma, each motor's limit at the live V_dc, the
+battery's discharge limit.  Braking: the ideal braking distribution (front
+share = front axle load share under the demanded deceleration), each axle's
+regenerative torque capped by its motors' generating limit and by the
+battery's charge acceptance; the friction brakes take the rest.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from plant import vehicle as veh
+from plant.battery import BatteryModel
+from plant.maps import LossMap, MapSlice
+from plant.params import Params
+from plant.split import Strategy
+
+_BISECTIONS = 30
+
+
+class Allocation(NamedTuple):
+    front_nm: float  # shaft torque of each front motor (FL = FR)
+    rear_nm: float  # shaft torque of each rear motor (RL = RR)
+    gamma: float  # front share of the traction torque actually applied
+    friction_wheel_nm: float  # friction brake torque summed over the wheels, <= 0
+    limited: bool  # a motor or battery limit cut the demand
+
+
+class FloatController:
+    def __init__(self, params: Params, lm: LossMap, strategy: Strategy, idle_paper: bool, aux_w: float) -> None:
+        self.p = params
+        self.lm = lm
+        self.strategy = strategy
+        self.idle_paper = idle_paper
+        self.aux_w = aux_w
+        self.battery = BatteryModel(params.battery)
+        self.gear = params.driveline.gear_ratio
+        self.eta_g = params.driveline.gear_efficiency
+
+    def wheel_torque_nm(self, shaft_nm: float) -> float:
+        """Gear (Eq. 6 at the wheel): the loss is on the motor side when driving."""
+        return shaft_nm * self.gear * (self.eta_g if shaft_nm >= 0.0 else 1.0 / self.eta_g)
+
+    def _power_w(self, live: MapSlice, front_nm: float, rear_nm: float) -> float:
+        p = live.dc_power_w_scalar
+        return 2.0 * (p(front_nm, self.idle_paper) + p(rear_nm, self.idle_paper)) + self.aux_w
+
+    def _scale_to_power(self, live: MapSlice, front: float, rear: float, ok) -> tuple[float, float]:
+        """Largest common factor k in [0, 1] with ok(power(k*front, k*rear))."""
+        lo, hi = 0.0, 1.0
+        for _ in range(_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            if ok(self._power_w(live, mid * front, mid * rear)):
+                lo = mid
+            else:
+                hi = mid
+        return lo * front, lo * rear
+
+    def step(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
+        if demand_wheel_nm > 0.0:
+            return self._traction(demand_wheel_nm, live, soc)
+        if demand_wheel_nm < 0.0 and live.speed_rpm > 0.0:
+            return self._braking(demand_wheel_nm, live, soc)
+        return Allocation(0.0, 0.0, 0.5, min(demand_wheel_nm, 0.0), False)
+
+    def _traction(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
+        limit = live.motoring_limit_nm
+        demand = demand_wheel_nm / (self.gear * self.eta_g)  # summed over four shafts
+        limited = demand > 4.0 * limit
+        demand = min(demand, 4.0 * limit)
+        gamma = self.strategy.gamma(self.lm, live, demand)
+        rear = min((1.0 - gamma) * demand * 0.5, limit)  # honour the rear limit (V_norm maps)
+        front = demand * 0.5 - rear
+        p_max = self.battery.discharge_limit_w(soc)
+        if self._power_w(live, front, rear) > p_max:
+            front, rear = self._scale_to_power(live, front, rear, lambda p: p <= p_max)
+            limited = True
+        total = front + rear
+        return Allocation(front, rear, front / total if total > 0 else 0.5, 0.0, limited)
+
+    def _braking(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
+        decel = -demand_wheel_nm / (self.p.vehicle.wheel_radius_m * self.p.vehicle.mass_kg)
+        share = veh.ideal_front_brake_share(self.p.vehicle, decel)
+        to_shaft = self.eta_g / self.gear
+        cap = live.generating_limit_nm
+        front = max(share * demand_wheel_nm * 0.5 * to_shaft, -cap)
+        rear = max((1.0 - share) * demand_wheel_nm * 0.5 * to_shaft, -cap)
+        limited = front == -cap or rear == -cap
+        p_min = -self.battery.charge_limit_w(soc)
+        if self._power_w(live, front, rear) < p_min:
+            front, rear = self._scale_to_power(live, front, rear, lambda p: p >= p_min)
+            limited = True
+        regen_wheel = 2.0 * (self.wheel_torque_nm(front) + self.wheel_torque_nm(rear))
+        return Allocation(front, rear, share, min(demand_wheel_nm - regen_wheel, 0.0), limited)
+

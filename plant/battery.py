@@ -1,0 +1,69 @@
+"""Internal-resistance battery (Eq. 25) with Coulomb counting (Eq. 26)."""
+
+from __future__ import annotations
+
+import bisect
+import math
+from typing import NamedTuple
+
+from plant.params import Battery
+
+
+class BatteryLimitError(ValueError):
+    """The power asked for is more than the pack can deliver at any current."""
+
+
+class BatteryState(NamedTuple):
+    soc: float
+    v_dc: float  # terminal voltage = DC-link voltage (no cable drop, Section 5)
+    current_a: float  # positive when discharging
+
+
+class BatteryModel:
+    def __init__(self, params: Battery) -> None:
+        self.p = params
+        self.capacity_as = params.capacity_as
+        self.r_ohm = params.internal_resistance_ohm
+
+    def ocv_v(self, soc: float) -> float:
+        """Piecewise-linear OCV table, held flat outside 0..1."""
+        xs, ys = self.p.ocv_soc, self.p.ocv_v
+        if soc <= xs[0]:
+            return ys[0]
+        if soc >= xs[-1]:
+            return ys[-1]
+        i = bisect.bisect_right(xs, soc) - 1
+        return ys[i] + (ys[i + 1] - ys[i]) * (soc - xs[i]) / (xs[i + 1] - xs[i])
+
+    def current_for_power(self, ocv_v: float, power_w: float) -> float:
+        """Eq. 25: solve P = (V_oc - I R) I for the smaller root I."""
+        r = self.r_ohm
+        disc = ocv_v * ocv_v - 4.0 * r * power_w
+        if disc < 0.0:
+            raise BatteryLimitError(f"{power_w / 1e3:.1f} kW exceeds the pack's maximum {ocv_v**2 / (4e3 * r):.1f} kW")
+        # (V - sqrt(disc)) / 2R written without cancellation for small powers
+        return 2.0 * power_w / (ocv_v + math.sqrt(disc))
+
+    def initial(self, soc: float, power_w: float = 0.0) -> BatteryState:
+        ocv = self.ocv_v(soc)
+        i = self.current_for_power(ocv, power_w)
+        return BatteryState(soc, ocv - i * self.p.internal_resistance_ohm, i)
+
+    def step(self, state: BatteryState, power_w: float, dt_s: float) -> BatteryState:
+        """Draw `power_w` at the terminals for `dt_s` (negative charges)."""
+        ocv = self.ocv_v(state.soc)
+        i = self.current_for_power(ocv, power_w)
+        soc = state.soc - i * dt_s / self.capacity_as  # Eq. 26, discharge positive
+        return BatteryState(soc, ocv - i * self.r_ohm, i)
+
+    def discharge_limit_w(self, soc: float) -> float:
+        """Largest terminal power within the current limit and the minimum voltage."""
+        ocv, r = self.ocv_v(soc), self.p.internal_resistance_ohm
+        i = min(self.p.max_discharge_current_a, (ocv - self.p.min_voltage_v) / r)
+        return max(i, 0.0) * (ocv - i * r)
+
+    def charge_limit_w(self, soc: float) -> float:
+        """Largest charging power (>= 0) within the current limit and the maximum voltage."""
+        ocv, r = self.ocv_v(soc), self.p.internal_resistance_ohm
+        i = min(self.p.max_charge_current_a, (self.p.max_voltage_v - ocv) / r)
+        return max(i, 0.0) * (ocv + i * r)

@@ -1,0 +1,97 @@
+"""Drive cycles: the shipped Manhattan Bus Cycle, or any `time_s,speed_kmh` CSV."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+HEADER = ["time_s", "speed_kmh"]
+SHIPPED = {"manhattan": "manhattan_bus_cycle.csv"}
+
+
+class CycleError(ValueError):
+    """A cycle file that cannot be used; the message is one line for the user."""
+
+
+@dataclass(frozen=True)
+class Cycle:
+    name: str
+    time_s: NDArray[np.float64]
+    speed_kmh: NDArray[np.float64]
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time_s[-1])
+
+    @property
+    def distance_km(self) -> float:
+        return float(np.trapezoid(self.speed_kmh / 3.6, self.time_s) / 1e3)
+
+    def truncated(self, duration_s: float | None) -> Cycle:
+        """The first `duration_s` seconds (the whole cycle for None)."""
+        if duration_s is None or duration_s >= self.duration_s:
+            return self
+        if not duration_s > 0:
+            raise CycleError(f"--duration must be positive, got {duration_s}")
+        t = np.append(self.time_s[self.time_s < duration_s], duration_s)
+        return Cycle(self.name, t, np.interp(t, self.time_s, self.speed_kmh))
+
+    def resampled_ms(self, dt_s: float) -> NDArray[np.float64]:
+        """Reference speed in m/s at every step k*dt_s, k = 0..duration/dt_s."""
+        n = int(round(self.duration_s / dt_s))
+        return np.interp(np.arange(n + 1) * dt_s, self.time_s, self.speed_kmh) / 3.6
+
+
+def parse(text: str, name: str) -> Cycle:
+    rows = list(csv.reader(text.splitlines()))
+    if not rows or [c.strip() for c in rows[0]] != HEADER:
+        got = ",".join(rows[0]) if rows else "an empty file"
+        raise CycleError(f"{name}: the header must be 'time_s,speed_kmh', got '{got}'")
+    values = []
+    for line_no, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != 2:
+            raise CycleError(f"{name}:{line_no}: expected 2 columns, got {len(row)}")
+        try:
+            t, v = float(row[0]), float(row[1])
+        except ValueError:
+            raise CycleError(f"{name}:{line_no}: not a number: '{','.join(row)}'") from None
+        if not (math.isfinite(t) and math.isfinite(v)):
+            raise CycleError(f"{name}:{line_no}: time and speed must be finite, got '{','.join(row)}'")
+        if v < 0:
+            raise CycleError(f"{name}:{line_no}: speed must not be negative, got {v} km/h")
+        values.append((t, v))
+    if len(values) < 2:
+        raise CycleError(f"{name}: needs at least two samples")
+    arr = np.array(values)
+    if arr[0, 0] != 0.0:
+        raise CycleError(f"{name}: time must start at 0 s, got {arr[0, 0]}")
+    if np.any(np.diff(arr[:, 0]) <= 0):
+        line_no = int(np.argmax(np.diff(arr[:, 0]) <= 0)) + 3
+        raise CycleError(f"{name}:{line_no}: time must increase strictly")
+    return Cycle(name, arr[:, 0].copy(), arr[:, 1].copy())
+
+
+def load_file(path: str | Path) -> Cycle:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CycleError(f"cycle file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CycleError(f"cannot read cycle file {p}: {exc}") from None
+    return parse(text, p.name)
+
+
+def load_shipped(name: str) -> Cycle:
+    if name not in SHIPPED:
+        raise CycleError(f"unknown cycle '{name}' (shipped: {', '.join(SHIPPED)})")
+    text = resources.files("plant.data").joinpath(SHIPPED[name]).read_text(encoding="utf-8")
+    return parse(text, name)

@@ -1,0 +1,213 @@
+"""Per-motor loss and power maps over (motor speed, torque, V_dc).
+
+The dq solver of `plant.motor` is run once on a grid; simulation and
+optimisation then interpolate.  The torque axis is normalised by the torque
+limit at each (speed, V_dc) node, tau = T / T_limit in [-1, 1] (generating
+below zero), so that every grid node is a feasible operating point and the
+interpolation never straddles the limit curve.  Interpolation is trilinear in
+(speed, V_dc, tau) with tau computed from the bilinearly interpolated limit.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from plant import motor as dq
+from plant.params import DEFAULT, Driveline, Motor, Params
+
+F64 = NDArray[np.float64]
+
+SPEED_STEP_RPM = 50.0
+V_DC_AXIS = np.arange(68.0, 112.0 + 1e-9, 4.0)
+TAU_AXIS = np.linspace(-1.0, 1.0, 161)
+
+
+@dataclass(frozen=True)
+class LossMap:
+    speed_rpm: F64  # (S,)
+    v_dc: F64  # (V,)
+    tau: F64  # (K,)
+    motoring_limit_nm: F64  # (S, V), shaft torque
+    generating_limit_nm: F64  # (S, V), magnitude
+    p_cu_w: F64  # (S, V, K)
+    p_fe_w: F64  # (S, V, K)
+    inverter_efficiency: float
+
+    # -- limits ------------------------------------------------------------
+    def _cell(self, speed_rpm: F64, v_dc: F64) -> tuple[F64, F64, F64, F64]:
+        s = np.clip(speed_rpm / (self.speed_rpm[1] - self.speed_rpm[0]), 0.0, len(self.speed_rpm) - 1.000001)
+        v = np.clip((v_dc - self.v_dc[0]) / (self.v_dc[1] - self.v_dc[0]), 0.0, len(self.v_dc) - 1.000001)
+        i, j = np.floor(s).astype(np.intp), np.floor(v).astype(np.intp)
+        return i, j, s - i, v - j
+
+    @staticmethod
+    def _bilinear(grid: F64, i: F64, j: F64, fs: F64, fv: F64) -> F64:
+        return (
+            grid[i, j] * (1 - fs) * (1 - fv)
+            + grid[i + 1, j] * fs * (1 - fv)
+            + grid[i, j + 1] * (1 - fs) * fv
+            + grid[i + 1, j + 1] * fs * fv
+        )
+
+    def torque_limits_nm(self, speed_rpm: ArrayLike, v_dc: ArrayLike) -> tuple[F64, F64]:
+        """(motoring, generating) shaft-torque limits, both >= 0."""
+        i, j, fs, fv = self._cell(np.asarray(speed_rpm, float), np.asarray(v_dc, float))
+        return (
+            self._bilinear(self.motoring_limit_nm, i, j, fs, fv),
+            self._bilinear(self.generating_limit_nm, i, j, fs, fv),
+        )
+
+    # -- losses --------------------------------------------------------------
+    def _tau_index(self, tau: F64) -> tuple[F64, F64]:
+        kf = (np.clip(tau, -1.0, 1.0) - self.tau[0]) / (self.tau[1] - self.tau[0])
+        k = np.minimum(np.floor(kf).astype(np.intp), len(self.tau) - 2)
+        return k, kf - k
+
+    def losses_w(self, speed_rpm: ArrayLike, torque_nm: ArrayLike, v_dc: ArrayLike) -> tuple[F64, F64]:
+        """(copper, iron) loss at each point, trilinear; torque within the limits."""
+        speed, torque, vdc = np.broadcast_arrays(
+            np.asarray(speed_rpm, float), np.asarray(torque_nm, float), np.asarray(v_dc, float)
+        )
+        i, j, fs, fv = self._cell(speed, vdc)
+        t_mot = self._bilinear(self.motoring_limit_nm, i, j, fs, fv)
+        t_gen = self._bilinear(self.generating_limit_nm, i, j, fs, fv)
+        k, fk = self._tau_index(np.where(torque >= 0, torque / t_mot, torque / t_gen))
+        out = []
+        for grid in (self.p_cu_w, self.p_fe_w):
+            below = self._bilinear_at(grid, i, j, k, fs, fv)
+            above = self._bilinear_at(grid, i, j, k + 1, fs, fv)
+            out.append(below * (1 - fk) + above * fk)
+        return out[0], out[1]
+
+    @staticmethod
+    def _bilinear_at(grid: F64, i: F64, j: F64, k: F64, fs: F64, fv: F64) -> F64:
+        return (
+            grid[i, j, k] * (1 - fs) * (1 - fv)
+            + grid[i + 1, j, k] * fs * (1 - fv)
+            + grid[i, j + 1, k] * (1 - fs) * fv
+            + grid[i + 1, j + 1, k] * fs * fv
+        )
+
+    def dc_power_w(
+        self, speed_rpm: ArrayLike, torque_nm: ArrayLike, v_dc: ArrayLike, idle_paper: bool = False
+    ) -> F64:
+        """DC-link power of one motor and its inverter (negative when generating).
+
+        With `idle_paper` a motor commanded exactly 0 Nm draws nothing (Eq. 21).
+        """
+        speed, torque = np.broadcast_arrays(np.asarray(speed_rpm, float), np.asarray(torque_nm, float))
+        p_cu, p_fe = self.losses_w(speed, torque, v_dc)
+        return _dc_power(torque * speed * (np.pi / 30.0) + p_cu + p_fe, torque, self.inverter_efficiency, idle_paper)
+
+    def at(self, speed_rpm: float, v_dc: float) -> MapSlice:
+        """The map at one speed and voltage, as 1-D functions of torque (fast path).
+
+        Bilinear in (speed, V_dc) here, linear in tau in the slice: the same
+        trilinear interpolant as `losses_w`.
+        """
+        step_s, v0, step_v, last_s, last_v = self._axes
+        s = min(max(speed_rpm / step_s, 0.0), last_s)
+        v = min(max((v_dc - v0) / step_v, 0.0), last_v)
+        i, j = int(s), int(v)
+        fs, fv = s - i, v - j
+        w = ((1 - fs) * (1 - fv), (1 - fs) * fv, fs * (1 - fv), fs * fv)  # (i,j) (i,j+1) (i+1,j) (i+1,j+1)
+        mot, gen = self._limit_lists
+        return MapSlice(
+            speed_rpm=speed_rpm,
+            motoring_limit_nm=w[0] * mot[i][j] + w[1] * mot[i][j + 1] + w[2] * mot[i + 1][j] + w[3] * mot[i + 1][j + 1],
+            generating_limit_nm=w[0] * gen[i][j] + w[1] * gen[i][j + 1] + w[2] * gen[i + 1][j] + w[3] * gen[i + 1][j + 1],
+            losses=np.dot(w, self._corners[i, j]).reshape(3, -1),
+            tau_step=float(self.tau[1] - self.tau[0]),
+            inverter_efficiency=self.inverter_efficiency,
+        )
+
+    @functools.cached_property
+    def _axes(self) -> tuple[float, float, float, float, float]:
+        step_s = float(self.speed_rpm[1] - self.speed_rpm[0])
+        step_v = float(self.v_dc[1] - self.v_dc[0])
+        return step_s, float(self.v_dc[0]), step_v, len(self.speed_rpm) - 1.000001, len(self.v_dc) - 1.000001
+
+    @functools.cached_property
+    def _limit_lists(self) -> tuple[list[list[float]], list[list[float]]]:
+        return self.motoring_limit_nm.tolist(), self.generating_limit_nm.tolist()
+
+    @functools.cached_property
+    def _corners(self) -> F64:
+        """(S-1, V-1, 4, 3K): the four corners of each cell; copper, iron, total loss."""
+        rows = np.concatenate([self.p_cu_w, self.p_fe_w, self.p_cu_w + self.p_fe_w], axis=2)
+        return np.stack([rows[:-1, :-1], rows[:-1, 1:], rows[1:, :-1], rows[1:, 1:]], axis=2)
+
+
+def _dc_power(p_ac: F64, torque: F64, inverter_efficiency: float, idle_paper: bool) -> F64:
+    p_dc = np.where(p_ac >= 0.0, p_ac / inverter_efficiency, p_ac * inverter_efficiency)
+    return np.where(torque == 0.0, 0.0, p_dc) if idle_paper else p_dc
+
+
+@dataclass(slots=True)
+class MapSlice:
+    """The loss map at one (speed, V_dc): the same trilinear interpolant as `LossMap`."""
+
+    speed_rpm: float
+    motoring_limit_nm: float
+    generating_limit_nm: float
+    losses: F64  # (3, K): copper, iron, total over the normalised torque axis
+    tau_step: float
+    inverter_efficiency: float
+
+    def losses_w(self, torque_nm: float) -> tuple[float, float]:
+        """(copper, iron) loss at one torque within the limits."""
+        limit = self.motoring_limit_nm if torque_nm >= 0.0 else self.generating_limit_nm
+        kf = (min(max(torque_nm / limit, -1.0), 1.0) + 1.0) / self.tau_step
+        k = min(int(kf), self.losses.shape[1] - 2)
+        f = kf - k
+        cu0, cu1, fe0, fe1 = self.losses[:2, k : k + 2].ravel().tolist()
+        return cu0 + (cu1 - cu0) * f, fe0 + (fe1 - fe0) * f
+
+    def dc_power_w_scalar(self, torque_nm: float, idle_paper: bool) -> float:
+        """DC power of one motor at one torque."""
+        if idle_paper and torque_nm == 0.0:
+            return 0.0
+        cu, fe = self.losses_w(torque_nm)
+        p_ac = torque_nm * self.speed_rpm * (math.pi / 30.0) + cu + fe
+        return p_ac / self.inverter_efficiency if p_ac >= 0.0 else p_ac * self.inverter_efficiency
+
+    def traction_power_w(self, torque_nm: F64, idle_paper: bool) -> F64:
+        """DC power at torques in [0, motoring limit], vectorised (the gamma search)."""
+        loss = np.interp(torque_nm, TAU_AXIS * self.motoring_limit_nm, self.losses[2])
+        p_dc = (torque_nm * (self.speed_rpm * math.pi / 30.0) + loss) * (1.0 / self.inverter_efficiency)
+        if idle_paper:
+            p_dc[torque_nm == 0.0] = 0.0
+        return p_dc
+
+
+def build(motor: Motor, driveline: Driveline) -> LossMap:
+    """Solve the dq model on the grid (vectorised)."""
+    speed = np.arange(0.0, motor.max_speed_rpm + 1e-9, SPEED_STEP_RPM)
+    s2, v2 = np.meshgrid(speed, V_DC_AXIS, indexing="ij")
+    t_mot = dq.torque_limit_nm(motor, s2, v2)
+    t_gen = dq.torque_limit_nm(motor, s2, v2, generating=True)
+    tau = TAU_AXIS[None, None, :]
+    torque = np.where(tau >= 0, tau * t_mot[..., None], tau * t_gen[..., None])
+    op = dq.solve(motor, s2[..., None], torque, v2[..., None])
+    if not np.all(op.feasible):
+        raise RuntimeError("loss map: a node inside the torque limits is infeasible")
+    return LossMap(
+        speed_rpm=speed,
+        v_dc=V_DC_AXIS.copy(),
+        tau=TAU_AXIS.copy(),
+        motoring_limit_nm=t_mot,
+        generating_limit_nm=t_gen,
+        p_cu_w=op.p_cu_w,
+        p_fe_w=op.p_fe_w,
+        inverter_efficiency=driveline.inverter_efficiency,
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def default_map(params: Params = DEFAULT) -> LossMap:
+    return build(params.motor, params.driveline)

@@ -1,0 +1,229 @@
+"""Offline closed loop at 10 ms: driver -> float controller -> motors -> battery -> vehicle."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plant import vehicle as veh
+from plant.allocation import Allocation, FloatController
+from plant.battery import BatteryModel
+from plant.cycle import Cycle
+from plant.driver import SpeedFollower
+from plant.maps import LossMap, default_map
+from plant.params import DEFAULT, DT_S, Params
+from plant.split import make_strategy
+
+IDLE = Allocation(0.0, 0.0, 0.5, 0.0, False)
+TRACKING_WARN_KMH = 2.0  # a speed error above this means the cycle was not followed
+
+F64 = NDArray[np.float64]
+
+
+@dataclass
+class Energy:
+    """Energies in joules over the run; every loss path has its own account."""
+
+    battery_terminal: float = 0.0  # Eq. 18 (J), measured at the pack terminals
+    battery_internal_loss: float = 0.0  # I^2 R_i
+    wheel_traction: float = 0.0  # motor power delivered at the wheels
+    wheel_braking: float = 0.0  # power taken back at the wheels by regeneration (>= 0)
+    friction_brake: float = 0.0
+    gear_loss: float = 0.0
+    copper_loss: float = 0.0  # Eq. 14
+    iron_loss: float = 0.0  # Eq. 15
+    inverter_loss: float = 0.0
+    aux: float = 0.0
+    aero: float = 0.0
+    rolling: float = 0.0
+    kinetic_end: float = 0.0
+
+    def balance_error_j(self) -> float:
+        """Battery energy minus (wheel energy + every loss + auxiliary)."""
+        accounted = (
+            self.wheel_traction
+            - self.wheel_braking
+            + self.gear_loss
+            + self.copper_loss
+            + self.iron_loss
+            + self.inverter_loss
+            + self.aux
+        )
+        return self.battery_terminal - accounted
+
+
+@dataclass
+class Trace:
+    time_s: F64
+    speed_ref_kmh: F64
+    speed_kmh: F64
+    demand_nm: F64  # total wheel torque demand T_d
+    gamma: F64
+    front_nm: F64  # per front motor, shaft
+    rear_nm: F64
+    v_dc: F64
+    soc: F64
+    battery_power_w: F64
+
+
+@dataclass
+class SimResult:
+    cycle: str
+    strategy: str
+    idle_loss: str
+    aux_w: float
+    soc0: float
+    distance_km: float
+    energy: Energy
+    trace: Trace
+    limited_steps: int
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def energy_kj(self) -> float:
+        return self.energy.battery_terminal / 1e3
+
+    @property
+    def km_per_kwh(self) -> float:
+        kwh = self.energy.battery_terminal / 3.6e6
+        return self.distance_km / kwh if kwh > 0 else math.inf
+
+    @property
+    def max_speed_error_kmh(self) -> float:
+        return float(np.max(np.abs(self.trace.speed_ref_kmh - self.trace.speed_kmh)))
+
+    def summary(self) -> dict[str, float]:
+        t = self.trace
+        return {
+            "energy_kj": self.energy_kj,
+            "km_per_kwh": self.km_per_kwh,
+            "soc_end": float(t.soc[-1]),
+            "vdc_start_v": float(t.v_dc[0]),
+            "vdc_min_v": float(np.min(t.v_dc)),
+            "wheel_traction_kj": self.energy.wheel_traction / 1e3,
+            "wheel_braking_kj": self.energy.wheel_braking / 1e3,
+            "friction_brake_kj": self.energy.friction_brake / 1e3,
+            "max_speed_error_kmh": self.max_speed_error_kmh,
+        }
+
+
+def simulate(
+    cycle: Cycle,
+    strategy: str,
+    idle_loss: str = "paper",
+    soc0: float = 0.20,
+    aux_w: float | None = None,
+    params: Params = DEFAULT,
+    loss_map: LossMap | None = None,
+) -> SimResult:
+    if not 0.0 <= soc0 <= 1.0:  # also rejects NaN
+        raise ValueError(f"--soc0 must be within 0..1, got {soc0}")
+    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
+    if not (math.isfinite(aux_w) and aux_w >= 0.0):
+        raise ValueError(f"--aux-w must be a finite power >= 0 W, got {aux_w}")
+    lm = loss_map or default_map(params)
+    idle_paper = idle_loss == "paper"
+    ctrl = FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
+    battery = BatteryModel(params.battery)
+    driver = SpeedFollower(params.vehicle, DT_S)
+    vp = params.vehicle
+    radius, mass = vp.wheel_radius_m, vp.mass_kg
+    to_rpm = ctrl.gear * 30.0 / (math.pi * radius)  # vehicle m/s -> motor rpm
+    eta_inv = params.driveline.inverter_efficiency
+    r_i = params.battery.internal_resistance_ohm
+
+    v_ref = cycle.resampled_ms(DT_S).tolist()
+    n = len(v_ref) - 1
+    rows: list[tuple[float, ...]] = []
+    state = battery.initial(soc0, aux_w)
+    speed = 0.0
+    limited_steps = 0
+    # energy accounts (J), summed as plain floats: this loop is the hot path
+    e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
+    e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = 0.0
+    roll_n = veh.rolling_n(vp)
+    gear = ctrl.gear
+    for k in range(n):
+        ref = v_ref[k]
+        demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
+        omega_w = speed / radius
+        if speed == 0.0 and demand == 0.0:
+            alloc = IDLE  # at rest with no demand: no current, no loss, nothing to split
+            p_dc = 0.0
+            wheel_total = 0.0
+        else:
+            live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
+            alloc = ctrl.step(demand, live, state.soc)
+            limited_steps += alloc.limited
+            # four motors: two front at alloc.front_nm, two rear at alloc.rear_nm
+            p_dc = 0.0
+            wheel_total = alloc.friction_wheel_nm
+            for shaft in (alloc.front_nm, alloc.rear_nm):
+                cu, fe = (0.0, 0.0) if shaft == 0.0 and idle_paper else live.losses_w(shaft)
+                p_mech = shaft * omega_w * gear
+                p_ac = p_mech + cu + fe
+                p_in = p_ac / eta_inv if p_ac >= 0.0 else p_ac * eta_inv
+                wheel = ctrl.wheel_torque_nm(shaft)
+                p_wheel = wheel * omega_w
+                p_dc += 2.0 * p_in
+                wheel_total += 2.0 * wheel
+                if p_wheel >= 0.0:
+                    e_traction += 2.0 * p_wheel * DT_S
+                else:
+                    e_braking -= 2.0 * p_wheel * DT_S
+                e_gear += 2.0 * (p_mech - p_wheel) * DT_S
+                e_cu += 2.0 * cu * DT_S
+                e_fe += 2.0 * fe * DT_S
+                e_inv += 2.0 * (p_in - p_ac) * DT_S
+            e_friction -= alloc.friction_wheel_nm * omega_w * DT_S
+            e_aero += veh.aero_n(vp, speed) * speed * DT_S
+            e_roll += roll_n * speed * DT_S
+        p_batt = p_dc + aux_w
+        rows.append((ref, speed, demand, alloc.gamma, alloc.front_nm, alloc.rear_nm, state.v_dc, state.soc, p_batt))
+        state = battery.step(state, p_batt, DT_S)
+        e_batt += p_batt * DT_S
+        e_internal += state.current_a * state.current_a * r_i * DT_S
+        accel = veh.acceleration_ms2(vp, wheel_total / radius, speed)
+        speed = max(speed + accel * DT_S, 0.0)
+
+    e = Energy(
+        battery_terminal=e_batt,
+        battery_internal_loss=e_internal,
+        wheel_traction=e_traction,
+        wheel_braking=e_braking,
+        friction_brake=e_friction,
+        gear_loss=e_gear,
+        copper_loss=e_cu,
+        iron_loss=e_fe,
+        inverter_loss=e_inv,
+        aux=aux_w * n * DT_S,
+        aero=e_aero,
+        rolling=e_roll,
+    )
+    e.kinetic_end = 0.5 * mass * speed * speed
+    cols = np.array(rows).T
+    trace = Trace(
+        time_s=np.arange(n) * DT_S,
+        speed_ref_kmh=cols[0] * 3.6,
+        speed_kmh=cols[1] * 3.6,
+        demand_nm=cols[2],
+        gamma=cols[3],
+        front_nm=cols[4],
+        rear_nm=cols[5],
+        v_dc=cols[6],
+        soc=cols[7],
+        battery_power_w=cols[8],
+    )
+    distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
+    result = SimResult(cycle.name, strategy, idle_loss, aux_w, soc0, distance_km, e, trace, limited_steps)
+    if result.max_speed_error_kmh > TRACKING_WARN_KMH:
+        worst = int(np.argmax(np.abs(trace.speed_ref_kmh - trace.speed_kmh)))
+        result.warnings.append(
+            f"the vehicle could not follow the cycle: speed error up to {result.max_speed_error_kmh:.1f} km/h "
+            f"(at t = {trace.time_s[worst]:.1f} s); distance driven {distance_km:.3f} km "
+            f"of the cycle's {cycle.distance_km:.3f} km"
+        )
+    return result

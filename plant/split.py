@@ -1,0 +1,94 @@
+"""Front/rear torque split: the gamma_opt search (Eq. 17-24) and the strategies.
+
+gamma is the front axle's share of the total traction torque (Eq. 21).  With
+four identical motors, gamma and 1 - gamma cost the same, so the search runs
+over [0, 0.5]: the rear axle, which gains normal load when accelerating, takes
+the larger share.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plant.maps import LossMap, MapSlice
+
+F64 = NDArray[np.float64]
+GAMMA_STEP = 0.01
+N_GAMMA = 51
+GAMMAS = np.linspace(0.0, 0.5, N_GAMMA)  # the gamma array of Eq. 24
+_SHARES = 0.5 * np.concatenate([GAMMAS, 1.0 - GAMMAS])  # per-motor share: front, then rear
+V_NORM = 90.0  # the paper's nominal voltage (Section 4.2)
+STRATEGIES = ("uniform", "vnorm", "vdclink")
+IDLE_LOSS = ("paper", "physical")
+
+
+def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool) -> tuple[float, float]:
+    """Eq. 24: the gamma of least DC power for a total motor-torque demand.
+
+    `demand_nm` is the traction torque summed over the four motor shafts (>= 0).
+    Returns (gamma, DC power of the four motors at that gamma).  Splits that
+    would ask a rear motor for more than its limit are excluded; a demand above
+    four times the limit is evaluated at the limit.
+    """
+    limit = sl.motoring_limit_nm
+    demand = min(demand_nm, 4.0 * limit)
+    if not demand > 0.0:
+        return 0.5, 0.0
+    power = sl.traction_power_w(_SHARES * demand, idle_paper)  # per motor, Eq. 21
+    cost = power[:N_GAMMA] + power[N_GAMMA:]  # front + rear motor; x2 for the axles (Eq. 20)
+    # the rear motors carry (1 - gamma) * demand / 2 <= limit
+    first = max(0, math.ceil((1.0 - 2.0 * limit / demand) / GAMMA_STEP - 1e-9))
+    best = first + int(np.argmin(cost[first:]))
+    return float(GAMMAS[best]), 2.0 * float(cost[best])
+
+
+def gamma_map(lm: LossMap, speed_rpm: F64, demand_nm: F64, v_dc: float, idle_paper: bool) -> F64:
+    """gamma_opt over a (speed, total motor demand) grid at one V_dc (Fig. 11)."""
+    out = np.empty((len(speed_rpm), len(demand_nm)))
+    for i, s in enumerate(speed_rpm):
+        sl = lm.at(float(s), v_dc)
+        out[i] = [optimal_gamma(sl, float(d), idle_paper)[0] for d in demand_nm]
+    return out
+
+
+class Strategy(Protocol):
+    name: str
+
+    def gamma(self, lm: LossMap, live: MapSlice, demand_nm: float) -> float: ...
+
+
+class Uniform:
+    name = "uniform"
+
+    def gamma(self, lm: LossMap, live: MapSlice, demand_nm: float) -> float:
+        return 0.5
+
+
+class Optimised:
+    """gamma_opt from the map at the live V_dc, or at a fixed voltage (V_norm)."""
+
+    def __init__(self, name: str, idle_paper: bool, fixed_v_dc: float | None) -> None:
+        self.name = name
+        self.idle_paper = idle_paper
+        self.fixed_v_dc = fixed_v_dc
+
+    def gamma(self, lm: LossMap, live: MapSlice, demand_nm: float) -> float:
+        sl = live if self.fixed_v_dc is None else lm.at(live.speed_rpm, self.fixed_v_dc)
+        return optimal_gamma(sl, demand_nm, self.idle_paper)[0]
+
+
+def make_strategy(name: str, idle_loss: str) -> Strategy:
+    if idle_loss not in IDLE_LOSS:
+        raise ValueError(f"unknown idle-loss convention '{idle_loss}' (choose from {', '.join(IDLE_LOSS)})")
+    paper = idle_loss == "paper"
+    if name == "uniform":
+        return Uniform()
+    if name == "vnorm":
+        return Optimised(name, paper, V_NORM)
+    if name == "vdclink":
+        return Optimised(name, paper, None)
+    raise ValueError(f"unknown strategy '{name}' (choose from {', '.join(STRATEGIES)}, all)")
