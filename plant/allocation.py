@@ -38,6 +38,7 @@ class FloatController:
         self.battery = BatteryModel(params.battery)
         self.gear = params.driveline.gear_ratio
         self.eta_g = params.driveline.gear_efficiency
+        self.max_speed_rpm = params.motor.max_speed_rpm
 
     def wheel_torque_nm(self, shaft_nm: float) -> float:
         """Gear (Eq. 6 at the wheel): the loss is on the motor side when driving."""
@@ -66,7 +67,8 @@ class FloatController:
         return Allocation(0.0, 0.0, 0.5, min(demand_wheel_nm, 0.0), False)
 
     def _traction(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
-        limit = live.motoring_limit_nm
+        # above the map's top speed the inverter gives no traction torque (overspeed cut-off)
+        limit = live.motoring_limit_nm if live.speed_rpm < self.max_speed_rpm else 0.0
         demand = demand_wheel_nm / (self.gear * self.eta_g)  # summed over four shafts
         limited = demand > 4.0 * limit
         demand = min(demand, 4.0 * limit)
@@ -94,4 +96,3 @@ class FloatController:
             limited = True
         regen_wheel = 2.0 * (self.wheel_torque_nm(front) + self.wheel_torque_nm(rear))
         return Allocation(front, rear, share, min(demand_wheel_nm - regen_wheel, 0.0), limited)
-

@@ -44,7 +44,7 @@ class Cycle:
 
     def resampled_ms(self, dt_s: float) -> NDArray[np.float64]:
         """Reference speed in m/s at every step k*dt_s, k = 0..duration/dt_s."""
-        n = int(round(self.duration_s / dt_s))
+        n = round(self.duration_s / dt_s)
         return np.interp(np.arange(n + 1) * dt_s, self.time_s, self.speed_kmh) / 3.6
 
 

@@ -93,9 +93,7 @@ class LossMap:
             + grid[i + 1, j + 1, k] * fs * fv
         )
 
-    def dc_power_w(
-        self, speed_rpm: ArrayLike, torque_nm: ArrayLike, v_dc: ArrayLike, idle_paper: bool = False
-    ) -> F64:
+    def dc_power_w(self, speed_rpm: ArrayLike, torque_nm: ArrayLike, v_dc: ArrayLike, idle_paper: bool = False) -> F64:
         """DC-link power of one motor and its inverter (negative when generating).
 
         With `idle_paper` a motor commanded exactly 0 Nm draws nothing (Eq. 21).
@@ -120,7 +118,10 @@ class LossMap:
         return MapSlice(
             speed_rpm=speed_rpm,
             motoring_limit_nm=w[0] * mot[i][j] + w[1] * mot[i][j + 1] + w[2] * mot[i + 1][j] + w[3] * mot[i + 1][j + 1],
-            generating_limit_nm=w[0] * gen[i][j] + w[1] * gen[i][j + 1] + w[2] * gen[i + 1][j] + w[3] * gen[i + 1][j + 1],
+            generating_limit_nm=w[0] * gen[i][j]
+            + w[1] * gen[i][j + 1]
+            + w[2] * gen[i + 1][j]
+            + w[3] * gen[i + 1][j + 1],
             losses=np.dot(w, self._corners[i, j]).reshape(3, -1),
             tau_step=float(self.tau[1] - self.tau[0]),
             inverter_efficiency=self.inverter_efficiency,

@@ -150,9 +150,7 @@ def solve(m: Motor, speed_rpm: ArrayLike, torque_nm: ArrayLike, v_dc: ArrayLike)
     i_d, i_q, v_od, v_oq = circuit.currents(i_od)
     v_d = m.ra_ohm * i_d + v_od
     v_q = m.ra_ohm * i_q + v_oq
-    feasible = (v_d * v_d + v_q * v_q <= v_lim_sq * (1.0 + 1e-9)) & (
-        i_d * i_d + i_q * i_q <= m.current_limit_a**2
-    )
+    feasible = (v_d * v_d + v_q * v_q <= v_lim_sq * (1.0 + 1e-9)) & (i_d * i_d + i_q * i_q <= m.current_limit_a**2)
     p_mech = torque * omega_m
     p_cu = 1.5 * m.ra_ohm * (i_d * i_d + i_q * i_q)
     p_fe = 1.5 * (v_od * v_od + v_oq * v_oq) / m.rc_ohm

@@ -47,7 +47,7 @@ class FitReport:
         ]
         rows = [
             (f"base speed at 25 Nm, {v:.0f} V (rpm)", target, got)
-            for (v, target), got in zip(BASE_TARGETS, self.base_speed_rpm)
+            for (v, target), got in zip(BASE_TARGETS, self.base_speed_rpm, strict=False)
         ]
         rows.append(("peak torque at 90 V (Nm)", PEAK_TORQUE_TARGET_NM, self.peak_torque_nm))
         rows.append(("peak power at 90 V (kW)", PEAK_POWER_TARGET_KW, self.peak_power_kw))
@@ -64,7 +64,7 @@ def peak_power_kw(m: Motor, v_dc: float) -> float:
 def evaluate(m: Motor) -> FitReport:
     base = tuple(dq.base_speed_rpm(m, TORQUE_FOR_BASE_NM, v) for v, _ in BASE_TARGETS)
     peak = float(dq.torque_limit_nm(m, np.array([10.0]), V_NOMINAL)[0])
-    return FitReport(m, base, peak, peak_power_kw(m, V_NOMINAL), 0)  # type: ignore[arg-type]
+    return FitReport(m, (base[0], base[1]), peak, peak_power_kw(m, V_NOMINAL), 0)
 
 
 def _with(m: Motor, x: np.ndarray) -> Motor:
@@ -85,12 +85,14 @@ def fit(start: Motor, max_iterations: int = 12, tol: float = 1e-5) -> FitReport:
     x = np.array([start.psi_a_wb, start.current_limit_a])
     m = start
     cost = float("inf")
-    for iteration in range(1, max_iterations + 1):
+    iterations = 0
+    for _ in range(max_iterations):
         r = _residual(m)
         new_cost = float(r @ r)
         if cost - new_cost < tol * tol:
             break
         cost = new_cost
+        iterations += 1
         jac = np.empty((4, 2))
         for j in range(2):
             step = np.zeros(2)
@@ -99,4 +101,4 @@ def fit(start: Motor, max_iterations: int = 12, tol: float = 1e-5) -> FitReport:
         x = x - np.linalg.lstsq(jac, r, rcond=None)[0]
         m = _with(m, x)
     report = evaluate(m)
-    return dataclasses.replace(report, iterations=iteration)
+    return dataclasses.replace(report, iterations=iterations)

@@ -79,7 +79,7 @@ class Motor:
     lq_h: float = 0.340e-3
     ra_ohm: float = 0.015
     rc_ohm: float = 30.0
-    current_limit_a: float = 214.7
+    current_limit_a: float = 214.6
     voltage_utilisation: float = 0.95  # eta_inv of Eq. 13
     # Map range: above the 4245 rpm of 47 km/h; at 4400 rpm the motor still holds
     # 0 Nm with flux-weakening current down to 66 V.

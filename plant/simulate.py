@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plant import vehicle as veh
-from plant.allocation import Allocation, FloatController
+from plant.allocation import FloatController
 from plant.battery import BatteryModel
 from plant.cycle import Cycle
 from plant.driver import SpeedFollower
@@ -17,7 +17,6 @@ from plant.maps import LossMap, default_map
 from plant.params import DEFAULT, DT_S, Params
 from plant.split import make_strategy
 
-IDLE = Allocation(0.0, 0.0, 0.5, 0.0, False)
 TRACKING_WARN_KMH = 2.0  # a speed error above this means the cycle was not followed
 
 F64 = NDArray[np.float64]
@@ -149,45 +148,50 @@ def simulate(
     for k in range(n):
         ref = v_ref[k]
         demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
-        omega_w = speed / radius
         if speed == 0.0 and demand == 0.0:
-            alloc = IDLE  # at rest with no demand: no current, no loss, nothing to split
-            p_dc = 0.0
-            wheel_total = 0.0
-        else:
-            live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
-            alloc = ctrl.step(demand, live, state.soc)
-            limited_steps += alloc.limited
-            # four motors: two front at alloc.front_nm, two rear at alloc.rear_nm
-            p_dc = 0.0
-            wheel_total = alloc.friction_wheel_nm
-            for shaft in (alloc.front_nm, alloc.rear_nm):
-                cu, fe = (0.0, 0.0) if shaft == 0.0 and idle_paper else live.losses_w(shaft)
-                p_mech = shaft * omega_w * gear
-                p_ac = p_mech + cu + fe
-                p_in = p_ac / eta_inv if p_ac >= 0.0 else p_ac * eta_inv
-                wheel = ctrl.wheel_torque_nm(shaft)
-                p_wheel = wheel * omega_w
-                p_dc += 2.0 * p_in
-                wheel_total += 2.0 * wheel
-                if p_wheel >= 0.0:
-                    e_traction += 2.0 * p_wheel * DT_S
-                else:
-                    e_braking -= 2.0 * p_wheel * DT_S
-                e_gear += 2.0 * (p_mech - p_wheel) * DT_S
-                e_cu += 2.0 * cu * DT_S
-                e_fe += 2.0 * fe * DT_S
-                e_inv += 2.0 * (p_in - p_ac) * DT_S
-            e_friction -= alloc.friction_wheel_nm * omega_w * DT_S
-            e_aero += veh.aero_n(vp, speed) * speed * DT_S
-            e_roll += roll_n * speed * DT_S
+            # at rest with no demand: no current, no loss, nothing to split
+            rows.append((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_w))
+            state = battery.step(state, aux_w, DT_S)
+            e_batt += aux_w * DT_S
+            e_internal += state.current_a * state.current_a * r_i * DT_S
+            continue
+        live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
+        alloc = ctrl.step(demand, live, state.soc)
+        limited_steps += alloc.limited
+        wheel_front = ctrl.wheel_torque_nm(alloc.front_nm)
+        wheel_rear = ctrl.wheel_torque_nm(alloc.rear_nm)
+        wheel_total = 2.0 * (wheel_front + wheel_rear) + alloc.friction_wheel_nm
+        accel = veh.acceleration_ms2(vp, wheel_total / radius, speed)
+        speed_next = max(speed + accel * DT_S, 0.0)
+        # work over the step at the mean speed (trapezoidal), so that the wheel
+        # work equals the change of kinetic energy plus the road load exactly
+        omega_w = 0.5 * (speed + speed_next) / radius
+        p_dc = 0.0
+        for shaft, wheel in ((alloc.front_nm, wheel_front), (alloc.rear_nm, wheel_rear)):  # x2: left and right
+            cu, fe = (0.0, 0.0) if shaft == 0.0 and idle_paper else live.losses_w(shaft)
+            p_mech = shaft * omega_w * gear
+            p_ac = p_mech + cu + fe
+            p_in = p_ac / eta_inv if p_ac >= 0.0 else p_ac * eta_inv
+            p_wheel = wheel * omega_w
+            p_dc += 2.0 * p_in
+            if p_wheel >= 0.0:
+                e_traction += 2.0 * p_wheel * DT_S
+            else:
+                e_braking -= 2.0 * p_wheel * DT_S
+            e_gear += 2.0 * (p_mech - p_wheel) * DT_S
+            e_cu += 2.0 * cu * DT_S
+            e_fe += 2.0 * fe * DT_S
+            e_inv += 2.0 * (p_in - p_ac) * DT_S
+        v_mid = omega_w * radius
+        e_friction -= alloc.friction_wheel_nm * omega_w * DT_S
+        e_aero += veh.aero_n(vp, speed) * v_mid * DT_S
+        e_roll += roll_n * v_mid * DT_S
         p_batt = p_dc + aux_w
         rows.append((ref, speed, demand, alloc.gamma, alloc.front_nm, alloc.rear_nm, state.v_dc, state.soc, p_batt))
         state = battery.step(state, p_batt, DT_S)
         e_batt += p_batt * DT_S
         e_internal += state.current_a * state.current_a * r_i * DT_S
-        accel = veh.acceleration_ms2(vp, wheel_total / radius, speed)
-        speed = max(speed + accel * DT_S, 0.0)
+        speed = speed_next
 
     e = Energy(
         battery_terminal=e_batt,

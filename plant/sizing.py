@@ -30,16 +30,13 @@ class Row:
     note: str = ""
 
 
-def _force_n(p: Params, speed_kmh: float, grade_pct: float, accel_ms2: float = 0.0, mass_kg: float | None = None) -> float:
+def _force_n(
+    p: Params, speed_kmh: float, grade_pct: float, accel_ms2: float = 0.0, mass_kg: float | None = None
+) -> float:
     theta = math.atan(grade_pct / 100.0)
     v = p.vehicle
     m = mass_kg or v.mass_kg
-    return (
-        m * accel_ms2
-        + veh.aero_n(v, speed_kmh / 3.6)
-        + veh.rolling_n(v, theta, m)
-        + veh.grade_n(v, theta, m)
-    )
+    return m * accel_ms2 + veh.aero_n(v, speed_kmh / 3.6) + veh.rolling_n(v, theta, m) + veh.grade_n(v, theta, m)
 
 
 def table3(p: Params) -> list[Row]:

@@ -1,0 +1,235 @@
+"""The `shuttle-hil` command.
+
+Exit codes: 0 success; 1 the run finished but a check failed (reserved for
+later commands); 2 bad input (flag, file, value), with a one-line message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+PROG = "shuttle-hil"
+
+
+class UsageError(Exception):
+    """Bad input from the user; printed as one line, exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def _finite(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got '{text}'") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be finite, got '{text}'")
+        return value
+
+    return parse
+
+
+def _add_cycle_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cycle", default="manhattan", help="shipped cycle name (default: manhattan)")
+    p.add_argument("--cycle-file", type=Path, help="CSV with header time_s,speed_kmh (overrides --cycle)")
+    p.add_argument("--duration", type=_finite("--duration"), help="run only the first S seconds")
+
+
+def _load_cycle(args: argparse.Namespace):
+    from plant import cycle
+
+    c = cycle.load_file(args.cycle_file) if args.cycle_file else cycle.load_shipped(args.cycle)
+    return c.truncated(args.duration)
+
+
+def _params(args: argparse.Namespace):
+    import dataclasses
+
+    from plant.params import DEFAULT
+
+    if getattr(args, "battery_r_mohm", None) is None:
+        return DEFAULT
+    if not args.battery_r_mohm > 0:
+        raise UsageError(f"{PROG}: --battery-r-mohm must be positive, got {args.battery_r_mohm}")
+    battery = dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=args.battery_r_mohm / 1e3)
+    return dataclasses.replace(DEFAULT, battery=battery)
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hil import sim_report
+    from plant.maps import default_map
+    from plant.simulate import simulate
+    from plant.split import STRATEGIES
+
+    if not 0.0 <= args.soc0 <= 1.0:
+        raise UsageError(f"{PROG} sim: --soc0 must be within 0..1, got {args.soc0}")
+    if args.aux_w is not None and args.aux_w < 0:
+        raise UsageError(f"{PROG} sim: --aux-w must be >= 0, got {args.aux_w}")
+    cycle = _load_cycle(args)
+    params = _params(args)
+    names = STRATEGIES if args.strategy == "all" else (args.strategy,)
+    lm = default_map(params)
+    results = {}
+    for name in tqdm(names, desc="sim", unit="strategy", disable=True if args.quiet or args.json else None):
+        results[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm)
+    if args.json:
+        print(json.dumps(sim_report.as_json(results), indent=2))
+    else:
+        print(sim_report.table(results))
+    for warning in sim_report.as_json(results)["warnings"]:
+        print(f"{PROG} sim: warning: {warning}", file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_sizing(args: argparse.Namespace) -> int:
+    from plant import sizing
+    from plant.params import DEFAULT
+
+    out = []
+    for title, rows in (("Table 3: vehicle", sizing.table3(DEFAULT)), ("Table 4: per unit", sizing.table4(DEFAULT))):
+        out.append({"table": title, "rows": [r.__dict__ for r in rows]})
+    if args.json:
+        print(json.dumps({"tables": out, "driveline": sizing.driveline_lines(DEFAULT)}, indent=2))
+        return EXIT_OK
+    for table in out:
+        print(table["table"])
+        print(f"  {'requirement':<28}{'':3}{'quantity':<10}{'unit':<5}{'paper':>9}{'model':>9}{'error':>8}")
+        for r in table["rows"]:
+            err = 100 * (r["model"] / r["paper"] - 1)
+            note = f"  ({r['note']})" if r["note"] else ""
+            print(
+                f"  {r['requirement']:<28}{r['allocation']:<3}{r['quantity']:<10}{r['unit']:<5}"
+                f"{r['paper']:>9.1f}{r['model']:>9.1f}{err:>7.1f}%{note}"
+            )
+        print()
+    print("\n".join(sizing.driveline_lines(DEFAULT)))
+    return EXIT_OK
+
+
+def cmd_maps(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from hil import figures
+    from plant.efficiency_maps import GAMMA_V_DC, efficiency_maps, gamma_maps
+    from plant.maps import default_map
+    from plant.params import DEFAULT
+
+    out: Path = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"{PROG} maps: cannot create {out}: {exc.strerror}") from None
+    maps = efficiency_maps(DEFAULT)
+    speed, demand, gamma = gamma_maps(DEFAULT, default_map(DEFAULT), args.idle_loss == "paper")
+    np.savez_compressed(
+        out / "maps.npz",
+        speed_rpm=maps.speed_rpm,
+        torque_nm=maps.torque_nm,
+        v_dc=maps.v_dc,
+        efficiency=maps.efficiency,
+        p_cu_w=maps.p_cu_w,
+        p_fe_w=maps.p_fe_w,
+        torque_limit_nm=maps.torque_limit_nm,
+        gamma_speed_rpm=speed,
+        gamma_demand_wheel_nm=demand,
+        gamma_v_dc=np.array(GAMMA_V_DC),
+        gamma_opt=gamma,
+    )
+    figures.efficiency_figure(maps, (75.0, 105.0), out / "fig5_efficiency.png")
+    figures.gamma_figure(
+        speed, demand, gamma, GAMMA_V_DC, f"gamma_opt, idle loss '{args.idle_loss}'", out / "fig11_gamma_opt.png"
+    )
+    if not args.quiet:
+        for name in ("maps.npz", "fig5_efficiency.png", "fig11_gamma_opt.png"):
+            print(out / name)
+    return EXIT_OK
+
+
+def cmd_fit_motor(args: argparse.Namespace) -> int:
+    from plant import motor_fit
+    from plant.params import DEFAULT
+
+    print("shipped parameters (plant/params.py):")
+    print("\n".join(motor_fit.evaluate(DEFAULT.motor).lines()[1:]))
+    print("\nrefit from them:")
+    print("\n".join(motor_fit.fit(DEFAULT.motor).lines()))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from plant.split import IDLE_LOSS, STRATEGIES
+
+    parser = _Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser(
+        "sim",
+        help="offline strategy comparison (Table 6)",
+        epilog=f"example: {PROG} sim --cycle manhattan --strategy all --soc0 0.20 --idle-loss paper",
+    )
+    _add_cycle_args(p)
+    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
+    p.add_argument("--soc0", type=_finite("--soc0"), default=0.20, help="initial SOC, 0..1 (default 0.20)")
+    p.add_argument(
+        "--idle-loss",
+        default="paper",
+        choices=IDLE_LOSS,
+        help="paper: a motor at 0 Nm draws 0 W (Eq. 21); physical: it pays iron and field-weakening loss",
+    )
+    p.add_argument("--aux-w", type=_finite("--aux-w"), help="auxiliary (12 V DC-DC) load in W (default 400)")
+    p.add_argument("--battery-r-mohm", type=_finite("--battery-r-mohm"), help="pack internal resistance (default 10)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("sizing", help="Tables 3 and 4 beside the paper", epilog=f"example: {PROG} sizing")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sizing)
+
+    p = sub.add_parser(
+        "maps",
+        help="efficiency (Fig. 5) and gamma_opt (Fig. 11) maps: npz and PNG",
+        epilog=f"example: {PROG} maps --out out/maps",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS)
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_maps)
+
+    p = sub.add_parser("fit-motor", help="the IPMSM parameter fit and its report", epilog=f"example: {PROG} fit-motor")
+    p.set_defaults(func=cmd_fit_motor)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from plant.cycle import CycleError
+
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except (UsageError, CycleError, ValueError) as exc:
+        text = str(exc)
+        print(text if text.startswith(PROG) else f"{PROG}: error: {text}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""The `sim` command's output: a Table-6-style table or one JSON object."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from plant import paper
+from plant.simulate import SimResult
+
+
+def benefit_pct(result: SimResult, reference: SimResult | None) -> float | None:
+    """km/kWh gain over the uniform split, in percent."""
+    if reference is None:
+        return None
+    return 100.0 * (result.km_per_kwh / reference.km_per_kwh - 1.0)
+
+
+def as_json(results: dict[str, SimResult]) -> dict[str, Any]:
+    first = next(iter(results.values()))
+    reference = results.get("uniform")
+    strategies = {}
+    for name, r in results.items():
+        strategies[name] = {**r.summary(), "benefit_pct": benefit_pct(r, reference), "distance_km": r.distance_km}
+    return {
+        "cycle": first.cycle,
+        "distance_km": first.distance_km,
+        "idle_loss": first.idle_loss,
+        "aux_w": first.aux_w,
+        "soc0": first.soc0,
+        "strategies": strategies,
+        "warnings": sorted({w for r in results.values() for w in r.warnings}),
+    }
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{x:+.1f} %"
+
+
+def table(results: dict[str, SimResult]) -> str:
+    first = next(iter(results.values()))
+    reference = results.get("uniform")
+    lines = [
+        f"cycle {first.cycle}: {first.distance_km:.3f} km driven, SOC0 {first.soc0:.0%}, "
+        f"idle loss '{first.idle_loss}', auxiliary load {first.aux_w:.0f} W",
+        "",
+        f"{'':10}{'model':^44}| {'paper, Table 6':^40}",
+        f"{'strategy':<10}{'SOC0':>6}{'V_dc0':>8}{'J [kJ]':>10}{'km/kWh':>9}{'benefit':>10} |"
+        f"{'J [kJ]':>9}{'km/kWh':>8}{'benefit':>9}{'J implied':>11}",
+    ]
+    for name, r in results.items():
+        s = r.summary()
+        p_j, p_kmkwh, p_benefit = paper.TABLE6[name]
+        lines.append(
+            f"{name:<10}{r.soc0 * 100:>5.0f}%{s['vdc_start_v']:>7.1f}V{r.energy_kj:>10.1f}{r.km_per_kwh:>9.3f}"
+            f"{_pct(benefit_pct(r, reference)):>10} |{p_j:>9.1f}{p_kmkwh:>8.2f}{_pct(p_benefit):>9}"
+            f"{paper.implied_energy_kj(p_kmkwh):>11.1f}"
+        )
+    lines += [
+        "",
+        "J is battery-terminal energy.  'J implied' is the paper's km/kWh turned back into kJ over 3.32 km:",
+        "its third J (2380.6 kJ) contradicts its own 4.86 km/kWh.",
+    ]
+    for name, r in results.items():
+        s = r.summary()
+        lines.append(
+            f"{name:<10}V_dc min {s['vdc_min_v']:.1f} V, SOC end {s['soc_end']:.2%}, wheel traction "
+            f"{s['wheel_traction_kj']:.0f} kJ, regen {s['wheel_braking_kj']:.0f} kJ, friction "
+            f"{s['friction_brake_kj']:.0f} kJ, max speed error {s['max_speed_error_kmh']:.2f} km/h"
+        )
+    return "\n".join(lines)

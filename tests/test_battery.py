@@ -1,0 +1,56 @@
+"""Eq. 25-26: the pack model and its voltage on the cycle."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from plant.battery import BatteryLimitError, BatteryModel
+from plant.params import DEFAULT
+from plant.simulate import simulate
+
+B = BatteryModel(DEFAULT.battery)
+
+
+@given(soc=st.floats(0.0, 1.0), power=st.floats(-40e3, 60e3))
+def test_terminal_voltage_times_current_is_the_power_drawn(soc, power):
+    state = B.step(B.initial(soc), power, 0.01)
+    assert state.v_dc * state.current_a == pytest.approx(power, rel=1e-9, abs=1e-6)
+    if abs(power) > 1.0:
+        assert (state.soc < soc) == (power > 0)  # discharging lowers SOC, charging raises it
+
+
+def test_ocv_spans_the_packs_73_to_108_volts():
+    assert B.ocv_v(0.0) == 73.0 and B.ocv_v(1.0) == 108.0
+
+
+def test_dc_link_starts_at_82v_at_20_percent_soc():
+    assert B.initial(0.20, DEFAULT.driveline.aux_power_w).v_dc == pytest.approx(82.0, abs=0.3)
+
+
+def test_coulomb_counting_removes_one_percent_for_one_percent_of_the_charge():
+    state = B.initial(0.5)
+    i = 100.0
+    dt = 0.01 * DEFAULT.battery.capacity_as / i
+    after = B.step(state, i * B.ocv_v(0.5) - i * i * DEFAULT.battery.internal_resistance_ohm, dt)
+    assert after.soc == pytest.approx(0.49, abs=1e-6)
+
+
+def test_more_power_than_the_pack_can_give_is_an_error():
+    with pytest.raises(BatteryLimitError):
+        B.current_for_power(80.0, 80.0**2 / (4 * DEFAULT.battery.internal_resistance_ohm) * 1.01)
+
+
+def test_10_mohm_pack_stays_inside_its_limits_on_the_cycle(manhattan_runs):
+    run = manhattan_runs[("uniform", "paper")]
+    assert run.trace.v_dc.min() > DEFAULT.battery.min_voltage_v + 2.0
+    assert run.limited_steps < 0.01 * len(run.trace.time_s)
+
+
+def test_20_mohm_pack_sags_to_its_minimum_voltage_and_is_held_there(manhattan, loss_map):
+    params = dataclasses.replace(DEFAULT, battery=dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=0.020))
+    run = simulate(manhattan.truncated(400), "uniform", params=params, loss_map=loss_map)
+    assert run.trace.v_dc.min() == pytest.approx(DEFAULT.battery.min_voltage_v, abs=1.0)

@@ -1,0 +1,122 @@
+"""The command line: a clear one-line error and exit 2 on bad input, figures on good input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hil.cli import main
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize(
+    ("content", "needle"),
+    [
+        ("t,v\n0,0\n1,1\n", "header"),
+        ("time_s,speed_kmh\n0,0\n1,-3\n", "negative"),
+        ("time_s,speed_kmh\n0,0\n1,nan\n", "finite"),
+        ("time_s,speed_kmh\n0,0\n1,abc\n", "not a number"),
+        ("time_s,speed_kmh\n0,0\n0,1\n", "increase"),
+        ("", "header"),
+    ],
+)
+def test_bad_cycle_file_gives_one_line_error_and_exit_2(capsys, tmp_path, content, needle):
+    path = tmp_path / "cycle.csv"
+    path.write_text(content)
+    code, _out, err = _run(capsys, "sim", "--cycle-file", str(path))
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and needle in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sim", "--cycle-file", "/nonexistent/cycle.csv"],
+        ["sim", "--soc0", "1.5"],
+        ["sim", "--soc0", "-0.1"],
+        ["sim", "--soc0", "nan"],
+        ["sim", "--strategy", "best"],
+        ["sim", "--no-such-flag"],
+        ["sim", "--duration", "-5"],
+        ["sim", "--aux-w", "-1"],
+        ["sim", "--cycle", "nyc"],
+        ["frobnicate"],
+    ],
+)
+def test_bad_arguments_give_one_line_error_and_exit_2(capsys, argv):
+    code, _out, err = _run(capsys, *argv)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_sim_json_has_the_documented_schema(capsys):
+    code, out, _err = _run(capsys, "sim", "--duration", "40", "--json")
+    assert code == 0
+    doc = json.loads(out)
+    assert set(doc) >= {"cycle", "distance_km", "idle_loss", "aux_w", "strategies"}
+    keys = {
+        "energy_kj",
+        "km_per_kwh",
+        "benefit_pct",
+        "soc_end",
+        "vdc_start_v",
+        "vdc_min_v",
+        "wheel_traction_kj",
+        "wheel_braking_kj",
+        "friction_brake_kj",
+        "max_speed_error_kmh",
+    }
+    assert set(doc["strategies"]) == {"uniform", "vnorm", "vdclink"}
+    for s in doc["strategies"].values():
+        assert keys <= set(s)
+    assert doc["strategies"]["uniform"]["benefit_pct"] == 0.0
+
+
+def test_aux_load_zero_raises_km_per_kwh(capsys):
+    with_aux = json.loads(_run(capsys, "sim", "--duration", "60", "--strategy", "uniform", "--json")[1])
+    without = json.loads(_run(capsys, "sim", "--duration", "60", "--strategy", "uniform", "--aux-w", "0", "--json")[1])
+    assert without["aux_w"] == 0.0
+    assert without["strategies"]["uniform"]["km_per_kwh"] > with_aux["strategies"]["uniform"]["km_per_kwh"]
+
+
+def test_sim_table_shows_the_papers_figures_beside_the_model(capsys):
+    code, out, _ = _run(capsys, "sim", "--duration", "30", "--quiet")
+    assert code == 0 and "2609.6" in out and "+6.0 %" in out
+
+
+def test_sizing_prints_both_tables(capsys):
+    code, out, _ = _run(capsys, "sizing")
+    assert code == 0 and "Table 3" in out and "Table 4" in out and "1337.0" in out
+
+
+def test_maps_writes_npz_and_figures(capsys, tmp_path):
+    code, _, _ = _run(capsys, "maps", "--out", str(tmp_path), "--quiet")
+    assert code == 0
+    for name in ("maps.npz", "fig5_efficiency.png", "fig11_gamma_opt.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+SCRIPT = shutil.which("shuttle-hil", path=str(Path(sys.executable).parent))
+
+
+@pytest.mark.skipif(SCRIPT is None, reason="the shuttle-hil console script is not installed beside this Python")
+def test_installed_console_script_runs():
+    proc = subprocess.run(
+        [SCRIPT, "sim", "--duration", "5", "--strategy", "uniform", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["cycle"] == "manhattan"
