@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -159,15 +159,21 @@ class MapSlice:
     losses: F64  # (3, K): copper, iron, total over the normalised torque axis
     tau_step: float
     inverter_efficiency: float
+    # the controller's power check and the plant ask for the same torques: remember them
+    _memo: dict[float, tuple[float, float]] = field(default_factory=dict)
 
     def losses_w(self, torque_nm: float) -> tuple[float, float]:
         """(copper, iron) loss at one torque within the limits."""
+        hit = self._memo.get(torque_nm)
+        if hit is not None:
+            return hit
         limit = self.motoring_limit_nm if torque_nm >= 0.0 else self.generating_limit_nm
         kf = (min(max(torque_nm / limit, -1.0), 1.0) + 1.0) / self.tau_step
         k = min(int(kf), self.losses.shape[1] - 2)
         f = kf - k
         cu0, cu1, fe0, fe1 = self.losses[:2, k : k + 2].ravel().tolist()
-        return cu0 + (cu1 - cu0) * f, fe0 + (fe1 - fe0) * f
+        out = self._memo[torque_nm] = (cu0 + (cu1 - cu0) * f, fe0 + (fe1 - fe0) * f)
+        return out
 
     def dc_power_w_scalar(self, torque_nm: float, idle_paper: bool) -> float:
         """DC power of one motor at one torque."""
@@ -177,13 +183,9 @@ class MapSlice:
         p_ac = torque_nm * self.speed_rpm * (math.pi / 30.0) + cu + fe
         return p_ac / self.inverter_efficiency if p_ac >= 0.0 else p_ac * self.inverter_efficiency
 
-    def traction_power_w(self, torque_nm: F64, idle_paper: bool) -> F64:
-        """DC power at torques in [0, motoring limit], vectorised (the gamma search)."""
-        loss = np.interp(torque_nm, TAU_AXIS * self.motoring_limit_nm, self.losses[2])
-        p_dc = (torque_nm * (self.speed_rpm * math.pi / 30.0) + loss) * (1.0 / self.inverter_efficiency)
-        if idle_paper:
-            p_dc[torque_nm == 0.0] = 0.0
-        return p_dc
+    def traction_loss_w(self, torque_nm: F64) -> F64:
+        """Copper + iron loss at torques in [0, motoring limit], vectorised (the gamma search)."""
+        return np.interp(torque_nm, TAU_AXIS * self.motoring_limit_nm, self.losses[2])
 
 
 def build(motor: Motor, driveline: Driveline) -> LossMap:

@@ -38,12 +38,18 @@ def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool) -> tuple[flo
     demand = min(demand_nm, 4.0 * limit)
     if not demand > 0.0:
         return 0.5, 0.0
-    power = sl.traction_power_w(_SHARES * demand, idle_paper)  # per motor, Eq. 21
-    cost = power[:N_GAMMA] + power[N_GAMMA:]  # front + rear motor; x2 for the axles (Eq. 20)
+    # Eq. 20-21 per motor: P = (T*omega + loss(T)) / eta_inv.  A front and a rear
+    # motor always carry demand/2 between them, so the mechanical part is the
+    # same for every gamma and the argmin is over the losses alone.
+    loss = sl.traction_loss_w(_SHARES * demand)
+    if idle_paper:
+        loss[0] = 0.0  # gamma = 0: the front motors are commanded 0 Nm and draw nothing
+    cost = loss[:N_GAMMA] + loss[N_GAMMA:]
     # the rear motors carry (1 - gamma) * demand / 2 <= limit
     first = max(0, math.ceil((1.0 - 2.0 * limit / demand) / GAMMA_STEP - 1e-9))
     best = first + int(np.argmin(cost[first:]))
-    return float(GAMMAS[best]), 2.0 * float(cost[best])
+    mech_w = 0.5 * demand * sl.speed_rpm * (math.pi / 30.0)
+    return float(GAMMAS[best]), 2.0 * (mech_w + float(cost[best])) / sl.inverter_efficiency
 
 
 def gamma_map(lm: LossMap, speed_rpm: F64, demand_nm: F64, v_dc: float, idle_paper: bool) -> F64:

@@ -54,3 +54,11 @@ def test_20_mohm_pack_sags_to_its_minimum_voltage_and_is_held_there(manhattan, l
     params = dataclasses.replace(DEFAULT, battery=dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=0.020))
     run = simulate(manhattan.truncated(400), "uniform", params=params, loss_map=loss_map)
     assert run.trace.v_dc.min() == pytest.approx(DEFAULT.battery.min_voltage_v, abs=1.0)
+
+
+def test_20_mohm_pack_without_a_voltage_floor_would_sag_to_about_66v(manhattan, loss_map):
+    battery = dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=0.020, min_voltage_v=0.0)
+    run = simulate(
+        manhattan.truncated(400), "uniform", params=dataclasses.replace(DEFAULT, battery=battery), loss_map=loss_map
+    )
+    assert run.trace.v_dc.min() == pytest.approx(66.0, abs=2.0)

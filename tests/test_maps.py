@@ -27,7 +27,8 @@ def test_slice_and_grid_interpolation_agree(loss_map):
     sl = loss_map.at(1234.5, 83.3)
     torque = np.linspace(0.0, sl.motoring_limit_nm, 17)
     grid = loss_map.dc_power_w(1234.5, torque, 83.3)
-    np.testing.assert_allclose(sl.traction_power_w(torque, False), grid, rtol=1e-12)
+    mech = torque * 1234.5 * np.pi / 30
+    np.testing.assert_allclose((mech + sl.traction_loss_w(torque)) / 0.95, grid, rtol=1e-12)
     for t in (-30.0, 0.0, 45.0):
         cu, fe = loss_map.losses_w(1234.5, t, 83.3)
         assert sl.losses_w(t) == pytest.approx((float(cu), float(fe)), rel=1e-12)
