@@ -1,7 +1,8 @@
 """The `shuttle-hil` command.
 
-Exit codes: 0 success; 1 the run finished but a check failed (reserved for
-later commands); 2 bad input (flag, file, value), with a one-line message.
+Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
+traceback); 2 bad input (flag, file, value), with a one-line message;
+130 interrupted.
 """
 
 from __future__ import annotations
@@ -9,12 +10,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 EXIT_OK = 0
+EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 PROG = "shuttle-hil"
 
 
@@ -228,7 +232,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug: one line, unless the developer asks for the traceback
+        if os.environ.get("SHUTTLE_HIL_DEBUG"):
+            raise
+        print(f"{PROG}: internal error: {type(exc).__name__}: {exc} (set SHUTTLE_HIL_DEBUG=1 for the traceback)",
+              file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -10,9 +10,17 @@ from plant.simulate import SimResult
 
 def benefit_pct(result: SimResult, reference: SimResult | None) -> float | None:
     """km/kWh gain over the uniform split, in percent."""
-    if reference is None:
-        return None
+    if reference is None or not reference.km_per_kwh > 0.0:
+        return None  # no reference, or nothing driven (a --duration inside the first idle)
     return 100.0 * (result.km_per_kwh / reference.km_per_kwh - 1.0)
+
+
+def lossless_motor_km_per_kwh(r: SimResult) -> float:
+    """km/kWh if the motors had no loss: the paper's absolute figures are checked against it."""
+    chain = r.params_chain_efficiency
+    e = r.energy
+    battery_j = e.wheel_traction / chain - e.wheel_braking * chain + e.aux
+    return r.distance_km / (battery_j / 3.6e6)
 
 
 def as_json(results: dict[str, SimResult]) -> dict[str, Any]:
@@ -55,10 +63,13 @@ def table(results: dict[str, SimResult]) -> str:
             f"{_pct(benefit_pct(r, reference)):>10} |{p_j:>9.1f}{p_kmkwh:>8.2f}{_pct(p_benefit):>9}"
             f"{paper.implied_energy_kj(p_kmkwh):>11.1f}"
         )
+    bound = lossless_motor_km_per_kwh(first)
     lines += [
         "",
         "J is battery-terminal energy.  'J implied' is the paper's km/kWh turned back into kJ over 3.32 km:",
         "its third J (2380.6 kJ) contradicts its own 4.86 km/kWh.",
+        f"Bound: with lossless motors (same wheel energies, 95 % inverter and gear, {first.aux_w:.0f} W auxiliary) "
+        f"this cycle gives at most {bound:.2f} km/kWh.",
     ]
     for name, r in results.items():
         s = r.summary()

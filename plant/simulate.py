@@ -79,6 +79,7 @@ class SimResult:
     energy: Energy
     trace: Trace
     limited_steps: int
+    params_chain_efficiency: float  # inverter x gear efficiency of this run
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -222,7 +223,8 @@ def simulate(
         battery_power_w=cols[8],
     )
     distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
-    result = SimResult(cycle.name, strategy, idle_loss, aux_w, soc0, distance_km, e, trace, limited_steps)
+    chain = params.driveline.inverter_efficiency * params.driveline.gear_efficiency
+    result = SimResult(cycle.name, strategy, idle_loss, aux_w, soc0, distance_km, e, trace, limited_steps, chain)
     if result.max_speed_error_kmh > TRACKING_WARN_KMH:
         worst = int(np.argmax(np.abs(trace.speed_ref_kmh - trace.speed_kmh)))
         result.warnings.append(

@@ -88,3 +88,11 @@ def test_soc_outside_zero_to_one_is_rejected(manhattan, loss_map):
     for soc in (-0.1, 1.5, float("nan")):
         with pytest.raises(ValueError, match="soc0"):
             simulate(manhattan, "uniform", soc0=soc, loss_map=loss_map)
+
+
+def test_even_lossless_motors_miss_the_papers_4_83_km_per_kwh_with_400w_auxiliary(manhattan_runs):
+    from hil.sim_report import lossless_motor_km_per_kwh
+
+    run = manhattan_runs[("vnorm", "paper")]
+    bound = lossless_motor_km_per_kwh(run)
+    assert run.km_per_kwh < bound < 4.83
