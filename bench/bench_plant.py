@@ -59,7 +59,8 @@ def main() -> None:
     per_point = (time.perf_counter() - t0) / sample
     print(f"{'dq map 64 x 64 x 8 = 32768 points':<34}{'s':>8}{'/ 0.2 s target':>14}")
     print(f"  {'vectorised':<32}{vec:>8.3f}{vec / MAP_TARGET_S:>14.2f}")
-    print(f"  {'one point at a time (extrap.)':<32}{per_point * speed.size:>8.1f}   ratio {per_point * speed.size / vec:.0f}x")
+    one_by_one = per_point * speed.size
+    print(f"  {'one point at a time (extrap.)':<32}{one_by_one:>8.1f}   ratio {one_by_one / vec:.0f}x")
 
 
 if __name__ == "__main__":
