@@ -9,6 +9,7 @@ battery's charge acceptance; the friction brakes take the rest.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 from plant import vehicle as veh
@@ -48,7 +49,9 @@ class FloatController:
         p = live.dc_power_w_scalar
         return 2.0 * (p(front_nm, self.idle_paper) + p(rear_nm, self.idle_paper)) + self.aux_w
 
-    def _scale_to_power(self, live: MapSlice, front: float, rear: float, ok) -> tuple[float, float]:
+    def _scale_to_power(
+        self, live: MapSlice, front: float, rear: float, ok: Callable[[float], bool]
+    ) -> tuple[float, float]:
         """Largest common factor k in [0, 1] with ok(power(k*front, k*rear))."""
         lo, hi = 0.0, 1.0
         for _ in range(_BISECTIONS):

@@ -40,18 +40,21 @@ class LossMap:
 
     # -- limits ------------------------------------------------------------
     def _cell(self, speed_rpm: F64, v_dc: F64) -> tuple[F64, F64, F64, F64]:
-        s = np.clip(speed_rpm / (self.speed_rpm[1] - self.speed_rpm[0]), 0.0, len(self.speed_rpm) - 1.000001)
-        v = np.clip((v_dc - self.v_dc[0]) / (self.v_dc[1] - self.v_dc[0]), 0.0, len(self.v_dc) - 1.000001)
+        """Lower corner and fractions of the (speed, V_dc) cell; clamped to the grid."""
+        step_s, v0, step_v, last_s, last_v = self._axes
+        s = np.clip(speed_rpm / step_s, 0.0, last_s)
+        v = np.clip((v_dc - v0) / step_v, 0.0, last_v)
         i, j = np.floor(s).astype(np.intp), np.floor(v).astype(np.intp)
         return i, j, s - i, v - j
 
     @staticmethod
-    def _bilinear(grid: F64, i: F64, j: F64, fs: F64, fv: F64) -> F64:
+    def _bilinear(grid: F64, i: F64, j: F64, fs: F64, fv: F64, *k: F64) -> F64:
+        """Bilinear in (speed, V_dc) on a (S, V) grid, or at torque index k of a (S, V, K) grid."""
         return (
-            grid[i, j] * (1 - fs) * (1 - fv)
-            + grid[i + 1, j] * fs * (1 - fv)
-            + grid[i, j + 1] * (1 - fs) * fv
-            + grid[i + 1, j + 1] * fs * fv
+            grid[(i, j, *k)] * (1 - fs) * (1 - fv)
+            + grid[(i + 1, j, *k)] * fs * (1 - fv)
+            + grid[(i, j + 1, *k)] * (1 - fs) * fv
+            + grid[(i + 1, j + 1, *k)] * fs * fv
         )
 
     def torque_limits_nm(self, speed_rpm: ArrayLike, v_dc: ArrayLike) -> tuple[F64, F64]:
@@ -79,19 +82,10 @@ class LossMap:
         k, fk = self._tau_index(np.where(torque >= 0, torque / t_mot, torque / t_gen))
         out = []
         for grid in (self.p_cu_w, self.p_fe_w):
-            below = self._bilinear_at(grid, i, j, k, fs, fv)
-            above = self._bilinear_at(grid, i, j, k + 1, fs, fv)
+            below = self._bilinear(grid, i, j, fs, fv, k)
+            above = self._bilinear(grid, i, j, fs, fv, k + 1)
             out.append(below * (1 - fk) + above * fk)
         return out[0], out[1]
-
-    @staticmethod
-    def _bilinear_at(grid: F64, i: F64, j: F64, k: F64, fs: F64, fv: F64) -> F64:
-        return (
-            grid[i, j, k] * (1 - fs) * (1 - fv)
-            + grid[i + 1, j, k] * fs * (1 - fv)
-            + grid[i, j + 1, k] * (1 - fs) * fv
-            + grid[i + 1, j + 1, k] * fs * fv
-        )
 
     def dc_power_w(self, speed_rpm: ArrayLike, torque_nm: ArrayLike, v_dc: ArrayLike, idle_paper: bool = False) -> F64:
         """DC-link power of one motor and its inverter (negative when generating).
