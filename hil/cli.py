@@ -175,6 +175,31 @@ def cmd_fit_motor(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_dbc_report(args: argparse.Namespace) -> int:
+    from dbc import busload
+
+    if args.json:
+        rows = [r._asdict() for r in busload.rows()]
+        print(
+            json.dumps({"bitrate": busload.BITRATE, "messages": rows, "load_pct": busload.total_load_pct()}, indent=2)
+        )
+    else:
+        print(busload.report())
+    return EXIT_OK
+
+
+def cmd_codegen(args: argparse.Namespace) -> int:
+    from dbc.codegen import write_c
+
+    try:
+        paths = write_c(args.out)
+    except OSError as exc:
+        raise UsageError(f"{PROG} codegen: cannot write to {args.out}: {exc.strerror}") from None
+    if not args.quiet:
+        print("\n".join(map(str, paths)))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     from plant.split import IDLE_LOSS, STRATEGIES
 
@@ -214,6 +239,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_maps)
+
+    p = sub.add_parser("dbc-report", help="messages of the DBC and the bus load", epilog=f"example: {PROG} dbc-report")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_dbc_report)
+
+    p = sub.add_parser(
+        "codegen",
+        help="write the ECU's wire C (pack/unpack, E2E) generated from the DBC",
+        epilog=f"example: {PROG} codegen --out out/c",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_codegen)
 
     p = sub.add_parser("fit-motor", help="the IPMSM parameter fit and its report", epilog=f"example: {PROG} fit-motor")
     p.set_defaults(func=cmd_fit_motor)

@@ -31,3 +31,12 @@ def manhattan_runs(manhattan, loss_map) -> dict[tuple[str, str], SimResult]:
                 continue
             runs[(strategy, idle)] = simulate(manhattan, strategy, idle, 0.20, loss_map=loss_map)
     return runs
+
+
+@pytest.fixture(scope="session")
+def wire_c(tmp_path_factory):
+    """The generated wire C, compiled with -std=c99 -Wall -Wextra -Werror -pedantic."""
+    from dbc.cbuild import build_wire_library
+    from tests.wire_c import WireC
+
+    return WireC(build_wire_library(tmp_path_factory.mktemp("wire_c")))

@@ -1,0 +1,179 @@
+"""Generate, from the one DBC, the firmware's integer layouts and the ECU's C.
+
+- `firmware_model/wire_layout.py`: message and signal layouts as integers
+  (committed; a test fails when it is stale).
+- `shuttle_wire.h/.c`: cantools' C pack/unpack of raw signal structs, built
+  without floating point (so cantools' float encode and its truncation,
+  cantools issue 635, are not used: the firmware computes raw integers itself).
+- `e2e_crc8_table.h`: the CRC-8 table of `firmware_model.e2e`, for `e2e_p01.c`.
+- `shuttle_wire_glue.c`: pack/unpack by frame ID over int64 arrays, the
+  interface the Python tests call through ctypes.
+
+Run: `shuttle-hil codegen --out DIR` (C), `python -m dbc.codegen --python-layout PATH`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import math
+import re
+from fractions import Fraction
+from importlib import resources
+from pathlib import Path
+
+import cantools
+from cantools.database.can.c_source import camel_to_snake_case, generate
+
+from dbc import conventions, database, dbc_text
+from firmware_model.e2e import CRC8_TABLE
+
+C_DATABASE = "shuttle_wire"
+C_STATIC_SOURCES = ("e2e_p01.c", "e2e_p01.h")  # hand-written, shipped in firmware_model/c
+
+
+def dbc_hash() -> str:
+    return hashlib.sha256(dbc_text().encode()).hexdigest()[:16]
+
+
+def _raw_range(s: cantools.database.can.Signal) -> tuple[int, int, tuple[int, int]]:
+    scale = Fraction(str(s.scale))
+    offset = Fraction(str(s.offset))
+    raw_min = math.ceil((Fraction(str(s.minimum)) - offset) / scale)
+    raw_max = math.floor((Fraction(str(s.maximum)) - offset) / scale)
+    lo, hi = (-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.is_signed else (0, (1 << s.length) - 1)
+    if not lo <= raw_min <= raw_max <= hi:
+        raise conventions.ConventionError(f"{s.name}: range [{s.minimum}, {s.maximum}] does not fit {s.length} bits")
+    return raw_min, raw_max, (scale.numerator, scale.denominator)
+
+
+def python_layout(db: cantools.database.can.Database) -> str:
+    conventions.check(db)
+    lines = [
+        f'"""GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}) by dbc/codegen.py: do not edit."""',
+        "",
+        "from firmware_model.layout import MessageLayout, SignalLayout",
+        "",
+    ]
+    names = []
+    for m in sorted(db.messages, key=lambda m: m.frame_id):
+        names.append(m.name)
+        lines.append(f"{m.name} = MessageLayout(")
+        lines.append(
+            f'    "{m.name}", 0x{m.frame_id:03X}, {m.length}, {m.cycle_time}, '
+            f'0x{m.dbc.attributes["E2EDataID"].value:04X}, "{m.senders[0]}",'
+        )
+        lines.append("    (")
+        for s in m.signals:
+            raw_min, raw_max, scale = _raw_range(s)
+            lines.append(
+                f'        SignalLayout("{s.name}", {s.start}, {s.length}, {s.is_signed}, {raw_min}, {raw_max}, '
+                f'{scale}, "{s.unit or ""}"),'
+            )
+        lines.append("    ),")
+        lines.append(")")
+    lines.append("")
+    lines.append("MESSAGES: dict[int, MessageLayout] = {m.frame_id: m for m in (" + ", ".join(names) + ",)}")
+    lines.append("BY_NAME: dict[str, MessageLayout] = {m.name: m for m in MESSAGES.values()}")
+    return "\n".join(lines) + "\n"
+
+
+def _struct_fields(header: str, message: str) -> list[tuple[str, str]]:
+    """(C type, field) of a message struct, in declaration order, from cantools' header."""
+    body = re.search(rf"struct {C_DATABASE}_{message}_t \{{(.*?)\n\}};", header, re.S)
+    if body is None:
+        raise RuntimeError(f"cantools header has no struct for {message}")
+    return re.findall(r"^\s+(u?int\d+_t) (\w+);", body.group(1), re.M)
+
+
+def _glue(db: cantools.database.can.Database, header: str) -> str:
+    out = [
+        f"/* GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}): pack/unpack by frame ID over int64 arrays. */",
+        f'#include "{C_DATABASE}.h"',
+        "",
+        "int wire_pack(uint32_t frame_id, const int64_t *raw, uint8_t *dst, size_t size);",
+        "int wire_unpack(uint32_t frame_id, const uint8_t *src, size_t size, int64_t *raw);",
+        "",
+        "int wire_pack(uint32_t frame_id, const int64_t *raw, uint8_t *dst, size_t size)",
+        "{",
+        "    int result = -1;",
+        "    switch (frame_id) {",
+    ]
+    unpack = [
+        "int wire_unpack(uint32_t frame_id, const uint8_t *src, size_t size, int64_t *raw)",
+        "{",
+        "    int result = -1;",
+        "    switch (frame_id) {",
+    ]
+    for m in sorted(db.messages, key=lambda m: m.frame_id):
+        name = camel_to_snake_case(m.name)
+        fields = _struct_fields(header, name)
+        out.append(f"    case {m.frame_id}U: {{")
+        out.append(f"        struct {C_DATABASE}_{name}_t msg;")
+        out += [f"        msg.{f} = ({t})raw[{i}];" for i, (t, f) in enumerate(fields)]
+        out.append(f"        result = {C_DATABASE}_{name}_pack(dst, &msg, size);")
+        out.append("        break;")
+        out.append("    }")
+        unpack.append(f"    case {m.frame_id}U: {{")
+        unpack.append(f"        struct {C_DATABASE}_{name}_t msg;")
+        unpack.append(f"        result = {C_DATABASE}_{name}_unpack(&msg, src, size);")
+        unpack += [f"        raw[{i}] = (int64_t)msg.{f};" for i, (_, f) in enumerate(fields)]
+        unpack.append("        break;")
+        unpack.append("    }")
+    tail = ["    default:", "        break;", "    }", "    return result;", "}", ""]
+    return "\n".join(out + tail + unpack + tail)
+
+
+def _crc_table_header() -> str:
+    rows = [", ".join(f"0x{b:02X}U" for b in CRC8_TABLE[i : i + 12]) for i in range(0, 256, 12)]
+    body = ",\n    ".join(rows)
+    return (
+        "/* GENERATED by dbc/codegen.py from firmware_model/e2e.py: CRC-8 SAE J1850, polynomial 0x1D. */\n"
+        "#ifndef E2E_CRC8_TABLE_H\n#define E2E_CRC8_TABLE_H\n\n#include <stdint.h>\n\n"
+        f"static const uint8_t e2e_crc8_table[256] = {{\n    {body}\n}};\n\n#endif /* E2E_CRC8_TABLE_H */\n"
+    )
+
+
+def c_sources(db: cantools.database.can.Database | None = None) -> dict[str, str]:
+    """File name -> text of every C file of the wire, generated and hand-written."""
+    db = db or database()
+    conventions.check(db)
+    header, source, _, _ = generate(
+        db, C_DATABASE, f"{C_DATABASE}.h", f"{C_DATABASE}.c", f"{C_DATABASE}_fuzzer.c", floating_point_numbers=False
+    )
+    files = {
+        f"{C_DATABASE}.h": header,
+        f"{C_DATABASE}.c": source,
+        f"{C_DATABASE}_glue.c": _glue(db, header),
+        "e2e_crc8_table.h": _crc_table_header(),
+    }
+    c_dir = resources.files("firmware_model").joinpath("c")
+    for name in C_STATIC_SOURCES:
+        files[name] = c_dir.joinpath(name).read_text(encoding="utf-8")
+    return files
+
+
+def write_c(out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in c_sources().items():
+        (out / name).write_text(text, encoding="utf-8")
+        written.append(out / name)
+    return written
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description="generate the wire code from dbc/shuttle.dbc")
+    ap.add_argument("--out", type=Path, help="directory for the C files")
+    ap.add_argument("--python-layout", type=Path, help="path of firmware_model/wire_layout.py to rewrite")
+    args = ap.parse_args()
+    if args.out:
+        for path in write_c(args.out):
+            print(path)
+    if args.python_layout:
+        args.python_layout.write_text(python_layout(database()), encoding="utf-8")
+        print(args.python_layout)
+
+
+if __name__ == "__main__":
+    main()

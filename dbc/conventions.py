@@ -1,0 +1,45 @@
+"""What every message of the DBC must satisfy, checked before code is generated."""
+
+from __future__ import annotations
+
+import cantools
+
+CRC_SIGNAL = (0, 8)  # start bit, length
+COUNTER_SIGNAL = (8, 4)
+
+
+class ConventionError(ValueError):
+    """The DBC breaks a rule that the codecs rely on."""
+
+
+def check(db: cantools.database.can.Database) -> None:
+    data_ids = set()
+    for m in db.messages:
+        where = f"{m.name} (0x{m.frame_id:03X})"
+        if m.is_extended_frame or m.frame_id > 0x7FF:
+            raise ConventionError(f"{where}: only 11-bit identifiers are used")
+        if not 1 <= m.length <= 8:
+            raise ConventionError(f"{where}: classical CAN frames carry 1..8 bytes")
+        if m.cycle_time is None:
+            raise ConventionError(f"{where}: no GenMsgCycleTime")
+        attrs = m.dbc.attributes if m.dbc else {}
+        if "E2EDataID" not in attrs:
+            raise ConventionError(f"{where}: no E2EDataID")
+        data_id = attrs["E2EDataID"].value
+        if data_id in data_ids:
+            raise ConventionError(f"{where}: E2EDataID 0x{data_id:04X} is used twice")
+        data_ids.add(data_id)
+        if len(m.signals) < 2:
+            raise ConventionError(f"{where}: needs a CRC and a counter signal")
+        crc, counter = m.signals[0], m.signals[1]
+        if (crc.start, crc.length, crc.is_signed) != (*CRC_SIGNAL, False) or not crc.name.endswith("_CRC"):
+            raise ConventionError(f"{where}: the first signal must be the CRC at bits 0..7")
+        if (counter.start, counter.length) != COUNTER_SIGNAL or not counter.name.endswith("_Counter"):
+            raise ConventionError(f"{where}: the second signal must be the counter at bits 8..11")
+        for s in m.signals:
+            if s.byte_order != "little_endian":
+                raise ConventionError(f"{where}.{s.name}: only Intel (little-endian) signals are supported")
+            if s.is_float or s.length > 32:
+                raise ConventionError(f"{where}.{s.name}: integer signals of at most 32 bits only")
+            if s.minimum is None or s.maximum is None:
+                raise ConventionError(f"{where}.{s.name}: needs a physical range")

@@ -1,0 +1,37 @@
+"""Wire layouts as plain integers: what the generated `wire_layout` module is made of.
+
+Every signal is Intel (little-endian) byte order; raw values are integers, and
+`scale` is the exact rational (numerator, denominator) of one raw step in the
+signal's unit, so that fixed-point code can state its Q format without floats.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class SignalLayout(NamedTuple):
+    name: str
+    start_bit: int  # Intel start bit (LSB position in the frame)
+    length: int
+    signed: bool
+    raw_min: int
+    raw_max: int
+    scale: tuple[int, int]  # one raw step = scale[0] / scale[1] units
+    unit: str
+
+
+class MessageLayout(NamedTuple):
+    name: str
+    frame_id: int
+    dlc: int
+    cycle_ms: int
+    data_id: int  # E2E Profile 1 data ID
+    sender: str
+    signals: tuple[SignalLayout, ...]
+
+    def index(self, signal_name: str) -> int:
+        for i, s in enumerate(self.signals):
+            if s.name == signal_name:
+                return i
+        raise KeyError(signal_name)

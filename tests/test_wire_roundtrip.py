@@ -1,0 +1,56 @@
+"""Every message and signal over its full range: the cantools codec, the firmware's
+integer pack/unpack and the compiled C agree byte for byte."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dbc.codec import Codec
+from firmware_model import e2e, pack
+from firmware_model.layout import MessageLayout
+from firmware_model.wire_layout import BY_NAME, MESSAGES
+
+
+def _raw_values(layout: MessageLayout):
+    """Counter 0..14 and every payload signal over [raw_min, raw_max] (CRC is computed)."""
+    return st.tuples(*(st.integers(s.raw_min, s.raw_max) for s in layout.signals[1:]))
+
+
+def _physical(layout: MessageLayout, raw) -> dict[str, float]:
+    return {s.name: float(Fraction(v) * Fraction(*s.scale)) for s, v in zip(layout.signals[2:], raw[1:], strict=True)}
+
+
+@pytest.mark.parametrize("name", sorted(BY_NAME), ids=str)
+def test_codec_firmware_and_c_agree_byte_for_byte(wire_c, name):
+    layout = BY_NAME[name]
+    codec = Codec()
+
+    @settings(max_examples=300, deadline=None)
+    @given(raw=_raw_values(layout))
+    def check(raw):
+        counter = raw[0]
+        python_side = codec.encode_data(name, _physical(layout, raw), counter=counter)
+        firmware = bytearray(pack.pack(layout, (0, *raw)))
+        e2e.protect(firmware, layout.data_id, counter)
+        c_side = wire_c.protect(layout, wire_c.pack(layout, (0, *raw)), counter)
+        assert python_side == bytes(firmware) == c_side
+        expected = [python_side[0], *raw]
+        assert pack.unpack(layout, python_side) == expected
+        assert wire_c.unpack(layout, python_side) == expected
+        decoded = codec.db.get_message_by_name(name).decode(python_side, scaling=False, decode_choices=False)
+        assert [decoded[s.name] for s in layout.signals] == expected
+
+    check()
+
+
+@pytest.mark.parametrize("layout", MESSAGES.values(), ids=lambda m: m.name)
+def test_signed_extremes_survive_the_round_trip(wire_c, layout):
+    for pick in (lambda s: s.raw_min, lambda s: s.raw_max):
+        raw = [0, 0, *(pick(s) for s in layout.signals[2:])]
+        data = pack.pack(layout, raw)
+        assert pack.unpack(layout, data) == raw == wire_c.unpack(layout, data)
+        assert wire_c.pack(layout, raw) == data
