@@ -120,3 +120,33 @@ def test_installed_console_script_runs():
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["cycle"] == "manhattan"
+
+
+def test_dbc_report_lists_every_message_and_the_bus_load(capsys):
+    code, out, _ = _run(capsys, "dbc-report")
+    assert code == 0
+    for name in ("VCU_TRQ_CMD_FL", "DRIVER_DEMAND", "BMS_STATUS", "BMS_LIMITS", "INV_RR_STATUS", "VCU_STATUS"):
+        assert name in out
+    assert "500 kbit/s" in out and "%" in out
+
+
+def test_dbc_report_json_gives_the_load(capsys):
+    code, out, _ = _run(capsys, "dbc-report", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["bitrate"] == 500000 and len(doc["messages"]) == 12
+    assert doc["load_pct"] == pytest.approx(sum(m["load_pct"] for m in doc["messages"]))
+
+
+def test_codegen_writes_c_that_compiles_strictly(capsys, tmp_path):
+    from dbc.cbuild import WIRE_SOURCES, compile_shared
+
+    code, _, _ = _run(capsys, "codegen", "--out", str(tmp_path), "--quiet")
+    assert code == 0
+    compile_shared([tmp_path / s for s in WIRE_SOURCES], tmp_path / "lib.so")
+
+
+def test_codegen_into_an_unwritable_place_is_a_one_line_error(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, _, err = _run(capsys, "codegen", "--out", str(blocker / "sub"))
+    assert code == 2 and len(err.strip().splitlines()) == 1
