@@ -41,7 +41,7 @@ class LossMap:
     # -- limits ------------------------------------------------------------
     def _cell(self, speed_rpm: F64, v_dc: F64) -> tuple[F64, F64, F64, F64]:
         """Lower corner and fractions of the (speed, V_dc) cell; clamped to the grid."""
-        step_s, v0, step_v, last_s, last_v = self._axes
+        step_s, v0, step_v, last_s, last_v, _ = self._axes
         s = np.clip(speed_rpm / step_s, 0.0, last_s)
         v = np.clip((v_dc - v0) / step_v, 0.0, last_v)
         i, j = np.floor(s).astype(np.intp), np.floor(v).astype(np.intp)
@@ -102,7 +102,7 @@ class LossMap:
         Bilinear in (speed, V_dc) here, linear in tau in the slice: the same
         trilinear interpolant as `losses_w`.
         """
-        step_s, v0, step_v, last_s, last_v = self._axes
+        step_s, v0, step_v, last_s, last_v, tau_step = self._axes
         s = min(max(speed_rpm / step_s, 0.0), last_s)
         v = min(max((v_dc - v0) / step_v, 0.0), last_v)
         i, j = int(s), int(v)
@@ -117,15 +117,17 @@ class LossMap:
             + w[2] * gen[i + 1][j]
             + w[3] * gen[i + 1][j + 1],
             losses=np.dot(w, self._corners[i, j]).reshape(3, -1),
-            tau_step=float(self.tau[1] - self.tau[0]),
+            tau_step=tau_step,
             inverter_efficiency=self.inverter_efficiency,
         )
 
     @functools.cached_property
-    def _axes(self) -> tuple[float, float, float, float, float]:
+    def _axes(self) -> tuple[float, float, float, float, float, float]:
+        """Grid steps and bounds as Python floats (the per-step path avoids numpy scalars)."""
         step_s = float(self.speed_rpm[1] - self.speed_rpm[0])
         step_v = float(self.v_dc[1] - self.v_dc[0])
-        return step_s, float(self.v_dc[0]), step_v, len(self.speed_rpm) - 1.000001, len(self.v_dc) - 1.000001
+        last_s, last_v = len(self.speed_rpm) - 1.000001, len(self.v_dc) - 1.000001
+        return step_s, float(self.v_dc[0]), step_v, last_s, last_v, float(self.tau[1] - self.tau[0])
 
     @functools.cached_property
     def _limit_lists(self) -> tuple[list[list[float]], list[list[float]]]:
