@@ -200,16 +200,29 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _command(sub, name: str, func, help_text: str, example: str) -> argparse.ArgumentParser:
+    p = sub.add_parser(name, help=help_text, description=help_text, epilog=f"example: {PROG} {example}")
+    p.set_defaults(func=func)
+    return p
+
+
+def _add_out(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from plant.split import IDLE_LOSS, STRATEGIES
 
     parser = _Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "sim",
-        help="offline strategy comparison (Table 6)",
-        epilog=f"example: {PROG} sim --cycle manhattan --strategy all --soc0 0.20 --idle-loss paper",
+        cmd_sim,
+        "offline strategy comparison (Table 6)",
+        "sim --cycle manhattan --strategy all --soc0 0.20 --idle-loss paper",
     )
     _add_cycle_args(p)
     p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
@@ -224,37 +237,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--battery-r-mohm", type=_finite("--battery-r-mohm"), help="pack internal resistance (default 10)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_sim)
 
-    p = sub.add_parser("sizing", help="Tables 3 and 4 beside the paper", epilog=f"example: {PROG} sizing")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_sizing)
+    p = _command(sub, "sizing", cmd_sizing, "Tables 3 and 4 beside the paper", "sizing")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
-    p = sub.add_parser(
-        "maps",
-        help="efficiency (Fig. 5) and gamma_opt (Fig. 11) maps: npz and PNG",
-        epilog=f"example: {PROG} maps --out out/maps",
+    p = _command(
+        sub, "maps", cmd_maps, "efficiency (Fig. 5) and gamma_opt (Fig. 11) maps: npz and PNG", "maps --out out/maps"
     )
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    _add_out(p)
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS)
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=cmd_maps)
 
-    p = sub.add_parser("dbc-report", help="messages of the DBC and the bus load", epilog=f"example: {PROG} dbc-report")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_dbc_report)
+    p = _command(sub, "dbc-report", cmd_dbc_report, "messages of the DBC and the bus load", "dbc-report")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "codegen",
-        help="write the ECU's wire C (pack/unpack, E2E) generated from the DBC",
-        epilog=f"example: {PROG} codegen --out out/c",
+        cmd_codegen,
+        "write the ECU's wire C (pack/unpack, E2E) generated from the DBC",
+        "codegen --out out/c",
     )
-    p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=cmd_codegen)
+    _add_out(p)
 
-    p = sub.add_parser("fit-motor", help="the IPMSM parameter fit and its report", epilog=f"example: {PROG} fit-motor")
-    p.set_defaults(func=cmd_fit_motor)
+    _command(sub, "fit-motor", cmd_fit_motor, "the IPMSM parameter fit and its report", "fit-motor")
     return parser
 
 
