@@ -30,8 +30,3 @@ class MessageLayout(NamedTuple):
     sender: str
     signals: tuple[SignalLayout, ...]
 
-    def index(self, signal_name: str) -> int:
-        for i, s in enumerate(self.signals):
-            if s.name == signal_name:
-                return i
-        raise KeyError(signal_name)

@@ -9,8 +9,6 @@ TABLE6 = {
     "vdclink": (2380.60, 4.86, 6.0),
 }
 TABLE6_DISTANCE_KM = 3.32  # the cycle's length, Section 5
-TABLE6_SOC_START = 0.20
-TABLE6_VDC_START_V = 82.0
 
 
 def implied_energy_kj(km_per_kwh: float, distance_km: float = TABLE6_DISTANCE_KM) -> float:
