@@ -29,4 +29,3 @@ class MessageLayout(NamedTuple):
     data_id: int  # E2E Profile 1 data ID
     sender: str
     signals: tuple[SignalLayout, ...]
-

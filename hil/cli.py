@@ -80,10 +80,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from plant.simulate import simulate
     from plant.split import STRATEGIES
 
-    if not 0.0 <= args.soc0 <= 1.0:
-        raise UsageError(f"{PROG} sim: --soc0 must be within 0..1, got {args.soc0}")
-    if args.aux_w is not None and args.aux_w < 0:
-        raise UsageError(f"{PROG} sim: --aux-w must be >= 0, got {args.aux_w}")
     cycle = _load_cycle(args)
     params = _params(args)
     names = STRATEGIES if args.strategy == "all" else (args.strategy,)

@@ -41,10 +41,6 @@ class FloatController:
         self.eta_g = params.driveline.gear_efficiency
         self.max_speed_rpm = params.motor.max_speed_rpm
 
-    def wheel_torque_nm(self, shaft_nm: float) -> float:
-        """Gear (Eq. 6 at the wheel): the loss is on the motor side when driving."""
-        return shaft_nm * self.gear * (self.eta_g if shaft_nm >= 0.0 else 1.0 / self.eta_g)
-
     def _power_w(self, live: MapSlice, front_nm: float, rear_nm: float) -> float:
         p = live.dc_power_w_scalar
         return 2.0 * (p(front_nm, self.idle_paper) + p(rear_nm, self.idle_paper)) + self.aux_w
@@ -97,5 +93,5 @@ class FloatController:
         if self._power_w(live, front, rear) < p_min:
             front, rear = self._scale_to_power(live, front, rear, lambda p: p >= p_min)
             limited = True
-        regen_wheel = 2.0 * (self.wheel_torque_nm(front) + self.wheel_torque_nm(rear))
+        regen_wheel = 2.0 * (self.p.driveline.wheel_torque_nm(front) + self.p.driveline.wheel_torque_nm(rear))
         return Allocation(front, rear, share, min(demand_wheel_nm - regen_wheel, 0.0), limited)

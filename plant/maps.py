@@ -140,7 +140,13 @@ class LossMap:
         return np.stack([rows[:-1, :-1], rows[:-1, 1:], rows[1:, :-1], rows[1:, 1:]], axis=2)
 
 
+def inverter_dc_power_w(p_ac_w: float, inverter_efficiency: float) -> float:
+    """DC-link power for an AC power: the inverter loses on the way in and on the way back."""
+    return p_ac_w / inverter_efficiency if p_ac_w >= 0.0 else p_ac_w * inverter_efficiency
+
+
 def _dc_power(p_ac: F64, torque: F64, inverter_efficiency: float, idle_paper: bool) -> F64:
+    """`inverter_dc_power_w` over arrays, with the paper's free idle motor."""
     p_dc = np.where(p_ac >= 0.0, p_ac / inverter_efficiency, p_ac * inverter_efficiency)
     return np.where(torque == 0.0, 0.0, p_dc) if idle_paper else p_dc
 
@@ -177,7 +183,7 @@ class MapSlice:
             return 0.0
         cu, fe = self.losses_w(torque_nm)
         p_ac = torque_nm * self.speed_rpm * (math.pi / 30.0) + cu + fe
-        return p_ac / self.inverter_efficiency if p_ac >= 0.0 else p_ac * self.inverter_efficiency
+        return inverter_dc_power_w(p_ac, self.inverter_efficiency)
 
     def traction_loss_w(self, torque_nm: F64) -> F64:
         """Copper + iron loss at torques in [0, motoring limit], vectorised (the gamma search)."""

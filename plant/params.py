@@ -62,6 +62,10 @@ class Driveline:
     def gear_ratio(self) -> float:
         return self.unit_peak_wheel_torque_nm / (self.rated_motor_torque_nm * self.gear_efficiency)
 
+    def wheel_torque_nm(self, shaft_nm: float) -> float:
+        """Gear (Eq. 6 at the wheel): the loss is on the motor side when driving, on the wheel side braking."""
+        return shaft_nm * self.gear_ratio * (self.gear_efficiency if shaft_nm >= 0.0 else 1.0 / self.gear_efficiency)
+
 
 @dataclass(frozen=True)
 class Motor:

@@ -13,7 +13,7 @@ from plant.allocation import FloatController
 from plant.battery import BatteryModel
 from plant.cycle import Cycle
 from plant.driver import SpeedFollower
-from plant.maps import LossMap, default_map
+from plant.maps import LossMap, default_map, inverter_dc_power_w
 from plant.params import DEFAULT, DT_S, Params
 from plant.split import make_strategy
 
@@ -131,8 +131,10 @@ def simulate(
     driver = SpeedFollower(params.vehicle, DT_S)
     vp = params.vehicle
     radius, mass = vp.wheel_radius_m, vp.mass_kg
-    to_rpm = ctrl.gear * 30.0 / (math.pi * radius)  # vehicle m/s -> motor rpm
-    eta_inv = params.driveline.inverter_efficiency
+    driveline = params.driveline
+    gear = driveline.gear_ratio
+    to_rpm = gear * 30.0 / (math.pi * radius)  # vehicle m/s -> motor rpm
+    eta_inv = driveline.inverter_efficiency
     r_i = params.battery.internal_resistance_ohm
 
     v_ref = cycle.resampled_ms(DT_S).tolist()
@@ -145,7 +147,6 @@ def simulate(
     e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
     e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = 0.0
     roll_n = veh.rolling_n(vp)
-    gear = ctrl.gear
     for k in range(n):
         ref = v_ref[k]
         demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
@@ -159,8 +160,8 @@ def simulate(
         live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
         alloc = ctrl.step(demand, live, state.soc)
         limited_steps += alloc.limited
-        wheel_front = ctrl.wheel_torque_nm(alloc.front_nm)
-        wheel_rear = ctrl.wheel_torque_nm(alloc.rear_nm)
+        wheel_front = driveline.wheel_torque_nm(alloc.front_nm)
+        wheel_rear = driveline.wheel_torque_nm(alloc.rear_nm)
         wheel_total = 2.0 * (wheel_front + wheel_rear) + alloc.friction_wheel_nm
         accel = veh.acceleration_ms2(vp, wheel_total / radius, speed)
         speed_next = max(speed + accel * DT_S, 0.0)
@@ -172,7 +173,7 @@ def simulate(
             cu, fe = (0.0, 0.0) if shaft == 0.0 and idle_paper else live.losses_w(shaft)
             p_mech = shaft * omega_w * gear
             p_ac = p_mech + cu + fe
-            p_in = p_ac / eta_inv if p_ac >= 0.0 else p_ac * eta_inv
+            p_in = inverter_dc_power_w(p_ac, eta_inv)
             p_wheel = wheel * omega_w
             p_dc += 2.0 * p_in
             if p_wheel >= 0.0:
@@ -223,7 +224,7 @@ def simulate(
         battery_power_w=cols[8],
     )
     distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
-    chain = params.driveline.inverter_efficiency * params.driveline.gear_efficiency
+    chain = driveline.inverter_efficiency * driveline.gear_efficiency
     result = SimResult(cycle.name, strategy, idle_loss, aux_w, soc0, distance_km, e, trace, limited_steps, chain)
     if result.max_speed_error_kmh > TRACKING_WARN_KMH:
         worst = int(np.argmax(np.abs(trace.speed_ref_kmh - trace.speed_kmh)))
