@@ -1,0 +1,77 @@
+"""Torque allocation of one step (pure): demand -> per-motor shaft torques, 0.01 Nm.
+
+The fixed-point twin of `plant.allocation.FloatController`, with the battery's
+power limits taken from BMS_LIMITS through a calibrated efficiency instead of
+the loss map.  Front motors (FL = FR) get `front`, rear motors `rear`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from firmware_model.calib import Calibration
+from firmware_model.cint import div, i32, mul, shr
+from firmware_model.config import MIN_POWER_SPEED_RAW, Q14_ONE
+
+POWER_LSB_W = 10  # BmsLim_*Power
+
+
+class Split(NamedTuple):
+    front: int
+    rear: int
+    limited: int  # 1: a torque or power limit cut the demand
+
+
+def _power_torque(power_w: int, k: int, speed_raw: int) -> int:
+    """Total shaft torque (0.01 Nm) at which the four motors reach `power_w` at `speed_raw`."""
+    return div(mul(power_w, k), speed_raw)
+
+
+def _scale(split_front: int, split_rear: int, total_max: int) -> tuple[int, int]:
+    """Scale front and rear by total_max / (2 front + 2 rear), |total_max| below that sum."""
+    total = i32(2 * (split_front + split_rear))
+    return div(mul(split_front, total_max), total), div(mul(split_rear, total_max), total)
+
+
+def traction(cal: Calibration, demand_raw: int, gamma: int, motoring: int, discharge_raw: int, speed_raw: int) -> Split:
+    """Eq. 21: front = gamma * T / 2 per motor, rear = (1 - gamma) * T / 2, within the limits."""
+    demand = div(mul(demand_raw, cal.drive_to_shaft_q14), Q14_ONE)  # total shaft torque
+    limited = 0
+    if demand > 4 * motoring:
+        demand, limited = 4 * motoring, 1
+    rear = div(mul(demand, 200 - gamma), 400)
+    if rear > motoring:
+        rear = motoring
+    front = div(demand, 2) - rear
+    if speed_raw >= MIN_POWER_SPEED_RAW:
+        available_w = mul(discharge_raw, POWER_LSB_W) - cal.aux_power_w
+        cap = _power_torque(available_w if available_w > 0 else 0, cal.motoring_power_k, speed_raw)
+        if i32(2 * (front + rear)) > cap:
+            front, rear = _scale(front, rear, cap)
+            limited = 1
+    return Split(front, rear, limited)
+
+
+def brake_share_q14(cal: Calibration, demand_raw: int) -> int:
+    """Ideal braking distribution: the front axle's share under the demanded deceleration."""
+    share = cal.brake_share_static_q14 + shr(mul(-demand_raw, cal.brake_share_slope_q28), 14)
+    return Q14_ONE if share > Q14_ONE else share
+
+
+def braking(cal: Calibration, demand_raw: int, generating: int, charge_raw: int, speed_raw: int) -> Split:
+    """Regenerative torque (negative) by the ideal distribution, within the motors' and the battery's limits."""
+    demand = div(mul(demand_raw, cal.brake_to_shaft_q14), Q14_ONE)  # total shaft torque, < 0
+    front = div(mul(demand, brake_share_q14(cal, demand_raw)), 2 * Q14_ONE)
+    rear = div(demand, 2) - front
+    limited = 0
+    if front < -generating:
+        front, limited = -generating, 1
+    if rear < -generating:
+        rear, limited = -generating, 1
+    if speed_raw >= MIN_POWER_SPEED_RAW:
+        accepted_w = i32(mul(charge_raw, POWER_LSB_W) + cal.aux_power_w)  # the auxiliary load takes its share
+        cap = _power_torque(accepted_w, cal.generating_power_k, speed_raw)
+        if i32(-2 * (front + rear)) > cap:
+            front, rear = _scale(front, rear, -cap)
+            limited = 1
+    return Split(front, rear, limited)

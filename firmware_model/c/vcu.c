@@ -1,0 +1,423 @@
+/* The VCU's 10 ms task; see firmware_model/vcu.py for the design, statement for statement.
+ * C99, int32_t throughout; divisions truncate toward zero; no right shift of a negative value. */
+#include "vcu.h"
+
+#include "gamma_tables.h"
+#include "vcu_config.h"
+
+static const int32_t timeout_ticks[VCU_RX_MESSAGES] = VCU_TIMEOUT_TICKS_INIT;
+
+/* ---- lookups (firmware_model/lookup.py) ---- */
+
+static int32_t cell_index(int32_t raw, int32_t shift, int32_t cells)
+{
+    int32_t index = raw >> shift; /* raw >= 0 */
+    return (index >= cells) ? (cells - 1) : index;
+}
+
+static int32_t vdc_offset(int32_t vdc_raw)
+{
+    int32_t offset = vdc_raw - GT_VDC_ORIGIN_RAW;
+    return (offset > 0) ? offset : 0;
+}
+
+static int32_t gamma_lookup(int32_t strategy, int32_t speed_raw, int32_t vdc_raw, int32_t demand_raw)
+{
+    int32_t i = cell_index(speed_raw, GT_SPEED_SHIFT, GT_SPEED_CELLS);
+    int32_t k = cell_index(demand_raw, GT_DEMAND_SHIFT, GT_DEMAND_CELLS);
+    int32_t gamma = 100; /* uniform: gamma = 0.5 */
+    if (strategy == VCU_VDCLINK) {
+        int32_t j = cell_index(vdc_offset(vdc_raw), GT_VDC_SHIFT, GT_VDC_CELLS);
+        gamma = (int32_t)gt_gamma_vdclink[(((i * GT_VDC_CELLS) + j) * GT_DEMAND_CELLS) + k];
+    } else if (strategy == VCU_VNORM) {
+        gamma = (int32_t)gt_gamma_vnorm[(i * GT_DEMAND_CELLS) + k];
+    } else {
+        /* uniform */
+    }
+    return gamma;
+}
+
+static void node_index(int32_t raw, int32_t shift, int32_t cells, int32_t *index, int32_t *fraction)
+{
+    int32_t n = raw >> shift; /* raw >= 0 */
+    if (n >= cells) {
+        *index = cells - 1;
+        *fraction = (int32_t)1 << shift;
+    } else {
+        *index = n;
+        *fraction = raw - (n << shift);
+    }
+}
+
+static int32_t bilinear(const uint16_t *table, int32_t speed_raw, int32_t vdc_raw)
+{
+    int32_t i;
+    int32_t fs;
+    int32_t j;
+    int32_t fv;
+    const int32_t stride = GT_VDC_CELLS + 1;
+    node_index(speed_raw, GT_SPEED_SHIFT, GT_SPEED_CELLS, &i, &fs);
+    node_index(vdc_offset(vdc_raw), GT_VDC_SHIFT, GT_VDC_CELLS, &j, &fv);
+    {
+        const int32_t n00 = (int32_t)table[(i * stride) + j];
+        const int32_t n01 = (int32_t)table[(i * stride) + j + 1];
+        const int32_t n10 = (int32_t)table[((i + 1) * stride) + j];
+        const int32_t n11 = (int32_t)table[((i + 1) * stride) + j + 1];
+        const int32_t low = n00 + (((n10 - n00) * fs) / ((int32_t)1 << GT_SPEED_SHIFT));
+        const int32_t high = n01 + (((n11 - n01) * fs) / ((int32_t)1 << GT_SPEED_SHIFT));
+        return low + (((high - low) * fv) / ((int32_t)1 << GT_VDC_SHIFT));
+    }
+}
+
+/* ---- allocation (firmware_model/allocation.py) ---- */
+
+typedef struct {
+    int32_t front;
+    int32_t rear;
+    int32_t limited;
+} split_t;
+
+#define POWER_LSB_W 10
+
+static int32_t power_torque(int32_t power_w, int32_t k, int32_t speed_raw)
+{
+    return (power_w * k) / speed_raw;
+}
+
+static void scale_split(split_t *s, int32_t total_max)
+{
+    const int32_t total = 2 * (s->front + s->rear);
+    s->front = (s->front * total_max) / total;
+    s->rear = (s->rear * total_max) / total;
+}
+
+static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int32_t discharge_raw, int32_t speed_raw)
+{
+    split_t s;
+    int32_t demand = (demand_raw * GT_DRIVE_TO_SHAFT_Q14) / VCU_Q14_ONE;
+    s.limited = 0;
+    if (demand > (4 * motoring)) {
+        demand = 4 * motoring;
+        s.limited = 1;
+    }
+    s.rear = (demand * (200 - gamma)) / 400;
+    if (s.rear > motoring) {
+        s.rear = motoring;
+    }
+    s.front = (demand / 2) - s.rear;
+    if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
+        const int32_t available_w = (discharge_raw * POWER_LSB_W) - GT_AUX_POWER_W;
+        const int32_t cap = power_torque((available_w > 0) ? available_w : 0, GT_MOTORING_POWER_K, speed_raw);
+        if ((2 * (s.front + s.rear)) > cap) {
+            scale_split(&s, cap);
+            s.limited = 1;
+        }
+    }
+    return s;
+}
+
+static int32_t brake_share_q14(int32_t demand_raw)
+{
+    const int32_t share = GT_BRAKE_SHARE_STATIC_Q14 + ((-demand_raw * GT_BRAKE_SHARE_SLOPE_Q28) >> 14); /* -demand > 0 */
+    return (share > VCU_Q14_ONE) ? VCU_Q14_ONE : share;
+}
+
+static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_raw, int32_t speed_raw)
+{
+    split_t s;
+    const int32_t demand = (demand_raw * GT_BRAKE_TO_SHAFT_Q14) / VCU_Q14_ONE;
+    s.front = (demand * brake_share_q14(demand_raw)) / (2 * VCU_Q14_ONE);
+    s.rear = (demand / 2) - s.front;
+    s.limited = 0;
+    if (s.front < -generating) {
+        s.front = -generating;
+        s.limited = 1;
+    }
+    if (s.rear < -generating) {
+        s.rear = -generating;
+        s.limited = 1;
+    }
+    if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
+        const int32_t accepted_w = (charge_raw * POWER_LSB_W) + GT_AUX_POWER_W;
+        const int32_t cap = power_torque(accepted_w, GT_GENERATING_POWER_K, speed_raw);
+        if ((-2 * (s.front + s.rear)) > cap) {
+            scale_split(&s, -cap);
+            s.limited = 1;
+        }
+    }
+    return s;
+}
+
+/* ---- the step (firmware_model/vcu.py) ---- */
+
+void vcu_init(vcu_state_t *state, int32_t strategy)
+{
+    const vcu_inputs_t zero = {0};
+    int32_t m;
+    int32_t w;
+    state->strategy = strategy;
+    state->store = zero;
+    for (m = 0; m < VCU_RX_MESSAGES; m++) {
+        state->age[m] = timeout_ticks[m] + 1;
+    }
+    state->mode = VCU_SAFE;
+    state->recovery = 0;
+    for (w = 0; w < VCU_WHEELS; w++) {
+        state->setpoint[w] = 0;
+    }
+}
+
+static int32_t in_range(int32_t v, int32_t lo, int32_t hi)
+{
+    return ((v >= lo) && (v <= hi)) ? 1 : 0;
+}
+
+static int32_t message_valid(const vcu_inputs_t *in, int32_t m)
+{
+    int32_t ok;
+    if (m == VCU_RX_DRIVER) {
+        ok = in_range(in->drv_torque, VCU_DRV_TORQUE_MIN, VCU_DRV_TORQUE_MAX)
+             & in_range(in->drv_brake, VCU_DRV_BRAKE_MIN, VCU_DRV_BRAKE_MAX)
+             & in_range(in->drv_mode, VCU_DRV_MODE_MIN, VCU_DRV_MODE_MAX)
+             & in_range(in->drv_ready, VCU_DRV_READY_MIN, VCU_DRV_READY_MAX);
+    } else if (m == VCU_RX_BMS) {
+        ok = in_range(in->bms_voltage, VCU_BMS_VOLTAGE_MIN, VCU_BMS_VOLTAGE_MAX)
+             & in_range(in->bms_current, VCU_BMS_CURRENT_MIN, VCU_BMS_CURRENT_MAX)
+             & in_range(in->bms_soc, VCU_BMS_SOC_MIN, VCU_BMS_SOC_MAX)
+             & in_range(in->bms_faults, VCU_BMS_FAULTS_MIN, VCU_BMS_FAULTS_MAX);
+    } else if (m == VCU_RX_LIMITS) {
+        ok = in_range(in->lim_discharge_power, VCU_LIM_DISCHARGE_POWER_MIN, VCU_LIM_DISCHARGE_POWER_MAX)
+             & in_range(in->lim_charge_power, VCU_LIM_CHARGE_POWER_MIN, VCU_LIM_CHARGE_POWER_MAX)
+             & in_range(in->lim_discharge_current, VCU_LIM_DISCHARGE_CURRENT_MIN, VCU_LIM_DISCHARGE_CURRENT_MAX)
+             & in_range(in->lim_charge_current, VCU_LIM_CHARGE_CURRENT_MIN, VCU_LIM_CHARGE_CURRENT_MAX);
+    } else {
+        const int32_t w = m - VCU_RX_INV0;
+        ok = in_range(in->inv_state[w], VCU_INV_STATE_MIN, VCU_INV_STATE_MAX)
+             & in_range(in->inv_derate[w], VCU_INV_DERATE_MIN, VCU_INV_DERATE_MAX)
+             & in_range(in->inv_speed[w], VCU_INV_SPEED_MIN, VCU_INV_SPEED_MAX)
+             & in_range(in->inv_torque[w], VCU_INV_TORQUE_MIN, VCU_INV_TORQUE_MAX)
+             & in_range(in->inv_current[w], VCU_INV_CURRENT_MIN, VCU_INV_CURRENT_MAX);
+    }
+    return ok;
+}
+
+static void copy_message(vcu_inputs_t *store, const vcu_inputs_t *in, int32_t m)
+{
+    if (m == VCU_RX_DRIVER) {
+        store->drv_torque = in->drv_torque;
+        store->drv_brake = in->drv_brake;
+        store->drv_mode = in->drv_mode;
+        store->drv_ready = in->drv_ready;
+    } else if (m == VCU_RX_BMS) {
+        store->bms_voltage = in->bms_voltage;
+        store->bms_current = in->bms_current;
+        store->bms_soc = in->bms_soc;
+        store->bms_faults = in->bms_faults;
+    } else if (m == VCU_RX_LIMITS) {
+        store->lim_discharge_power = in->lim_discharge_power;
+        store->lim_charge_power = in->lim_charge_power;
+        store->lim_discharge_current = in->lim_discharge_current;
+        store->lim_charge_current = in->lim_charge_current;
+    } else {
+        const int32_t w = m - VCU_RX_INV0;
+        store->inv_state[w] = in->inv_state[w];
+        store->inv_derate[w] = in->inv_derate[w];
+        store->inv_speed[w] = in->inv_speed[w];
+        store->inv_torque[w] = in->inv_torque[w];
+        store->inv_current[w] = in->inv_current[w];
+    }
+}
+
+static int32_t accept(vcu_state_t *state, const vcu_inputs_t *in)
+{
+    int32_t flags = 0;
+    int32_t m;
+    for (m = 0; m < VCU_RX_MESSAGES; m++) {
+        int32_t fresh = ((uint32_t)in->rx_fresh >> (uint32_t)m) & 1U;
+        if (fresh != 0) {
+            if (message_valid(in, m) != 0) {
+                copy_message(&state->store, in, m);
+            } else {
+                fresh = 0;
+                flags = VCU_FLT_RANGE;
+            }
+        }
+        if (fresh != 0) {
+            state->age[m] = 0;
+        } else if (state->age[m] <= timeout_ticks[m]) {
+            state->age[m] += 1;
+        } else {
+            /* stale: the age stays put */
+        }
+    }
+    return flags;
+}
+
+static int32_t median_speed(const int32_t *speeds)
+{
+    int32_t a = speeds[0];
+    int32_t b = speeds[1];
+    int32_t c = speeds[2];
+    int32_t d = speeds[3];
+    int32_t t;
+    if (a > b) {
+        t = a;
+        a = b;
+        b = t;
+    }
+    if (c > d) {
+        t = c;
+        c = d;
+        d = t;
+    }
+    {
+        const int32_t low_max = (a > c) ? a : c;
+        const int32_t high_min = (b < d) ? b : d;
+        return (low_max + high_min) / 2;
+    }
+}
+
+static int32_t is_stale(const vcu_state_t *state, int32_t m)
+{
+    return (state->age[m] > timeout_ticks[m]) ? 1 : 0;
+}
+
+static int32_t faults(const vcu_state_t *state, int32_t speed, int32_t *wanted)
+{
+    const vcu_inputs_t *s = &state->store;
+    int32_t flags = 0;
+    int32_t bad_inverters = 0;
+    int32_t w;
+    flags |= (is_stale(state, VCU_RX_DRIVER) != 0) ? VCU_FLT_DRIVER_STALE : 0;
+    flags |= (is_stale(state, VCU_RX_BMS) != 0) ? VCU_FLT_BMS_STALE : 0;
+    flags |= (is_stale(state, VCU_RX_LIMITS) != 0) ? VCU_FLT_LIMITS_STALE : 0;
+    for (w = 0; w < VCU_WHEELS; w++) {
+        const int32_t inv_stale = is_stale(state, VCU_RX_INV0 + w);
+        const int32_t faulted = ((inv_stale == 0) && (s->inv_state[w] == VCU_INV_STATE_FAULT)) ? 1 : 0;
+        const int32_t deviation = s->inv_speed[w] - speed;
+        flags |= (inv_stale != 0) ? (VCU_FLT_INV_STALE0 << w) : 0;
+        flags |= (faulted != 0) ? VCU_FLT_INVERTER : 0;
+        bad_inverters += ((inv_stale != 0) || (faulted != 0)) ? 1 : 0;
+        if ((inv_stale == 0) && ((deviation > VCU_SPEED_TOLERANCE_RAW) || (deviation < -VCU_SPEED_TOLERANCE_RAW))) {
+            flags |= VCU_FLT_SPEED_PLAUSIBILITY;
+        }
+    }
+    if ((is_stale(state, VCU_RX_BMS) == 0) && (s->bms_faults != 0)) {
+        flags |= VCU_FLT_BATTERY;
+    }
+    if ((is_stale(state, VCU_RX_DRIVER) != 0) || ((flags & VCU_FLT_BATTERY) != 0) || (bad_inverters >= 2)) {
+        *wanted = VCU_SAFE;
+    } else if ((is_stale(state, VCU_RX_BMS) != 0) || (is_stale(state, VCU_RX_LIMITS) != 0) || (bad_inverters == 1)
+               || ((flags & VCU_FLT_SPEED_PLAUSIBILITY) != 0)) {
+        *wanted = VCU_DEGRADED;
+    } else {
+        *wanted = VCU_NORMAL;
+    }
+    return flags;
+}
+
+static void next_mode(vcu_state_t *state, int32_t wanted)
+{
+    if (wanted >= state->mode) {
+        state->mode = wanted;
+        state->recovery = 0;
+    } else {
+        state->recovery += 1;
+        if (state->recovery >= VCU_RECOVERY_TICKS) {
+            state->mode = wanted;
+            state->recovery = 0;
+        }
+    }
+}
+
+static int32_t driving(const vcu_inputs_t *s)
+{
+    return ((s->drv_ready == 1) && (s->drv_mode == VCU_DRV_MODE_DRIVE)) ? 1 : 0;
+}
+
+/* targets[4]; returns the override flag, writes the status gamma */
+static int32_t targets_for(const vcu_state_t *state, int32_t speed, int32_t vdc, int32_t motoring, int32_t generating,
+                           int32_t *targets, int32_t *gamma_out)
+{
+    const vcu_inputs_t *s = &state->store;
+    int32_t demand = (driving(s) != 0) ? s->drv_torque : 0;
+    int32_t override = 0;
+    int32_t w;
+    split_t split = {0, 0, 0};
+    *gamma_out = 100;
+    if ((demand > 0) && (s->drv_brake > VCU_BRAKE_OVERRIDE_RAW)) {
+        demand = 0;
+        override = VCU_FLT_BRAKE_OVERRIDE;
+    }
+    if ((state->mode == VCU_SAFE) || (demand == 0) || ((demand < 0) && (speed <= 0))) {
+        /* zero targets */
+    } else if (demand > 0) {
+        const int32_t strategy = (state->mode == VCU_DEGRADED) ? VCU_UNIFORM : state->strategy;
+        const int32_t gamma = gamma_lookup(strategy, speed, vdc, demand);
+        int32_t total;
+        split = traction(demand, gamma, motoring, s->lim_discharge_power, speed);
+        total = split.front + split.rear;
+        *gamma_out = (total > 0) ? ((200 * split.front) / total) : 100;
+    } else {
+        split = braking(demand, generating, s->lim_charge_power, speed);
+    }
+    for (w = 0; w < VCU_WHEELS; w++) {
+        targets[w] = (w < 2) ? split.front : split.rear;
+    }
+    return override;
+}
+
+void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
+{
+    const int32_t range_flag = accept(state, in);
+    const vcu_inputs_t *s = &state->store;
+    int32_t speed = median_speed(s->inv_speed);
+    int32_t wanted;
+    int32_t flags;
+    int32_t vdc;
+    int32_t motoring;
+    int32_t generating;
+    int32_t targets[VCU_WHEELS];
+    int32_t gamma;
+    int32_t override;
+    int32_t rate;
+    int32_t moving = 0;
+    int32_t w;
+    speed = (speed > 0) ? speed : 0;
+    flags = faults(state, speed, &wanted);
+    next_mode(state, wanted);
+    vdc = (is_stale(state, VCU_RX_BMS) == 0) ? s->bms_voltage : VCU_VDC_FALLBACK_RAW;
+    motoring = (speed >= GT_MAX_SPEED_RAW) ? 0 : bilinear(gt_motoring_limit, speed, vdc);
+    generating = bilinear(gt_generating_limit, speed, vdc);
+    if (state->mode != VCU_NORMAL) {
+        motoring = (motoring * VCU_DERATE_Q14) / VCU_Q14_ONE;
+        generating = (generating * VCU_DERATE_Q14) / VCU_Q14_ONE;
+    }
+    override = targets_for(state, speed, vdc, motoring, generating, targets, &gamma);
+    rate = (state->mode == VCU_SAFE) ? VCU_SAFE_RAMP_PER_TICK : VCU_RATE_PER_TICK;
+    for (w = 0; w < VCU_WHEELS; w++) {
+        const int32_t previous = state->setpoint[w];
+        int32_t value = targets[w];
+        value = (value > (previous + rate)) ? (previous + rate) : value;
+        value = (value < (previous - rate)) ? (previous - rate) : value;
+        value = (value > motoring) ? motoring : value;
+        value = (value < -generating) ? -generating : value;
+        state->setpoint[w] = value;
+        out->setpoint[w] = value;
+        moving = (value != 0) ? 1 : moving;
+    }
+    flags |= range_flag | override;
+    flags |= ((in->rx_errors & VCU_RXERR_CRC) != 0) ? VCU_FLT_CRC : 0;
+    flags |= ((in->rx_errors & VCU_RXERR_COUNTER) != 0) ? VCU_FLT_COUNTER : 0;
+    out->enable = ((moving != 0) || ((driving(s) != 0) && (state->mode != VCU_SAFE))) ? 1 : 0;
+    if (state->mode == VCU_SAFE) {
+        out->cmd_mode = VCU_CMD_SAFE_STOP;
+    } else {
+        out->cmd_mode = (out->enable != 0) ? VCU_CMD_TORQUE : VCU_CMD_OFF;
+    }
+    out->vcu_mode = state->mode;
+    out->strategy = state->strategy;
+    out->gamma = gamma;
+    out->fault_flags = flags;
+    out->vdc_used = vdc;
+}

@@ -1,0 +1,56 @@
+/* The VCU's 10 ms task: the C twin of firmware_model/vcu.py (held bit-exact by tests).
+ * All values are raw DBC units (see firmware_model/io.py); arrays are FL, FR, RL, RR. */
+#ifndef VCU_H
+#define VCU_H
+
+#include <stdint.h>
+
+#define VCU_WHEELS 4
+#define VCU_RX_MESSAGES 7
+
+typedef struct {
+    int32_t drv_torque;
+    int32_t drv_brake;
+    int32_t drv_mode;
+    int32_t drv_ready;
+    int32_t bms_voltage;
+    int32_t bms_current;
+    int32_t bms_soc;
+    int32_t bms_faults;
+    int32_t lim_discharge_power;
+    int32_t lim_charge_power;
+    int32_t lim_discharge_current;
+    int32_t lim_charge_current;
+    int32_t inv_state[VCU_WHEELS];
+    int32_t inv_derate[VCU_WHEELS];
+    int32_t inv_speed[VCU_WHEELS];
+    int32_t inv_torque[VCU_WHEELS];
+    int32_t inv_current[VCU_WHEELS];
+    int32_t rx_fresh;
+    int32_t rx_errors;
+} vcu_inputs_t;
+
+typedef struct {
+    int32_t setpoint[VCU_WHEELS];
+    int32_t enable;
+    int32_t cmd_mode;
+    int32_t vcu_mode;
+    int32_t strategy;
+    int32_t gamma;
+    int32_t fault_flags;
+    int32_t vdc_used;
+} vcu_outputs_t;
+
+typedef struct {
+    int32_t strategy;
+    vcu_inputs_t store; /* the last valid value of every input */
+    int32_t age[VCU_RX_MESSAGES];
+    int32_t mode;
+    int32_t recovery;
+    int32_t setpoint[VCU_WHEELS];
+} vcu_state_t;
+
+void vcu_init(vcu_state_t *state, int32_t strategy);
+void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out);
+
+#endif

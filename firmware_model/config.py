@@ -1,0 +1,57 @@
+"""Design constants of the VCU software (not plant-derived: those are in `calibration`).
+
+Times count 10 ms steps; torques are 0.01 Nm of motor-shaft torque; fractions Q14.
+"""
+
+from __future__ import annotations
+
+TICK_MS = 10
+
+# Mode state machine (Vcu_Mode)
+NORMAL, DEGRADED, SAFE = 0, 1, 2
+RECOVERY_TICKS = 20  # consecutive steps without a fault before the mode steps down (200 ms)
+
+# Strategies (Vcu_Strategy)
+UNIFORM, VNORM, VDCLINK = 0, 1, 2
+STRATEGY_NAMES = ("uniform", "vnorm", "vdclink")
+
+# Torque command modes (TrqCmd_Mode)
+CMD_OFF, CMD_TORQUE, CMD_SAFE_STOP = 0, 1, 2
+
+# Inputs, in the order of their fresh bits: driver, BMS status, BMS limits, four inverters
+RX_DRIVER, RX_BMS, RX_LIMITS, RX_INV0 = 0, 1, 2, 3
+N_RX = 7
+# a message is stale when no valid frame came for more than 3 of its periods
+TIMEOUT_TICKS = (3, 3, 30, 3, 3, 3, 3)
+
+# rx_errors bits, set by the receive path for the step
+RXERR_CRC, RXERR_COUNTER = 1, 2
+
+# Vcu_FaultFlags bits (the DBC's comment)
+FLT_DRIVER_STALE = 1 << 0
+FLT_BMS_STALE = 1 << 1
+FLT_LIMITS_STALE = 1 << 2
+FLT_INV_STALE0 = 1 << 3  # FL; FR, RL, RR follow
+FLT_CRC = 1 << 7
+FLT_COUNTER = 1 << 8
+FLT_RANGE = 1 << 9
+FLT_SPEED_PLAUSIBILITY = 1 << 10
+FLT_BATTERY = 1 << 11
+FLT_INVERTER = 1 << 12
+FLT_BRAKE_OVERRIDE = 1 << 13
+
+# Driver
+DRV_MODE_DRIVE = 1  # Drv_Mode: NEUTRAL and REVERSE give no torque (reverse is outside this reference)
+BRAKE_OVERRIDE_RAW = 20  # 10 % pedal with a positive torque demand: the demand is ignored
+INV_STATE_FAULT = 3
+
+# Torque shaping
+RATE_PER_TICK = 2500  # 25 Nm per 10 ms per motor (2500 Nm/s: 0 to peak in 51 ms)
+SAFE_RAMP_PER_TICK = 500  # 5 Nm per 10 ms in SAFE (peak to zero in 260 ms)
+DERATE_Q14 = 8192  # DEGRADED: torque limits at 50 %
+Q14_ONE = 1 << 14
+
+# Plausibility and fallbacks
+SPEED_TOLERANCE_RAW = 800  # 200 rpm between a wheel and the median of the four
+VDC_FALLBACK_RAW = 7000  # 70 V, the pack's floor: the limits used when V_dc is unknown
+MIN_POWER_SPEED_RAW = 4  # below 1 rpm the power limit does not bind (P = T * omega = 0)

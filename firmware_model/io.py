@@ -1,0 +1,92 @@
+"""The VCU's 10 ms step interface: raw decoded signals in, raw signals out.
+
+Every field is an int32 in the raw units of the DBC signal it comes from (see
+`SOURCES`); the four-element lists are FL, FR, RL, RR.  `rx_fresh` has one bit
+per input message (config.RX_*): a frame passed the receive path since the last
+step.  The C twin is `vcu_inputs_t` / `vcu_outputs_t` in `c/vcu.h`, same order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from firmware_model.config import N_RX, RX_BMS, RX_DRIVER, RX_INV0, RX_LIMITS
+from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS
+
+
+def _four() -> list[int]:
+    return [0, 0, 0, 0]
+
+
+@dataclass
+class Inputs:
+    drv_torque: int = 0
+    drv_brake: int = 0
+    drv_mode: int = 0
+    drv_ready: int = 0
+    bms_voltage: int = 0
+    bms_current: int = 0
+    bms_soc: int = 0
+    bms_faults: int = 0  # Bms_FltOverVoltage | UnderVoltage << 1 | OverCurrent << 2 | OverTemp << 3
+    lim_discharge_power: int = 0
+    lim_charge_power: int = 0
+    lim_discharge_current: int = 0
+    lim_charge_current: int = 0
+    inv_state: list[int] = field(default_factory=_four)
+    inv_derate: list[int] = field(default_factory=_four)
+    inv_speed: list[int] = field(default_factory=_four)
+    inv_torque: list[int] = field(default_factory=_four)
+    inv_current: list[int] = field(default_factory=_four)
+    rx_fresh: int = 0
+    rx_errors: int = 0
+
+
+@dataclass
+class Outputs:
+    setpoint: list[int] = field(default_factory=_four)  # TrqCmd_Setpoint, 0.01 Nm
+    enable: int = 0  # TrqCmd_Enable
+    cmd_mode: int = 0  # TrqCmd_Mode
+    vcu_mode: int = 0  # Vcu_Mode
+    strategy: int = 0  # Vcu_Strategy
+    gamma: int = 0  # Vcu_Gamma, 1/200
+    fault_flags: int = 0  # Vcu_FaultFlags
+    vdc_used: int = 0  # Vcu_VdcUsed, 0.01 V
+
+    def as_tuple(self) -> tuple[int, ...]:
+        return (*self.setpoint, self.enable, self.cmd_mode, self.vcu_mode, self.strategy, self.gamma,
+                self.fault_flags, self.vdc_used)
+
+
+def _range(layout, signal: str) -> tuple[int, int]:
+    sig = next(s for s in layout.signals if s.name == signal)
+    return sig.raw_min, sig.raw_max
+
+
+# field -> (raw min, raw max), per input message: a fresh message with a value outside is rejected
+SOURCES: tuple[tuple[tuple[str, tuple[int, int]], ...], ...] = (
+    (
+        ("drv_torque", _range(DRIVER_DEMAND, "Drv_TorqueDemand")),
+        ("drv_brake", _range(DRIVER_DEMAND, "Drv_BrakeDemand")),
+        ("drv_mode", _range(DRIVER_DEMAND, "Drv_Mode")),
+        ("drv_ready", _range(DRIVER_DEMAND, "Drv_Ready")),
+    ),
+    (
+        ("bms_voltage", _range(BMS_STATUS, "Bms_PackVoltage")),
+        ("bms_current", _range(BMS_STATUS, "Bms_PackCurrent")),
+        ("bms_soc", _range(BMS_STATUS, "Bms_Soc")),
+        ("bms_faults", (0, 15)),
+    ),
+    (
+        ("lim_discharge_power", _range(BMS_LIMITS, "BmsLim_DischargePower")),
+        ("lim_charge_power", _range(BMS_LIMITS, "BmsLim_ChargePower")),
+        ("lim_discharge_current", _range(BMS_LIMITS, "BmsLim_DischargeCurrent")),
+        ("lim_charge_current", _range(BMS_LIMITS, "BmsLim_ChargeCurrent")),
+    ),
+)
+INVERTER_SOURCES: tuple[tuple[str, tuple[int, int]], ...] = (
+    ("inv_state", _range(INV_FL_STATUS, "Inv_State")),
+    ("inv_derate", _range(INV_FL_STATUS, "Inv_Derate")),
+    ("inv_speed", _range(INV_FL_STATUS, "Inv_MotorSpeed")),
+    ("inv_torque", _range(INV_FL_STATUS, "Inv_TorqueActual")),
+    ("inv_current", _range(INV_FL_STATUS, "Inv_DcCurrent")),
+)

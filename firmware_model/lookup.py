@@ -1,0 +1,60 @@
+"""Table lookups: gamma_opt by cell (a shift), torque limits by bilinear interpolation.
+
+Inputs are raw wire values (speed >= 0 in 0.25 rpm, V_dc in 0.01 V, demand > 0
+in 0.25 Nm); outputs gamma raw (1/200) and torques in 0.01 Nm.
+"""
+
+from __future__ import annotations
+
+from firmware_model.calib import Calibration
+from firmware_model.cint import div, i32, mul, shr
+from firmware_model.config import VDCLINK, VNORM
+
+
+def _cell(raw: int, shift: int, cells: int) -> int:
+    """Cell of a non-negative raw value, the last one above the table."""
+    index = shr(raw, shift)
+    return cells - 1 if index >= cells else index
+
+
+def _vdc_offset(cal: Calibration, vdc_raw: int) -> int:
+    offset = vdc_raw - cal.fmt.vdc_origin_raw
+    return offset if offset > 0 else 0
+
+
+def gamma_raw(cal: Calibration, strategy: int, speed_raw: int, vdc_raw: int, demand_raw: int) -> int:
+    f = cal.fmt
+    i = _cell(speed_raw, f.speed_shift, f.speed_cells)
+    k = _cell(demand_raw, f.demand_shift, f.demand_cells)
+    if strategy == VDCLINK:
+        j = _cell(_vdc_offset(cal, vdc_raw), f.vdc_shift, f.vdc_cells)
+        return cal.gamma_vdclink[(i * f.vdc_cells + j) * f.demand_cells + k]
+    if strategy == VNORM:
+        return cal.gamma_vnorm[i * f.demand_cells + k]
+    return 100  # uniform: gamma = 0.5
+
+
+def _node(raw: int, shift: int, cells: int) -> tuple[int, int]:
+    """Lower node and fraction (0 .. 2^shift) of a non-negative raw value; held at the last node."""
+    index = shr(raw, shift)
+    if index >= cells:
+        return cells - 1, 1 << shift
+    return index, raw - (index << shift)
+
+
+def _bilinear(table: tuple[int, ...], cal: Calibration, speed_raw: int, vdc_raw: int) -> int:
+    f = cal.fmt
+    i, fs = _node(speed_raw, f.speed_shift, f.speed_cells)
+    j, fv = _node(_vdc_offset(cal, vdc_raw), f.vdc_shift, f.vdc_cells)
+    stride = f.vdc_cells + 1
+    n00, n01 = table[i * stride + j], table[i * stride + j + 1]
+    n10, n11 = table[(i + 1) * stride + j], table[(i + 1) * stride + j + 1]
+    low = i32(n00 + div(mul(n10 - n00, fs), 1 << f.speed_shift))  # along speed at node j
+    high = i32(n01 + div(mul(n11 - n01, fs), 1 << f.speed_shift))  # at node j + 1
+    return i32(low + div(mul(high - low, fv), 1 << f.vdc_shift))
+
+
+def torque_limits(cal: Calibration, speed_raw: int, vdc_raw: int) -> tuple[int, int]:
+    """(motoring, generating) shaft-torque limits, 0.01 Nm, both >= 0; no traction at overspeed."""
+    motoring = 0 if speed_raw >= cal.max_speed_raw else _bilinear(cal.motoring_limit, cal, speed_raw, vdc_raw)
+    return motoring, _bilinear(cal.generating_limit, cal, speed_raw, vdc_raw)

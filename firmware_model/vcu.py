@@ -1,0 +1,211 @@
+"""The VCU's 10 ms task: validate, time out, choose the mode, allocate, shape, report.
+
+Integer only, statement for statement the C of `c/vcu.c` (held bit-exact by
+tests).  Per step:
+
+1. Each input message with a fresh frame is range-checked against the DBC; a
+   valid one is copied to the VCU's own store and its age reset; ages count
+   steps and a message is stale above `config.TIMEOUT_TICKS`.  Until every
+   message has been seen the inputs are stale (the VCU starts in SAFE).
+2. The four wheel speeds are checked against their median.
+3. Mode: SAFE on a stale driver demand, a battery fault or two bad inverters;
+   DEGRADED on a stale BMS message, one bad inverter or implausible speeds;
+   NORMAL otherwise.  A worse mode is taken at once, a better one after
+   `RECOVERY_TICKS` steps in a row that ask for it.
+4. Allocation (`allocation`): the strategy's gamma from the tables (uniform in
+   DEGRADED, with the limits derated), each motor's limit at the V_dc used,
+   the battery's power limits; braking by the ideal distribution.  SAFE and a
+   driver not in DRIVE ask for zero.
+5. Each setpoint moves at most `RATE_PER_TICK` (`SAFE_RAMP_PER_TICK` in SAFE)
+   towards its target and is then clamped to the motor's limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+from firmware_model import allocation, lookup
+from firmware_model.calib import Calibration
+from firmware_model.cint import div, i32, mul
+from firmware_model.config import (
+    BRAKE_OVERRIDE_RAW,
+    CMD_OFF,
+    CMD_SAFE_STOP,
+    CMD_TORQUE,
+    DEGRADED,
+    DERATE_Q14,
+    DRV_MODE_DRIVE,
+    FLT_BATTERY,
+    FLT_BMS_STALE,
+    FLT_BRAKE_OVERRIDE,
+    FLT_COUNTER,
+    FLT_CRC,
+    FLT_DRIVER_STALE,
+    FLT_INV_STALE0,
+    FLT_INVERTER,
+    FLT_LIMITS_STALE,
+    FLT_RANGE,
+    FLT_SPEED_PLAUSIBILITY,
+    INV_STATE_FAULT,
+    N_RX,
+    NORMAL,
+    Q14_ONE,
+    RATE_PER_TICK,
+    RECOVERY_TICKS,
+    RX_BMS,
+    RX_DRIVER,
+    RX_INV0,
+    RX_LIMITS,
+    RXERR_COUNTER,
+    RXERR_CRC,
+    SAFE,
+    SAFE_RAMP_PER_TICK,
+    SPEED_TOLERANCE_RAW,
+    TIMEOUT_TICKS,
+    UNIFORM,
+    VDC_FALLBACK_RAW,
+)
+from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs, Outputs
+
+_SCALAR_FIELDS = [[name for name, _ in group] for group in SOURCES]
+_LIST_FIELDS = [f.name for f in fields(Inputs) if f.name.startswith("inv_")]
+
+
+def _in_range(pairs, values) -> bool:
+    return all(lo <= v <= hi for (_, (lo, hi)), v in zip(pairs, values, strict=True))
+
+
+def _median_speed(speeds: list[int]) -> int:
+    """Mean of the middle two of four (a compare-exchange network, as in C)."""
+    a, b, c, d = speeds
+    if a > b:
+        a, b = b, a
+    if c > d:
+        c, d = d, c
+    low_max = a if a > c else c  # the larger of the two minima
+    high_min = b if b < d else d  # the smaller of the two maxima
+    return div(i32(low_max + high_min), 2)
+
+
+class Vcu:
+    def __init__(self, calibration: Calibration, strategy: int) -> None:
+        self.cal = calibration
+        self.strategy = strategy
+        self.store = Inputs()  # the last valid value of every input
+        self.age = [t + 1 for t in TIMEOUT_TICKS]  # nothing seen yet: stale
+        self.mode = SAFE
+        self.recovery = 0
+        self.setpoint = [0, 0, 0, 0]
+
+    # -- 1. inputs -----------------------------------------------------------
+    def _accept(self, inp: Inputs) -> int:
+        """Copy the fresh, valid messages into the store; return the FLT_RANGE flag."""
+        flags = 0
+        for m in range(N_RX):
+            fresh = (inp.rx_fresh >> m) & 1
+            if fresh and m < RX_INV0:
+                values = [getattr(inp, name) for name in _SCALAR_FIELDS[m]]
+                if _in_range(SOURCES[m], values):
+                    for name, value in zip(_SCALAR_FIELDS[m], values, strict=True):
+                        setattr(self.store, name, value)
+                else:
+                    fresh, flags = 0, FLT_RANGE
+            elif fresh:
+                w = m - RX_INV0
+                values = [getattr(inp, name)[w] for name in _LIST_FIELDS]
+                if _in_range(INVERTER_SOURCES, values):
+                    for name, value in zip(_LIST_FIELDS, values, strict=True):
+                        getattr(self.store, name)[w] = value
+                else:
+                    fresh, flags = 0, FLT_RANGE
+            if fresh:
+                self.age[m] = 0
+            elif self.age[m] <= TIMEOUT_TICKS[m]:
+                self.age[m] += 1
+        return flags
+
+    # -- 2, 3. faults and mode ---------------------------------------------------
+    def _faults(self, speed: int) -> tuple[int, int]:
+        """(fault flags, the mode they ask for)."""
+        s = self.store
+        flags, stale = 0, [self.age[m] > TIMEOUT_TICKS[m] for m in range(N_RX)]
+        flags |= FLT_DRIVER_STALE if stale[RX_DRIVER] else 0
+        flags |= FLT_BMS_STALE if stale[RX_BMS] else 0
+        flags |= FLT_LIMITS_STALE if stale[RX_LIMITS] else 0
+        bad_inverters = 0
+        for w in range(4):
+            inv_stale = stale[RX_INV0 + w]
+            flags |= (FLT_INV_STALE0 << w) if inv_stale else 0
+            faulted = not inv_stale and s.inv_state[w] == INV_STATE_FAULT
+            flags |= FLT_INVERTER if faulted else 0
+            bad_inverters += 1 if inv_stale or faulted else 0
+            deviation = s.inv_speed[w] - speed
+            if not inv_stale and (deviation > SPEED_TOLERANCE_RAW or deviation < -SPEED_TOLERANCE_RAW):
+                flags |= FLT_SPEED_PLAUSIBILITY
+        if not stale[RX_BMS] and s.bms_faults != 0:
+            flags |= FLT_BATTERY
+        if stale[RX_DRIVER] or flags & FLT_BATTERY or bad_inverters >= 2:
+            return flags, SAFE
+        if stale[RX_BMS] or stale[RX_LIMITS] or bad_inverters == 1 or flags & FLT_SPEED_PLAUSIBILITY:
+            return flags, DEGRADED
+        return flags, NORMAL
+
+    def _next_mode(self, wanted: int) -> None:
+        if wanted >= self.mode:
+            self.mode, self.recovery = wanted, 0
+            return
+        self.recovery += 1
+        if self.recovery >= RECOVERY_TICKS:
+            self.mode, self.recovery = wanted, 0
+
+    # -- 4, 5. allocation and shaping ----------------------------------------------
+    def _targets(self, speed: int, vdc: int, motoring: int, generating: int) -> tuple[list[int], int, int]:
+        """(four targets, gamma raw for the status, brake-override flag)."""
+        s = self.store
+        demand = s.drv_torque if s.drv_ready == 1 and s.drv_mode == DRV_MODE_DRIVE else 0
+        override = 0
+        if demand > 0 and s.drv_brake > BRAKE_OVERRIDE_RAW:
+            demand, override = 0, FLT_BRAKE_OVERRIDE
+        if self.mode == SAFE or demand == 0 or (demand < 0 and speed <= 0):
+            return [0, 0, 0, 0], 100, override
+        if demand > 0:
+            strategy = UNIFORM if self.mode == DEGRADED else self.strategy
+            gamma = lookup.gamma_raw(self.cal, strategy, speed, vdc, demand)
+            split = allocation.traction(self.cal, demand, gamma, motoring, s.lim_discharge_power, speed)
+            total = split.front + split.rear
+            gamma = div(mul(200, split.front), total) if total > 0 else 100
+        else:
+            split = allocation.braking(self.cal, demand, generating, s.lim_charge_power, speed)
+            gamma = 100
+        return [split.front, split.front, split.rear, split.rear], gamma, override
+
+    def step(self, inp: Inputs) -> Outputs:
+        range_flag = self._accept(inp)
+        s = self.store
+        speed = _median_speed(s.inv_speed)
+        speed = speed if speed > 0 else 0
+        flags, wanted = self._faults(speed)
+        self._next_mode(wanted)
+        vdc = s.bms_voltage if self.age[RX_BMS] <= TIMEOUT_TICKS[RX_BMS] else VDC_FALLBACK_RAW
+        motoring, generating = lookup.torque_limits(self.cal, speed, vdc)
+        if self.mode != NORMAL:
+            motoring = div(mul(motoring, DERATE_Q14), Q14_ONE)
+            generating = div(mul(generating, DERATE_Q14), Q14_ONE)
+        targets, gamma, override = self._targets(speed, vdc, motoring, generating)
+        rate = SAFE_RAMP_PER_TICK if self.mode == SAFE else RATE_PER_TICK
+        for w in range(4):
+            previous = self.setpoint[w]
+            value = targets[w]
+            value = previous + rate if value > previous + rate else value
+            value = previous - rate if value < previous - rate else value
+            value = motoring if value > motoring else value
+            value = -generating if value < -generating else value
+            self.setpoint[w] = value
+        flags |= range_flag | override
+        flags |= FLT_CRC if inp.rx_errors & RXERR_CRC else 0
+        flags |= FLT_COUNTER if inp.rx_errors & RXERR_COUNTER else 0
+        moving = any(v != 0 for v in self.setpoint)
+        driving = s.drv_ready == 1 and s.drv_mode == DRV_MODE_DRIVE
+        enable = 1 if moving or (driving and self.mode != SAFE) else 0
+        cmd_mode = CMD_SAFE_STOP if self.mode == SAFE else CMD_TORQUE if enable else CMD_OFF
+        return Outputs(list(self.setpoint), enable, cmd_mode, self.mode, self.strategy, gamma, flags, vdc)

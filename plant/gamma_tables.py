@@ -1,0 +1,168 @@
+"""Offline builder of the VCU's calibration: gamma_opt tables, torque limits, constants.
+
+The plant's optimisation (Eq. 24 over the loss maps) and its parameters are
+turned into integers in the units of the wire (the DBC's raw signals), so that
+the firmware indexes a table with a shift and never converts a unit:
+
+- gamma tables are piecewise constant over cells: a raw input selects its cell
+  by `raw >> shift` and the stored value is gamma_opt at the cell's centre
+  (the lookup is "nearest": gamma_opt is nearly a step from 0 to 0.5 and an
+  interpolated gamma would be neither; `plant.table_cost` measures the choice);
+- torque limits are nodes on the same speed and V_dc spacing, interpolated
+  bilinearly by the firmware (a limit curve is smooth);
+- scalar constants (gear, ideal braking distribution, power-limit
+  efficiencies) in declared Q formats.
+
+One builder feeds both the committed Python module `firmware_model/calibration.py`
+and the C `gamma_tables.h/.c`; a test fails when the committed module is stale.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import asdict
+from fractions import Fraction
+
+import numpy as np
+
+from dbc import database
+from plant.maps import LossMap, MapSlice
+from firmware_model.calib import Calibration, TableFormat
+from plant.params import DEFAULT, G_MS2, Params
+from plant.split import V_NORM, optimal_gamma
+
+GAMMA_LSB = Fraction(1, 200)  # Vcu_Gamma's step: gamma is stored as the wire's raw value
+TORQUE_LSB_NM = Fraction(1, 100)  # TrqCmd_Setpoint's step: every firmware torque is in 0.01 Nm
+Q14 = 1 << 14
+
+
+def _scale(message: str, signal: str) -> Fraction:
+    return Fraction(str(database().get_message_by_name(message).get_signal_by_name(signal).scale))
+
+
+SPEED_LSB_RPM = _scale("INV_FL_STATUS", "Inv_MotorSpeed")
+DEMAND_LSB_NM = _scale("DRIVER_DEMAND", "Drv_TorqueDemand")
+VDC_LSB_V = _scale("BMS_STATUS", "Bms_PackVoltage")
+POWER_LSB_W = _scale("BMS_LIMITS", "BmsLim_DischargePower")
+
+
+DEFAULT_FORMAT = TableFormat(
+    speed_shift=9,  # 512 x 0.25 rpm = 128 rpm
+    speed_cells=35,  # 0 .. 4480 rpm (the motor's top is 4400)
+    demand_shift=9,  # 512 x 0.25 Nm = 128 Nm of total wheel torque
+    demand_cells=43,  # 0 .. 5504 Nm (the four motors' peak is 5434)
+    vdc_origin_raw=6800,  # 68 V
+    vdc_shift=9,  # 512 x 0.01 V = 5.12 V
+    vdc_cells=9,  # 68 .. 114.08 V
+)
+
+
+def speed_rpm(fmt: TableFormat, index: float) -> float:
+    return float(index * (1 << fmt.speed_shift) * SPEED_LSB_RPM)
+
+
+def demand_nm(fmt: TableFormat, index: float) -> float:
+    return float(index * (1 << fmt.demand_shift) * DEMAND_LSB_NM)
+
+
+def vdc_v(fmt: TableFormat, index: float) -> float:
+    return float((fmt.vdc_origin_raw + index * (1 << fmt.vdc_shift)) * VDC_LSB_V)
+
+
+def _hash(params: Params, fmt: TableFormat, idle_loss: str) -> str:
+    text = repr((asdict(params), tuple(fmt), idle_loss))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _gamma_raw(sl: MapSlice, demand_shaft_nm: float, idle_paper: bool) -> int:
+    gamma, _ = optimal_gamma(sl, demand_shaft_nm, idle_paper)
+    return round(gamma / GAMMA_LSB)
+
+
+def _power_efficiency(lm: LossMap, generating: bool) -> float:
+    """DC/mechanical efficiency at the torque limit where the power is >= half its maximum.
+
+    Motoring: the lowest (so the firmware over-estimates the DC power it draws);
+    generating: the highest (so it over-estimates the power it returns).
+    """
+    s, v = np.meshgrid(lm.speed_rpm, lm.v_dc, indexing="ij")
+    limit = lm.generating_limit_nm if generating else lm.motoring_limit_nm
+    torque = -limit if generating else limit
+    p_mech = torque * s * (math.pi / 30.0)
+    p_dc = lm.dc_power_w(s, torque, v)
+    high = np.abs(p_mech) >= 0.5 * np.max(np.abs(p_mech))
+    ratio = p_dc[high] / p_mech[high] if generating else p_mech[high] / p_dc[high]
+    return float(np.max(ratio) if generating else np.min(ratio))
+
+
+def build(lm: LossMap, params: Params = DEFAULT, fmt: TableFormat = DEFAULT_FORMAT, idle_loss: str = "paper") -> Calibration:
+    idle_paper = idle_loss == "paper"
+    dl, veh = params.driveline, params.vehicle
+    to_shaft = 1.0 / (dl.gear_ratio * dl.gear_efficiency)
+    vdclink, vnorm = [], []
+    for i in range(fmt.speed_cells):
+        speed = speed_rpm(fmt, i + 0.5)
+        demands = [demand_nm(fmt, k + 0.5) * to_shaft for k in range(fmt.demand_cells)]
+        for j in range(fmt.vdc_cells):
+            sl = lm.at(speed, vdc_v(fmt, j + 0.5))
+            vdclink += [_gamma_raw(sl, d, idle_paper) for d in demands]
+        sl = lm.at(speed, V_NORM)
+        vnorm += [_gamma_raw(sl, d, idle_paper) for d in demands]
+    s_nodes = [speed_rpm(fmt, i) for i in range(fmt.speed_cells + 1)]
+    v_nodes = [vdc_v(fmt, j) for j in range(fmt.vdc_cells + 1)]
+    s2, v2 = np.meshgrid(s_nodes, v_nodes, indexing="ij")
+    # the plant's own limits (the loss map's), held flat above its 112 V
+    mot, gen = lm.torque_limits_nm(s2, v2)
+    lsb = float(TORQUE_LSB_NM)
+    # front share = l_r/L + h/L * a/g with a = -T_d / (r m) (plant.vehicle.ideal_front_brake_share)
+    slope_per_nm = veh.cg_height_m / (veh.wheelbase_m * G_MS2 * veh.wheel_radius_m * veh.mass_kg)
+    speed_to_rad_s = float(SPEED_LSB_RPM) * math.pi / 30.0
+    eta_mot = _power_efficiency(lm, generating=False)
+    eta_gen = _power_efficiency(lm, generating=True)
+    return Calibration(
+        fmt=fmt,
+        idle_loss=idle_loss,
+        source_hash=_hash(params, fmt, idle_loss),
+        gamma_vdclink=bytes(vdclink),
+        gamma_vnorm=bytes(vnorm),
+        # truncated (not rounded) to 0.01 Nm: at a node the firmware never asks for more than the motor gives
+        motoring_limit=tuple(int(x / lsb) for x in mot.ravel()),
+        generating_limit=tuple(int(x / lsb) for x in gen.ravel()),
+        max_speed_raw=round(params.motor.max_speed_rpm / float(SPEED_LSB_RPM)),
+        drive_to_shaft_q14=round(float(DEMAND_LSB_NM) / lsb * to_shaft * Q14),
+        brake_to_shaft_q14=round(float(DEMAND_LSB_NM) / lsb * dl.gear_efficiency / dl.gear_ratio * Q14),
+        brake_share_static_q14=round(veh.front_static_fraction * Q14),
+        brake_share_slope_q28=round(slope_per_nm * float(DEMAND_LSB_NM) * (1 << 28)),
+        motoring_power_k=round(eta_mot / (lsb * speed_to_rad_s)),
+        generating_power_k=round(1.0 / (eta_gen * lsb * speed_to_rad_s)),
+        aux_power_w=round(dl.aux_power_w),
+    )
+
+
+def flash_bytes(cal: Calibration) -> dict[str, int]:
+    """Bytes of each table as the C stores it (uint8 gamma, uint16 limits)."""
+    return {
+        "gamma_vdclink": len(cal.gamma_vdclink),
+        "gamma_vnorm": len(cal.gamma_vnorm),
+        "motoring_limit": 2 * len(cal.motoring_limit),
+        "generating_limit": 2 * len(cal.generating_limit),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    """`python -m plant.gamma_tables PATH`: regenerate the committed Python calibration."""
+    import argparse
+    from pathlib import Path
+
+    from firmware_model.render import python_module
+    from plant.maps import default_map
+
+    parser = argparse.ArgumentParser(prog="python -m plant.gamma_tables")
+    parser.add_argument("path", type=Path)
+    args = parser.parse_args(argv)
+    args.path.write_text(python_module(build(default_map())))
+
+
+if __name__ == "__main__":
+    main()
