@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from firmware_model.config import N_RX, RX_BMS, RX_DRIVER, RX_INV0, RX_LIMITS
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS
 
 
@@ -53,8 +52,16 @@ class Outputs:
     vdc_used: int = 0  # Vcu_VdcUsed, 0.01 V
 
     def as_tuple(self) -> tuple[int, ...]:
-        return (*self.setpoint, self.enable, self.cmd_mode, self.vcu_mode, self.strategy, self.gamma,
-                self.fault_flags, self.vdc_used)
+        return (
+            *self.setpoint,
+            self.enable,
+            self.cmd_mode,
+            self.vcu_mode,
+            self.strategy,
+            self.gamma,
+            self.fault_flags,
+            self.vdc_used,
+        )
 
 
 def _range(layout, signal: str) -> tuple[int, int]:

@@ -72,4 +72,6 @@ class CVcu:
                 setattr(c_in, f.name, value)
         self.lib.vcu_step(self._state, ctypes.byref(c_in), ctypes.byref(self._out))
         o = self._out
-        return Outputs(list(o.setpoint), o.enable, o.cmd_mode, o.vcu_mode, o.strategy, o.gamma, o.fault_flags, o.vdc_used)
+        return Outputs(
+            list(o.setpoint), o.enable, o.cmd_mode, o.vcu_mode, o.strategy, o.gamma, o.fault_flags, o.vdc_used
+        )

@@ -27,8 +27,8 @@ from fractions import Fraction
 import numpy as np
 
 from dbc import database
-from plant.maps import LossMap, MapSlice
 from firmware_model.calib import Calibration, TableFormat
+from plant.maps import LossMap, MapSlice
 from plant.params import DEFAULT, G_MS2, Params
 from plant.split import V_NORM, optimal_gamma
 
@@ -96,7 +96,9 @@ def _power_efficiency(lm: LossMap, generating: bool) -> float:
     return float(np.max(ratio) if generating else np.min(ratio))
 
 
-def build(lm: LossMap, params: Params = DEFAULT, fmt: TableFormat = DEFAULT_FORMAT, idle_loss: str = "paper") -> Calibration:
+def build(
+    lm: LossMap, params: Params = DEFAULT, fmt: TableFormat = DEFAULT_FORMAT, idle_loss: str = "paper"
+) -> Calibration:
     idle_paper = idle_loss == "paper"
     dl, veh = params.driveline, params.vehicle
     to_shaft = 1.0 / (dl.gear_ratio * dl.gear_efficiency)
