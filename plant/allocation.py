@@ -4,16 +4,17 @@ Traction: the strategy's gamma, each motor's limit at the live V_dc, the
 battery's discharge limit.  Braking: the ideal braking distribution (front
 share = front axle load share under the demanded deceleration), each axle's
 regenerative torque capped by its motors' generating limit and by the
-battery's charge acceptance; the friction brakes take the rest.
+battery's charge acceptance; the friction brakes take the rest (the plant's
+brake blending, `plant.simulate`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 from plant import vehicle as veh
-from plant.battery import BatteryModel
+from plant.battery import BatteryModel, BatteryState
 from plant.maps import LossMap, MapSlice
 from plant.params import Params
 from plant.split import Strategy
@@ -25,11 +26,25 @@ class Allocation(NamedTuple):
     front_nm: float  # shaft torque of each front motor (FL = FR)
     rear_nm: float  # shaft torque of each rear motor (RL = RR)
     gamma: float  # front share of the traction torque actually applied
-    friction_wheel_nm: float  # friction brake torque summed over the wheels, <= 0
     limited: bool  # a motor or battery limit cut the demand
 
 
+class Controller(Protocol):
+    """What the closed loop needs from a VCU: one allocation per 10 ms step."""
+
+    name: str
+
+    def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation: ...
+
+    def idle(self, battery: BatteryState) -> None:
+        """A step at rest with no demand (the offline loop skips the physics)."""
+
+
 class FloatController:
+    """float64 reference: the exact gamma_opt search and the loss map's power."""
+
+    name = "float"
+
     def __init__(self, params: Params, lm: LossMap, strategy: Strategy, idle_paper: bool, aux_w: float) -> None:
         self.p = params
         self.lm = lm
@@ -58,12 +73,16 @@ class FloatController:
                 hi = mid
         return lo * front, lo * rear
 
-    def step(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
+    def idle(self, battery: BatteryState) -> None:
+        return None
+
+    def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation:
+        soc = battery.soc
         if demand_wheel_nm > 0.0:
             return self._traction(demand_wheel_nm, live, soc)
         if demand_wheel_nm < 0.0 and live.speed_rpm > 0.0:
             return self._braking(demand_wheel_nm, live, soc)
-        return Allocation(0.0, 0.0, 0.5, min(demand_wheel_nm, 0.0), False)
+        return Allocation(0.0, 0.0, 0.5, False)
 
     def _traction(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
         # above the map's top speed the inverter gives no traction torque (overspeed cut-off)
@@ -79,7 +98,7 @@ class FloatController:
             front, rear = self._scale_to_power(live, front, rear, lambda p: p <= p_max)
             limited = True
         total = front + rear
-        return Allocation(front, rear, front / total if total > 0 else 0.5, 0.0, limited)
+        return Allocation(front, rear, front / total if total > 0 else 0.5, limited)
 
     def _braking(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
         decel = -demand_wheel_nm / (self.p.vehicle.wheel_radius_m * self.p.vehicle.mass_kg)
@@ -93,5 +112,4 @@ class FloatController:
         if self._power_w(live, front, rear) < p_min:
             front, rear = self._scale_to_power(live, front, rear, lambda p: p >= p_min)
             limited = True
-        regen_wheel = 2.0 * (self.p.driveline.wheel_torque_nm(front) + self.p.driveline.wheel_torque_nm(rear))
-        return Allocation(front, rear, share, min(demand_wheel_nm - regen_wheel, 0.0), limited)
+        return Allocation(front, rear, share, limited)

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plant import vehicle as veh
-from plant.allocation import FloatController
+from plant.allocation import Controller, FloatController
 from plant.battery import BatteryModel
 from plant.cycle import Cycle
 from plant.driver import SpeedFollower
@@ -73,6 +73,7 @@ class SimResult:
     cycle: str
     strategy: str
     idle_loss: str
+    controller: str
     aux_w: float
     soc0: float
     distance_km: float
@@ -118,7 +119,9 @@ def simulate(
     aux_w: float | None = None,
     params: Params = DEFAULT,
     loss_map: LossMap | None = None,
+    controller: Controller | None = None,
 ) -> SimResult:
+    """The closed loop; `controller` defaults to the float reference for `strategy`."""
     if not 0.0 <= soc0 <= 1.0:  # also rejects NaN
         raise ValueError(f"--soc0 must be within 0..1, got {soc0}")
     aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
@@ -126,7 +129,7 @@ def simulate(
         raise ValueError(f"--aux-w must be a finite power >= 0 W, got {aux_w}")
     lm = loss_map or default_map(params)
     idle_paper = idle_loss == "paper"
-    ctrl = FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
+    ctrl = controller or FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
     battery = BatteryModel(params.battery)
     driver = SpeedFollower(params.vehicle, DT_S)
     vp = params.vehicle
@@ -152,24 +155,31 @@ def simulate(
         demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
         if speed == 0.0 and demand == 0.0:
             # at rest with no demand: no current, no loss, nothing to split
+            ctrl.idle(state)
             rows.append((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_w))
             state = battery.step(state, aux_w, DT_S)
             e_batt += aux_w * DT_S
             e_internal += state.current_a * state.current_a * r_i * DT_S
             continue
         live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
-        alloc = ctrl.step(demand, live, state.soc)
+        alloc = ctrl.step(demand, live, state)
         limited_steps += alloc.limited
-        wheel_front = driveline.wheel_torque_nm(alloc.front_nm)
-        wheel_rear = driveline.wheel_torque_nm(alloc.rear_nm)
-        wheel_total = 2.0 * (wheel_front + wheel_rear) + alloc.friction_wheel_nm
+        # the inverter gives at most what the motor can (a command past the limit is clipped)
+        front_nm = min(max(alloc.front_nm, -live.generating_limit_nm), live.motoring_limit_nm)
+        rear_nm = min(max(alloc.rear_nm, -live.generating_limit_nm), live.motoring_limit_nm)
+        wheel_front = driveline.wheel_torque_nm(front_nm)
+        wheel_rear = driveline.wheel_torque_nm(rear_nm)
+        motor_wheel = 2.0 * (wheel_front + wheel_rear)
+        # brake blending: the friction brakes add what regeneration does not give of a braking demand
+        friction_wheel = min(demand - motor_wheel, 0.0) if demand < 0.0 else 0.0
+        wheel_total = motor_wheel + friction_wheel
         accel = veh.acceleration_ms2(vp, wheel_total / radius, speed)
         speed_next = max(speed + accel * DT_S, 0.0)
         # work over the step at the mean speed (trapezoidal), so that the wheel
         # work equals the change of kinetic energy plus the road load exactly
         omega_w = 0.5 * (speed + speed_next) / radius
         p_dc = 0.0
-        for shaft, wheel in ((alloc.front_nm, wheel_front), (alloc.rear_nm, wheel_rear)):  # x2: left and right
+        for shaft, wheel in ((front_nm, wheel_front), (rear_nm, wheel_rear)):  # x2: left and right
             cu, fe = (0.0, 0.0) if shaft == 0.0 and idle_paper else live.losses_w(shaft)
             p_mech = shaft * omega_w * gear
             p_ac = p_mech + cu + fe
@@ -185,11 +195,11 @@ def simulate(
             e_fe += 2.0 * fe * DT_S
             e_inv += 2.0 * (p_in - p_ac) * DT_S
         v_mid = omega_w * radius
-        e_friction -= alloc.friction_wheel_nm * omega_w * DT_S
+        e_friction -= friction_wheel * omega_w * DT_S
         e_aero += veh.aero_n(vp, speed) * v_mid * DT_S
         e_roll += roll_n * v_mid * DT_S
         p_batt = p_dc + aux_w
-        rows.append((ref, speed, demand, alloc.gamma, alloc.front_nm, alloc.rear_nm, state.v_dc, state.soc, p_batt))
+        rows.append((ref, speed, demand, alloc.gamma, front_nm, rear_nm, state.v_dc, state.soc, p_batt))
         state = battery.step(state, p_batt, DT_S)
         e_batt += p_batt * DT_S
         e_internal += state.current_a * state.current_a * r_i * DT_S
@@ -225,7 +235,9 @@ def simulate(
     )
     distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
     chain = driveline.inverter_efficiency * driveline.gear_efficiency
-    result = SimResult(cycle.name, strategy, idle_loss, aux_w, soc0, distance_km, e, trace, limited_steps, chain)
+    result = SimResult(
+        cycle.name, strategy, idle_loss, ctrl.name, aux_w, soc0, distance_km, e, trace, limited_steps, chain
+    )
     if result.max_speed_error_kmh > TRACKING_WARN_KMH:
         worst = int(np.argmax(np.abs(trace.speed_ref_kmh - trace.speed_kmh)))
         result.warnings.append(
