@@ -3,12 +3,7 @@
 from firmware_model.layout import MessageLayout, SignalLayout
 
 VCU_TRQ_CMD_FL = MessageLayout(
-    "VCU_TRQ_CMD_FL",
-    0x0A0,
-    4,
-    10,
-    0x10A0,
-    "VCU",
+    "VCU_TRQ_CMD_FL", 0x0A0, 4, 10, 0x10A0, "VCU",
     (
         SignalLayout("TrqCmd_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("TrqCmd_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -18,12 +13,7 @@ VCU_TRQ_CMD_FL = MessageLayout(
     ),
 )
 VCU_TRQ_CMD_FR = MessageLayout(
-    "VCU_TRQ_CMD_FR",
-    0x0A1,
-    4,
-    10,
-    0x10A1,
-    "VCU",
+    "VCU_TRQ_CMD_FR", 0x0A1, 4, 10, 0x10A1, "VCU",
     (
         SignalLayout("TrqCmd_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("TrqCmd_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -33,12 +23,7 @@ VCU_TRQ_CMD_FR = MessageLayout(
     ),
 )
 VCU_TRQ_CMD_RL = MessageLayout(
-    "VCU_TRQ_CMD_RL",
-    0x0A2,
-    4,
-    10,
-    0x10A2,
-    "VCU",
+    "VCU_TRQ_CMD_RL", 0x0A2, 4, 10, 0x10A2, "VCU",
     (
         SignalLayout("TrqCmd_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("TrqCmd_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -48,12 +33,7 @@ VCU_TRQ_CMD_RL = MessageLayout(
     ),
 )
 VCU_TRQ_CMD_RR = MessageLayout(
-    "VCU_TRQ_CMD_RR",
-    0x0A3,
-    4,
-    10,
-    0x10A3,
-    "VCU",
+    "VCU_TRQ_CMD_RR", 0x0A3, 4, 10, 0x10A3, "VCU",
     (
         SignalLayout("TrqCmd_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("TrqCmd_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -63,12 +43,7 @@ VCU_TRQ_CMD_RR = MessageLayout(
     ),
 )
 DRIVER_DEMAND = MessageLayout(
-    "DRIVER_DEMAND",
-    0x100,
-    5,
-    10,
-    0x1100,
-    "DRIVER",
+    "DRIVER_DEMAND", 0x100, 5, 10, 0x1100, "DRIVER",
     (
         SignalLayout("Drv_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Drv_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -79,12 +54,7 @@ DRIVER_DEMAND = MessageLayout(
     ),
 )
 BMS_STATUS = MessageLayout(
-    "BMS_STATUS",
-    0x110,
-    8,
-    10,
-    0x1110,
-    "BMS",
+    "BMS_STATUS", 0x110, 8, 10, 0x1110, "BMS",
     (
         SignalLayout("Bms_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Bms_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -98,12 +68,7 @@ BMS_STATUS = MessageLayout(
     ),
 )
 BMS_LIMITS = MessageLayout(
-    "BMS_LIMITS",
-    0x111,
-    8,
-    100,
-    0x1111,
-    "BMS",
+    "BMS_LIMITS", 0x111, 8, 100, 0x1111, "BMS",
     (
         SignalLayout("BmsLim_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("BmsLim_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -114,12 +79,7 @@ BMS_LIMITS = MessageLayout(
     ),
 )
 INV_FL_STATUS = MessageLayout(
-    "INV_FL_STATUS",
-    0x120,
-    8,
-    10,
-    0x1120,
-    "INV_FL",
+    "INV_FL_STATUS", 0x120, 8, 10, 0x1120, "INV_FL",
     (
         SignalLayout("Inv_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Inv_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -131,12 +91,7 @@ INV_FL_STATUS = MessageLayout(
     ),
 )
 INV_FR_STATUS = MessageLayout(
-    "INV_FR_STATUS",
-    0x121,
-    8,
-    10,
-    0x1121,
-    "INV_FR",
+    "INV_FR_STATUS", 0x121, 8, 10, 0x1121, "INV_FR",
     (
         SignalLayout("Inv_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Inv_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -148,12 +103,7 @@ INV_FR_STATUS = MessageLayout(
     ),
 )
 INV_RL_STATUS = MessageLayout(
-    "INV_RL_STATUS",
-    0x122,
-    8,
-    10,
-    0x1122,
-    "INV_RL",
+    "INV_RL_STATUS", 0x122, 8, 10, 0x1122, "INV_RL",
     (
         SignalLayout("Inv_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Inv_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -165,12 +115,7 @@ INV_RL_STATUS = MessageLayout(
     ),
 )
 INV_RR_STATUS = MessageLayout(
-    "INV_RR_STATUS",
-    0x123,
-    8,
-    10,
-    0x1123,
-    "INV_RR",
+    "INV_RR_STATUS", 0x123, 8, 10, 0x1123, "INV_RR",
     (
         SignalLayout("Inv_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Inv_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -182,12 +127,7 @@ INV_RR_STATUS = MessageLayout(
     ),
 )
 VCU_STATUS = MessageLayout(
-    "VCU_STATUS",
-    0x130,
-    7,
-    10,
-    0x1130,
-    "VCU",
+    "VCU_STATUS", 0x130, 7, 10, 0x1130, "VCU",
     (
         SignalLayout("Vcu_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Vcu_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -199,21 +139,5 @@ VCU_STATUS = MessageLayout(
     ),
 )
 
-MESSAGES: dict[int, MessageLayout] = {
-    m.frame_id: m
-    for m in (
-        VCU_TRQ_CMD_FL,
-        VCU_TRQ_CMD_FR,
-        VCU_TRQ_CMD_RL,
-        VCU_TRQ_CMD_RR,
-        DRIVER_DEMAND,
-        BMS_STATUS,
-        BMS_LIMITS,
-        INV_FL_STATUS,
-        INV_FR_STATUS,
-        INV_RL_STATUS,
-        INV_RR_STATUS,
-        VCU_STATUS,
-    )
-}
+MESSAGES: dict[int, MessageLayout] = {m.frame_id: m for m in (VCU_TRQ_CMD_FL, VCU_TRQ_CMD_FR, VCU_TRQ_CMD_RL, VCU_TRQ_CMD_RR, DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS, INV_FL_STATUS, INV_FR_STATUS, INV_RL_STATUS, INV_RR_STATUS, VCU_STATUS,)}
 BY_NAME: dict[str, MessageLayout] = {m.name: m for m in MESSAGES.values()}
