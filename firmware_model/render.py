@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+import re
+
 from firmware_model import config
 from firmware_model.calib import Calibration
 from firmware_model.io import INVERTER_SOURCES, SOURCES
@@ -59,11 +61,13 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
     f = cal.fmt
     defines = {
         "GT_SPEED_SHIFT": f.speed_shift,
+        "GT_SPEED_STEP": 1 << f.speed_shift,
         "GT_SPEED_CELLS": f.speed_cells,
         "GT_DEMAND_SHIFT": f.demand_shift,
         "GT_DEMAND_CELLS": f.demand_cells,
         "GT_VDC_ORIGIN_RAW": f.vdc_origin_raw,
         "GT_VDC_SHIFT": f.vdc_shift,
+        "GT_VDC_STEP": 1 << f.vdc_shift,
         "GT_VDC_CELLS": f.vdc_cells,
         "GT_MAX_SPEED_RAW": cal.max_speed_raw,
         "GT_DRIVE_TO_SHAFT_Q14": cal.drive_to_shaft_q14,
@@ -109,21 +113,22 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
     return "\n".join(h), "\n".join(c)
 
 
-def c_config() -> str:
-    """vcu_config.h: `firmware_model.config` and the DBC input ranges as C macros."""
+def c_config(used_in: str) -> str:
+    """vcu_config.h: `firmware_model.config` and the DBC input ranges as C macros.
+
+    Only the macros that the C source `used_in` names are written (MISRA C:2012 2.5).
+    """
     lines = [
         "/* GENERATED from firmware_model/config.py and io.py by firmware_model/render.py. Do not edit. */",
         "#ifndef VCU_CONFIG_H",
         "#define VCU_CONFIG_H",
         "",
     ]
-    for name in dir(config):
-        value = getattr(config, name)
-        if name.isupper() and isinstance(value, int):
-            lines.append(f"#define VCU_{name} ({value})")
-    lines.append(f"#define VCU_TIMEOUT_TICKS_INIT {{{', '.join(map(str, config.TIMEOUT_TICKS))}}}")
+    macros = {f"VCU_{name}": f"({value})" for name, value in vars(config).items() if isinstance(value, int)}
+    macros["VCU_TIMEOUT_TICKS_INIT"] = f"{{{', '.join(map(str, config.TIMEOUT_TICKS))}}}"
     for group in (*SOURCES, INVERTER_SOURCES):
         for field, (lo, hi) in group:
-            lines += [f"#define VCU_{field.upper()}_MIN ({lo})", f"#define VCU_{field.upper()}_MAX ({hi})"]
+            macros[f"VCU_{field.upper()}_MIN"], macros[f"VCU_{field.upper()}_MAX"] = f"({lo})", f"({hi})"
+    lines += [f"#define {k} {v}" for k, v in macros.items() if re.search(rf"\b{k}\b", used_in)]
     lines += ["", "#endif", ""]
     return "\n".join(lines)

@@ -27,11 +27,11 @@ def write_sources(out_dir: Path, cal: Calibration = CALIBRATION) -> list[Path]:
     header, source = c_tables(cal)
     (out_dir / "gamma_tables.h").write_text(header)
     (out_dir / "gamma_tables.c").write_text(source)
-    (out_dir / "vcu_config.h").write_text(c_config())
     c_dir = resources.files("firmware_model") / "c"
     for name in HAND_WRITTEN:
         with resources.as_file(c_dir / name) as path:
             shutil.copyfile(path, out_dir / name)
+    (out_dir / "vcu_config.h").write_text(c_config((out_dir / "vcu.c").read_text()))
     return [out_dir / name for name in VCU_SOURCES]
 
 

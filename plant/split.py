@@ -98,3 +98,15 @@ def make_strategy(name: str, idle_loss: str) -> Strategy:
     if name == "vdclink":
         return Optimised(name, paper, None)
     raise ValueError(f"unknown strategy '{name}' (choose from {', '.join(STRATEGIES)}, all)")
+
+
+def split_loss_w(sl: MapSlice, demand_nm: float, gamma: float, idle_paper: bool) -> float:
+    """Copper + iron loss of the four motors at one gamma, the rear held to its limit as the controllers do."""
+    limit = sl.motoring_limit_nm
+    demand = min(demand_nm, 4.0 * limit)
+    rear = min((1.0 - gamma) * demand * 0.5, limit)
+    front = demand * 0.5 - rear
+    loss = sl.traction_loss_w(np.array([front, rear]))
+    if idle_paper:
+        loss[np.array([front, rear]) == 0.0] = 0.0
+    return 2.0 * float(loss.sum())

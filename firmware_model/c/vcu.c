@@ -7,18 +7,41 @@
 
 static const int32_t timeout_ticks[VCU_RX_MESSAGES] = VCU_TIMEOUT_TICKS_INIT;
 
+static int32_t min_i32(int32_t a, int32_t b)
+{
+    int32_t m = a;
+    if (b < a) {
+        m = b;
+    }
+    return m;
+}
+
+static int32_t max_i32(int32_t a, int32_t b)
+{
+    int32_t m = a;
+    if (b > a) {
+        m = b;
+    }
+    return m;
+}
+
+/* raw >> shift for raw >= 0, in unsigned arithmetic */
+static int32_t shr(int32_t raw, int32_t shift)
+{
+    const uint32_t shifted = (uint32_t)raw >> (uint32_t)shift;
+    return (int32_t)shifted;
+}
+
 /* ---- lookups (firmware_model/lookup.py) ---- */
 
 static int32_t cell_index(int32_t raw, int32_t shift, int32_t cells)
 {
-    int32_t index = raw >> shift; /* raw >= 0 */
-    return (index >= cells) ? (cells - 1) : index;
+    return min_i32(shr(raw, shift), cells - 1); /* raw >= 0 */
 }
 
 static int32_t vdc_offset(int32_t vdc_raw)
 {
-    int32_t offset = vdc_raw - GT_VDC_ORIGIN_RAW;
-    return (offset > 0) ? offset : 0;
+    return max_i32(vdc_raw - GT_VDC_ORIGIN_RAW, 0);
 }
 
 static int32_t gamma_lookup(int32_t strategy, int32_t speed_raw, int32_t vdc_raw, int32_t demand_raw)
@@ -37,15 +60,16 @@ static int32_t gamma_lookup(int32_t strategy, int32_t speed_raw, int32_t vdc_raw
     return gamma;
 }
 
-static void node_index(int32_t raw, int32_t shift, int32_t cells, int32_t *index, int32_t *fraction)
+/* lower node and fraction 0 .. step of a raw value >= 0; held at the last node */
+static void node_index(int32_t raw, int32_t shift, int32_t step, int32_t cells, int32_t *index, int32_t *fraction)
 {
-    int32_t n = raw >> shift; /* raw >= 0 */
+    const int32_t n = shr(raw, shift);
     if (n >= cells) {
         *index = cells - 1;
-        *fraction = (int32_t)1 << shift;
+        *fraction = step;
     } else {
         *index = n;
-        *fraction = raw - (n << shift);
+        *fraction = raw - (n * step);
     }
 }
 
@@ -55,18 +79,22 @@ static int32_t bilinear(const uint16_t *table, int32_t speed_raw, int32_t vdc_ra
     int32_t fs;
     int32_t j;
     int32_t fv;
+    int32_t n00;
+    int32_t n01;
+    int32_t n10;
+    int32_t n11;
+    int32_t low;
+    int32_t high;
     const int32_t stride = GT_VDC_CELLS + 1;
-    node_index(speed_raw, GT_SPEED_SHIFT, GT_SPEED_CELLS, &i, &fs);
-    node_index(vdc_offset(vdc_raw), GT_VDC_SHIFT, GT_VDC_CELLS, &j, &fv);
-    {
-        const int32_t n00 = (int32_t)table[(i * stride) + j];
-        const int32_t n01 = (int32_t)table[(i * stride) + j + 1];
-        const int32_t n10 = (int32_t)table[((i + 1) * stride) + j];
-        const int32_t n11 = (int32_t)table[((i + 1) * stride) + j + 1];
-        const int32_t low = n00 + (((n10 - n00) * fs) / ((int32_t)1 << GT_SPEED_SHIFT));
-        const int32_t high = n01 + (((n11 - n01) * fs) / ((int32_t)1 << GT_SPEED_SHIFT));
-        return low + (((high - low) * fv) / ((int32_t)1 << GT_VDC_SHIFT));
-    }
+    node_index(speed_raw, GT_SPEED_SHIFT, GT_SPEED_STEP, GT_SPEED_CELLS, &i, &fs);
+    node_index(vdc_offset(vdc_raw), GT_VDC_SHIFT, GT_VDC_STEP, GT_VDC_CELLS, &j, &fv);
+    n00 = (int32_t)table[(i * stride) + j];
+    n01 = (int32_t)table[(i * stride) + j + 1];
+    n10 = (int32_t)table[((i + 1) * stride) + j];
+    n11 = (int32_t)table[((i + 1) * stride) + j + 1];
+    low = n00 + (((n10 - n00) * fs) / GT_SPEED_STEP);  /* along speed at V_dc node j */
+    high = n01 + (((n11 - n01) * fs) / GT_SPEED_STEP); /* at node j + 1 */
+    return low + (((high - low) * fv) / GT_VDC_STEP);
 }
 
 /* ---- allocation (firmware_model/allocation.py) ---- */
@@ -107,7 +135,7 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
     s.front = (demand / 2) - s.rear;
     if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
         const int32_t available_w = (discharge_raw * POWER_LSB_W) - GT_AUX_POWER_W;
-        const int32_t cap = power_torque((available_w > 0) ? available_w : 0, GT_MOTORING_POWER_K, speed_raw);
+        const int32_t cap = power_torque(max_i32(available_w, 0), GT_MOTORING_POWER_K, speed_raw);
         if ((2 * (s.front + s.rear)) > cap) {
             scale_split(&s, cap);
             s.limited = 1;
@@ -118,8 +146,8 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
 
 static int32_t brake_share_q14(int32_t demand_raw)
 {
-    const int32_t share = GT_BRAKE_SHARE_STATIC_Q14 + ((-demand_raw * GT_BRAKE_SHARE_SLOPE_Q28) >> 14); /* -demand > 0 */
-    return (share > VCU_Q14_ONE) ? VCU_Q14_ONE : share;
+    const int32_t share = GT_BRAKE_SHARE_STATIC_Q14 + shr(-demand_raw * GT_BRAKE_SHARE_SLOPE_Q28, 14); /* -demand > 0 */
+    return min_i32(share, VCU_Q14_ONE);
 }
 
 static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_raw, int32_t speed_raw)
@@ -270,11 +298,7 @@ static int32_t median_speed(const int32_t *speeds)
         c = d;
         d = t;
     }
-    {
-        const int32_t low_max = (a > c) ? a : c;
-        const int32_t high_min = (b < d) ? b : d;
-        return (low_max + high_min) / 2;
-    }
+    return (max_i32(a, c) + min_i32(b, d)) / 2; /* the larger minimum and the smaller maximum */
 }
 
 static int32_t is_stale(const vcu_state_t *state, int32_t m)
@@ -287,20 +311,26 @@ static int32_t faults(const vcu_state_t *state, int32_t speed, int32_t *wanted)
     const vcu_inputs_t *s = &state->store;
     int32_t flags = 0;
     int32_t bad_inverters = 0;
+    int32_t stale_flag = VCU_FLT_INV_STALE0; /* FL; doubled for FR, RL, RR */
     int32_t w;
     flags |= (is_stale(state, VCU_RX_DRIVER) != 0) ? VCU_FLT_DRIVER_STALE : 0;
     flags |= (is_stale(state, VCU_RX_BMS) != 0) ? VCU_FLT_BMS_STALE : 0;
     flags |= (is_stale(state, VCU_RX_LIMITS) != 0) ? VCU_FLT_LIMITS_STALE : 0;
     for (w = 0; w < VCU_WHEELS; w++) {
-        const int32_t inv_stale = is_stale(state, VCU_RX_INV0 + w);
-        const int32_t faulted = ((inv_stale == 0) && (s->inv_state[w] == VCU_INV_STATE_FAULT)) ? 1 : 0;
         const int32_t deviation = s->inv_speed[w] - speed;
-        flags |= (inv_stale != 0) ? (VCU_FLT_INV_STALE0 << w) : 0;
-        flags |= (faulted != 0) ? VCU_FLT_INVERTER : 0;
-        bad_inverters += ((inv_stale != 0) || (faulted != 0)) ? 1 : 0;
-        if ((inv_stale == 0) && ((deviation > VCU_SPEED_TOLERANCE_RAW) || (deviation < -VCU_SPEED_TOLERANCE_RAW))) {
-            flags |= VCU_FLT_SPEED_PLAUSIBILITY;
+        if (is_stale(state, VCU_RX_INV0 + w) != 0) {
+            flags |= stale_flag;
+            bad_inverters += 1;
+        } else {
+            if (s->inv_state[w] == VCU_INV_STATE_FAULT) {
+                flags |= VCU_FLT_INVERTER;
+                bad_inverters += 1;
+            }
+            if ((deviation > VCU_SPEED_TOLERANCE_RAW) || (deviation < -VCU_SPEED_TOLERANCE_RAW)) {
+                flags |= VCU_FLT_SPEED_PLAUSIBILITY;
+            }
         }
+        stale_flag *= 2;
     }
     if ((is_stale(state, VCU_RX_BMS) == 0) && (s->bms_faults != 0)) {
         flags |= VCU_FLT_BATTERY;
@@ -394,26 +424,35 @@ void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
         generating = (generating * VCU_DERATE_Q14) / VCU_Q14_ONE;
     }
     override = targets_for(state, speed, vdc, motoring, generating, targets, &gamma);
-    rate = (state->mode == VCU_SAFE) ? VCU_SAFE_RAMP_PER_TICK : VCU_RATE_PER_TICK;
+    rate = VCU_RATE_PER_TICK;
+    if (state->mode == VCU_SAFE) {
+        rate = VCU_SAFE_RAMP_PER_TICK;
+    }
     for (w = 0; w < VCU_WHEELS; w++) {
         const int32_t previous = state->setpoint[w];
-        int32_t value = targets[w];
-        value = (value > (previous + rate)) ? (previous + rate) : value;
-        value = (value < (previous - rate)) ? (previous - rate) : value;
-        value = (value > motoring) ? motoring : value;
-        value = (value < -generating) ? -generating : value;
+        int32_t value = min_i32(targets[w], previous + rate);
+        value = max_i32(value, previous - rate);
+        value = min_i32(value, motoring);
+        value = max_i32(value, -generating);
         state->setpoint[w] = value;
         out->setpoint[w] = value;
-        moving = (value != 0) ? 1 : moving;
+        if (value != 0) {
+            moving = 1;
+        }
     }
     flags |= range_flag | override;
     flags |= ((in->rx_errors & VCU_RXERR_CRC) != 0) ? VCU_FLT_CRC : 0;
     flags |= ((in->rx_errors & VCU_RXERR_COUNTER) != 0) ? VCU_FLT_COUNTER : 0;
-    out->enable = ((moving != 0) || ((driving(s) != 0) && (state->mode != VCU_SAFE))) ? 1 : 0;
+    out->enable = 0;
+    if ((moving != 0) || ((driving(s) != 0) && (state->mode != VCU_SAFE))) {
+        out->enable = 1;
+    }
     if (state->mode == VCU_SAFE) {
         out->cmd_mode = VCU_CMD_SAFE_STOP;
+    } else if (out->enable != 0) {
+        out->cmd_mode = VCU_CMD_TORQUE;
     } else {
-        out->cmd_mode = (out->enable != 0) ? VCU_CMD_TORQUE : VCU_CMD_OFF;
+        out->cmd_mode = VCU_CMD_OFF;
     }
     out->vcu_mode = state->mode;
     out->strategy = state->strategy;

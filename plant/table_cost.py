@@ -1,0 +1,102 @@
+"""What a gamma table costs in energy against the exact optimisation, measured on a drive cycle.
+
+For every traction step of a trace (motor speed, wheel demand, V_dc of a
+float `vdclink` run) the four motors' loss at the table's gamma is compared
+with the loss at the exact gamma_opt of Eq. 24; the difference, summed over
+the steps and taken through the inverter, is the energy the table costs.
+Lookups compared: `cell` (the firmware's: the cell's centre value, a shift
+per axis) and `trilinear` (node values interpolated: gamma is then neither 0
+nor 0.5 across the step of gamma_opt).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from firmware_model import lookup
+from firmware_model.calib import Calibration, TableFormat
+from firmware_model.config import VDCLINK
+from plant.gamma_tables import DEMAND_LSB_NM, SPEED_LSB_RPM, VDC_LSB_V, build, demand_nm, speed_rpm, vdc_v
+from plant.maps import LossMap
+from plant.params import DEFAULT, DT_S, Params
+from plant.simulate import SimResult
+from plant.split import optimal_gamma, split_loss_w
+
+
+@dataclass(frozen=True)
+class Cost:
+    lookup: str
+    fmt: TableFormat
+    flash_bytes: int  # of the V_dc-dependent gamma table
+    extra_energy_j: float  # DC energy above the exact optimisation over the trace
+    extra_pct: float  # of the run's battery energy
+
+
+def _points(run: SimResult, params: Params) -> list[tuple[float, float, float]]:
+    """(motor rpm, wheel demand Nm, V_dc) of the trace's traction steps."""
+    t = run.trace
+    to_rpm = params.driveline.gear_ratio * 30.0 / (math.pi * params.vehicle.wheel_radius_m) / 3.6
+    moving = (t.demand_nm > 0.0) & (t.speed_kmh > 0.0)
+    return list(zip((t.speed_kmh * to_rpm)[moving], t.demand_nm[moving], t.v_dc[moving], strict=True))
+
+
+def _trilinear(cal: Calibration, lm: LossMap, idle_paper: bool, to_shaft: float):
+    f = cal.fmt
+    nodes = np.empty((f.speed_cells + 1, f.vdc_cells + 1, f.demand_cells + 1))
+    for i in range(f.speed_cells + 1):
+        for j in range(f.vdc_cells + 1):
+            sl = lm.at(speed_rpm(f, i), vdc_v(f, j))
+            for k in range(f.demand_cells + 1):
+                # demand node 0 stands for "just above zero" (at zero nothing is split)
+                d = demand_nm(f, max(k, 0.05)) * to_shaft
+                nodes[i, j, k] = optimal_gamma(sl, d, idle_paper)[0]
+
+    def gamma(rpm: float, demand: float, vdc: float) -> float:
+        pos = []
+        for x, step, n in (
+            (rpm, speed_rpm(f, 1), f.speed_cells),
+            (vdc - vdc_v(f, 0), vdc_v(f, 1) - vdc_v(f, 0), f.vdc_cells),
+            (demand, demand_nm(f, 1), f.demand_cells),
+        ):
+            u = min(max(x / step, 0.0), n - 1e-9)
+            pos.append((int(u), u - int(u)))
+        (i, a), (j, b), (k, c) = pos
+        cube = nodes[i : i + 2, j : j + 2, k : k + 2]
+        return float(np.einsum("ijk,i,j,k", cube, [1 - a, a], [1 - b, b], [1 - c, c]))
+
+    return gamma
+
+
+def measure(
+    run: SimResult, lm: LossMap, fmt: TableFormat, method: str = "cell", params: Params = DEFAULT
+) -> Cost:
+    idle_paper = run.idle_loss == "paper"
+    cal = build(lm, params, fmt, run.idle_loss)
+    dl = params.driveline
+    to_shaft = 1.0 / (dl.gear_ratio * dl.gear_efficiency)
+    if method == "cell":
+
+        def gamma(rpm: float, demand: float, vdc: float) -> float:
+            raw = lookup.gamma_raw(
+                cal,
+                VDCLINK,
+                round(rpm / float(SPEED_LSB_RPM)),
+                round(vdc / float(VDC_LSB_V)),
+                round(demand / float(DEMAND_LSB_NM)),
+            )
+            return raw / 200.0
+    elif method == "trilinear":
+        gamma = _trilinear(cal, lm, idle_paper, to_shaft)
+    else:
+        raise ValueError(f"unknown lookup '{method}' (cell, trilinear)")
+    extra_w_steps = 0.0
+    for rpm, demand, vdc in _points(run, params):
+        sl = lm.at(rpm, vdc)
+        shaft = demand * to_shaft
+        exact = split_loss_w(sl, shaft, optimal_gamma(sl, shaft, idle_paper)[0], idle_paper)
+        extra_w_steps += split_loss_w(sl, shaft, gamma(rpm, demand, vdc), idle_paper) - exact
+    extra_j = extra_w_steps * DT_S / dl.inverter_efficiency
+    return Cost(method, fmt, len(cal.gamma_vdclink), extra_j, 100.0 * extra_j / run.energy.battery_terminal)
