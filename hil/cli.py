@@ -73,9 +73,12 @@ def _params(args: argparse.Namespace):
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    import tempfile
+
     from tqdm import tqdm
 
     from hil import sim_report
+    from hil.fixed_controller import make_controller
     from plant.maps import default_map
     from plant.simulate import simulate
     from plant.split import STRATEGIES
@@ -85,8 +88,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
     names = STRATEGIES if args.strategy == "all" else (args.strategy,)
     lm = default_map(params)
     results = {}
-    for name in tqdm(names, desc="sim", unit="strategy", disable=True if args.quiet or args.json else None):
-        results[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm)
+    with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+        for name in tqdm(names, desc="sim", unit="strategy", disable=True if args.quiet or args.json else None):
+            ctrl = make_controller(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
+            results[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, ctrl)
     if args.json:
         print(json.dumps(sim_report.as_json(results), indent=2))
     else:
@@ -196,6 +201,62 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_tables(args: argparse.Namespace) -> int:
+    from firmware_model.render import python_module
+    from hil.ecu_c import write_sources
+    from plant import gamma_tables, table_cost
+    from plant.maps import default_map
+    from plant.params import DEFAULT
+
+    lm = default_map(DEFAULT)
+    cal = gamma_tables.build(lm, DEFAULT, idle_loss=args.idle_loss)
+    try:
+        paths = write_sources(args.out, cal)
+        (args.out / "calibration.py").write_text(python_module(cal))
+    except OSError as exc:
+        raise UsageError(f"{PROG} tables: cannot write to {args.out}: {exc.strerror}") from None
+    flash = gamma_tables.flash_bytes(cal)
+    report: dict = {"source_hash": cal.source_hash, "idle_loss": cal.idle_loss, "format": cal.fmt._asdict()}
+    report["flash_bytes"] = {**flash, "total": sum(flash.values())}
+    if args.cost:
+        report["lookup_cost"] = [c._asdict() | {"fmt": c.fmt._asdict()} for c in table_cost.sweep(lm, args.idle_loss)]
+    if args.json:
+        print(json.dumps(report, indent=2))
+    elif not args.quiet:
+        names = ("gamma_tables.h", "vcu.h", "vcu_config.h", "calibration.py")
+        print("\n".join(map(str, sorted({*paths, *(args.out / n for n in names)}))))
+        print(f"tables (sha256 {cal.source_hash}, idle loss '{cal.idle_loss}'): " + ", ".join(
+            f"{k} {v} B" for k, v in report["flash_bytes"].items()))  # fmt: skip
+        if args.cost:
+            print(table_cost.report(report["lookup_cost"]))
+    return EXIT_OK
+
+
+def cmd_ecu_check(args: argparse.Namespace) -> int:
+    from hil import ecu_check
+    from hil.ecu_c import write_sources
+
+    try:
+        sources = write_sources(args.out)
+    except OSError as exc:
+        raise UsageError(f"{PROG} ecu-check: cannot write to {args.out}: {exc.strerror}") from None
+    try:
+        sizes = ecu_check.arm_sizes(sources)
+        findings = ecu_check.misra_findings(sources)
+    except ecu_check.BuildError as exc:
+        raise UsageError(f"{PROG} ecu-check: {exc}") from None
+    if args.json:
+        print(json.dumps({"cortex_m4": [s._asdict() for s in sizes], "misra": findings}, indent=2))
+        return EXIT_OK
+    print(f"Cortex-M4 ({' '.join(ecu_check.ARM_FLAGS)}):")
+    for s in sizes:
+        print(f"  {s.name:<16} text {s.text:>6} B  data {s.data:>4} B  bss {s.bss:>4} B")
+    print("cppcheck --addon=misra: " + ("no finding" if not findings else ""))
+    for rule, where in sorted(findings.items()):
+        print(f"  {rule}: {len(where)} ({', '.join(where[:5])})")
+    return EXIT_OK
+
+
 def _command(sub, name: str, func, help_text: str, example: str) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help=help_text, description=help_text, epilog=f"example: {PROG} {example}")
     p.set_defaults(func=func)
@@ -231,6 +292,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--aux-w", type=_finite("--aux-w"), help="auxiliary (12 V DC-DC) load in W (default 400)")
     p.add_argument("--battery-r-mohm", type=_finite("--battery-r-mohm"), help="pack internal resistance (default 10)")
+    p.add_argument(
+        "--controller",
+        default="float",
+        choices=("float", "fixed", "c"),
+        help="float: the float64 reference; fixed: the firmware model fed raw signals; c: the compiled C VCU",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -254,6 +321,28 @@ def build_parser() -> argparse.ArgumentParser:
         "codegen --out out/c",
     )
     _add_out(p)
+
+    p = _command(
+        sub,
+        "tables",
+        cmd_tables,
+        "build the VCU's gamma_opt tables and write their C and Python, with the ECU's controller C",
+        "tables --out out/ecu --cost",
+    )
+    _add_out(p)
+    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention the tables optimise for")
+    p.add_argument("--cost", action="store_true", help="also measure the lookup's energy cost on Manhattan")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = _command(
+        sub,
+        "ecu-check",
+        cmd_ecu_check,
+        "cross-compile the controller for Cortex-M4 (sizes) and run cppcheck's MISRA addon on it",
+        "ecu-check --out out/ecu",
+    )
+    _add_out(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
     _command(sub, "fit-motor", cmd_fit_motor, "the IPMSM parameter fit and its report", "fit-motor")
     return parser

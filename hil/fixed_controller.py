@@ -11,14 +11,19 @@ command and DC current is 0 (the HIL's inverters report both).
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
 
 from firmware_model import config
+from firmware_model.calib import Calibration
+from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs, Outputs
 from firmware_model.layout import MessageLayout
+from firmware_model.vcu import Vcu
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, VCU_TRQ_CMD_FL
-from plant.allocation import Allocation
+from plant import gamma_tables
+from plant.allocation import Allocation, Controller
 from plant.battery import BatteryModel, BatteryState
-from plant.maps import MapSlice
+from plant.maps import LossMap, MapSlice
 from plant.params import Params
 
 ALL_FRESH = (1 << config.N_RX) - 1
@@ -85,3 +90,30 @@ class FixedController:
         wheel = 2.0 * (self.driveline.wheel_torque_nm(front) + self.driveline.wheel_torque_nm(rear))
         limited = abs(wheel - demand_wheel_nm) > 0.01 * abs(demand_wheel_nm) + 1.0
         return Allocation(front, rear, out.gamma / 200.0, limited)
+
+
+CONTROLLERS = ("float", "fixed", "c")
+
+
+def calibration_for(params: Params, idle_loss: str, lm: LossMap) -> Calibration:
+    """The committed calibration when it was built from these parameters, else a fresh build."""
+    if CALIBRATION.source_hash == gamma_tables.source_hash(params, CALIBRATION.fmt, idle_loss):
+        return CALIBRATION
+    return gamma_tables.build(lm, params, CALIBRATION.fmt, idle_loss)
+
+
+def make_controller(
+    kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap, build_dir: Path
+) -> Controller | None:
+    """For `simulate`: None (the float reference), the Python firmware, or the C VCU built in build_dir."""
+    if kind not in CONTROLLERS:
+        raise ValueError(f"unknown controller '{kind}' (choose from {', '.join(CONTROLLERS)})")
+    if kind == "float":
+        return None
+    cal = calibration_for(params, idle_loss, lm)
+    index = config.STRATEGY_NAMES.index(strategy)
+    if kind == "fixed":
+        return FixedController(Vcu(cal, index), params)
+    from hil.ecu_c import CVcu, build_library
+
+    return FixedController(CVcu(build_library(build_dir, cal), index), params, name="c")

@@ -33,6 +33,7 @@ def as_json(results: dict[str, SimResult]) -> dict[str, Any]:
         "cycle": first.cycle,
         "distance_km": first.distance_km,
         "idle_loss": first.idle_loss,
+        "controller": first.controller,
         "aux_w": first.aux_w,
         "soc0": first.soc0,
         "strategies": strategies,
@@ -49,7 +50,7 @@ def table(results: dict[str, SimResult]) -> str:
     reference = results.get("uniform")
     lines = [
         f"cycle {first.cycle}: {first.distance_km:.3f} km driven, SOC0 {first.soc0:.0%}, "
-        f"idle loss '{first.idle_loss}', auxiliary load {first.aux_w:.0f} W",
+        f"idle loss '{first.idle_loss}', auxiliary load {first.aux_w:.0f} W, controller '{first.controller}'",
         "",
         f"{'':10}{'model':^44}| {'paper, Table 6':^40}",
         f"{'strategy':<10}{'SOC0':>6}{'V_dc0':>8}{'J [kJ]':>10}{'km/kWh':>9}{'benefit':>10} |"

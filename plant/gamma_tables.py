@@ -70,7 +70,7 @@ def vdc_v(fmt: TableFormat, index: float) -> float:
     return float((fmt.vdc_origin_raw + index * (1 << fmt.vdc_shift)) * VDC_LSB_V)
 
 
-def _hash(params: Params, fmt: TableFormat, idle_loss: str) -> str:
+def source_hash(params: Params, fmt: TableFormat, idle_loss: str) -> str:
     text = repr((asdict(params), tuple(fmt), idle_loss))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -125,7 +125,7 @@ def build(
     return Calibration(
         fmt=fmt,
         idle_loss=idle_loss,
-        source_hash=_hash(params, fmt, idle_loss),
+        source_hash=source_hash(params, fmt, idle_loss),
         gamma_vdclink=bytes(vdclink),
         gamma_vnorm=bytes(vnorm),
         # truncated (not rounded) to 0.01 Nm: at a node the firmware never asks for more than the motor gives

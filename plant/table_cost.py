@@ -12,22 +12,45 @@ nor 0.5 across the step of gamma_opt).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from firmware_model import lookup
 from firmware_model.calib import Calibration, TableFormat
 from firmware_model.config import VDCLINK
-from plant.gamma_tables import DEMAND_LSB_NM, SPEED_LSB_RPM, VDC_LSB_V, build, demand_nm, speed_rpm, vdc_v
+from plant.cycle import load_shipped
+from plant.gamma_tables import (
+    DEFAULT_FORMAT,
+    DEMAND_LSB_NM,
+    SPEED_LSB_RPM,
+    VDC_LSB_V,
+    build,
+    demand_nm,
+    speed_rpm,
+    vdc_v,
+)
 from plant.maps import LossMap
 from plant.params import DEFAULT, DT_S, Params
-from plant.simulate import SimResult
+from plant.simulate import SimResult, simulate
 from plant.split import optimal_gamma, split_loss_w
 
+_FINE = {"speed_shift": 8, "speed_cells": 70, "demand_shift": 8, "demand_cells": 86}
+_COARSE = {"speed_shift": 10, "speed_cells": 18, "demand_shift": 10, "demand_cells": 22}
+_COARSE |= {"vdc_shift": 10, "vdc_cells": 5}
+# (name, lookup, format): the shipped table first
+SWEEP = (
+    ("shipped", "cell", DEFAULT_FORMAT),
+    ("shipped, interpolated", "trilinear", DEFAULT_FORMAT),
+    ("demand 64 Nm", "cell", DEFAULT_FORMAT._replace(demand_shift=8, demand_cells=86)),
+    ("speed 64 rpm, demand 64 Nm", "cell", DEFAULT_FORMAT._replace(**_FINE)),
+    ("V_dc 10.24 V", "cell", DEFAULT_FORMAT._replace(vdc_shift=10, vdc_cells=5)),
+    ("all axes x2 coarser", "cell", DEFAULT_FORMAT._replace(**_COARSE)),
+)
 
-@dataclass(frozen=True)
-class Cost:
+
+class Cost(NamedTuple):
+    name: str
     lookup: str
     fmt: TableFormat
     flash_bytes: int  # of the V_dc-dependent gamma table
@@ -71,7 +94,7 @@ def _trilinear(cal: Calibration, lm: LossMap, idle_paper: bool, to_shaft: float)
 
 
 def measure(
-    run: SimResult, lm: LossMap, fmt: TableFormat, method: str = "cell", params: Params = DEFAULT
+    run: SimResult, lm: LossMap, fmt: TableFormat, method: str = "cell", params: Params = DEFAULT, name: str = ""
 ) -> Cost:
     idle_paper = run.idle_loss == "paper"
     cal = build(lm, params, fmt, run.idle_loss)
@@ -99,4 +122,23 @@ def measure(
         exact = split_loss_w(sl, shaft, optimal_gamma(sl, shaft, idle_paper)[0], idle_paper)
         extra_w_steps += split_loss_w(sl, shaft, gamma(rpm, demand, vdc), idle_paper) - exact
     extra_j = extra_w_steps * DT_S / dl.inverter_efficiency
-    return Cost(method, fmt, len(cal.gamma_vdclink), extra_j, 100.0 * extra_j / run.energy.battery_terminal)
+    return Cost(name, method, fmt, len(cal.gamma_vdclink), extra_j, 100.0 * extra_j / run.energy.battery_terminal)
+
+
+def sweep(lm: LossMap, idle_loss: str = "paper", params: Params = DEFAULT) -> list[Cost]:
+    """`SWEEP` measured on the float vdclink run of Manhattan at 20 % SOC."""
+    run = simulate(load_shipped("manhattan"), "vdclink", idle_loss, 0.20, params=params, loss_map=lm)
+    return [measure(run, lm, fmt, method, params, name) for name, method, fmt in SWEEP]
+
+
+def report(costs: list[dict[str, Any]]) -> str:
+    lines = [
+        "lookup energy cost against the exact gamma_opt (Manhattan, vdclink, 20 % SOC):",
+        f"  {'table':<28}{'lookup':<11}{'flash':>8}{'extra J':>10}{'of cycle':>10}",
+    ]
+    for c in costs:
+        lines.append(
+            f"  {c['name']:<28}{c['lookup']:<11}{c['flash_bytes']:>6} B{c['extra_energy_j']:>10.0f}"
+            f"{c['extra_pct']:>9.4f}%"
+        )
+    return "\n".join(lines)

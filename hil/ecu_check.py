@@ -1,0 +1,65 @@
+"""Cortex-M4 cross-build sizes and the MISRA C:2012 findings of the controller C.
+
+`arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -Os` on vcu.c and gamma_tables.c,
+sizes by `arm-none-eabi-size`; `cppcheck --addon=misra` (the rules its addon
+implements) with the findings counted by rule.
+"""
+
+from __future__ import annotations
+
+import collections
+import re
+import shutil
+import subprocess
+from pathlib import Path
+from typing import NamedTuple
+
+from dbc.cbuild import STRICT_FLAGS, BuildError
+
+ARM_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-Os")
+
+
+class ObjectSize(NamedTuple):
+    name: str
+    text: int
+    data: int
+    bss: int
+
+
+def _tool(name: str) -> str:
+    path = shutil.which(name)
+    if path is None:
+        raise BuildError(f"{name} is not on PATH (apt install gcc-arm-none-eabi cppcheck)")
+    return path
+
+
+def _run(cmd: list[str]) -> str:
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise BuildError(f"{' '.join(cmd)} failed:\n" + "\n".join(proc.stderr.splitlines()[:20]))
+    return proc.stdout + proc.stderr
+
+
+def arm_sizes(sources: list[Path]) -> list[ObjectSize]:
+    """Cross-compile each source to an object file beside it and size it."""
+    gcc, size = _tool("arm-none-eabi-gcc"), _tool("arm-none-eabi-size")
+    sizes = []
+    for source in sources:
+        obj = source.with_suffix(".o")
+        _run([gcc, *STRICT_FLAGS, *ARM_FLAGS, "-c", "-o", str(obj), str(source)])
+        text, data, bss = (int(x) for x in _run([size, str(obj)]).splitlines()[1].split()[:3])
+        sizes.append(ObjectSize(source.name, text, data, bss))
+    return sizes
+
+
+def misra_findings(sources: list[Path]) -> dict[str, list[str]]:
+    """Rule -> ['file:line', ...] from cppcheck with its misra addon (empty when clean)."""
+    cppcheck = _tool("cppcheck")
+    report = _run(
+        [cppcheck, "--addon=misra", "--std=c99", "--enable=warning,style,portability", "-q",
+         "--error-exitcode=0", "--template={file}:{line}:{id}", *map(str, sources)]
+    )  # fmt: skip
+    found = collections.defaultdict(list)
+    for file, line, rule in re.findall(r"^(\S+?):(\d+):(\S+)$", report, flags=re.MULTILINE):
+        found[rule].append(f"{Path(file).name}:{line}")
+    return dict(found)
