@@ -96,6 +96,32 @@ def _power_efficiency(lm: LossMap, generating: bool) -> float:
     return float(np.max(ratio) if generating else np.min(ratio))
 
 
+def _conservative_nodes(lm: LossMap, s_nodes: list[float], v_nodes: list[float], generating: bool) -> np.ndarray:
+    """Limit nodes lowered so that their bilinear interpolant never exceeds the plant's limit.
+
+    Each cell is sampled 16 x 16; the worst overshoot of the interpolant over
+    the plant's limit in any cell around a node is taken off that node (a
+    common offset on a cell's four corners lowers its interpolant uniformly).
+    """
+    s2, v2 = np.meshgrid(s_nodes, v_nodes, indexing="ij")
+    nodes = lm.torque_limits_nm(s2, v2)[1 if generating else 0]
+    u = np.linspace(0.0, 1.0, 17)
+    fs, fv = np.meshgrid(u, u, indexing="ij")
+    ds, dv = s_nodes[1] - s_nodes[0], v_nodes[1] - v_nodes[0]
+    over = np.zeros((len(s_nodes) - 1, len(v_nodes) - 1))
+    for i in range(len(s_nodes) - 1):
+        for j in range(len(v_nodes) - 1):
+            c = nodes[i : i + 2, j : j + 2]
+            interp = (
+                c[0, 0] * (1 - fs) * (1 - fv) + c[1, 0] * fs * (1 - fv) + c[0, 1] * (1 - fs) * fv + c[1, 1] * fs * fv
+            )
+            truth = lm.torque_limits_nm(s_nodes[i] + fs * ds, v_nodes[j] + fv * dv)[1 if generating else 0]
+            over[i, j] = max(float(np.max(interp - truth)), 0.0)
+    padded = np.pad(over, 1)
+    around = np.maximum.reduce([padded[:-1, :-1], padded[1:, :-1], padded[:-1, 1:], padded[1:, 1:]])
+    return np.maximum(nodes - around, 0.0)
+
+
 def build(
     lm: LossMap, params: Params = DEFAULT, fmt: TableFormat = DEFAULT_FORMAT, idle_loss: str = "paper"
 ) -> Calibration:
@@ -113,9 +139,9 @@ def build(
         vnorm += [_gamma_raw(sl, d, idle_paper) for d in demands]
     s_nodes = [speed_rpm(fmt, i) for i in range(fmt.speed_cells + 1)]
     v_nodes = [vdc_v(fmt, j) for j in range(fmt.vdc_cells + 1)]
-    s2, v2 = np.meshgrid(s_nodes, v_nodes, indexing="ij")
-    # the plant's own limits (the loss map's), held flat above its 112 V
-    mot, gen = lm.torque_limits_nm(s2, v2)
+    # the plant's own limits (the loss map's, held flat above its 112 V), made safe to interpolate
+    mot = _conservative_nodes(lm, s_nodes, v_nodes, generating=False)
+    gen = _conservative_nodes(lm, s_nodes, v_nodes, generating=True)
     lsb = float(TORQUE_LSB_NM)
     # front share = l_r/L + h/L * a/g with a = -T_d / (r m) (plant.vehicle.ideal_front_brake_share)
     slope_per_nm = veh.cg_height_m / (veh.wheelbase_m * G_MS2 * veh.wheel_radius_m * veh.mass_kg)
@@ -128,7 +154,7 @@ def build(
         source_hash=source_hash(params, fmt, idle_loss),
         gamma_vdclink=bytes(vdclink),
         gamma_vnorm=bytes(vnorm),
-        # truncated (not rounded) to 0.01 Nm: at a node the firmware never asks for more than the motor gives
+        # truncated (not rounded) to 0.01 Nm: the firmware never asks for more than the motor gives
         motoring_limit=tuple(int(x / lsb) for x in mot.ravel()),
         generating_limit=tuple(int(x / lsb) for x in gen.ravel()),
         max_speed_raw=round(params.motor.max_speed_rpm / float(SPEED_LSB_RPM)),
