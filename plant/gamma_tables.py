@@ -35,6 +35,7 @@ from plant.split import V_NORM, optimal_gamma
 GAMMA_LSB = Fraction(1, 200)  # Vcu_Gamma's step: gamma is stored as the wire's raw value
 TORQUE_LSB_NM = Fraction(1, 100)  # TrqCmd_Setpoint's step: every firmware torque is in 0.01 Nm
 Q14 = 1 << 14
+LIMIT_MARGIN_NM = 0.02  # below the interpolated plant limit, beside the sampled overshoot
 
 
 def _scale(message: str, signal: str) -> Fraction:
@@ -80,7 +81,7 @@ def _gamma_raw(sl: MapSlice, demand_shaft_nm: float, idle_paper: bool) -> int:
     return round(gamma / GAMMA_LSB)
 
 
-def _power_efficiency(lm: LossMap, generating: bool) -> float:
+def power_efficiency(lm: LossMap, generating: bool) -> float:
     """DC/mechanical efficiency at the torque limit where the power is >= half its maximum.
 
     Motoring: the lowest (so the firmware over-estimates the DC power it draws);
@@ -99,13 +100,14 @@ def _power_efficiency(lm: LossMap, generating: bool) -> float:
 def _conservative_nodes(lm: LossMap, s_nodes: list[float], v_nodes: list[float], generating: bool) -> np.ndarray:
     """Limit nodes lowered so that their bilinear interpolant never exceeds the plant's limit.
 
-    Each cell is sampled 16 x 16; the worst overshoot of the interpolant over
-    the plant's limit in any cell around a node is taken off that node (a
-    common offset on a cell's four corners lowers its interpolant uniformly).
+    Each cell is sampled 32 x 32; the worst overshoot of the interpolant over
+    the plant's limit in any cell around a node, plus a margin for what falls
+    between the samples, is taken off that node (a common offset on a cell's
+    four corners lowers its interpolant uniformly).
     """
     s2, v2 = np.meshgrid(s_nodes, v_nodes, indexing="ij")
     nodes = lm.torque_limits_nm(s2, v2)[1 if generating else 0]
-    u = np.linspace(0.0, 1.0, 17)
+    u = np.linspace(0.0, 1.0, 33)
     fs, fv = np.meshgrid(u, u, indexing="ij")
     ds, dv = s_nodes[1] - s_nodes[0], v_nodes[1] - v_nodes[0]
     over = np.zeros((len(s_nodes) - 1, len(v_nodes) - 1))
@@ -119,7 +121,7 @@ def _conservative_nodes(lm: LossMap, s_nodes: list[float], v_nodes: list[float],
             over[i, j] = max(float(np.max(interp - truth)), 0.0)
     padded = np.pad(over, 1)
     around = np.maximum.reduce([padded[:-1, :-1], padded[1:, :-1], padded[:-1, 1:], padded[1:, 1:]])
-    return np.maximum(nodes - around, 0.0)
+    return np.maximum(nodes - around - LIMIT_MARGIN_NM, 0.0)
 
 
 def build(
@@ -146,8 +148,8 @@ def build(
     # front share = l_r/L + h/L * a/g with a = -T_d / (r m) (plant.vehicle.ideal_front_brake_share)
     slope_per_nm = veh.cg_height_m / (veh.wheelbase_m * G_MS2 * veh.wheel_radius_m * veh.mass_kg)
     speed_to_rad_s = float(SPEED_LSB_RPM) * math.pi / 30.0
-    eta_mot = _power_efficiency(lm, generating=False)
-    eta_gen = _power_efficiency(lm, generating=True)
+    eta_mot = power_efficiency(lm, generating=False)
+    eta_gen = power_efficiency(lm, generating=True)
     return Calibration(
         fmt=fmt,
         idle_loss=idle_loss,

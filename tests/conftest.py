@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import pytest
 
 from plant.cycle import load_shipped
@@ -40,3 +42,40 @@ def wire_c(tmp_path_factory):
     from tests.wire_c import WireC
 
     return WireC(build_wire_library(tmp_path_factory.mktemp("wire_c")))
+
+
+@pytest.fixture(scope="session")
+def vcu_c(tmp_path_factory):
+    """The C VCU with the committed calibration, compiled with the strict flags."""
+    from hil.ecu_c import build_library
+
+    return build_library(tmp_path_factory.mktemp("vcu_c"))
+
+
+class RecordingVcu:
+    """A firmware VCU that keeps every step's inputs and outputs."""
+
+    def __init__(self, vcu) -> None:
+        self.vcu = vcu
+        self.steps = []
+
+    def step(self, inp):
+        out = self.vcu.step(inp)
+        self.steps.append((copy.deepcopy(inp), out))
+        return out
+
+
+@pytest.fixture(scope="session")
+def manhattan_fixed_runs(manhattan, loss_map):
+    """Full Manhattan runs with the Python firmware; the vdclink run records its steps."""
+    from firmware_model.calibration import CALIBRATION
+    from firmware_model.config import STRATEGY_NAMES
+    from firmware_model.vcu import Vcu
+    from hil.fixed_controller import FixedController
+
+    runs, recorders = {}, {}
+    for strategy in STRATEGY_NAMES:
+        recorders[strategy] = RecordingVcu(Vcu(CALIBRATION, STRATEGY_NAMES.index(strategy)))
+        ctrl = FixedController(recorders[strategy], DEFAULT)
+        runs[strategy] = simulate(manhattan, strategy, "paper", 0.20, loss_map=loss_map, controller=ctrl)
+    return runs, recorders

@@ -51,6 +51,10 @@ def test_bad_cycle_file_gives_one_line_error_and_exit_2(capsys, tmp_path, conten
         ["sim", "--duration", "-5"],
         ["sim", "--aux-w", "-1"],
         ["sim", "--cycle", "nyc"],
+        ["sim", "--controller", "analog"],
+        ["tables"],
+        ["tables", "--out", "/proc/no/such/dir"],
+        ["ecu-check", "--out", "/proc/no/such/dir"],
         ["frobnicate"],
     ],
 )
@@ -64,7 +68,8 @@ def test_sim_json_has_the_documented_schema(capsys):
     code, out, _err = _run(capsys, "sim", "--duration", "40", "--json")
     assert code == 0
     doc = json.loads(out)
-    assert set(doc) >= {"cycle", "distance_km", "idle_loss", "aux_w", "strategies"}
+    assert set(doc) >= {"cycle", "distance_km", "idle_loss", "controller", "aux_w", "strategies"}
+    assert doc["controller"] == "float"
     keys = {
         "energy_kj",
         "km_per_kwh",
@@ -156,3 +161,43 @@ def test_codegen_into_an_unwritable_place_is_a_one_line_error(capsys, tmp_path):
     blocker.write_text("")
     code, _, err = _run(capsys, "codegen", "--out", str(blocker / "sub"))
     assert code == 2 and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("controller", ["fixed", "c"])
+def test_sim_with_the_firmware_controller_reports_it_and_stays_near_the_float(capsys, controller):
+    runs = {}
+    for name in ("float", controller):
+        code, out, _err = _run(
+            capsys, "sim", "--duration", "120", "--strategy", "vdclink", "--controller", name, "--json"
+        )
+        assert code == 0
+        runs[name] = json.loads(out)
+    assert runs[controller]["controller"] == controller
+    e_float = runs["float"]["strategies"]["vdclink"]["energy_kj"]
+    assert abs(runs[controller]["strategies"]["vdclink"]["energy_kj"] / e_float - 1) < 2e-3
+
+
+def test_tables_writes_c_and_python_from_one_builder_and_reports_flash(capsys, tmp_path):
+    from dbc.cbuild import compile_shared
+
+    code, out, _err = _run(capsys, "tables", "--out", str(tmp_path), "--json")
+    assert code == 0
+    doc = json.loads(out)
+    assert doc["flash_bytes"]["total"] == sum(v for k, v in doc["flash_bytes"].items() if k != "total")
+    for name in ("gamma_tables.h", "gamma_tables.c", "vcu.c", "vcu.h", "vcu_config.h", "calibration.py"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert doc["source_hash"] in (tmp_path / "gamma_tables.h").read_text()
+    assert doc["source_hash"] in (tmp_path / "calibration.py").read_text()
+    compile_shared([tmp_path / "vcu.c", tmp_path / "gamma_tables.c"], tmp_path / "libvcu.so")
+
+
+@pytest.mark.skipif(
+    shutil.which("arm-none-eabi-gcc") is None or shutil.which("cppcheck") is None,
+    reason="arm-none-eabi-gcc or cppcheck not installed (apt install gcc-arm-none-eabi cppcheck)",
+)
+def test_ecu_check_prints_cortex_m4_sizes_and_misra_findings(capsys, tmp_path):
+    code, out, _err = _run(capsys, "ecu-check", "--out", str(tmp_path), "--json")
+    assert code == 0
+    doc = json.loads(out)
+    assert {s["name"] for s in doc["cortex_m4"]} == {"vcu.c", "gamma_tables.c"}
+    assert doc["misra"] == {}

@@ -1,0 +1,110 @@
+"""The C VCU against the Python model: bit for bit, under the sanitizers, and on the target."""
+
+from __future__ import annotations
+
+import shutil
+import struct
+import subprocess
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dbc.cbuild import STRICT_FLAGS
+from firmware_model.calibration import CALIBRATION
+from firmware_model.io import Inputs
+from firmware_model.vcu import Vcu
+from hil import ecu_check
+from hil.ecu_c import CVcu, write_sources
+from tests.vcu_inputs import SEQUENCES, random_sequence
+
+SANITIZE = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
+
+
+@settings(max_examples=2000, deadline=None)
+@given(SEQUENCES, st.sampled_from([0, 1, 2]))
+def test_c_and_python_vcu_give_the_same_outputs_on_any_input_sequence(vcu_c, sequence, strategy):
+    python, c = Vcu(CALIBRATION, strategy), CVcu(vcu_c, strategy)
+    for inp in sequence:
+        assert c.step(inp) == python.step(inp)
+
+
+def test_c_and_python_vcu_agree_on_the_whole_manhattan_input_trace(vcu_c, manhattan_fixed_runs):
+    _, recorders = manhattan_fixed_runs
+    steps = recorders["vdclink"].steps
+    assert len(steps) >= 108_000
+    c = CVcu(vcu_c, 2)
+    mismatches = [k for k, (inp, out) in enumerate(steps) if c.step(inp) != out]
+    assert mismatches == []
+
+
+def _flat(inp: Inputs) -> list[int]:
+    values: list[int] = []
+    for f in fields(Inputs):
+        v = getattr(inp, f.name)
+        values += v if isinstance(v, list) else [v]
+    return values
+
+
+@pytest.fixture(scope="module")
+def sanitized_driver(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("vcu_asan")
+    sources = write_sources(out)
+    exe = out / "vcu_driver"
+    driver = Path(__file__).with_name("c") / "vcu_driver.c"
+    cmd = ["gcc", *STRICT_FLAGS, *SANITIZE, f"-I{out}", "-o", str(exe), str(driver), *map(str, sources)]
+    subprocess.run(cmd, check=True, capture_output=True)
+    return exe
+
+
+def test_c_vcu_has_no_undefined_behaviour_or_memory_error_under_the_sanitizers(sanitized_driver, manhattan_fixed_runs):
+    """UBSan + ASan on 600 random sequences (edges and out-of-range values) and the Manhattan trace."""
+    _, recorders = manhattan_fixed_runs
+    n_in = len(_flat(Inputs()))
+    records, expected = [], []
+    sequences = [(s % 3, random_sequence(s, 40)) for s in range(600)]
+    sequences.append((2, [inp for inp, _ in recorders["vdclink"].steps]))
+    for strategy, seq in sequences:
+        records.append(struct.pack("<2i", -1, strategy))
+        python = Vcu(CALIBRATION, strategy)
+        for inp in seq:
+            records.append(struct.pack(f"<i{n_in}i", 0, *_flat(inp)))
+            expected.append(python.step(inp).as_tuple())
+    proc = subprocess.run([str(sanitized_driver)], input=b"".join(records), capture_output=True, check=False)
+    assert proc.returncode == 0, proc.stderr.decode()[-2000:]
+    n_out = len(expected[0])
+    got = list(struct.iter_unpack(f"<{n_out}i", proc.stdout))
+    assert len(got) == len(expected)
+    assert got == expected
+
+
+needs_arm = pytest.mark.skipif(
+    shutil.which("arm-none-eabi-gcc") is None, reason="arm-none-eabi-gcc not installed (apt install gcc-arm-none-eabi)"
+)
+needs_cppcheck = pytest.mark.skipif(
+    shutil.which("cppcheck") is None, reason="cppcheck not installed (apt install cppcheck)"
+)
+
+
+@needs_arm
+def test_controller_cross_compiles_for_cortex_m4_with_no_ram_and_the_tables_in_flash(tmp_path):
+    sizes = {s.name: s for s in ecu_check.arm_sizes(write_sources(tmp_path))}
+    assert sizes["vcu.c"].text > 0 and sizes["vcu.c"].data == 0 and sizes["vcu.c"].bss == 0
+    table_bytes = len(CALIBRATION.gamma_vdclink) + len(CALIBRATION.gamma_vnorm) + 4 * len(CALIBRATION.motoring_limit)
+    assert sizes["gamma_tables.c"].text == table_bytes  # const tables: flash only
+    assert sizes["gamma_tables.c"].data == 0
+
+
+@needs_cppcheck
+def test_controller_has_no_misra_finding(tmp_path):
+    assert ecu_check.misra_findings(write_sources(tmp_path)) == {}
+
+
+@needs_cppcheck
+def test_misra_check_reports_a_violation_by_rule(tmp_path):
+    bad = tmp_path / "bad.c"
+    bad.write_text("int f(int x)\n{\n    if (x) return 1;\n    return 0;\n}\n")
+    findings = ecu_check.misra_findings([bad])
+    assert findings and all(k.startswith("misra-c2012-") for k in findings)
