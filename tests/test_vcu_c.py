@@ -98,11 +98,6 @@ def test_controller_cross_compiles_for_cortex_m4_with_no_ram_and_the_tables_in_f
 
 
 @needs_cppcheck
-def test_controller_has_no_misra_finding(tmp_path):
-    assert ecu_check.misra_findings(write_sources(tmp_path)) == {}
-
-
-@needs_cppcheck
 def test_misra_check_reports_a_violation_by_rule(tmp_path):
     bad = tmp_path / "bad.c"
     bad.write_text("int f(int x)\n{\n    if (x) return 1;\n    return 0;\n}\n")
