@@ -13,9 +13,10 @@ import argparse
 import struct
 import subprocess
 import tempfile
-import time
 from dataclasses import fields
 from pathlib import Path
+
+from timing import best_of
 
 from dbc.cbuild import STRICT_FLAGS
 from firmware_model.calibration import CALIBRATION
@@ -40,23 +41,6 @@ class Recorder:
         self.inputs.append(Inputs(**{f.name: list(v) if isinstance(v := getattr(inp, f.name), list) else v
                                      for f in fields(Inputs)}))  # fmt: skip
         return self.vcu.step(inp)
-
-
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
-def _flat(inp: Inputs) -> list[int]:
-    out: list[int] = []
-    for f in fields(Inputs):
-        v = getattr(inp, f.name)
-        out += v if isinstance(v, list) else [v]
-    return out
 
 
 def main() -> None:
@@ -88,7 +72,7 @@ def main() -> None:
         exe = Path(tmp) / "vcu_bench"
         cmd = ["gcc", *STRICT_FLAGS, "-O2", f"-I{src[0].parent}", "-o", str(exe), str(BENCH_C), *map(str, src)]
         subprocess.run(cmd, check=True)
-        blob = b"".join(struct.pack(f"<{len(_flat(i))}i", *_flat(i)) for i in trace)
+        blob = b"".join(struct.pack(f"<{len(i.flat())}i", *i.flat()) for i in trace)
         native = subprocess.run([str(exe), "20", str(VDCLINK)], input=blob, capture_output=True, check=True)
         native_ns = float(native.stdout.split()[1])
         print(f"VCU step over the recorded Manhattan inputs ({n} steps):")

@@ -12,6 +12,7 @@ import argparse
 import time
 
 import numpy as np
+from timing import best_of
 
 from plant import motor as dq
 from plant.cycle import load_shipped
@@ -21,15 +22,6 @@ from plant.simulate import simulate
 
 SIM_TARGET_S = 1.0
 MAP_TARGET_S = 0.2
-
-
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main() -> None:

@@ -39,6 +39,13 @@ class Inputs:
     rx_fresh: int = 0
     rx_errors: int = 0
 
+    def flat(self) -> list[int]:
+        """The values in the order of the C struct `vcu_inputs_t`."""
+        out: list[int] = []
+        for value in self.__dict__.values():
+            out += value if isinstance(value, list) else [value]
+        return out
+
 
 @dataclass
 class Outputs:

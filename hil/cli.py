@@ -12,14 +12,16 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 EXIT_OK = 0
 EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 PROG = "shuttle-hil"
+T = TypeVar("T")
 
 
 class UsageError(Exception):
@@ -189,13 +191,18 @@ def cmd_dbc_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _writing(command: str, out: Path, write: Callable[[], T]) -> T:
+    """Run `write`; a file-system error is the user's: one line naming the directory."""
+    try:
+        return write()
+    except OSError as exc:
+        raise UsageError(f"{PROG} {command}: cannot write to {out}: {exc.strerror}") from None
+
+
 def cmd_codegen(args: argparse.Namespace) -> int:
     from dbc.codegen import write_c
 
-    try:
-        paths = write_c(args.out)
-    except OSError as exc:
-        raise UsageError(f"{PROG} codegen: cannot write to {args.out}: {exc.strerror}") from None
+    paths = _writing("codegen", args.out, lambda: write_c(args.out))
     if not args.quiet:
         print("\n".join(map(str, paths)))
     return EXIT_OK
@@ -210,11 +217,8 @@ def cmd_tables(args: argparse.Namespace) -> int:
 
     lm = default_map(DEFAULT)
     cal = gamma_tables.build(lm, DEFAULT, idle_loss=args.idle_loss)
-    try:
-        paths = write_sources(args.out, cal)
-        (args.out / "calibration.py").write_text(python_module(cal))
-    except OSError as exc:
-        raise UsageError(f"{PROG} tables: cannot write to {args.out}: {exc.strerror}") from None
+    paths = _writing("tables", args.out, lambda: write_sources(args.out, cal))
+    _writing("tables", args.out, lambda: (args.out / "calibration.py").write_text(python_module(cal)))
     flash = gamma_tables.flash_bytes(cal)
     report: dict = {"source_hash": cal.source_hash, "idle_loss": cal.idle_loss, "format": cal.fmt._asdict()}
     report["flash_bytes"] = {**flash, "total": sum(flash.values())}
@@ -236,10 +240,7 @@ def cmd_ecu_check(args: argparse.Namespace) -> int:
     from hil import ecu_check
     from hil.ecu_c import write_sources
 
-    try:
-        sources = write_sources(args.out)
-    except OSError as exc:
-        raise UsageError(f"{PROG} ecu-check: cannot write to {args.out}: {exc.strerror}") from None
+    sources = _writing("ecu-check", args.out, lambda: write_sources(args.out))
     try:
         sizes = ecu_check.arm_sizes(sources)
         findings = ecu_check.misra_findings(sources)

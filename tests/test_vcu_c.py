@@ -5,7 +5,6 @@ from __future__ import annotations
 import shutil
 import struct
 import subprocess
-from dataclasses import fields
 from pathlib import Path
 
 import pytest
@@ -40,14 +39,6 @@ def test_c_and_python_vcu_agree_on_the_whole_manhattan_input_trace(vcu_c, manhat
     assert mismatches == []
 
 
-def _flat(inp: Inputs) -> list[int]:
-    values: list[int] = []
-    for f in fields(Inputs):
-        v = getattr(inp, f.name)
-        values += v if isinstance(v, list) else [v]
-    return values
-
-
 @pytest.fixture(scope="module")
 def sanitized_driver(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("vcu_asan")
@@ -62,7 +53,7 @@ def sanitized_driver(tmp_path_factory) -> Path:
 def test_c_vcu_has_no_undefined_behaviour_or_memory_error_under_the_sanitizers(sanitized_driver, manhattan_fixed_runs):
     """UBSan + ASan on 600 random sequences (edges and out-of-range values) and the Manhattan trace."""
     _, recorders = manhattan_fixed_runs
-    n_in = len(_flat(Inputs()))
+    n_in = len(Inputs().flat())
     records, expected = [], []
     sequences = [(s % 3, random_sequence(s, 40)) for s in range(600)]
     sequences.append((2, [inp for inp, _ in recorders["vdclink"].steps]))
@@ -70,7 +61,7 @@ def test_c_vcu_has_no_undefined_behaviour_or_memory_error_under_the_sanitizers(s
         records.append(struct.pack("<2i", -1, strategy))
         python = Vcu(CALIBRATION, strategy)
         for inp in seq:
-            records.append(struct.pack(f"<i{n_in}i", 0, *_flat(inp)))
+            records.append(struct.pack(f"<i{n_in}i", 0, *inp.flat()))
             expected.append(python.step(inp).as_tuple())
     proc = subprocess.run([str(sanitized_driver)], input=b"".join(records), capture_output=True, check=False)
     assert proc.returncode == 0, proc.stderr.decode()[-2000:]
