@@ -118,10 +118,17 @@ SCRIPT = shutil.which("shuttle-hil", path=str(Path(sys.executable).parent))
 @pytest.mark.skipif(SCRIPT is None, reason="the shuttle-hil console script is not installed beside this Python")
 def test_installed_console_script_runs_with_its_package_data(tmp_path):
     """From outside the checkout, so that a non-editable install is really what runs."""
-    for argv in (["dbc-report"], ["codegen", "--out", str(tmp_path), "--quiet"], ["sizing"]):
+    ecu = tmp_path / "ecu"
+    for argv in (
+        ["dbc-report"],
+        ["codegen", "--out", str(tmp_path), "--quiet"],
+        ["sizing"],
+        ["tables", "--out", str(ecu), "--quiet"],
+    ):
         proc = subprocess.run([SCRIPT, *argv], capture_output=True, text=True, timeout=120, cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "e2e_p01.c").exists()
+    assert (ecu / "vcu.c").exists() and (ecu / "gamma_tables.c").exists()
     proc = subprocess.run(
         [SCRIPT, "sim", "--duration", "5", "--strategy", "uniform", "--json"],
         capture_output=True,
