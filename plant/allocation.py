@@ -10,8 +10,11 @@ brake blending, `plant.simulate`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import NamedTuple, Protocol
+
+import numpy as np
 
 from plant import vehicle as veh
 from plant.battery import BatteryModel, BatteryState
@@ -55,6 +58,12 @@ class FloatController:
         self.gear = params.driveline.gear_ratio
         self.eta_g = params.driveline.gear_efficiency
         self.max_speed_rpm = params.motor.max_speed_rpm
+        # For skipping the battery checks when they cannot bind: the largest loss of one
+        # motor anywhere on the map, and the pack's smallest limits over its SOC range.
+        self.max_motor_loss_w = float(np.max(lm.p_cu_w + lm.p_fe_w))
+        socs = np.linspace(0.0, 1.0, 1001)
+        self.min_discharge_limit_w = min(self.battery.discharge_limit_w(float(x)) for x in socs)
+        self.min_charge_limit_w = min(self.battery.charge_limit_w(float(x)) for x in socs)
 
     def _power_w(self, live: MapSlice, front_nm: float, rear_nm: float) -> float:
         p = live.dc_power_w_scalar
@@ -93,10 +102,14 @@ class FloatController:
         gamma = self.strategy.gamma(self.lm, live, demand)
         rear = min((1.0 - gamma) * demand * 0.5, limit)  # honour the rear limit (V_norm maps)
         front = demand * 0.5 - rear
-        p_max = self.battery.discharge_limit_w(soc)
-        if self._power_w(live, front, rear) > p_max:
-            front, rear = self._scale_to_power(live, front, rear, lambda p: p <= p_max)
-            limited = True
+        omega = live.speed_rpm * (math.pi / 30.0)
+        # an upper bound of the DC power: every motor at the map's largest loss
+        bound = (demand * omega + 4.0 * self.max_motor_loss_w) / live.inverter_efficiency + self.aux_w
+        if bound > self.min_discharge_limit_w:
+            p_max = self.battery.discharge_limit_w(soc)
+            if self._power_w(live, front, rear) > p_max:
+                front, rear = self._scale_to_power(live, front, rear, lambda p: p <= p_max)
+                limited = True
         total = front + rear
         return Allocation(front, rear, front / total if total > 0 else 0.5, limited)
 
@@ -108,8 +121,11 @@ class FloatController:
         front = max(share * demand_wheel_nm * 0.5 * to_shaft, -cap)
         rear = max((1.0 - share) * demand_wheel_nm * 0.5 * to_shaft, -cap)
         limited = front == -cap or rear == -cap
-        p_min = -self.battery.charge_limit_w(soc)
-        if self._power_w(live, front, rear) < p_min:
-            front, rear = self._scale_to_power(live, front, rear, lambda p: p >= p_min)
-            limited = True
+        # regeneration returns at most the shaft power (losses only reduce it)
+        lowest = 2.0 * (front + rear) * live.speed_rpm * (math.pi / 30.0) + self.aux_w
+        if lowest < -self.min_charge_limit_w:
+            p_min = -self.battery.charge_limit_w(soc)
+            if self._power_w(live, front, rear) < p_min:
+                front, rear = self._scale_to_power(live, front, rear, lambda p: p >= p_min)
+                limited = True
         return Allocation(front, rear, share, limited)

@@ -15,7 +15,9 @@ class SpeedFollower:
     """Feed-forward of the reference acceleration and the road load, plus PI."""
 
     def __init__(self, vehicle: Vehicle, dt_s: float) -> None:
-        self.v = vehicle
+        self.road = veh.LevelRoad(vehicle)
+        self.mass_kg = vehicle.mass_kg
+        self.radius_m = vehicle.wheel_radius_m
         self.dt_s = dt_s
         self.integral_m = 0.0
 
@@ -26,5 +28,5 @@ class SpeedFollower:
         error = v_ref_ms - speed_ms
         self.integral_m = min(max(self.integral_m + error * self.dt_s, -INTEGRAL_LIMIT_M), INTEGRAL_LIMIT_M)
         accel = (v_ref_next_ms - v_ref_ms) / self.dt_s + KP_PER_S * error + KI_PER_S2 * self.integral_m
-        force = self.v.mass_kg * accel + veh.road_load_n(self.v, speed_ms)
-        return force * self.v.wheel_radius_m  # Eq. 6
+        force = self.mass_kg * accel + self.road.road_load_n(speed_ms)
+        return force * self.radius_m  # Eq. 6

@@ -103,8 +103,10 @@ class LossMap:
         trilinear interpolant as `losses_w`.
         """
         step_s, v0, step_v, last_s, last_v, tau_step = self._axes
-        s = min(max(speed_rpm / step_s, 0.0), last_s)
-        v = min(max((v_dc - v0) / step_v, 0.0), last_v)
+        s = speed_rpm / step_s
+        s = 0.0 if s < 0.0 else last_s if s > last_s else s
+        v = (v_dc - v0) / step_v
+        v = 0.0 if v < 0.0 else last_v if v > last_v else v
         i, j = int(s), int(v)
         fs, fv = s - i, v - j
         w = ((1 - fs) * (1 - fv), (1 - fs) * fv, fs * (1 - fv), fs * fv)  # (i,j) (i,j+1) (i+1,j) (i+1,j+1)
@@ -176,6 +178,12 @@ class MapSlice:
         cu0, cu1, fe0, fe1 = self.losses[:2, k : k + 2].ravel().tolist()
         out = self._memo[torque_nm] = (cu0 + (cu1 - cu0) * f, fe0 + (fe1 - fe0) * f)
         return out
+
+    def clip_nm(self, torque_nm: float) -> float:
+        """A torque held within [-generating limit, motoring limit] (what the inverter can give)."""
+        if torque_nm > self.motoring_limit_nm:
+            return self.motoring_limit_nm
+        return -self.generating_limit_nm if torque_nm < -self.generating_limit_nm else torque_nm
 
     def dc_power_w_scalar(self, torque_nm: float, idle_paper: bool) -> float:
         """DC power of one motor at one torque."""

@@ -149,7 +149,8 @@ def simulate(
     # energy accounts (J), summed as plain floats: this loop is the hot path
     e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
     e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = 0.0
-    roll_n = veh.rolling_n(vp)
+    road = veh.LevelRoad(vp)
+    roll_n = road.roll_n
     for k in range(n):
         ref = v_ref[k]
         demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
@@ -165,15 +166,14 @@ def simulate(
         alloc = ctrl.step(demand, live, state)
         limited_steps += alloc.limited
         # the inverter gives at most what the motor can (a command past the limit is clipped)
-        front_nm = min(max(alloc.front_nm, -live.generating_limit_nm), live.motoring_limit_nm)
-        rear_nm = min(max(alloc.rear_nm, -live.generating_limit_nm), live.motoring_limit_nm)
+        front_nm, rear_nm = live.clip_nm(alloc.front_nm), live.clip_nm(alloc.rear_nm)
         wheel_front = driveline.wheel_torque_nm(front_nm)
         wheel_rear = driveline.wheel_torque_nm(rear_nm)
         motor_wheel = 2.0 * (wheel_front + wheel_rear)
         # brake blending: the friction brakes add what regeneration does not give of a braking demand
         friction_wheel = min(demand - motor_wheel, 0.0) if demand < 0.0 else 0.0
         wheel_total = motor_wheel + friction_wheel
-        accel = veh.acceleration_ms2(vp, wheel_total / radius, speed)
+        accel = road.acceleration_ms2(wheel_total / radius, speed)
         speed_next = max(speed + accel * DT_S, 0.0)
         # work over the step at the mean speed (trapezoidal), so that the wheel
         # work equals the change of kinetic energy plus the road load exactly
@@ -196,7 +196,7 @@ def simulate(
             e_inv += 2.0 * (p_in - p_ac) * DT_S
         v_mid = omega_w * radius
         e_friction -= friction_wheel * omega_w * DT_S
-        e_aero += veh.aero_n(vp, speed) * v_mid * DT_S
+        e_aero += road.aero_n(speed) * v_mid * DT_S
         e_roll += roll_n * v_mid * DT_S
         p_batt = p_dc + aux_w
         rows.append((ref, speed, demand, alloc.gamma, front_nm, rear_nm, state.v_dc, state.soc, p_batt))

@@ -44,3 +44,29 @@ def ideal_front_brake_share(v: Vehicle, decel_ms2: float) -> float:
     z = max(decel_ms2, 0.0) / G_MS2
     share = v.front_static_fraction + v.cg_height_m * z / v.wheelbase_m
     return min(max(share, 0.0), 1.0)
+
+
+class LevelRoad:
+    """Eq. 1-5 on a level road with the constants folded: the 10 ms loop's fast path.
+
+    Equal to `road_load_n` and `acceleration_ms2` at zero grade (test).
+    """
+
+    def __init__(self, v: Vehicle) -> None:
+        self.mass_kg = v.mass_kg
+        self.aero_k = 0.5 * v.air_density_kgm3 * v.drag_coefficient * v.frontal_area_m2
+        self.roll_n = rolling_n(v)
+
+    def aero_n(self, speed_ms: float) -> float:
+        return self.aero_k * speed_ms * speed_ms
+
+    def road_load_n(self, speed_ms: float) -> float:
+        return self.aero_k * speed_ms * speed_ms + self.roll_n
+
+    def acceleration_ms2(self, tractive_force_n: float, speed_ms: float) -> float:
+        net = tractive_force_n - self.aero_k * speed_ms * speed_ms
+        if speed_ms > 0.0:
+            return (net - self.roll_n) / self.mass_kg
+        if abs(net) <= self.roll_n:
+            return 0.0
+        return (net - math.copysign(self.roll_n, net)) / self.mass_kg

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from plant import sizing
 from plant import vehicle as veh
@@ -51,3 +53,13 @@ def test_vehicle_at_rest_stays_at_rest_under_a_force_below_rolling_resistance():
 def test_ideal_brake_distribution_moves_load_to_the_front_when_braking_harder():
     assert veh.ideal_front_brake_share(V, 0.0) == V.front_static_fraction
     assert veh.ideal_front_brake_share(V, 3.0) > veh.ideal_front_brake_share(V, 1.0) > 0.5
+
+
+@given(st.floats(-2e4, 2e4), st.floats(0.0, 30.0))
+def test_level_road_fast_path_equals_the_general_equations(force_n, speed_ms):
+    from plant.vehicle import LevelRoad, acceleration_ms2, road_load_n
+
+    road = LevelRoad(DEFAULT.vehicle)
+    assert road.road_load_n(speed_ms) == pytest.approx(road_load_n(DEFAULT.vehicle, speed_ms), rel=1e-12)
+    expected = acceleration_ms2(DEFAULT.vehicle, force_n, speed_ms)
+    assert road.acceleration_ms2(force_n, speed_ms) == pytest.approx(expected, rel=1e-12, abs=1e-12)
