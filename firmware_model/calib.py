@@ -30,6 +30,7 @@ class Calibration(NamedTuple):
     fmt: TableFormat
     idle_loss: str  # the idle-motor convention the gamma tables were optimised for
     source_hash: str  # of the plant parameters, table format and convention
+    source: tuple[str, ...]  # the plant parameters the tables come from, one line each
     gamma_vdclink: bytes  # [speed cell][V_dc cell][demand cell], gamma raw, value at the cell centre
     gamma_vnorm: bytes  # [speed cell][demand cell] at V_norm
     motoring_limit: tuple[int, ...]  # [speed node][V_dc node], 0.01 Nm

@@ -76,6 +76,19 @@ def source_hash(params: Params, fmt: TableFormat, idle_loss: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def _source_lines(params: Params) -> tuple[str, ...]:
+    m, dl, v, b = params.motor, params.driveline, params.vehicle, params.battery
+    return (
+        f"motor: psi_a {m.psi_a_wb} Wb, Ld {m.ld_h * 1e3:.4g} mH, Lq {m.lq_h * 1e3:.4g} mH, Ra {m.ra_ohm} Ohm, "
+        f"Rc {m.rc_ohm} Ohm, current limit {m.current_limit_a} A, top {m.max_speed_rpm:.0f} rpm",
+        f"driveline: gear {dl.gear_ratio:.4f}, gear and inverter efficiency {dl.gear_efficiency}, "
+        f"{dl.inverter_efficiency}; auxiliary {dl.aux_power_w:.0f} W",
+        f"vehicle: {v.mass_kg:.0f} kg, rolling radius {v.wheel_radius_m:.4f} m, wheelbase {v.wheelbase_m} m, "
+        f"CG height {v.cg_height_m} m, static front share {v.front_static_fraction}",
+        f"battery: {b.energy_kwh} kWh, {b.internal_resistance_ohm * 1e3:.4g} mOhm",
+    )
+
+
 def _gamma_raw(sl: MapSlice, demand_shaft_nm: float, idle_paper: bool) -> int:
     gamma, _ = optimal_gamma(sl, demand_shaft_nm, idle_paper)
     return round(gamma / GAMMA_LSB)
@@ -154,6 +167,7 @@ def build(
         fmt=fmt,
         idle_loss=idle_loss,
         source_hash=source_hash(params, fmt, idle_loss),
+        source=_source_lines(params),
         gamma_vdclink=bytes(vdclink),
         gamma_vnorm=bytes(vnorm),
         # truncated (not rounded) to 0.01 Nm: the firmware never asks for more than the motor gives

@@ -85,7 +85,7 @@ def test_any_input_sequence_keeps_setpoints_within_limits_and_gamma_in_range(seq
         assert all(-peak_generating <= v <= peak_motoring for v in out.setpoint)
 
 
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=2000, deadline=None)
 @given(normal_driving(st.integers(-32000, 32000), SPEED), st.sampled_from([0, 1, 2]))
 def test_setpoints_never_exceed_the_limits_at_the_speed_and_voltage_used(inp, strategy):
     vcu = Vcu(CAL, strategy)
