@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 40859b657d9fcb38) by dbc/codegen.py: do not edit."""
+"""GENERATED from dbc/shuttle.dbc (sha256 91bd354cd60a5b5f) by dbc/codegen.py: do not edit."""
 
 from firmware_model.layout import MessageLayout, SignalLayout
 
