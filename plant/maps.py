@@ -175,7 +175,8 @@ class MapSlice:
         kf = (min(max(torque_nm / limit, -1.0), 1.0) + 1.0) / self.tau_step
         k = min(int(kf), self.losses.shape[1] - 2)
         f = kf - k
-        cu0, cu1, fe0, fe1 = self.losses[:2, k : k + 2].ravel().tolist()
+        item = self.losses.item  # four scalars: cheaper than slicing an array
+        cu0, cu1, fe0, fe1 = item(0, k), item(0, k + 1), item(1, k), item(1, k + 1)
         out = self._memo[torque_nm] = (cu0 + (cu1 - cu0) * f, fe0 + (fe1 - fe0) * f)
         return out
 

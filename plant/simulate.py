@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from plant import vehicle as veh
-from plant.allocation import Controller, FloatController
-from plant.battery import BatteryModel
+from plant.allocation import Allocation, Controller, FloatController
+from plant.battery import BatteryModel, BatteryState
 from plant.cycle import Cycle
 from plant.driver import SpeedFollower
-from plant.maps import LossMap, default_map, inverter_dc_power_w
+from plant.maps import LossMap, MapSlice, default_map, inverter_dc_power_w
 from plant.params import DEFAULT, DT_S, Params
 from plant.split import make_strategy
 
@@ -111,25 +113,41 @@ class SimResult:
         }
 
 
-def simulate(
-    cycle: Cycle,
-    strategy: str,
-    idle_loss: str = "paper",
-    soc0: float = 0.20,
-    aux_w: float | None = None,
-    params: Params = DEFAULT,
-    loss_map: LossMap | None = None,
-    controller: Controller | None = None,
-) -> SimResult:
-    """The closed loop; `controller` defaults to the float reference for `strategy`."""
+class StepRequest(NamedTuple):
+    """What the plant shows its controller at the start of a 10 ms step."""
+
+    k: int
+    demand_nm: float  # the driver's total wheel torque demand T_d
+    live: MapSlice | None  # the motors at their speed and the V_dc of the previous step; None at rest, no demand
+    battery: BatteryState  # as measured on the previous step
+    speed_rpm: float  # motor speed (all four: no slip)
+    actual_nm: tuple[float, float]  # shaft torque of a front and a rear motor on the previous step
+    dc_current_a: tuple[float, float]  # DC-link current of a front and a rear inverter on the previous step
+
+
+class PlantOutcome(NamedTuple):
+    energy: Energy
+    trace: Trace
+    distance_km: float
+    limited_steps: int
+
+
+PlantLoop = Generator[StepRequest, Allocation | None, PlantOutcome]
+
+
+def check_run(soc0: float, aux_w: float) -> None:
     if not 0.0 <= soc0 <= 1.0:  # also rejects NaN
         raise ValueError(f"--soc0 must be within 0..1, got {soc0}")
-    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
     if not (math.isfinite(aux_w) and aux_w >= 0.0):
         raise ValueError(f"--aux-w must be a finite power >= 0 W, got {aux_w}")
-    lm = loss_map or default_map(params)
-    idle_paper = idle_loss == "paper"
-    ctrl = controller or FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
+
+
+def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params: Params, lm: LossMap) -> PlantLoop:
+    """The plant, one 10 ms step per request: it yields a `StepRequest` and takes the controller's `Allocation`
+    (anything at rest; nothing is applied there) back through `send`, until the cycle ends.
+
+    The same physics serves the offline loop (`simulate`) and the HIL's plant node.
+    """
     battery = BatteryModel(params.battery)
     driver = SpeedFollower(params.vehicle, DT_S)
     vp = params.vehicle
@@ -146,6 +164,7 @@ def simulate(
     state = battery.initial(soc0, aux_w)
     speed = 0.0
     limited_steps = 0
+    actual, currents = (0.0, 0.0), (0.0, 0.0)
     # energy accounts (J), summed as plain floats: this loop is the hot path
     e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
     e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = 0.0
@@ -156,14 +175,15 @@ def simulate(
         demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
         if speed == 0.0 and demand == 0.0:
             # at rest with no demand: no current, no loss, nothing to split
-            ctrl.idle(state)
+            yield StepRequest(k, 0.0, None, state, 0.0, actual, currents)
+            actual, currents = (0.0, 0.0), (0.0, 0.0)
             rows.append((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_w))
             state = battery.step(state, aux_w, DT_S)
             e_batt += aux_w * DT_S
             e_internal += state.current_a * state.current_a * r_i * DT_S
             continue
         live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
-        alloc = ctrl.step(demand, live, state)
+        alloc = yield StepRequest(k, demand, live, state, live.speed_rpm, actual, currents)
         limited_steps += alloc.limited
         # the inverter gives at most what the motor can (a command past the limit is clipped)
         front_nm, rear_nm = live.clip_nm(alloc.front_nm), live.clip_nm(alloc.rear_nm)
@@ -179,6 +199,7 @@ def simulate(
         # work equals the change of kinetic energy plus the road load exactly
         omega_w = 0.5 * (speed + speed_next) / radius
         p_dc = 0.0
+        p_inverter = []
         for shaft, wheel in ((front_nm, wheel_front), (rear_nm, wheel_rear)):  # x2: left and right
             cu, fe = (0.0, 0.0) if shaft == 0.0 and idle_paper else live.losses_w(shaft)
             p_mech = shaft * omega_w * gear
@@ -186,6 +207,7 @@ def simulate(
             p_in = inverter_dc_power_w(p_ac, eta_inv)
             p_wheel = wheel * omega_w
             p_dc += 2.0 * p_in
+            p_inverter.append(p_in)
             if p_wheel >= 0.0:
                 e_traction += 2.0 * p_wheel * DT_S
             else:
@@ -204,6 +226,8 @@ def simulate(
         e_batt += p_batt * DT_S
         e_internal += state.current_a * state.current_a * r_i * DT_S
         speed = speed_next
+        actual = (front_nm, rear_nm)
+        currents = (p_inverter[0] / state.v_dc, p_inverter[1] / state.v_dc)
 
     e = Energy(
         battery_terminal=e_batt,
@@ -220,7 +244,7 @@ def simulate(
         rolling=e_roll,
     )
     e.kinetic_end = 0.5 * mass * speed * speed
-    cols = np.array(rows).T
+    cols = np.array(rows).T if rows else np.zeros((9, 0))
     trace = Trace(
         time_s=np.arange(n) * DT_S,
         speed_ref_kmh=cols[0] * 3.6,
@@ -234,9 +258,18 @@ def simulate(
         battery_power_w=cols[8],
     )
     distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
-    chain = driveline.inverter_efficiency * driveline.gear_efficiency
+    return PlantOutcome(e, trace, distance_km, limited_steps)
+
+
+def make_result(
+    cycle: Cycle, strategy: str, idle_loss: str, controller: str, aux_w: float, soc0: float, params: Params,
+    outcome: PlantOutcome,
+) -> SimResult:  # fmt: skip
+    """A finished plant run as a `SimResult`, with the tracking warning if the cycle was not followed."""
+    chain = params.driveline.inverter_efficiency * params.driveline.gear_efficiency
+    e, trace, distance_km, limited_steps = outcome
     result = SimResult(
-        cycle.name, strategy, idle_loss, ctrl.name, aux_w, soc0, distance_km, e, trace, limited_steps, chain
+        cycle.name, strategy, idle_loss, controller, aux_w, soc0, distance_km, e, trace, limited_steps, chain
     )
     if result.max_speed_error_kmh > TRACKING_WARN_KMH:
         worst = int(np.argmax(np.abs(trace.speed_ref_kmh - trace.speed_kmh)))
@@ -246,3 +279,34 @@ def simulate(
             f"of the cycle's {cycle.distance_km:.3f} km"
         )
     return result
+
+
+def simulate(
+    cycle: Cycle,
+    strategy: str,
+    idle_loss: str = "paper",
+    soc0: float = 0.20,
+    aux_w: float | None = None,
+    params: Params = DEFAULT,
+    loss_map: LossMap | None = None,
+    controller: Controller | None = None,
+) -> SimResult:
+    """The offline closed loop; `controller` defaults to the float reference for `strategy`."""
+    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
+    check_run(soc0, aux_w)
+    lm = loss_map or default_map(params)
+    idle_paper = idle_loss == "paper"
+    ctrl = controller or FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
+    loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
+    step, idle = ctrl.step, ctrl.idle
+    try:
+        request = next(loop)
+        while True:
+            if request.live is None:
+                idle(request.battery)
+                request = loop.send(None)
+            else:
+                request = loop.send(step(request.demand_nm, request.live, request.battery))
+    except StopIteration as done:
+        outcome = done.value
+    return make_result(cycle, strategy, idle_loss, ctrl.name, aux_w, soc0, params, outcome)
