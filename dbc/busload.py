@@ -28,9 +28,12 @@ class Row(NamedTuple):
 
 
 def rows(db: cantools.database.can.Database | None = None, bitrate: int = BITRATE) -> list[Row]:
+    """The cyclic messages (the lockstep clock's OnEvent frames are the bench's, not the vehicle's)."""
     db = db or database()
     out = []
     for m in sorted(db.messages, key=lambda m: m.frame_id):
+        if m.send_type == "OnEvent":
+            continue
         bits = worst_case_frame_bits(m.length)
         load = 100.0 * bits * (1000.0 / m.cycle_time) / bitrate
         receivers = tuple(sorted({r for s in m.signals for r in s.receivers}))

@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 91bd354cd60a5b5f) by dbc/codegen.py: do not edit."""
+"""GENERATED from dbc/shuttle.dbc (sha256 08efd12b45bb9d53) by dbc/codegen.py: do not edit."""
 
 from firmware_model.layout import MessageLayout, SignalLayout
 
@@ -138,6 +138,22 @@ VCU_STATUS = MessageLayout(
         SignalLayout("Vcu_VdcUsed", 40, 16, False, 0, 20000, (1, 100), "V"),
     ),
 )
+HIL_TICK = MessageLayout(
+    "HIL_TICK", 0x7F0, 6, 10, 0x17F0, "HIL",
+    (
+        SignalLayout("Hil_CRC", 0, 8, False, 0, 255, (1, 1), ""),
+        SignalLayout("Hil_Counter", 8, 4, False, 0, 14, (1, 1), ""),
+        SignalLayout("Hil_Tick", 16, 32, False, 0, 4294967295, (1, 1), ""),
+    ),
+)
+HIL_TICK_ACK = MessageLayout(
+    "HIL_TICK_ACK", 0x7F1, 6, 10, 0x17F1, "VCU",
+    (
+        SignalLayout("HilAck_CRC", 0, 8, False, 0, 255, (1, 1), ""),
+        SignalLayout("HilAck_Counter", 8, 4, False, 0, 14, (1, 1), ""),
+        SignalLayout("HilAck_Tick", 16, 32, False, 0, 4294967295, (1, 1), ""),
+    ),
+)
 
-MESSAGES: dict[int, MessageLayout] = {m.frame_id: m for m in (VCU_TRQ_CMD_FL, VCU_TRQ_CMD_FR, VCU_TRQ_CMD_RL, VCU_TRQ_CMD_RR, DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS, INV_FL_STATUS, INV_FR_STATUS, INV_RL_STATUS, INV_RR_STATUS, VCU_STATUS,)}
+MESSAGES: dict[int, MessageLayout] = {m.frame_id: m for m in (VCU_TRQ_CMD_FL, VCU_TRQ_CMD_FR, VCU_TRQ_CMD_RL, VCU_TRQ_CMD_RR, DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS, INV_FL_STATUS, INV_FR_STATUS, INV_RL_STATUS, INV_RR_STATUS, VCU_STATUS, HIL_TICK, HIL_TICK_ACK,)}
 BY_NAME: dict[str, MessageLayout] = {m.name: m for m in MESSAGES.values()}

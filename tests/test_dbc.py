@@ -19,7 +19,7 @@ def test_dbc_loads_strictly_without_a_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         db = cantools.database.load_string(dbc_text(), database_format="dbc", strict=True)
-    assert len(db.messages) == 12
+    assert len(db.messages) == 14  # 12 of the vehicle, 2 of the lockstep clock
 
 
 def test_cantools_dump_prints_no_warning():
