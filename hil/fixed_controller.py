@@ -10,16 +10,15 @@ command and DC current is 0 (the HIL's inverters report both).
 
 from __future__ import annotations
 
-from fractions import Fraction
 from pathlib import Path
 
 from firmware_model import config
 from firmware_model.calib import Calibration
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs, Outputs
-from firmware_model.layout import MessageLayout
 from firmware_model.vcu import Vcu
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, VCU_TRQ_CMD_FL
+from hil.frames import quantiser, scale
 from plant import gamma_tables
 from plant.allocation import Allocation, Controller
 from plant.battery import BatteryModel, BatteryState
@@ -31,24 +30,13 @@ NO_LIMITS = ALL_FRESH & ~(1 << config.RX_LIMITS)
 LIMITS_EVERY = BMS_LIMITS.cycle_ms // config.TICK_MS
 
 
-def quantiser(layout: MessageLayout, signal: str):
-    """value -> raw: rounded to the signal's step, saturated to its range."""
-    sig = next(s for s in layout.signals if s.name == signal)
-    per_unit = 1.0 / float(Fraction(*sig.scale))
-
-    def raw(value: float) -> int:
-        return min(max(round(value * per_unit), sig.raw_min), sig.raw_max)
-
-    return raw
-
-
 _demand = quantiser(DRIVER_DEMAND, "Drv_TorqueDemand")
 _speed = quantiser(INV_FL_STATUS, "Inv_MotorSpeed")
 _vdc = quantiser(BMS_STATUS, "Bms_PackVoltage")
 _current = quantiser(BMS_STATUS, "Bms_PackCurrent")
 _soc_pct = quantiser(BMS_STATUS, "Bms_Soc")
 _power = quantiser(BMS_LIMITS, "BmsLim_DischargePower")
-_setpoint_nm = float(Fraction(*next(s for s in VCU_TRQ_CMD_FL.signals if s.name == "TrqCmd_Setpoint").scale))
+_setpoint_nm = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
 _INV_RUN = 2
 
 

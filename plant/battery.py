@@ -56,14 +56,22 @@ class BatteryModel:
         soc = state.soc - i * dt_s / self.capacity_as  # Eq. 26, discharge positive
         return BatteryState(soc, ocv - i * self.r_ohm, i)
 
+    def discharge_current_limit_a(self, soc: float) -> float:
+        """Largest discharge current (>= 0) within the current limit and the minimum voltage."""
+        i = min(self.p.max_discharge_current_a, (self.ocv_v(soc) - self.p.min_voltage_v) / self.r_ohm)
+        return max(i, 0.0)
+
+    def charge_current_limit_a(self, soc: float) -> float:
+        """Largest charging current (>= 0) within the current limit and the maximum voltage."""
+        i = min(self.p.max_charge_current_a, (self.p.max_voltage_v - self.ocv_v(soc)) / self.r_ohm)
+        return max(i, 0.0)
+
     def discharge_limit_w(self, soc: float) -> float:
-        """Largest terminal power within the current limit and the minimum voltage."""
-        ocv, r = self.ocv_v(soc), self.p.internal_resistance_ohm
-        i = min(self.p.max_discharge_current_a, (ocv - self.p.min_voltage_v) / r)
-        return max(i, 0.0) * (ocv - i * r)
+        """Terminal power at the discharge current limit."""
+        i = self.discharge_current_limit_a(soc)
+        return i * (self.ocv_v(soc) - i * self.r_ohm)
 
     def charge_limit_w(self, soc: float) -> float:
-        """Largest charging power (>= 0) within the current limit and the maximum voltage."""
-        ocv, r = self.ocv_v(soc), self.p.internal_resistance_ohm
-        i = min(self.p.max_charge_current_a, (self.p.max_voltage_v - ocv) / r)
-        return max(i, 0.0) * (ocv + i * r)
+        """Charging power (>= 0) at the charge current limit."""
+        i = self.charge_current_limit_a(soc)
+        return i * (self.ocv_v(soc) + i * self.r_ohm)

@@ -151,7 +151,8 @@ def test_dbc_report_lists_every_message_and_the_bus_load(capsys):
 def test_dbc_report_json_gives_the_load(capsys):
     code, out, _ = _run(capsys, "dbc-report", "--json")
     doc = json.loads(out)
-    assert code == 0 and doc["bitrate"] == 500000 and len(doc["messages"]) == 12  # cyclic only: the lockstep clock is not vehicle traffic
+    # cyclic messages only: the lockstep clock is not vehicle traffic
+    assert code == 0 and doc["bitrate"] == 500000 and len(doc["messages"]) == 12
     assert doc["load_pct"] == pytest.approx(sum(m["load_pct"] for m in doc["messages"]))
 
 
