@@ -23,15 +23,14 @@ class Mailbox:
         self.receiver = receiver or WireReceiver()
         self.inputs = Inputs()
 
-    def frame(self, frame_id: int, data: bytes, extended: bool = False) -> MessageLayout | None:
-        """Judge and file one received frame; returns its layout when accepted."""
+    def frame(self, frame_id: int, data: bytes, extended: bool = False) -> tuple[MessageLayout, list[int]] | None:
+        """Judge and file one received frame; returns its layout and raw values when accepted."""
         got = self.receiver.receive(frame_id, data, extended)
         if got is None:
             self.inputs.rx_errors |= _ERRORS.get(self.receiver.last_rejection, 0)
             return None
-        layout, raw = got
-        self.put(layout, raw)
-        return layout
+        self.put(*got)
+        return got
 
     def put(self, layout: MessageLayout, raw: list[int]) -> None:
         inp = self.inputs

@@ -20,7 +20,7 @@ from firmware_model.vcu import Vcu
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, VCU_TRQ_CMD_FL
 from hil.frames import quantiser, scale
 from plant import gamma_tables
-from plant.allocation import Allocation, Controller
+from plant.allocation import Allocation, Controller, applied
 from plant.battery import BatteryModel, BatteryState
 from plant.maps import LossMap, MapSlice
 from plant.params import Params
@@ -75,9 +75,7 @@ class FixedController:
     def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation:
         out = self._step(demand_wheel_nm, live.speed_rpm, battery)
         front, rear = out.setpoint[0] * _setpoint_nm, out.setpoint[2] * _setpoint_nm
-        wheel = 2.0 * (self.driveline.wheel_torque_nm(front) + self.driveline.wheel_torque_nm(rear))
-        limited = abs(wheel - demand_wheel_nm) > 0.01 * abs(demand_wheel_nm) + 1.0
-        return Allocation(front, rear, out.gamma / 200.0, limited)
+        return applied(front, rear, out.gamma / 200.0, demand_wheel_nm, self.driveline)
 
 
 CONTROLLERS = ("float", "fixed", "c")

@@ -19,7 +19,7 @@ import numpy as np
 from plant import vehicle as veh
 from plant.battery import BatteryModel, BatteryState
 from plant.maps import LossMap, MapSlice
-from plant.params import Params
+from plant.params import Driveline, Params
 from plant.split import Strategy
 
 _BISECTIONS = 30
@@ -30,6 +30,12 @@ class Allocation(NamedTuple):
     rear_nm: float  # shaft torque of each rear motor (RL = RR)
     gamma: float  # front share of the traction torque actually applied
     limited: bool  # a motor or battery limit cut the demand
+
+
+def applied(front_nm: float, rear_nm: float, gamma: float, demand_wheel_nm: float, driveline: Driveline) -> Allocation:
+    """Setpoints that came from elsewhere (a firmware VCU) as an `Allocation`; limited when short of the demand."""
+    wheel = 2.0 * (driveline.wheel_torque_nm(front_nm) + driveline.wheel_torque_nm(rear_nm))
+    return Allocation(front_nm, rear_nm, gamma, abs(wheel - demand_wheel_nm) > 0.01 * abs(demand_wheel_nm) + 1.0)
 
 
 class Controller(Protocol):

@@ -1,0 +1,45 @@
+"""The bench's clocks and the lockstep tick frames.
+
+Lockstep: the plant sends its frames of step k, then HIL_TICK(k); the VCU steps
+on it, sends its commands, then HIL_TICK_ACK(k); the plant advances on that.
+HIL_TICK with tick END ends the run.  Real time: each node keeps its own 10 ms
+period on the monotonic clock, the next deadline counted from the start (no
+drift), and nothing is sent to keep them together.
+"""
+
+from __future__ import annotations
+
+import time
+
+from firmware_model.wire_layout import BY_NAME
+
+TICK = BY_NAME["HIL_TICK"]
+TICK_ACK = BY_NAME["HIL_TICK_ACK"]
+END = 0xFFFFFFFF
+CLOCKS = ("lockstep", "realtime")
+PEER_TIMEOUT_S = 5.0  # a node silent this long (wall clock) is taken as dead
+
+
+class PeerLostError(RuntimeError):
+    """The other node stopped talking; the message says which and since when."""
+
+
+class Periodic:
+    """Deadlines start + k * period on the monotonic clock; `wait` sleeps to the next, counting misses."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.start = time.monotonic()
+        self.k = 0
+        self.misses = 0
+
+    def next_deadline(self) -> float:
+        return self.start + (self.k + 1) * self.period_s
+
+    def wait(self) -> None:
+        self.k += 1
+        delay = self.start + self.k * self.period_s - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
+        elif delay < -self.period_s:
+            self.misses += 1

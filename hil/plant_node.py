@@ -1,0 +1,227 @@
+"""The plant as bus nodes: driver, BMS and four inverters on one bus interface.
+
+It drives `plant.simulate.plant_loop` (the same physics as the offline loop):
+each step it sends DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS (every 10th step) and
+the four INV_xx_STATUS, takes the VCU's commands through the same receive path
+as the firmware's, and applies them as four inverters would: a command with
+enable 0 or mode OFF gives 0 Nm, and an inverter without a valid command for
+more than 3 steps goes to 0 Nm on its own.  The plant models one front and one
+rear motor (no yaw): the front takes the mean of FL and FR, the rear of RL and RR.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import can
+
+from firmware_model.config import CMD_OFF, DRV_MODE_DRIVE, TICK_MS
+from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
+from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
+from firmware_model.wire_rx import Rejection, WireReceiver
+from hil.buslog import BusLog
+from hil.clock import END, PEER_TIMEOUT_S, TICK, TICK_ACK, PeerLostError, Periodic
+from hil.frames import Transmitter, quantiser, scale
+from hil.timing import Timing
+from plant.allocation import Allocation, applied
+from plant.battery import BatteryModel
+from plant.cycle import Cycle
+from plant.maps import LossMap
+from plant.params import Params
+from plant.simulate import PlantOutcome, StepRequest, plant_loop
+
+INV_STANDBY, INV_RUN = 1, 2
+COMMAND_TIMEOUT_STEPS = 3
+FULL_BRAKE_NM = 8000.0  # wheel torque demand at 100 % brake pedal
+LIMITS_EVERY = BMS_LIMITS.cycle_ms // TICK_MS
+
+_demand = quantiser(DRIVER_DEMAND, "Drv_TorqueDemand")
+_pedal = quantiser(DRIVER_DEMAND, "Drv_BrakeDemand")
+_vdc = quantiser(BMS_STATUS, "Bms_PackVoltage")
+_current = quantiser(BMS_STATUS, "Bms_PackCurrent")
+_soc = quantiser(BMS_STATUS, "Bms_Soc")
+_power = quantiser(BMS_LIMITS, "BmsLim_DischargePower")
+_limit_a = quantiser(BMS_LIMITS, "BmsLim_DischargeCurrent")
+_speed = quantiser(INV_FL_STATUS, "Inv_MotorSpeed")
+_torque = quantiser(INV_FL_STATUS, "Inv_TorqueActual")
+_inv_current = quantiser(INV_FL_STATUS, "Inv_DcCurrent")
+_SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
+_GAMMA = 1.0 / 200.0
+
+
+class Inverters:
+    """What the four inverters do with the commands they last received."""
+
+    def __init__(self) -> None:
+        self.setpoint_nm = [0.0, 0.0, 0.0, 0.0]
+        self.age = [COMMAND_TIMEOUT_STEPS + 1] * 4
+        self.enabled = [False] * 4
+
+    def command(self, wheel: int, raw: list[int]) -> None:
+        _, _, enable, mode, setpoint = raw
+        self.enabled[wheel] = enable == 1 and mode != CMD_OFF
+        self.setpoint_nm[wheel] = setpoint * _SETPOINT_NM if self.enabled[wheel] else 0.0
+        self.age[wheel] = 0
+
+    def torques_nm(self) -> list[float]:
+        out = []
+        for w in range(4):
+            timed_out = self.age[w] > COMMAND_TIMEOUT_STEPS
+            out.append(0.0 if timed_out else self.setpoint_nm[w])
+            self.age[w] += 1
+        return out
+
+
+class PlantNode:
+    def __init__(
+        self,
+        bus: can.BusABC,
+        cycle: Cycle,
+        params: Params,
+        lm: LossMap,
+        idle_paper: bool,
+        aux_w: float,
+        soc0: float,
+        log: BusLog | None = None,
+        peer_timeout_s: float = PEER_TIMEOUT_S,
+    ) -> None:
+        self.bus = bus
+        self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
+        self.driveline = params.driveline
+        self.bms = BatteryModel(params.battery)
+        self.log = log
+        self.peer_timeout_s = peer_timeout_s
+        self.tx = {m.frame_id: Transmitter(m) for m in (DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS)}
+        self.inverter_tx = [Transmitter(MESSAGES[INV_FL_STATUS.frame_id + w]) for w in range(4)]
+        self.tick_tx = Transmitter(TICK)
+        self.rx = WireReceiver()
+        self.inverters = Inverters()
+        self.gamma = 0.5
+        self.timing = Timing()
+        self.t_s = 0.0  # time stamped on frames: simulated (lockstep) or monotonic since start (real time)
+
+    # -- frames -----------------------------------------------------------------
+    def _send(self, msg: can.Message) -> None:
+        self.bus.send(msg)
+        self.timing.sent += 1
+        self.timing.arrived(msg.arbitration_id, self.t_s)
+        if self.log is not None:
+            self.log.write(msg, self.t_s, is_rx=False)
+
+    def _publish(self, r: StepRequest) -> None:
+        b = r.battery
+        pedal = 100.0 * min(-r.demand_nm / FULL_BRAKE_NM, 1.0) if r.demand_nm < 0.0 else 0.0
+        self._send(self.tx[DRIVER_DEMAND.frame_id].frame([DRV_MODE_DRIVE, 1, _demand(r.demand_nm), _pedal(pedal)]))
+        self._send(
+            self.tx[BMS_STATUS.frame_id].frame([0, 0, 0, 0, _vdc(b.v_dc), _current(b.current_a), _soc(b.soc * 100)])
+        )
+        if r.k % LIMITS_EVERY == 0:
+            soc = b.soc
+            self._send(
+                self.tx[BMS_LIMITS.frame_id].frame(
+                    [
+                        _power(self.bms.discharge_limit_w(soc)),
+                        _power(self.bms.charge_limit_w(soc)),
+                        _limit_a(self.bms.discharge_current_limit_a(soc)),
+                        _limit_a(self.bms.charge_current_limit_a(soc)),
+                    ]
+                )
+            )
+        speed = _speed(r.speed_rpm)
+        for w, tx in enumerate(self.inverter_tx):
+            axle = 0 if w < 2 else 1
+            state = INV_RUN if self.inverters.enabled[w] else INV_STANDBY
+            payload = [state, 0, speed, _torque(r.actual_nm[axle]), _inv_current(r.dc_current_a[axle])]
+            self._send(tx.frame(payload))
+
+    def _received(self, msg: can.Message) -> int | None:
+        """File one frame from the VCU; the tick number if it was HIL_TICK_ACK."""
+        self.timing.received += 1
+        if self.log is not None:
+            self.log.write(msg, self.t_s, is_rx=True)
+        got = self.rx.receive(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+        if got is None:
+            why = self.rx.last_rejection or Rejection.UNKNOWN_ID
+            self.timing.rejected[why.name.lower()] = self.timing.rejected.get(why.name.lower(), 0) + 1
+            return None
+        layout, raw = got
+        self.timing.arrived(layout.frame_id, self.t_s)
+        if layout.frame_id in COMMAND_IDS:
+            self.inverters.command(layout.frame_id - COMMAND_IDS[0], raw)
+        elif layout.frame_id == STATUS_ID:
+            self.gamma = raw[4] * _GAMMA
+        elif layout is TICK_ACK:
+            return raw[2]
+        return None
+
+    def _allocation(self, r: StepRequest) -> Allocation | None:
+        if r.live is None:
+            return None
+        t = self.inverters.torques_nm()
+        return applied(0.5 * (t[0] + t[1]), 0.5 * (t[2] + t[3]), self.gamma, r.demand_nm, self.driveline)
+
+    # -- clocks -----------------------------------------------------------------
+    def run_lockstep(self, progress: Callable[[], None] | None = None) -> PlantOutcome:
+        loop = self.loop
+        request = next(loop)
+        try:
+            while True:
+                self.t_s = request.k * TICK_MS * 1e-3
+                self._publish(request)
+                self.bus.send(self.tick_tx.frame([request.k]))
+                sent = time.perf_counter()
+                self._await_ack(request.k)
+                self.timing.latency_s.append(time.perf_counter() - sent)
+                if progress is not None:
+                    progress()
+                request = loop.send(self._allocation(request))
+        except StopIteration as done:
+            self.bus.send(self.tick_tx.frame([END]))
+            return done.value
+
+    def _await_ack(self, k: int) -> None:
+        give_up = time.monotonic() + self.peer_timeout_s
+        while True:
+            msg = self.bus.recv(max(give_up - time.monotonic(), 0.0))
+            if msg is None:
+                self.timing.deadline_misses += 1
+                raise PeerLostError(f"plant node: no HIL_TICK_ACK for step {k} within {self.peer_timeout_s:.1f} s")
+            if self._received(msg) == k:
+                return
+
+    def run_realtime(self, progress: Callable[[], None] | None = None, period_s: float = 0.01) -> PlantOutcome:
+        loop = self.loop
+        clock = Periodic(period_s)
+        request = next(loop)
+        heard = time.monotonic()
+        try:
+            while True:
+                self.t_s = time.monotonic() - clock.start
+                self._publish(request)
+                published = time.perf_counter()
+                deadline = clock.next_deadline()
+                last_command = None
+                while (remaining := deadline - time.monotonic()) > 0.0:
+                    msg = self.bus.recv(remaining)
+                    if msg is None:
+                        continue
+                    heard = time.monotonic()
+                    self.t_s = heard - clock.start
+                    self._received(msg)
+                    if msg.arbitration_id == COMMAND_IDS[-1]:
+                        last_command = time.perf_counter()
+                if last_command is None:
+                    self.timing.deadline_misses += 1
+                else:
+                    self.timing.latency_s.append(last_command - published)
+                if time.monotonic() - heard > self.peer_timeout_s:
+                    raise PeerLostError(f"plant node: no frame from the VCU for {self.peer_timeout_s:.1f} s")
+                if progress is not None:
+                    progress()
+                request = loop.send(self._allocation(request))
+                clock.wait()
+        except StopIteration as done:
+            self.bus.send(self.tick_tx.frame([END]))
+            self.timing.deadline_misses += clock.misses
+            return done.value

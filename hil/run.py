@@ -1,0 +1,119 @@
+"""One HIL run: the plant node and the VCU node on a python-can bus, lockstep or real time.
+
+`run_in_process` puts both nodes in threads of this process (the virtual bus,
+or any interface whose instances hear each other); `run_plant` and `run_vcu`
+are the two halves for two processes (`shuttle-hil plant`, `shuttle-hil ecu`).
+"""
+
+from __future__ import annotations
+
+import threading
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import can
+
+from hil.buslog import BusLog
+from hil.clock import CLOCKS, PEER_TIMEOUT_S
+from hil.plant_node import PlantNode
+from hil.vcu_node import VcuNode
+from plant.cycle import Cycle
+from plant.maps import LossMap
+from plant.params import Params
+from plant.simulate import SimResult, check_run, make_result
+
+BITRATE = 500_000
+
+
+@dataclass
+class BusConfig:
+    """python-can's own conventions: interface, channel, bitrate; its config file and environment fill the rest."""
+
+    interface: str | None = "virtual"
+    channel: str | None = None
+    bitrate: int = BITRATE
+
+    def open(self) -> can.BusABC:
+        kwargs: dict[str, Any] = {"bitrate": self.bitrate}
+        if self.interface is not None:
+            kwargs["interface"] = self.interface
+        if self.channel is not None:
+            kwargs["channel"] = self.channel
+        if self.interface == "virtual":
+            kwargs["preserve_timestamps"] = True
+        return can.Bus(**kwargs)
+
+
+@dataclass
+class HilResult:
+    result: SimResult
+    timing: dict[str, Any]
+
+
+def _check_clock(clock: str) -> None:
+    if clock not in CLOCKS:
+        raise ValueError(f"unknown clock '{clock}' (choose from {', '.join(CLOCKS)})")
+
+
+def run_in_process(
+    cycle: Cycle,
+    strategy: str,
+    vcu,
+    controller_name: str,
+    params: Params,
+    lm: LossMap,
+    idle_loss: str = "paper",
+    soc0: float = 0.20,
+    aux_w: float | None = None,
+    bus: BusConfig | None = None,
+    clock: str = "lockstep",
+    log_path: Path | None = None,
+    progress: Callable[[], None] | None = None,
+    peer_timeout_s: float = PEER_TIMEOUT_S,
+) -> HilResult:
+    """Both nodes in this process, the VCU in a thread; the plant's result and the bench's timing."""
+    _check_clock(clock)
+    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
+    check_run(soc0, aux_w)
+    bus = bus or BusConfig()
+    if bus.interface == "virtual" and bus.channel is None:
+        bus = BusConfig("virtual", f"shuttle-hil-{uuid.uuid4().hex[:8]}", bus.bitrate)  # a bus of its own
+    log = BusLog(log_path) if log_path is not None else None
+    plant_bus, vcu_bus = bus.open(), bus.open()
+    failure: list[BaseException] = []
+    vcu_node = VcuNode(vcu_bus, vcu, peer_timeout_s)
+
+    def vcu_main() -> None:
+        try:
+            vcu_node.run_lockstep() if clock == "lockstep" else vcu_node.run_realtime()
+        except BaseException as exc:  # reported by the plant's thread
+            failure.append(exc)
+
+    thread = threading.Thread(target=vcu_main, name="vcu-node", daemon=True)
+    try:
+        node = PlantNode(plant_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s)
+        thread.start()
+        try:
+            run = node.run_lockstep if clock == "lockstep" else node.run_realtime
+            outcome = run(progress)
+        except BaseException:
+            if failure:
+                raise failure[0] from None
+            raise
+        thread.join(peer_timeout_s)
+        if failure:
+            raise failure[0]
+    finally:
+        if log is not None:
+            log.close()
+        plant_bus.shutdown()
+        vcu_bus.shutdown()
+    result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
+    timing = node.timing.summary()
+    timing["clock"] = clock
+    timing["interface"] = bus.interface
+    timing["vcu_steps"] = vcu_node.steps
+    return HilResult(result, timing)

@@ -1,0 +1,76 @@
+"""The VCU as a bus node: frames in through the firmware's receive path, a step per tick, frames out.
+
+The VCU is the Python firmware model or the compiled C (`hil.ecu_c.CVcu`),
+anything with `step(Inputs) -> Outputs`.  Under the lockstep clock it steps on
+HIL_TICK and answers HIL_TICK_ACK after its commands; under the real-time clock
+it steps every 10 ms of the monotonic clock on whatever has arrived.
+"""
+
+from __future__ import annotations
+
+import time
+
+import can
+
+from firmware_model.rx_map import Mailbox
+from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
+from firmware_model.wire_layout import MESSAGES
+from hil.clock import END, PEER_TIMEOUT_S, TICK, TICK_ACK, PeerLostError, Periodic
+from hil.frames import Transmitter
+
+
+class VcuNode:
+    def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S) -> None:
+        self.bus = bus
+        self.vcu = vcu
+        self.peer_timeout_s = peer_timeout_s
+        self.mailbox = Mailbox()
+        self.commands = [Transmitter(MESSAGES[fid]) for fid in COMMAND_IDS]
+        self.status = Transmitter(MESSAGES[STATUS_ID])
+        self.ack = Transmitter(TICK_ACK)
+        self.steps = 0
+
+    def _step(self) -> None:
+        out = self.vcu.step(self.mailbox.take())
+        send = self.bus.send
+        for wheel, tx in enumerate(self.commands):
+            send(tx.frame(command_payload(out, wheel)))
+        send(self.status.frame(status_payload(out)))
+        self.steps += 1
+
+    def _receive(self, timeout_s: float) -> int | None:
+        """One frame into the mailbox; the tick number if it was HIL_TICK."""
+        msg = self.bus.recv(timeout_s)
+        if msg is None:
+            return None
+        got = self.mailbox.frame(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+        if got is not None and got[0] is TICK:
+            return got[1][2]
+        return -1
+
+    def run_lockstep(self) -> None:
+        while True:
+            tick = self._receive(self.peer_timeout_s)
+            if tick is None:
+                raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
+            if tick == END:
+                return
+            if tick >= 0:
+                self._step()
+                self.bus.send(self.ack.frame([tick]))
+
+    def run_realtime(self, period_s: float = 0.01) -> None:
+        clock = Periodic(period_s)
+        heard = time.monotonic()
+        while True:
+            deadline = clock.next_deadline()
+            while (remaining := deadline - time.monotonic()) > 0.0:
+                tick = self._receive(remaining)
+                if tick == END:
+                    return
+                if tick is not None:
+                    heard = time.monotonic()
+            if time.monotonic() - heard > self.peer_timeout_s:
+                raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
+            self._step()
+            clock.wait()
