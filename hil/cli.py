@@ -103,6 +103,62 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _bus_config(args: argparse.Namespace):
+    from hil.run import BusConfig
+
+    return BusConfig(args.interface, args.channel, args.bitrate)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from tqdm import tqdm
+
+    from hil import compare_report
+    from hil.fixed_controller import make_vcu
+    from hil.run import run_in_process
+    from plant.maps import default_map
+    from plant.params import DT_S
+    from plant.simulate import simulate
+    from plant.split import STRATEGIES
+
+    cycle = _load_cycle(args)
+    params = _params(args)
+    lm = default_map(params)
+    names = STRATEGIES if args.strategy == "all" else (args.strategy,)
+    steps = len(cycle.resampled_ms(DT_S)) - 1
+    hil, offline = {}, {}
+    quiet = args.quiet or args.json
+    with (
+        tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
+        tqdm(
+            total=steps * len(names), desc="HIL", unit="step", unit_scale=True, disable=True if quiet else None
+        ) as bar,
+    ):
+        for name in names:
+            vcu = make_vcu(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
+            log = _log_path(args, name, len(names))
+            hil[name] = run_in_process(
+                cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
+                _bus_config(args), args.clock, log, bar.update,
+            )  # fmt: skip
+            offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm)
+    if args.json:
+        print(json.dumps(compare_report.as_compare_json(hil, offline), indent=2))
+    else:
+        print(compare_report.table(hil, offline))
+    return EXIT_OK
+
+
+def _log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
+    """--log FILE; with several strategies, one file each: FILE's stem + '-' + strategy."""
+    if args.log is None:
+        return None
+    if runs == 1:
+        return args.log
+    return args.log.with_name(f"{args.log.stem}-{strategy}{args.log.suffix}")
+
+
 def cmd_sizing(args: argparse.Namespace) -> int:
     from plant import sizing
     from plant.params import DEFAULT
@@ -269,6 +325,31 @@ def _add_out(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
 
 
+def _add_run_args(p: argparse.ArgumentParser) -> None:
+    from plant.split import IDLE_LOSS
+
+    p.add_argument("--soc0", type=_finite("--soc0"), default=0.20, help="initial SOC, 0..1 (default 0.20)")
+    p.add_argument(
+        "--idle-loss",
+        default="paper",
+        choices=IDLE_LOSS,
+        help="paper: a motor at 0 Nm draws 0 W (Eq. 21); physical: it pays iron and field-weakening loss",
+    )
+    p.add_argument("--aux-w", type=_finite("--aux-w"), help="auxiliary (12 V DC-DC) load in W (default 400)")
+    p.add_argument("--battery-r-mohm", type=_finite("--battery-r-mohm"), help="pack internal resistance (default 10)")
+
+
+def _add_bus_args(p: argparse.ArgumentParser) -> None:
+    from hil.clock import CLOCKS
+
+    p.add_argument(
+        "--interface", default="virtual", help="python-can interface: virtual (default), socketcan, udp_multicast"
+    )
+    p.add_argument("--channel", help="python-can channel (virtual: a fresh one per run; socketcan: vcan0)")
+    p.add_argument("--bitrate", type=int, default=500_000, help="bit rate (default 500000, the DBC's)")
+    p.add_argument("--clock", default="lockstep", choices=CLOCKS, help="lockstep (simulated time) or realtime")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from plant.split import IDLE_LOSS, STRATEGIES
 
@@ -284,21 +365,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_cycle_args(p)
     p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
-    p.add_argument("--soc0", type=_finite("--soc0"), default=0.20, help="initial SOC, 0..1 (default 0.20)")
-    p.add_argument(
-        "--idle-loss",
-        default="paper",
-        choices=IDLE_LOSS,
-        help="paper: a motor at 0 Nm draws 0 W (Eq. 21); physical: it pays iron and field-weakening loss",
-    )
-    p.add_argument("--aux-w", type=_finite("--aux-w"), help="auxiliary (12 V DC-DC) load in W (default 400)")
-    p.add_argument("--battery-r-mohm", type=_finite("--battery-r-mohm"), help="pack internal resistance (default 10)")
+    _add_run_args(p)
     p.add_argument(
         "--controller",
         default="float",
         choices=("float", "fixed", "c"),
         help="float: the float64 reference; fixed: the firmware model fed raw signals; c: the compiled C VCU",
     )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    p = _command(
+        sub,
+        "compare",
+        cmd_compare,
+        "the three strategies over the CAN HIL (plant and VCU nodes), beside the offline float run and the paper",
+        "compare --cycle manhattan --soc0 0.20",
+    )
+    _add_cycle_args(p)
+    _add_run_args(p)
+    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
+    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+    _add_bus_args(p)
+    p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -88,6 +88,19 @@ def calibration_for(params: Params, idle_loss: str, lm: LossMap) -> Calibration:
     return gamma_tables.build(lm, params, CALIBRATION.fmt, idle_loss)
 
 
+def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap, build_dir: Path):
+    """A firmware VCU (`step(Inputs) -> Outputs`): the Python model ("fixed") or the C built in build_dir ("c")."""
+    cal = calibration_for(params, idle_loss, lm)
+    index = config.STRATEGY_NAMES.index(strategy)
+    if kind == "fixed":
+        return Vcu(cal, index)
+    if kind == "c":
+        from hil.ecu_c import CVcu, build_library
+
+        return CVcu(build_library(build_dir, cal), index)
+    raise ValueError(f"unknown firmware controller '{kind}' (choose from fixed, c)")
+
+
 def make_controller(
     kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap, build_dir: Path
 ) -> Controller | None:
@@ -96,10 +109,4 @@ def make_controller(
         raise ValueError(f"unknown controller '{kind}' (choose from {', '.join(CONTROLLERS)})")
     if kind == "float":
         return None
-    cal = calibration_for(params, idle_loss, lm)
-    index = config.STRATEGY_NAMES.index(strategy)
-    if kind == "fixed":
-        return FixedController(Vcu(cal, index), params)
-    from hil.ecu_c import CVcu, build_library
-
-    return FixedController(CVcu(build_library(build_dir, cal), index), params, name="c")
+    return FixedController(make_vcu(kind, strategy, idle_loss, params, lm, build_dir), params, name=kind)

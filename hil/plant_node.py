@@ -169,7 +169,7 @@ class PlantNode:
             while True:
                 self.t_s = request.k * TICK_MS * 1e-3
                 self._publish(request)
-                self.bus.send(self.tick_tx.frame([request.k]))
+                self._send(self.tick_tx.frame([request.k]))
                 sent = time.perf_counter()
                 self._await_ack(request.k)
                 self.timing.latency_s.append(time.perf_counter() - sent)
@@ -177,7 +177,7 @@ class PlantNode:
                     progress()
                 request = loop.send(self._allocation(request))
         except StopIteration as done:
-            self.bus.send(self.tick_tx.frame([END]))
+            self._send(self.tick_tx.frame([END]))
             return done.value
 
     def _await_ack(self, k: int) -> None:
@@ -222,6 +222,6 @@ class PlantNode:
                 request = loop.send(self._allocation(request))
                 clock.wait()
         except StopIteration as done:
-            self.bus.send(self.tick_tx.frame([END]))
+            self._send(self.tick_tx.frame([END]))
             self.timing.deadline_misses += clock.misses
             return done.value

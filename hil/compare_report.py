@@ -1,0 +1,59 @@
+"""The `compare` command's output: the HIL's Table 6 beside the offline float run and the paper."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hil.run import HilResult
+from hil.sim_report import _pct, as_json, benefit_pct
+from plant import paper
+from plant.simulate import SimResult
+
+
+def as_compare_json(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> dict[str, Any]:
+    """The `sim --json` schema of the HIL runs, plus "timing" per strategy and the offline float energies."""
+    doc = as_json({name: h.result for name, h in hil.items()})
+    doc["timing"] = {name: h.timing for name, h in hil.items()}
+    ref = offline.get("uniform")
+    doc["offline_float"] = {
+        name: {"energy_kj": r.energy_kj, "km_per_kwh": r.km_per_kwh, "benefit_pct": benefit_pct(r, ref)}
+        for name, r in offline.items()
+    }
+    return doc
+
+
+def table(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> str:
+    first = next(iter(hil.values()))
+    r0, t0 = first.result, first.timing
+    ref = hil["uniform"].result if "uniform" in hil else None
+    ref_off = offline.get("uniform")
+    lines = [
+        f"cycle {r0.cycle}: {r0.distance_km:.3f} km, SOC0 {r0.soc0:.0%}, idle loss '{r0.idle_loss}', "
+        f"auxiliary {r0.aux_w:.0f} W; HIL over '{t0['interface']}', clock {t0['clock']}, VCU '{r0.controller}'",
+        "",
+        f"{'':10}{'HIL':^29}|{'offline float':^29}|{'paper, Table 6':^27}",
+        f"{'strategy':<10}{'J [kJ]':>10}{'km/kWh':>9}{'benefit':>10}|{'J [kJ]':>10}{'km/kWh':>9}{'benefit':>10}|"
+        f"{'J [kJ]':>9}{'km/kWh':>8}{'benefit':>10}",
+    ]
+    for name, h in hil.items():
+        r, o = h.result, offline[name]
+        p_j, p_kmkwh, p_benefit = paper.TABLE6[name]
+        lines.append(
+            f"{name:<10}{r.energy_kj:>10.1f}{r.km_per_kwh:>9.3f}{_pct(benefit_pct(r, ref)):>10}|"
+            f"{o.energy_kj:>10.1f}{o.km_per_kwh:>9.3f}{_pct(benefit_pct(o, ref_off)):>10}|"
+            f"{p_j:>9.1f}{p_kmkwh:>8.2f}{_pct(p_benefit):>10}"
+        )
+    lines.append("")
+    for name, h in hil.items():
+        t = h.timing
+        lat = t["latency_ms"]
+        p50 = "-" if lat["p50"] is None else f"{lat['p50']:.3f}"
+        p99 = "-" if lat["p99"] is None else f"{lat['p99']:.3f}"
+        rejected = sum(t["frames_rejected"].values())
+        worst = max((m["jitter_p99_ms"] for m in t["messages"].values()), default=0.0)
+        lines.append(
+            f"{name:<10}frames sent {t['frames_sent']}, received {t['frames_received']}, rejected {rejected}; "
+            f"latency p50 {p50} ms, p99 {p99} ms; cycle jitter p99 <= {worst:.3f} ms; "
+            f"deadline misses {t['deadline_misses']}"
+        )
+    return "\n".join(lines)
