@@ -1,0 +1,162 @@
+"""The CAN HIL on the in-process virtual bus: the same energy as offline, determinism, logs, failures."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import can
+import pytest
+
+from firmware_model.calibration import CALIBRATION
+from firmware_model.config import VDCLINK
+from firmware_model.vcu import Vcu
+from firmware_model.wire_layout import MESSAGES
+from hil.clock import PeerLostError
+from hil.ecu_c import CVcu
+from hil.fixed_controller import FixedController
+from hil.run import run_in_process
+from plant.params import DEFAULT
+from plant.simulate import simulate
+
+SECONDS = 40.0  # past the first start and stop of the cycle
+
+
+@pytest.fixture(scope="module")
+def segment(manhattan):
+    return manhattan.truncated(SECONDS)
+
+
+def _run(segment, loss_map, vcu, log=None, **kw):
+    return run_in_process(segment, "vdclink", vcu, "fixed", DEFAULT, loss_map, log_path=log, **kw)
+
+
+def test_hil_battery_energy_equals_the_offline_fixed_point_run(segment, loss_map):
+    hil = _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK))
+    offline = simulate(
+        segment, "vdclink", loss_map=loss_map, controller=FixedController(Vcu(CALIBRATION, VDCLINK), DEFAULT)
+    )
+    assert hil.result.distance_km > 0.1
+    assert abs(hil.result.energy_kj / offline.energy_kj - 1.0) < 1e-3
+
+
+def test_every_message_keeps_its_dbc_cycle_time_under_the_lockstep_clock(segment, loss_map):
+    timing = _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK)).timing
+    cyclic = {m.name for m in MESSAGES.values() if not m.name.startswith("HIL_")}
+    assert cyclic <= set(timing["messages"])
+    for name in cyclic:
+        assert timing["messages"][name]["within_tolerance_pct"] == 100.0, name
+    assert timing["deadline_misses"] == 0 and sum(timing["frames_rejected"].values()) == 0
+    assert timing["frames_sent"] > 0 and timing["latency_ms"]["p99"] is not None
+
+
+def test_lockstep_run_gives_the_same_log_twice(segment, loss_map, tmp_path):
+    logs = [tmp_path / "a.log", tmp_path / "b.log"]
+    for log in logs:
+        _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), log)
+    assert logs[0].read_bytes() == logs[1].read_bytes()
+    assert len(logs[0].read_text().splitlines()) > 1000
+
+
+def test_c_and_python_controllers_put_the_same_frames_on_the_bus(segment, loss_map, vcu_c, tmp_path):
+    py, c = tmp_path / "python.log", tmp_path / "c.log"
+    _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), py)
+    _run(segment, loss_map, CVcu(vcu_c, VDCLINK), c)
+    assert py.read_bytes() == c.read_bytes()
+
+
+@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
+def test_log_in_each_format_reads_back_with_every_frame(segment, loss_map, tmp_path, suffix):
+    log = tmp_path / f"bus{suffix}"
+    hil = _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), log)
+    frames = list(can.LogReader(str(log)))
+    assert len(frames) == hil.timing["frames_sent"] + hil.timing["frames_received"]
+
+
+def test_log_decodes_with_cantools_on_our_dbc(segment, loss_map, tmp_path):
+    from dbc import dbc_text
+
+    dbc = tmp_path / "shuttle.dbc"
+    dbc.write_text(dbc_text())
+    log = tmp_path / "bus.log"
+    _run(segment.truncated(2.0), loss_map, Vcu(CALIBRATION, VDCLINK), log)
+    proc = subprocess.run(
+        [sys.executable, "-m", "cantools", "decode", str(dbc)],
+        input=log.read_text(),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "DRIVER_DEMAND(" in proc.stdout and "VCU_TRQ_CMD_RR(" in proc.stdout and "HIL_TICK_ACK(" in proc.stdout
+    assert "Unknown" not in proc.stdout
+
+
+@pytest.mark.skipif(shutil.which("log2asc") is None, reason="can-utils not installed (apt install can-utils)")
+def test_log_converts_with_can_utils_log2asc(segment, loss_map, tmp_path):
+    log, asc = tmp_path / "bus.log", tmp_path / "bus.asc"
+    hil = _run(segment.truncated(5.0), loss_map, Vcu(CALIBRATION, VDCLINK), log)
+    subprocess.run(["log2asc", "-I", str(log), "-O", str(asc), "can0"], check=True)
+    frames = [line for line in asc.read_text().splitlines() if " Tx " in line or " Rx " in line]
+    assert len(frames) == hil.timing["frames_sent"] + hil.timing["frames_received"]
+
+
+class DyingVcu:
+    """A VCU that fails on its 50th step."""
+
+    def __init__(self) -> None:
+        self.vcu, self.n = Vcu(CALIBRATION, VDCLINK), 0
+
+    def step(self, inp):
+        self.n += 1
+        if self.n == 50:
+            raise RuntimeError("VCU crashed")
+        return self.vcu.step(inp)
+
+
+class SilentVcu(DyingVcu):
+    """A VCU that stops answering on its 50th step (hangs)."""
+
+    def step(self, inp):
+        self.n += 1
+        if self.n >= 50:
+            time.sleep(3600)
+        return self.vcu.step(inp)
+
+
+def test_a_vcu_node_that_dies_is_reported_instead_of_hanging(segment, loss_map):
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="VCU crashed"):
+        _run(segment, loss_map, DyingVcu(), peer_timeout_s=0.5)
+    assert time.monotonic() - t0 < 10
+
+
+def test_a_vcu_node_that_falls_silent_is_reported_instead_of_hanging(segment, loss_map):
+    t0 = time.monotonic()
+    with pytest.raises(PeerLostError, match="no HIL_TICK_ACK"):
+        _run(segment, loss_map, SilentVcu(), peer_timeout_s=0.5)
+    assert time.monotonic() - t0 < 10
+
+
+def test_an_interrupted_run_leaves_a_valid_log(tmp_path):
+    log = tmp_path / "bus.log"
+    script = shutil.which("shuttle-hil") or os.path.join(os.path.dirname(sys.executable), "shuttle-hil")
+    proc = subprocess.Popen(
+        [script, "compare", "--strategy", "uniform", "--log", str(log), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while (not log.exists() or log.stat().st_size < 50_000) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    frames = list(can.LogReader(str(log)))  # every line parses: the file ends on a whole frame
+    assert len(frames) > 500
+    assert log.read_text().endswith("\n")
