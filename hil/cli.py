@@ -1,8 +1,8 @@
 """The `shuttle-hil` command.
 
 Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
-traceback); 2 bad input (flag, file, value), with a one-line message;
-130 interrupted.
+traceback); 2 bad input (flag, file, value, a bus that cannot be opened), with a one-line
+message; 3 the other node of a HIL run fell silent or died; 130 interrupted.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from typing import TypeVar
 EXIT_OK = 0
 EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
+EXIT_PEER_LOST = 3
 EXIT_INTERRUPTED = 130
 PROG = "shuttle-hil"
 T = TypeVar("T")
@@ -147,6 +148,52 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(json.dumps(compare_report.as_compare_json(hil, offline), indent=2))
     else:
         print(compare_report.table(hil, offline))
+    return EXIT_OK
+
+
+def cmd_plant(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hil import sim_report
+    from hil.run import run_plant
+    from plant.maps import default_map
+    from plant.params import DT_S
+
+    cycle = _load_cycle(args)
+    params = _params(args)
+    lm = default_map(params)
+    steps = len(cycle.resampled_ms(DT_S)) - 1
+    with tqdm(total=steps, desc="plant", unit="step", unit_scale=True, disable=args.quiet or args.json or None) as bar:
+        hil = run_plant(
+            cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, _bus_config(args), args.clock, args.log,
+            bar.update, args.peer_timeout,
+        )  # fmt: skip
+    doc = sim_report.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    elif not args.quiet:
+        r = hil.result
+        print(
+            f"plant: {r.cycle}, {r.distance_km:.3f} km, VCU strategy '{r.strategy}': {r.energy_kj:.1f} kJ, "
+            f"{r.km_per_kwh:.3f} km/kWh; {hil.timing['frames_sent']} frames sent, "
+            f"{hil.timing['frames_received']} received"
+        )
+    return EXIT_OK
+
+
+def cmd_ecu(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from hil.fixed_controller import make_vcu
+    from hil.run import run_vcu
+    from plant.maps import default_map
+
+    params = _params(args)
+    with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+        vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, default_map(params), Path(build_dir))
+        steps = run_vcu(vcu, _bus_config(args), args.clock, args.peer_timeout)
+    if not args.quiet:
+        print(f"ecu: {steps} steps, strategy '{args.strategy}', controller '{args.controller}'")
     return EXIT_OK
 
 
@@ -343,7 +390,8 @@ def _add_bus_args(p: argparse.ArgumentParser) -> None:
     from hil.clock import CLOCKS
 
     p.add_argument(
-        "--interface", default="virtual", help="python-can interface: virtual (default), socketcan, udp_multicast"
+        "--interface",
+        help="python-can interface: virtual, socketcan, udp_multicast (default: python-can's config, else virtual)",
     )
     p.add_argument("--channel", help="python-can channel (virtual: a fresh one per run; socketcan: vcan0)")
     p.add_argument("--bitrate", type=int, default=500_000, help="bit rate (default 500000, the DBC's)")
@@ -390,6 +438,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    p = _command(
+        sub,
+        "plant",
+        cmd_plant,
+        "the plant (driver, BMS, inverters, vehicle) as bus nodes, for a VCU in another process or on hardware",
+        "plant --interface socketcan --channel vcan0 --cycle manhattan",
+    )
+    _add_cycle_args(p)
+    _add_run_args(p)
+    _add_bus_args(p)
+    p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
+    p.add_argument("--peer-timeout", type=_finite("--peer-timeout"), default=5.0, help="s of silence = VCU lost")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+
+    p = _command(
+        sub,
+        "ecu",
+        cmd_ecu,
+        "the VCU (Python firmware or compiled C) as a bus node, until the plant ends the run",
+        "ecu --interface socketcan --channel vcan0 --strategy vdclink",
+    )
+    p.add_argument("--strategy", default="vdclink", choices=STRATEGIES)
+    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
+    _add_bus_args(p)
+    p.add_argument("--peer-timeout", type=_finite("--peer-timeout"), default=5.0, help="s of silence = plant lost")
+    p.add_argument("--quiet", action="store_true", help="no summary")
 
     p = _command(sub, "sizing", cmd_sizing, "Tables 3 and 4 beside the paper", "sizing")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -439,12 +516,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from hil.clock import PeerLostError
+    from hil.run import BusOpenError
     from plant.cycle import CycleError
 
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
-    except (UsageError, CycleError, ValueError) as exc:
+    except PeerLostError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_PEER_LOST
+    except (UsageError, CycleError, ValueError, BusOpenError) as exc:
         text = str(exc)
         print(text if text.startswith(PROG) else f"{PROG}: error: {text}", file=sys.stderr)
         return EXIT_BAD_INPUT

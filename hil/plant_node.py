@@ -50,6 +50,9 @@ _SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
 _GAMMA = 1.0 / 200.0
 
 
+VCU_IDS = (*COMMAND_IDS, STATUS_ID, TICK_ACK.frame_id)
+
+
 class Inverters:
     """What the four inverters do with the commands they last received."""
 
@@ -87,6 +90,8 @@ class PlantNode:
         peer_timeout_s: float = PEER_TIMEOUT_S,
     ) -> None:
         self.bus = bus
+        # acceptance filter: the VCU's messages and the lockstep acknowledgement only
+        bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in VCU_IDS])
         self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
         self.driveline = params.driveline
         self.bms = BatteryModel(params.battery)
@@ -98,6 +103,7 @@ class PlantNode:
         self.rx = WireReceiver()
         self.inverters = Inverters()
         self.gamma = 0.5
+        self.strategy = -1  # Vcu_Strategy as last reported
         self.timing = Timing()
         self.t_s = 0.0  # time stamped on frames: simulated (lockstep) or monotonic since start (real time)
 
@@ -150,7 +156,7 @@ class PlantNode:
         if layout.frame_id in COMMAND_IDS:
             self.inverters.command(layout.frame_id - COMMAND_IDS[0], raw)
         elif layout.frame_id == STATUS_ID:
-            self.gamma = raw[4] * _GAMMA
+            self.strategy, self.gamma = raw[3], raw[4] * _GAMMA
         elif layout is TICK_ACK:
             return raw[2]
         return None

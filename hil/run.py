@@ -16,6 +16,7 @@ from typing import Any
 
 import can
 
+from firmware_model.config import STRATEGY_NAMES
 from hil.buslog import BusLog
 from hil.clock import CLOCKS, PEER_TIMEOUT_S
 from hil.plant_node import PlantNode
@@ -30,21 +31,33 @@ BITRATE = 500_000
 
 @dataclass
 class BusConfig:
-    """python-can's own conventions: interface, channel, bitrate; its config file and environment fill the rest."""
+    """python-can's own conventions: interface, channel, bitrate given here win; python-can's config file
+    (~/can.conf ...) and environment (CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE, CAN_CONFIG) fill the rest;
+    with no interface anywhere, the in-process virtual bus."""
 
-    interface: str | None = "virtual"
+    interface: str | None = None
     channel: str | None = None
     bitrate: int = BITRATE
 
-    def open(self) -> can.BusABC:
-        kwargs: dict[str, Any] = {"bitrate": self.bitrate}
+    def resolved(self) -> BusConfig:
         if self.interface is not None:
-            kwargs["interface"] = self.interface
+            return self
+        found = {**can.util.load_file_config(), **can.util.load_environment_config()}.get("interface")
+        return BusConfig(found or "virtual", self.channel, self.bitrate)
+
+    def open(self) -> can.BusABC:
+        kwargs: dict[str, Any] = {"bitrate": self.bitrate, "interface": self.interface}
         if self.channel is not None:
             kwargs["channel"] = self.channel
-        if self.interface == "virtual":
-            kwargs["preserve_timestamps"] = True
-        return can.Bus(**kwargs)
+        try:
+            return can.Bus(**kwargs)
+        except (can.CanError, OSError, ValueError, ImportError) as exc:
+            where = f"{self.interface}" + (f" channel {self.channel}" if self.channel else "")
+            raise BusOpenError(f"cannot open the CAN bus ({where}): {exc}") from None
+
+
+class BusOpenError(RuntimeError):
+    """The interface or channel cannot be opened; the message says which and why."""
 
 
 @dataclass
@@ -78,7 +91,7 @@ def run_in_process(
     _check_clock(clock)
     aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
     check_run(soc0, aux_w)
-    bus = bus or BusConfig()
+    bus = (bus or BusConfig()).resolved()
     if bus.interface == "virtual" and bus.channel is None:
         bus = BusConfig("virtual", f"shuttle-hil-{uuid.uuid4().hex[:8]}", bus.bitrate)  # a bus of its own
     log = BusLog(log_path) if log_path is not None else None
@@ -112,8 +125,53 @@ def run_in_process(
         plant_bus.shutdown()
         vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
-    timing = node.timing.summary()
-    timing["clock"] = clock
-    timing["interface"] = bus.interface
-    timing["vcu_steps"] = vcu_node.steps
-    return HilResult(result, timing)
+    return HilResult(result, _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps})
+
+
+def _timing(node: PlantNode, clock: str, bus: BusConfig) -> dict[str, Any]:
+    return node.timing.summary() | {"clock": clock, "interface": bus.interface, "channel": bus.channel}
+
+
+def run_plant(
+    cycle: Cycle,
+    params: Params,
+    lm: LossMap,
+    idle_loss: str,
+    soc0: float,
+    aux_w: float | None,
+    bus: BusConfig,
+    clock: str = "lockstep",
+    log_path: Path | None = None,
+    progress: Callable[[], None] | None = None,
+    peer_timeout_s: float = PEER_TIMEOUT_S,
+) -> HilResult:
+    """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
+    _check_clock(clock)
+    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
+    check_run(soc0, aux_w)
+    bus = bus.resolved()
+    log = BusLog(log_path) if log_path is not None else None
+    can_bus = bus.open()
+    try:
+        node = PlantNode(can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s)
+        outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
+    finally:
+        if log is not None:
+            log.close()
+        can_bus.shutdown()
+    strategy = STRATEGY_NAMES[node.strategy] if 0 <= node.strategy < len(STRATEGY_NAMES) else "unknown"
+    result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
+    return HilResult(result, _timing(node, clock, bus))
+
+
+def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S) -> int:
+    """The VCU half of a two-process run, until the plant ends it; returns the steps taken."""
+    _check_clock(clock)
+    bus = bus.resolved()
+    can_bus = bus.open()
+    try:
+        node = VcuNode(can_bus, vcu, peer_timeout_s)
+        node.run_lockstep() if clock == "lockstep" else node.run_realtime()
+    finally:
+        can_bus.shutdown()
+    return node.steps
