@@ -1,8 +1,10 @@
 """The bench's clocks and the lockstep tick frames.
 
-Lockstep: the plant sends its frames of step k, then HIL_TICK(k); the VCU steps
-on it, sends its commands, then HIL_TICK_ACK(k); the plant advances on that.
-HIL_TICK with tick END ends the run.  Real time: each node keeps its own 10 ms
+Lockstep: first the plant repeats HIL_TICK(START) until the VCU answers
+HIL_TICK_ACK(START) (so a node that starts late misses nothing); then, for
+each step k, the plant sends its frames, then HIL_TICK(k); the VCU steps on it,
+sends its commands, then HIL_TICK_ACK(k); the plant advances on that.
+HIL_TICK(END) ends the run.  Real time: each node keeps its own 10 ms
 period on the monotonic clock, the next deadline counted from the start (no
 drift), and nothing is sent to keep them together.
 """
@@ -16,6 +18,8 @@ from firmware_model.wire_layout import BY_NAME
 TICK = BY_NAME["HIL_TICK"]
 TICK_ACK = BY_NAME["HIL_TICK_ACK"]
 END = 0xFFFFFFFF
+START = 0xFFFFFFFE
+HELLO_EVERY_S = 0.1  # the plant repeats HIL_TICK(START) this often until the VCU answers
 CLOCKS = ("lockstep", "realtime")
 PEER_TIMEOUT_S = 5.0  # a node silent this long (wall clock) is taken as dead
 

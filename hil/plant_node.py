@@ -21,7 +21,7 @@ from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
 from firmware_model.wire_rx import Rejection, WireReceiver
 from hil.buslog import BusLog
-from hil.clock import END, PEER_TIMEOUT_S, TICK, TICK_ACK, PeerLostError, Periodic
+from hil.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
 from hil.frames import Transmitter, quantiser, scale
 from hil.timing import Timing
 from plant.allocation import Allocation, applied
@@ -144,9 +144,10 @@ class PlantNode:
     def _received(self, msg: can.Message) -> int | None:
         """File one frame from the VCU; the tick number if it was HIL_TICK_ACK."""
         self.timing.received += 1
-        if self.log is not None:
-            self.log.write(msg, self.t_s, is_rx=True)
         got = self.rx.receive(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+        handshake = got is not None and got[0] is TICK_ACK and got[1][2] == START
+        if self.log is not None and not handshake:  # the start handshake's repeats depend on wall time
+            self.log.write(msg, self.t_s, is_rx=True)
         if got is None:
             why = self.rx.last_rejection or Rejection.UNKNOWN_ID
             self.timing.rejected[why.name.lower()] = self.timing.rejected.get(why.name.lower(), 0) + 1
@@ -168,8 +169,21 @@ class PlantNode:
         return applied(0.5 * (t[0] + t[1]), 0.5 * (t[2] + t[3]), self.gamma, r.demand_nm, self.driveline)
 
     # -- clocks -----------------------------------------------------------------
+    def _handshake(self) -> None:
+        """Repeat HIL_TICK(START) until the VCU answers, so that it misses no frame of step 0."""
+        give_up = time.monotonic() + self.peer_timeout_s
+        while time.monotonic() < give_up:
+            self.bus.send(self.tick_tx.frame([START]))
+            answer_by = time.monotonic() + HELLO_EVERY_S
+            while (remaining := answer_by - time.monotonic()) > 0.0:
+                msg = self.bus.recv(remaining)
+                if msg is not None and self._received(msg) == START:
+                    return
+        raise PeerLostError(f"plant node: no VCU answered HIL_TICK within {self.peer_timeout_s:.1f} s")
+
     def run_lockstep(self, progress: Callable[[], None] | None = None) -> PlantOutcome:
         loop = self.loop
+        self._handshake()
         request = next(loop)
         try:
             while True:

@@ -15,7 +15,7 @@ import can
 from firmware_model.rx_map import INVERTER_IDS, Mailbox
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, MESSAGES
-from hil.clock import END, PEER_TIMEOUT_S, TICK, TICK_ACK, PeerLostError, Periodic
+from hil.clock import END, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
 from hil.frames import Transmitter
 
 PLANT_IDS = (DRIVER_DEMAND.frame_id, BMS_STATUS.frame_id, BMS_LIMITS.frame_id, *INVERTER_IDS, TICK.frame_id)
@@ -60,7 +60,9 @@ class VcuNode:
                 raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
             if tick == END:
                 return
-            if tick >= 0:
+            if tick == START:
+                self.bus.send(self.ack.frame([START]))
+            elif tick >= 0:
                 self._step()
                 self.bus.send(self.ack.frame([tick]))
 

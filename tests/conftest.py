@@ -79,3 +79,37 @@ def manhattan_fixed_runs(manhattan, loss_map):
         ctrl = FixedController(recorders[strategy], DEFAULT)
         runs[strategy] = simulate(manhattan, strategy, "paper", 0.20, loss_map=loss_map, controller=ctrl)
     return runs, recorders
+
+
+def _netns_unavailable() -> str | None:
+    import os
+    import shutil
+
+    if shutil.which("ip") is None:
+        return "the ip command (iproute2) is not installed"
+    if os.geteuid() != 0:
+        return "network namespaces need root (ip netns add)"
+    return None
+
+
+@pytest.fixture
+def netns():
+    """A network namespace with loopback alone and a multicast route on it; deleted afterwards.
+
+    Yields (namespace name, a UDP port of its own for the test's bus).
+    """
+    import os
+    import subprocess
+    import uuid
+
+    why = _netns_unavailable()
+    if why:
+        pytest.skip(why)
+    name = f"shuttle-{uuid.uuid4().hex[:8]}"
+    subprocess.run(["ip", "netns", "add", name], check=True)
+    try:
+        subprocess.run(["ip", "-n", name, "link", "set", "lo", "up"], check=True)
+        subprocess.run(["ip", "-n", name, "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
+        yield name, 43000 + os.getpid() % 1000 * 10 + int(name[-2:], 16) % 10
+    finally:
+        subprocess.run(["ip", "netns", "del", name], check=False)
