@@ -143,10 +143,11 @@ class PlantNode:
 
     def _received(self, msg: can.Message) -> int | None:
         """File one frame from the VCU; the tick number if it was HIL_TICK_ACK."""
-        self.timing.received += 1
         got = self.rx.receive(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
-        handshake = got is not None and got[0] is TICK_ACK and got[1][2] == START
-        if self.log is not None and not handshake:  # the start handshake's repeats depend on wall time
+        if got is not None and got[0] is TICK_ACK and got[1][2] == START:
+            return START  # the start handshake: its repeats depend on wall time, so neither logged nor counted
+        self.timing.received += 1
+        if self.log is not None:
             self.log.write(msg, self.t_s, is_rx=True)
         if got is None:
             why = self.rx.last_rejection or Rejection.UNKNOWN_ID
