@@ -2,7 +2,8 @@
 
 Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
 traceback); 2 bad input (flag, file, value, a bus that cannot be opened), with a one-line
-message; 3 the other node of a HIL run fell silent or died; 130 interrupted.
+message; 3 the other node of a HIL run fell silent or died; 4 a replay did not
+reproduce the recorded frames; 130 interrupted.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ EXIT_OK = 0
 EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
 EXIT_PEER_LOST = 3
+EXIT_MISMATCH = 4
 EXIT_INTERRUPTED = 130
 PROG = "shuttle-hil"
 T = TypeVar("T")
@@ -195,6 +197,39 @@ def cmd_ecu(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"ecu: {steps} steps, strategy '{args.strategy}', controller '{args.controller}'")
     return EXIT_OK
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from firmware_model.config import STRATEGY_NAMES
+    from hil.fixed_controller import make_vcu
+    from hil.replay import read_log, recorded_strategy, replay
+    from plant.maps import default_map
+    from plant.params import DEFAULT
+
+    frames = read_log(args.log)
+    strategy = args.strategy
+    if strategy is None:
+        index = recorded_strategy(frames)
+        if index is None or not 0 <= index < len(STRATEGY_NAMES):
+            raise UsageError(f"{PROG} replay: {args.log} has no VCU_STATUS to take the strategy from (give --strategy)")
+        strategy = STRATEGY_NAMES[index]
+    with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+        vcu = make_vcu(args.controller, strategy, args.idle_loss, DEFAULT, default_map(DEFAULT), Path(build_dir))
+        report = replay(frames, vcu)
+    same = not report.mismatches and report.missing == 0
+    if args.json:
+        print(json.dumps({"strategy": strategy, **report._asdict(), "identical": same}, indent=2, default=list))
+    else:
+        verdict = "identical" if same else f"{len(report.mismatches)}+ differ, {report.missing} missing"
+        print(
+            f"replay of {args.log}: {report.steps} steps, strategy '{strategy}', controller '{args.controller}': "
+            f"{report.frames_compared} VCU frames compared, {verdict}"
+        )
+        for m in report.mismatches[:5]:
+            print(f"  frame {m.index} (step {m.step}): recorded {m.recorded}, replayed {m.replayed}")
+    return EXIT_OK if same else EXIT_MISMATCH
 
 
 def _log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
@@ -468,6 +503,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--peer-timeout", type=_finite("--peer-timeout"), default=5.0, help="s of silence = plant lost")
     p.add_argument("--quiet", action="store_true", help="no summary")
 
+    p = _command(
+        sub,
+        "replay",
+        cmd_replay,
+        "feed a recorded lockstep log to a fresh VCU and check that it sends the recorded frames bit for bit",
+        "replay out/run.log",
+    )
+    p.add_argument("log", type=Path, help="a bus log (.log, .asc, .blf) of a lockstep run")
+    p.add_argument("--strategy", choices=STRATEGIES, help="default: the one the log's VCU_STATUS reports")
+    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
     p = _command(sub, "sizing", cmd_sizing, "Tables 3 and 4 beside the paper", "sizing")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -517,6 +565,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from hil.clock import PeerLostError
+    from hil.replay import ReplayError
     from hil.run import BusOpenError
     from plant.cycle import CycleError
 
@@ -526,7 +575,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PeerLostError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_PEER_LOST
-    except (UsageError, CycleError, ValueError, BusOpenError) as exc:
+    except (UsageError, CycleError, ValueError, BusOpenError, ReplayError) as exc:
         text = str(exc)
         print(text if text.startswith(PROG) else f"{PROG}: error: {text}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -21,37 +21,60 @@ from hil.frames import Transmitter
 PLANT_IDS = (DRIVER_DEMAND.frame_id, BMS_STATUS.frame_id, BMS_LIMITS.frame_id, *INVERTER_IDS, TICK.frame_id)
 
 
-class VcuNode:
-    def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S) -> None:
-        self.bus = bus
-        # acceptance filter: the plant's messages and the lockstep tick (a bus that echoes our own frames,
-        # as UDP multicast does, must not feed them back)
-        bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in PLANT_IDS])
+class VcuLogic:
+    """The VCU node without its bus: frames in, the frames to send out (also what `replay` drives)."""
+
+    def __init__(self, vcu) -> None:
         self.vcu = vcu
-        self.peer_timeout_s = peer_timeout_s
         self.mailbox = Mailbox()
         self.commands = [Transmitter(MESSAGES[fid]) for fid in COMMAND_IDS]
         self.status = Transmitter(MESSAGES[STATUS_ID])
         self.ack = Transmitter(TICK_ACK)
         self.steps = 0
 
-    def _step(self) -> None:
+    def step(self) -> list[can.Message]:
+        """One 10 ms step on what has arrived: the four commands and VCU_STATUS."""
         out = self.vcu.step(self.mailbox.take())
-        send = self.bus.send
-        for wheel, tx in enumerate(self.commands):
-            send(tx.frame(command_payload(out, wheel)))
-        send(self.status.frame(status_payload(out)))
+        frames = [tx.frame(command_payload(out, wheel)) for wheel, tx in enumerate(self.commands)]
+        frames.append(self.status.frame(status_payload(out)))
         self.steps += 1
+        return frames
+
+    def receive(self, msg: can.Message) -> int:
+        """One frame into the mailbox; the tick number if it was HIL_TICK, else -1."""
+        got = self.mailbox.frame(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+        return got[1][2] if got is not None and got[0] is TICK else -1
+
+    def on_tick(self, tick: int) -> list[can.Message]:
+        """Lockstep: the answer to HIL_TICK(tick) (END: nothing)."""
+        if tick == START:
+            return [self.ack.frame([START])]
+        if tick == END or tick < 0:
+            return []
+        return [*self.step(), self.ack.frame([tick])]
+
+
+class VcuNode:
+    def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S) -> None:
+        self.bus = bus
+        # acceptance filter: the plant's messages and the lockstep tick (a bus that echoes our own frames,
+        # as UDP multicast does, must not feed them back)
+        bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in PLANT_IDS])
+        self.logic = VcuLogic(vcu)
+        self.peer_timeout_s = peer_timeout_s
+
+    @property
+    def steps(self) -> int:
+        return self.logic.steps
 
     def _receive(self, timeout_s: float) -> int | None:
-        """One frame into the mailbox; the tick number if it was HIL_TICK."""
+        """One frame; None if none came, else the tick number of HIL_TICK or -1."""
         msg = self.bus.recv(timeout_s)
-        if msg is None:
-            return None
-        got = self.mailbox.frame(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
-        if got is not None and got[0] is TICK:
-            return got[1][2]
-        return -1
+        return None if msg is None else self.logic.receive(msg)
+
+    def _send(self, frames: list[can.Message]) -> None:
+        for frame in frames:
+            self.bus.send(frame)
 
     def run_lockstep(self) -> None:
         while True:
@@ -60,11 +83,7 @@ class VcuNode:
                 raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
             if tick == END:
                 return
-            if tick == START:
-                self.bus.send(self.ack.frame([START]))
-            elif tick >= 0:
-                self._step()
-                self.bus.send(self.ack.frame([tick]))
+            self._send(self.logic.on_tick(tick))
 
     def run_realtime(self, period_s: float = 0.01) -> None:
         clock = Periodic(period_s)
@@ -79,5 +98,5 @@ class VcuNode:
                     heard = time.monotonic()
             if time.monotonic() - heard > self.peer_timeout_s:
                 raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
-            self._step()
+            self._send(self.logic.step())
             clock.wait()

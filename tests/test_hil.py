@@ -160,3 +160,40 @@ def test_an_interrupted_run_leaves_a_valid_log(tmp_path):
     frames = list(can.LogReader(str(log)))  # every line parses: the file ends on a whole frame
     assert len(frames) > 500
     assert log.read_text().endswith("\n")
+
+
+@pytest.mark.parametrize(("suffix", "controller"), [(".log", "fixed"), (".asc", "c")])
+def test_replay_reproduces_the_recorded_commands_bit_for_bit(segment, loss_map, tmp_path, capsys, suffix, controller):
+    from hil.cli import main
+
+    log = tmp_path / f"bus{suffix}"
+    _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), log)
+    code = main(["replay", str(log), "--controller", controller])
+    out = capsys.readouterr().out
+    assert code == 0 and "identical" in out and "strategy 'vdclink'" in out
+
+
+def test_replay_of_a_tampered_log_reports_the_difference_and_exits_4(segment, loss_map, tmp_path, capsys):
+    from hil.cli import main
+
+    log = tmp_path / "bus.log"
+    _run(segment.truncated(5.0), loss_map, Vcu(CALIBRATION, VDCLINK), log)
+    lines = log.read_text().splitlines()
+    i = next(k for k, line in enumerate(lines) if " 0A0#" in line and k > 300)  # a torque command, after the start
+    frame_id, data = lines[i].split()[2].split("#")
+    flipped = f"{int(data[:2], 16) ^ 0x01:02X}{data[2:]}"
+    lines[i] = lines[i].replace(f"{frame_id}#{data}", f"{frame_id}#{flipped}")
+    log.write_text("\n".join(lines) + "\n")
+    code = main(["replay", str(log)])
+    out = capsys.readouterr().out
+    assert code == 4 and "differ" in out and "recorded 0A0#" in out
+
+
+def test_replay_of_a_log_without_lockstep_ticks_is_a_one_line_error(tmp_path, capsys):
+    from hil.cli import main
+
+    log = tmp_path / "empty.log"
+    log.write_text("(0.000000) can0 100#0000000000 R\n")
+    code = main(["replay", str(log), "--strategy", "uniform"])
+    err = capsys.readouterr().err
+    assert code == 2 and "no lockstep step" in err and len(err.strip().splitlines()) == 1

@@ -1,0 +1,89 @@
+"""Replay a recorded bus log into a fresh VCU and check that it sends the recorded frames, bit for bit.
+
+The plant's frames of the log (DRIVER_DEMAND, BMS, inverters, HIL_TICK) are fed
+in their order to the VCU's own node logic (`hil.vcu_node.VcuLogic`); the
+frames it answers with are compared with the VCU's frames of the log (the four
+commands and VCU_STATUS), in order; HIL_TICK_ACK is the bench's, not the VCU's
+output, and its counter depends on the start handshake, so it is left out.  The log must come from a
+lockstep run (the ticks say when the VCU stepped).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import can
+
+from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
+from firmware_model.wire_rx import WireReceiver
+from hil.clock import START
+from hil.vcu_node import PLANT_IDS, VcuLogic
+
+OUTPUT_IDS = (*COMMAND_IDS, STATUS_ID)
+
+
+class ReplayError(ValueError):
+    """The log cannot be read or holds no lockstep run."""
+
+
+class Mismatch(NamedTuple):
+    index: int  # of the VCU frame, counted from the first
+    step: int  # the lockstep tick it answered
+    recorded: str  # "ID#DATA"
+    replayed: str
+
+
+class ReplayReport(NamedTuple):
+    steps: int
+    frames_compared: int
+    mismatches: list[Mismatch]
+    missing: int  # recorded frames the replay did not produce, or the reverse (> 0: lengths differ)
+
+
+def _text(fid: int, data: bytes) -> str:
+    return f"{fid:03X}#{data.hex().upper()}"
+
+
+def read_log(path: Path) -> list[can.Message]:
+    if not path.exists():
+        raise ReplayError(f"{path}: no such file")
+    try:
+        return list(can.LogReader(str(path)))
+    except (ValueError, OSError, EOFError) as exc:
+        raise ReplayError(f"{path}: cannot read the log: {exc}") from None
+
+
+def recorded_strategy(frames: list[can.Message]) -> int | None:
+    """Vcu_Strategy of the first valid VCU_STATUS in the log."""
+    rx = WireReceiver()
+    for msg in frames:
+        if msg.arbitration_id == STATUS_ID:
+            got = rx.receive(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+            if got is not None:
+                return got[1][3]
+    return None
+
+
+def replay(frames: list[can.Message], vcu, limit: int = 20) -> ReplayReport:
+    logic = VcuLogic(vcu)
+    recorded: list[tuple[int, bytes]] = []
+    replayed: list[tuple[int, int, bytes]] = []  # tick, id, data
+    ticks = 0
+    for msg in frames:
+        fid = msg.arbitration_id
+        if fid in PLANT_IDS:
+            tick = logic.receive(msg)
+            if tick >= 0 and tick != START:
+                answer = logic.on_tick(tick)
+                ticks += bool(answer)
+                replayed += [(tick, f.arbitration_id, bytes(f.data)) for f in answer if f.arbitration_id in OUTPUT_IDS]
+        elif fid in OUTPUT_IDS:
+            recorded.append((fid, bytes(msg.data)))
+    if ticks == 0:
+        raise ReplayError("the log holds no lockstep step (no HIL_TICK): record it with --clock lockstep")
+    mismatches = []
+    for i, ((fid, data), (tick, r_fid, r_data)) in enumerate(zip(recorded, replayed, strict=False)):
+        if (fid, data) != (r_fid, r_data) and len(mismatches) < limit:
+            mismatches.append(Mismatch(i, tick, _text(fid, data), _text(r_fid, r_data)))
+    return ReplayReport(ticks, min(len(recorded), len(replayed)), mismatches, abs(len(recorded) - len(replayed)))
