@@ -8,6 +8,7 @@ ID's low byte, its high byte, then bytes 1..DLC-1 (data ID mode "both").
 
 from __future__ import annotations
 
+import functools
 from enum import IntEnum
 
 CRC8_POLY = 0x1D
@@ -38,11 +39,25 @@ def crc8(data: bytes, start: int = CRC8_INIT, first_call: bool = True) -> int:
     return crc ^ CRC8_XOR
 
 
+@functools.lru_cache(maxsize=256)
+def _after_data_id(data_id: int) -> int:
+    """The CRC register after the data ID's two bytes: a constant per message (C would precompute it).
+
+    Profile 1 chains Crc_CalculateCRC8 with start value 0xFF and "not first call",
+    so the register starts at 0xFF ^ 0xFF = 0 and each call's final XOR is undone
+    by the next call's: the result is the bare register after the last byte.
+    """
+    crc = CRC8_TABLE[(CRC8_INIT ^ CRC8_XOR) ^ (data_id & 0xFF)]
+    return CRC8_TABLE[crc ^ (data_id >> 8)]
+
+
 def p01_crc(frame: bytes, data_id: int) -> int:
-    crc = crc8(bytes((data_id & 0xFF,)), CRC8_INIT, False)
-    crc = crc8(bytes((data_id >> 8,)), crc, False)
-    crc = crc8(frame[1:], crc, False)
-    return crc ^ CRC8_XOR
+    """Crc_CalculateCRC8 chained over data ID low, data ID high, then bytes 1..n-1."""
+    crc = _after_data_id(data_id)
+    table = CRC8_TABLE
+    for i in range(1, len(frame)):
+        crc = table[crc ^ frame[i]]
+    return crc
 
 
 def protect(frame: bytearray, data_id: int, counter: int) -> None:

@@ -3,7 +3,7 @@
 `firmware_model.wire_rx.WireReceiver` judges a frame (ID, length, E2E, ranges);
 `Mailbox.put` files the raw signals of an accepted one into the inputs of the
 next step and sets its fresh bit; rejections of the step become `rx_errors`.
-`take` hands the inputs to the step and clears the fresh bits and errors.
+`take` hands the inputs to the step and `clear` then resets the fresh bits and errors.
 """
 
 from __future__ import annotations
@@ -51,9 +51,10 @@ class Mailbox:
             inp.rx_fresh |= 1 << (RX_INV0 + w)
 
     def take(self) -> Inputs:
-        """The inputs for this step; the next step starts with no fresh bit and no error."""
-        inp = self.inputs
-        out = Inputs(**{k: list(v) if isinstance(v, list) else v for k, v in inp.__dict__.items()})
-        inp.rx_fresh = 0
-        inp.rx_errors = 0
-        return out
+        """The inputs of this step, to be handed to the VCU's step before `clear` (the step copies what it keeps)."""
+        return self.inputs
+
+    def clear(self) -> None:
+        """After the step: the next one starts with no fresh bit and no error (values are held)."""
+        self.inputs.rx_fresh = 0
+        self.inputs.rx_errors = 0

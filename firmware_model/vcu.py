@@ -68,11 +68,14 @@ from firmware_model.config import (
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs, Outputs
 
 _SCALAR_FIELDS = [[name for name, _ in group] for group in SOURCES]
-_LIST_FIELDS = [f.name for f in fields(Inputs) if f.name.startswith("inv_")]
+assert [name for name, _ in INVERTER_SOURCES] == [f.name for f in fields(Inputs) if f.name.startswith("inv_")]
 
 
 def _in_range(pairs, values) -> bool:
-    return all(lo <= v <= hi for (_, (lo, hi)), v in zip(pairs, values, strict=True))
+    for (_, (lo, hi)), v in zip(pairs, values, strict=True):
+        if v < lo or v > hi:
+            return False
+    return True
 
 
 def _median_speed(speeds: list[int]) -> int:
@@ -99,24 +102,33 @@ class Vcu:
 
     # -- 1. inputs -----------------------------------------------------------
     def _accept(self, inp: Inputs) -> int:
-        """Copy the fresh, valid messages into the store; return the FLT_RANGE flag."""
+        """Copy the fresh, valid messages into the store; return the FLT_RANGE flag (C: accept())."""
         flags = 0
+        store = self.store
         for m in range(N_RX):
             fresh = (inp.rx_fresh >> m) & 1
-            if fresh and m < RX_INV0:
-                values = [getattr(inp, name) for name in _SCALAR_FIELDS[m]]
-                if _in_range(SOURCES[m], values):
-                    for name, value in zip(_SCALAR_FIELDS[m], values, strict=True):
-                        setattr(self.store, name, value)
+            if fresh:
+                if m < RX_INV0:
+                    names = _SCALAR_FIELDS[m]
+                    values = [getattr(inp, name) for name in names]
+                    valid = _in_range(SOURCES[m], values)
+                    if valid:
+                        for name, value in zip(names, values, strict=True):
+                            setattr(store, name, value)
                 else:
-                    fresh, flags = 0, FLT_RANGE
-            elif fresh:
-                w = m - RX_INV0
-                values = [getattr(inp, name)[w] for name in _LIST_FIELDS]
-                if _in_range(INVERTER_SOURCES, values):
-                    for name, value in zip(_LIST_FIELDS, values, strict=True):
-                        getattr(self.store, name)[w] = value
-                else:
+                    w = m - RX_INV0
+                    values = [
+                        inp.inv_state[w],
+                        inp.inv_derate[w],
+                        inp.inv_speed[w],
+                        inp.inv_torque[w],
+                        inp.inv_current[w],
+                    ]
+                    valid = _in_range(INVERTER_SOURCES, values)
+                    if valid:
+                        store.inv_state[w], store.inv_derate[w], store.inv_speed[w] = values[0], values[1], values[2]
+                        store.inv_torque[w], store.inv_current[w] = values[3], values[4]
+                if not valid:
                     fresh, flags = 0, FLT_RANGE
             if fresh:
                 self.age[m] = 0

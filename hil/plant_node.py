@@ -88,8 +88,10 @@ class PlantNode:
         soc0: float,
         log: BusLog | None = None,
         peer_timeout_s: float = PEER_TIMEOUT_S,
+        peer_poll: Callable[[], object] | None = None,
     ) -> None:
         self.bus = bus
+        self.peer_poll = peer_poll  # lockstep with both nodes in this thread: let the VCU node answer
         # acceptance filter: the VCU's messages and the lockstep acknowledgement only
         bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in VCU_IDS])
         self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
@@ -175,6 +177,8 @@ class PlantNode:
         give_up = time.monotonic() + self.peer_timeout_s
         while time.monotonic() < give_up:
             self.bus.send(self.tick_tx.frame([START]))
+            if self.peer_poll is not None:
+                self.peer_poll()
             answer_by = time.monotonic() + HELLO_EVERY_S
             while (remaining := answer_by - time.monotonic()) > 0.0:
                 msg = self.bus.recv(remaining)
@@ -199,9 +203,13 @@ class PlantNode:
                 request = loop.send(self._allocation(request))
         except StopIteration as done:
             self._send(self.tick_tx.frame([END]))
+            if self.peer_poll is not None:
+                self.peer_poll()
             return done.value
 
     def _await_ack(self, k: int) -> None:
+        if self.peer_poll is not None:
+            self.peer_poll()
         give_up = time.monotonic() + self.peer_timeout_s
         while True:
             msg = self.bus.recv(max(give_up - time.monotonic(), 0.0))

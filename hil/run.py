@@ -86,8 +86,17 @@ def run_in_process(
     log_path: Path | None = None,
     progress: Callable[[], None] | None = None,
     peer_timeout_s: float = PEER_TIMEOUT_S,
+    vcu_thread: bool | None = None,
 ) -> HilResult:
-    """Both nodes in this process, the VCU in a thread; the plant's result and the bench's timing."""
+    """Both nodes in this process, each on its own python-can Bus; the plant's result and the bench's timing.
+
+    The VCU node runs in a thread of its own under the real-time clock (and with
+    `vcu_thread=True`).  Under the lockstep clock both nodes run by default in
+    this thread, in turn: the plant sends its frames and HIL_TICK, the VCU node
+    answers what is waiting on its bus, the plant reads the answer.  The frames
+    are the same; the two thread hand-offs per step (about 270 us here) are not
+    paid, but a VCU that hangs then hangs the run (in a thread it is reported).
+    """
     _check_clock(clock)
     aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
     check_run(soc0, aux_w)
@@ -98,25 +107,31 @@ def run_in_process(
     plant_bus, vcu_bus = bus.open(), bus.open()
     failure: list[BaseException] = []
     vcu_node = VcuNode(vcu_bus, vcu, peer_timeout_s)
+    lockstep = clock == "lockstep"
+    threaded = not lockstep if vcu_thread is None else vcu_thread
 
     def vcu_main() -> None:
         try:
-            vcu_node.run_lockstep() if clock == "lockstep" else vcu_node.run_realtime()
+            vcu_node.run_lockstep() if lockstep else vcu_node.run_realtime()
         except BaseException as exc:  # reported by the plant's thread
             failure.append(exc)
 
     thread = threading.Thread(target=vcu_main, name="vcu-node", daemon=True)
     try:
-        node = PlantNode(plant_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s)
-        thread.start()
+        node = PlantNode(
+            plant_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
+            None if threaded else vcu_node.poll,
+        )  # fmt: skip
+        if threaded:
+            thread.start()
         try:
-            run = node.run_lockstep if clock == "lockstep" else node.run_realtime
-            outcome = run(progress)
+            outcome = node.run_lockstep(progress) if lockstep else node.run_realtime(progress)
         except BaseException:
             if failure:
                 raise failure[0] from None
             raise
-        thread.join(peer_timeout_s)
+        if threaded:
+            thread.join(peer_timeout_s)
         if failure:
             raise failure[0]
     finally:

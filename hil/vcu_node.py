@@ -35,6 +35,7 @@ class VcuLogic:
     def step(self) -> list[can.Message]:
         """One 10 ms step on what has arrived: the four commands and VCU_STATUS."""
         out = self.vcu.step(self.mailbox.take())
+        self.mailbox.clear()
         frames = [tx.frame(command_payload(out, wheel)) for wheel, tx in enumerate(self.commands)]
         frames.append(self.status.frame(status_payload(out)))
         self.steps += 1
@@ -75,6 +76,15 @@ class VcuNode:
     def _send(self, frames: list[can.Message]) -> None:
         for frame in frames:
             self.bus.send(frame)
+
+    def poll(self) -> bool:
+        """Lockstep in one thread: answer every frame waiting on the bus, without blocking; False after END."""
+        while (msg := self.bus.recv(0.0)) is not None:
+            tick = self.logic.receive(msg)
+            if tick == END:
+                return False
+            self._send(self.logic.on_tick(tick))
+        return True
 
     def run_lockstep(self) -> None:
         while True:

@@ -127,17 +127,25 @@ class SilentVcu(DyingVcu):
         return self.vcu.step(inp)
 
 
-def test_a_vcu_node_that_dies_is_reported_instead_of_hanging(segment, loss_map):
+@pytest.mark.parametrize("vcu_thread", [False, True])
+def test_a_vcu_node_that_dies_is_reported_instead_of_hanging(segment, loss_map, vcu_thread):
     t0 = time.monotonic()
     with pytest.raises(RuntimeError, match="VCU crashed"):
-        _run(segment, loss_map, DyingVcu(), peer_timeout_s=0.5)
+        _run(segment, loss_map, DyingVcu(), peer_timeout_s=0.5, vcu_thread=vcu_thread)
     assert time.monotonic() - t0 < 10
+
+
+def test_lockstep_with_the_vcu_in_a_thread_gives_the_same_log(segment, loss_map, tmp_path):
+    one, two = tmp_path / "one.log", tmp_path / "two.log"
+    _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), one)
+    _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), two, vcu_thread=True)
+    assert one.read_bytes() == two.read_bytes()
 
 
 def test_a_vcu_node_that_falls_silent_is_reported_instead_of_hanging(segment, loss_map):
     t0 = time.monotonic()
     with pytest.raises(PeerLostError, match="no HIL_TICK_ACK"):
-        _run(segment, loss_map, SilentVcu(), peer_timeout_s=0.5)
+        _run(segment, loss_map, SilentVcu(), peer_timeout_s=0.5, vcu_thread=True)
     assert time.monotonic() - t0 < 10
 
 
