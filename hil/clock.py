@@ -11,7 +11,10 @@ drift), and nothing is sent to keep them together.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import time
+from collections.abc import Iterator
 
 from firmware_model.wire_layout import BY_NAME
 
@@ -20,6 +23,7 @@ TICK_ACK = BY_NAME["HIL_TICK_ACK"]
 END = 0xFFFFFFFF
 START = 0xFFFFFFFE
 HELLO_EVERY_S = 0.1  # the plant repeats HIL_TICK(START) this often until the VCU answers
+VCU_PHASE_S = 0.001  # real time, both nodes in one process: the VCU steps this long after the plant sends
 CLOCKS = ("lockstep", "realtime")
 PEER_TIMEOUT_S = 5.0  # a node silent this long (wall clock) is taken as dead
 
@@ -31,9 +35,9 @@ class PeerLostError(RuntimeError):
 class Periodic:
     """Deadlines start + k * period on the monotonic clock; `wait` sleeps to the next, counting misses."""
 
-    def __init__(self, period_s: float) -> None:
+    def __init__(self, period_s: float, start: float | None = None) -> None:
         self.period_s = period_s
-        self.start = time.monotonic()
+        self.start = time.monotonic() if start is None else start
         self.k = 0
         self.misses = 0
 
@@ -47,3 +51,18 @@ class Periodic:
             time.sleep(delay)
         elif delay < -self.period_s:
             self.misses += 1
+
+
+@contextlib.contextmanager
+def no_gc_pauses(realtime: bool) -> Iterator[None]:
+    """Real time: no cyclic garbage collection during the run (a full collection over the run's
+    traces stalls the interpreter for a period or more); reference counting still frees memory."""
+    if not realtime or not gc.isenabled():
+        yield
+        return
+    gc.collect()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()

@@ -8,6 +8,7 @@ are the two halves for two processes (`shuttle-hil plant`, `shuttle-hil ecu`).
 from __future__ import annotations
 
 import threading
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ import can
 
 from firmware_model.config import STRATEGY_NAMES
 from hil.buslog import BusLog
-from hil.clock import CLOCKS, PEER_TIMEOUT_S
+from hil.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, no_gc_pauses
 from hil.plant_node import PlantNode
 from hil.vcu_node import VcuNode
 from plant.cycle import Cycle
@@ -109,10 +110,11 @@ def run_in_process(
     vcu_node = VcuNode(vcu_bus, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
     threaded = not lockstep if vcu_thread is None else vcu_thread
+    start = time.monotonic() + 0.05  # real time: both periods from here, the VCU's a phase behind the plant's
 
     def vcu_main() -> None:
         try:
-            vcu_node.run_lockstep() if lockstep else vcu_node.run_realtime()
+            vcu_node.run_lockstep() if lockstep else vcu_node.run_realtime(start=start + VCU_PHASE_S)
         except BaseException as exc:  # reported by the plant's thread
             failure.append(exc)
 
@@ -125,7 +127,8 @@ def run_in_process(
         if threaded:
             thread.start()
         try:
-            outcome = node.run_lockstep(progress) if lockstep else node.run_realtime(progress)
+            with no_gc_pauses(not lockstep):
+                outcome = node.run_lockstep(progress) if lockstep else node.run_realtime(progress, start=start)
         except BaseException:
             if failure:
                 raise failure[0] from None
@@ -169,7 +172,8 @@ def run_plant(
     can_bus = bus.open()
     try:
         node = PlantNode(can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s)
-        outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
+        with no_gc_pauses(clock == "realtime"):
+            outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
     finally:
         if log is not None:
             log.close()
@@ -186,7 +190,8 @@ def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float 
     can_bus = bus.open()
     try:
         node = VcuNode(can_bus, vcu, peer_timeout_s)
-        node.run_lockstep() if clock == "lockstep" else node.run_realtime()
+        with no_gc_pauses(clock == "realtime"):
+            node.run_lockstep() if clock == "lockstep" else node.run_realtime()
     finally:
         can_bus.shutdown()
     return node.steps

@@ -45,6 +45,7 @@ class Timing:
                 "jitter_p99_ms": float(np.percentile(off, 99)),
                 "max_ms": float(np.max(cycle_ms)),
                 "within_tolerance_pct": float(100.0 * np.mean(off <= TOLERANCE * nominal_ms)),
+                "late": int(np.sum(cycle_ms > (1.0 + TOLERANCE) * nominal_ms)),
             }
         lat = np.asarray(self.latency_s) * 1e3
         return {
@@ -54,7 +55,8 @@ class Timing:
                 "p99": float(np.percentile(lat, 99)) if lat.size else None,
                 "max": float(np.max(lat)) if lat.size else None,
             },
-            "deadline_misses": self.deadline_misses,
+            # the plant's own overruns and lost acknowledgements, and torque commands later than 110 % of their cycle
+            "deadline_misses": self.deadline_misses + messages.get("VCU_TRQ_CMD_FL", {}).get("late", 0),
             "frames_sent": self.sent,
             "frames_received": self.received,
             "frames_rejected": dict(self.rejected),

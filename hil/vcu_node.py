@@ -95,8 +95,8 @@ class VcuNode:
                 return
             self._send(self.logic.on_tick(tick))
 
-    def run_realtime(self, period_s: float = 0.01) -> None:
-        clock = Periodic(period_s)
+    def run_realtime(self, period_s: float = 0.01, start: float | None = None) -> None:
+        clock = Periodic(period_s, start)
         heard = time.monotonic()
         while True:
             deadline = clock.next_deadline()

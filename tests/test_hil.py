@@ -205,3 +205,25 @@ def test_replay_of_a_log_without_lockstep_ticks_is_a_one_line_error(tmp_path, ca
     code = main(["replay", str(log), "--strategy", "uniform"])
     err = capsys.readouterr().err
     assert code == 2 and "no lockstep step" in err and len(err.strip().splitlines()) == 1
+
+
+def test_realtime_clock_runs_the_nodes_on_wall_clock_periods(manhattan, loss_map):
+    """Functional only (the jitter and latency figures are bench/bench_hil.py's): frames flow at 10 ms."""
+    hil = _run(manhattan.truncated(2.0), loss_map, Vcu(CALIBRATION, VDCLINK), clock="realtime")
+    t = hil.timing
+    assert t["clock"] == "realtime" and 150 <= t["vcu_steps"] <= 250
+    cmd = t["messages"]["VCU_TRQ_CMD_FL"]
+    assert 9.0 < cmd["mean_ms"] < 11.0 and t["latency_ms"]["p50"] is not None
+
+
+@pytest.mark.parametrize("strategy", ["uniform", "vnorm", "vdclink"])
+def test_hil_full_cycle_energy_is_within_a_tenth_of_a_percent_of_the_offline_fixed_point(
+    strategy, manhattan, loss_map, manhattan_fixed_runs
+):
+    from firmware_model.config import STRATEGY_NAMES
+
+    offline, _ = manhattan_fixed_runs
+    hil = run_in_process(
+        manhattan, strategy, Vcu(CALIBRATION, STRATEGY_NAMES.index(strategy)), "fixed", DEFAULT, loss_map
+    )
+    assert abs(hil.result.energy_kj / offline[strategy].energy_kj - 1.0) < 1e-3
