@@ -45,12 +45,15 @@ class Periodic:
         return self.start + (self.k + 1) * self.period_s
 
     def wait(self) -> None:
+        """Sleep to the next deadline; more than a period late, skip to the current one (no burst), counting misses."""
         self.k += 1
         delay = self.start + self.k * self.period_s - time.monotonic()
         if delay > 0.0:
             time.sleep(delay)
         elif delay < -self.period_s:
-            self.misses += 1
+            skipped = int(-delay // self.period_s)
+            self.k += skipped
+            self.misses += skipped
 
 
 @contextlib.contextmanager

@@ -110,30 +110,30 @@ def run_in_process(
     vcu_node = VcuNode(vcu_bus, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
     threaded = not lockstep if vcu_thread is None else vcu_thread
-    start = time.monotonic() + 0.05  # real time: both periods from here, the VCU's a phase behind the plant's
-
-    def vcu_main() -> None:
+    def vcu_main(start: float) -> None:
         try:
             vcu_node.run_lockstep() if lockstep else vcu_node.run_realtime(start=start + VCU_PHASE_S)
         except BaseException as exc:  # reported by the plant's thread
             failure.append(exc)
 
-    thread = threading.Thread(target=vcu_main, name="vcu-node", daemon=True)
+    thread: threading.Thread | None = None
     try:
         node = PlantNode(
             plant_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
             None if threaded else vcu_node.poll,
         )  # fmt: skip
-        if threaded:
-            thread.start()
         try:
-            with no_gc_pauses(not lockstep):
+            with no_gc_pauses(not lockstep):  # collects first: before the common start is taken
+                start = time.monotonic() + 0.05  # real time: both periods from here, the VCU a phase behind
+                if threaded:
+                    thread = threading.Thread(target=vcu_main, args=(start,), name="vcu-node", daemon=True)
+                    thread.start()
                 outcome = node.run_lockstep(progress) if lockstep else node.run_realtime(progress, start=start)
         except BaseException:
             if failure:
                 raise failure[0] from None
             raise
-        if threaded:
+        if thread is not None:
             thread.join(peer_timeout_s)
         if failure:
             raise failure[0]
