@@ -185,7 +185,8 @@ class Vcu:
             gamma = lookup.gamma_raw(self.cal, strategy, speed, vdc, demand)
             split = allocation.traction(self.cal, demand, gamma, motoring, s.lim_discharge_power, speed)
             total = split.front + split.rear
-            gamma = div(mul(200, split.front), total) if total > 0 else 100
+            # the applied front share; truncation can put the front a count above the rear: held at 0.5
+            gamma = min(div(mul(200, split.front), total), 100) if total > 0 else 100
         else:
             split = allocation.braking(self.cal, demand, generating, s.lim_charge_power, speed)
             gamma = 100

@@ -100,3 +100,13 @@ def test_the_vdclink_table_takes_gamma_zero_at_light_load_and_one_half_at_high_l
     light = lookup.gamma_raw(CAL, VDCLINK, 8000, 8200, 1000)  # 2000 rpm, 82 V, 250 Nm wheel
     heavy = lookup.gamma_raw(CAL, VDCLINK, 8000, 8200, 16000)  # 4000 Nm wheel
     assert (light, heavy) == (0, 100)
+
+
+@settings(max_examples=2000, deadline=None)
+@given(normal_driving(st.integers(1, 64), SPEED), st.sampled_from([0, 1, 2]))
+def test_reported_gamma_stays_within_its_dbc_range_at_the_smallest_demands(inp, strategy):
+    """Found by the HIL: at a demand of a few counts the truncated split put the front one count above the rear."""
+    vcu = Vcu(CAL, strategy)
+    for _ in range(25):
+        out = vcu.step(inp)
+    assert 0 <= out.gamma <= 100

@@ -387,7 +387,8 @@ static int32_t targets_for(const vcu_state_t *state, int32_t speed, int32_t vdc,
         int32_t total;
         split = traction(demand, gamma, motoring, s->lim_discharge_power, speed);
         total = split.front + split.rear;
-        *gamma_out = (total > 0) ? ((200 * split.front) / total) : 100;
+        /* the applied front share; truncation can put the front a count above the rear: held at 0.5 */
+        *gamma_out = (total > 0) ? min_i32((200 * split.front) / total, 100) : 100;
     } else {
         split = braking(demand, generating, s->lim_charge_power, speed);
     }
