@@ -34,6 +34,11 @@ class WireReceiver:
     def __init__(self, messages: dict[int, MessageLayout] = MESSAGES, max_delta: int = e2e.MAX_DELTA_COUNTER) -> None:
         self.messages = messages
         self._e2e = {fid: e2e.Receiver(m.data_id, max_delta) for fid, m in messages.items()}
+        # the DBC range of each signal; CRC and counter take any value (E2E has judged them)
+        self._ranges = {
+            fid: tuple((s.raw_min, s.raw_max) if i >= 2 else (0, (1 << s.length) - 1) for i, s in enumerate(m.signals))
+            for fid, m in messages.items()
+        }
         self.rejected = [0] * len(Rejection)
         self.accepted = 0
         self.last_rejection: Rejection | None = None
@@ -48,8 +53,8 @@ class WireReceiver:
         if status in _E2E_REJECTION:
             return self._reject(_E2E_REJECTION[status])
         raw = pack.unpack(layout, data)
-        for sig, value in zip(layout.signals[2:], raw[2:], strict=True):
-            if not sig.raw_min <= value <= sig.raw_max:
+        for (lo, hi), value in zip(self._ranges[frame_id], raw, strict=True):
+            if value < lo or value > hi:
                 return self._reject(Rejection.OUT_OF_RANGE)
         self.accepted += 1
         self.last_rejection = None

@@ -46,6 +46,4 @@ class Transmitter:
         data = bytearray(pack.pack(layout, [0, 0, *payload]))
         e2e.protect(data, layout.data_id, self.counter)
         self.counter = e2e.next_counter(self.counter)
-        return can.Message(
-            arbitration_id=layout.frame_id, data=data, is_extended_id=False, dlc=layout.dlc, timestamp=timestamp
-        )
+        return can.Message(timestamp=timestamp, arbitration_id=layout.frame_id, is_extended_id=False, data=data)
