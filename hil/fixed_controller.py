@@ -1,11 +1,11 @@
 """The firmware VCU (Python model or compiled C) in the offline closed loop, fed raw signals.
 
-Each step the plant's values are quantised to the DBC's raw signals as a
-sender would put them on the wire (rounded to the signal's step, held in its
-range), the VCU steps, and its setpoints come back in Nm.  The BMS limits are
-fresh every 10th step (their 100 ms cycle); the others every step.  Offline,
-the inverter status carries speed and state; actual torque is the last
-command and DC current is 0 (the HIL's inverters report both).
+Each step the plant's values become the raw payloads the plant's nodes would
+send (`hil.plant_signals`, the HIL's own mapping), filed straight into the
+VCU's mailbox (no frame, no E2E); the VCU steps and its setpoints come back in
+Nm.  The BMS limits are fresh every 10th step (their 100 ms cycle); the others
+every step.  Offline, an inverter reports the last command as its torque and
+0 A of DC current (the HIL's inverters report the plant's).
 """
 
 from __future__ import annotations
@@ -15,29 +15,21 @@ from pathlib import Path
 from firmware_model import config
 from firmware_model.calib import Calibration
 from firmware_model.calibration import CALIBRATION
-from firmware_model.io import Inputs, Outputs
+from firmware_model.io import Outputs
+from firmware_model.rx_map import Mailbox
 from firmware_model.vcu import Vcu
-from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, VCU_TRQ_CMD_FL
-from hil.frames import quantiser, scale
+from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
+from hil import plant_signals as signals
+from hil.frames import scale
 from plant import gamma_tables
 from plant.allocation import Allocation, Controller, applied
 from plant.battery import BatteryModel, BatteryState
 from plant.maps import LossMap, MapSlice
 from plant.params import Params
 
-ALL_FRESH = (1 << config.N_RX) - 1
-NO_LIMITS = ALL_FRESH & ~(1 << config.RX_LIMITS)
 LIMITS_EVERY = BMS_LIMITS.cycle_ms // config.TICK_MS
-
-
-_demand = quantiser(DRIVER_DEMAND, "Drv_TorqueDemand")
-_speed = quantiser(INV_FL_STATUS, "Inv_MotorSpeed")
-_vdc = quantiser(BMS_STATUS, "Bms_PackVoltage")
-_current = quantiser(BMS_STATUS, "Bms_PackCurrent")
-_soc_pct = quantiser(BMS_STATUS, "Bms_Soc")
-_power = quantiser(BMS_LIMITS, "BmsLim_DischargePower")
-_setpoint_nm = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
-_INV_RUN = 2
+_SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
+_INVERTERS = tuple(MESSAGES[INV_FL_STATUS.frame_id + w] for w in range(4))
 
 
 class FixedController:
@@ -49,24 +41,22 @@ class FixedController:
         self.bms = BatteryModel(params.battery)
         self.driveline = params.driveline
         self.ticks = 0
-        self.inputs = Inputs(drv_mode=config.DRV_MODE_DRIVE, drv_ready=1, inv_state=[_INV_RUN] * 4)
+        self.mailbox = Mailbox()
+        self.setpoint_nm = [0.0, 0.0, 0.0, 0.0]  # what the inverters report as achieved torque
 
     def _step(self, demand_wheel_nm: float, speed_rpm: float, battery: BatteryState) -> Outputs:
-        inp = self.inputs
-        inp.drv_torque = _demand(demand_wheel_nm)
-        inp.inv_speed = [_speed(speed_rpm)] * 4
-        inp.bms_voltage = _vdc(battery.v_dc)
-        inp.bms_current = _current(battery.current_a)
-        inp.bms_soc = _soc_pct(battery.soc * 100.0)
-        fresh = NO_LIMITS
+        """The frames of one step, as the plant's nodes would send them, filed in the VCU's mailbox."""
+        put = self.mailbox.put
+        put(DRIVER_DEMAND, [0, 0, *signals.driver(demand_wheel_nm)])
+        put(BMS_STATUS, [0, 0, *signals.bms_status(battery)])
         if self.ticks % LIMITS_EVERY == 0:
-            inp.lim_discharge_power = _power(self.bms.discharge_limit_w(battery.soc))
-            inp.lim_charge_power = _power(self.bms.charge_limit_w(battery.soc))
-            fresh = ALL_FRESH
-        inp.rx_fresh = fresh
+            put(BMS_LIMITS, [0, 0, *signals.bms_limits(self.bms, battery.soc)])
+        for w, layout in enumerate(_INVERTERS):
+            put(layout, [0, 0, *signals.inverter(True, speed_rpm, self.setpoint_nm[w], 0.0)])
         self.ticks += 1
-        out = self.vcu.step(inp)
-        inp.inv_torque = list(out.setpoint)
+        out = self.vcu.step(self.mailbox.take())
+        self.mailbox.clear()
+        self.setpoint_nm = [v * _SETPOINT_NM for v in out.setpoint]
         return out
 
     def idle(self, battery: BatteryState) -> None:
@@ -74,7 +64,7 @@ class FixedController:
 
     def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation:
         out = self._step(demand_wheel_nm, live.speed_rpm, battery)
-        front, rear = out.setpoint[0] * _setpoint_nm, out.setpoint[2] * _setpoint_nm
+        front, rear = self.setpoint_nm[0], self.setpoint_nm[2]
         return applied(front, rear, out.gamma / 200.0, demand_wheel_nm, self.driveline)
 
 

@@ -16,13 +16,14 @@ from collections.abc import Callable
 
 import can
 
-from firmware_model.config import CMD_OFF, DRV_MODE_DRIVE, TICK_MS
+from firmware_model.config import CMD_OFF, TICK_MS
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
 from firmware_model.wire_rx import Rejection, WireReceiver
+from hil import plant_signals as signals
 from hil.buslog import BusLog
 from hil.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
-from hil.frames import Transmitter, quantiser, scale
+from hil.frames import Transmitter, scale
 from hil.timing import Timing
 from plant.allocation import Allocation, applied
 from plant.battery import BatteryModel
@@ -31,21 +32,8 @@ from plant.maps import LossMap
 from plant.params import Params
 from plant.simulate import PlantOutcome, StepRequest, plant_loop
 
-INV_STANDBY, INV_RUN = 1, 2
 COMMAND_TIMEOUT_STEPS = 3
-FULL_BRAKE_NM = 8000.0  # wheel torque demand at 100 % brake pedal
 LIMITS_EVERY = BMS_LIMITS.cycle_ms // TICK_MS
-
-_demand = quantiser(DRIVER_DEMAND, "Drv_TorqueDemand")
-_pedal = quantiser(DRIVER_DEMAND, "Drv_BrakeDemand")
-_vdc = quantiser(BMS_STATUS, "Bms_PackVoltage")
-_current = quantiser(BMS_STATUS, "Bms_PackCurrent")
-_soc = quantiser(BMS_STATUS, "Bms_Soc")
-_power = quantiser(BMS_LIMITS, "BmsLim_DischargePower")
-_limit_a = quantiser(BMS_LIMITS, "BmsLim_DischargeCurrent")
-_speed = quantiser(INV_FL_STATUS, "Inv_MotorSpeed")
-_torque = quantiser(INV_FL_STATUS, "Inv_TorqueActual")
-_inv_current = quantiser(INV_FL_STATUS, "Inv_DcCurrent")
 _SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
 _GAMMA = 1.0 / 200.0
 
@@ -118,29 +106,13 @@ class PlantNode:
             self.log.write(msg, self.t_s, is_rx=False)
 
     def _publish(self, r: StepRequest) -> None:
-        b = r.battery
-        pedal = 100.0 * min(-r.demand_nm / FULL_BRAKE_NM, 1.0) if r.demand_nm < 0.0 else 0.0
-        self._send(self.tx[DRIVER_DEMAND.frame_id].frame([DRV_MODE_DRIVE, 1, _demand(r.demand_nm), _pedal(pedal)]))
-        self._send(
-            self.tx[BMS_STATUS.frame_id].frame([0, 0, 0, 0, _vdc(b.v_dc), _current(b.current_a), _soc(b.soc * 100)])
-        )
+        self._send(self.tx[DRIVER_DEMAND.frame_id].frame(signals.driver(r.demand_nm)))
+        self._send(self.tx[BMS_STATUS.frame_id].frame(signals.bms_status(r.battery)))
         if r.k % LIMITS_EVERY == 0:
-            soc = b.soc
-            self._send(
-                self.tx[BMS_LIMITS.frame_id].frame(
-                    [
-                        _power(self.bms.discharge_limit_w(soc)),
-                        _power(self.bms.charge_limit_w(soc)),
-                        _limit_a(self.bms.discharge_current_limit_a(soc)),
-                        _limit_a(self.bms.charge_current_limit_a(soc)),
-                    ]
-                )
-            )
-        speed = _speed(r.speed_rpm)
+            self._send(self.tx[BMS_LIMITS.frame_id].frame(signals.bms_limits(self.bms, r.battery.soc)))
         for w, tx in enumerate(self.inverter_tx):
             axle = 0 if w < 2 else 1
-            state = INV_RUN if self.inverters.enabled[w] else INV_STANDBY
-            payload = [state, 0, speed, _torque(r.actual_nm[axle]), _inv_current(r.dc_current_a[axle])]
+            payload = signals.inverter(self.inverters.enabled[w], r.speed_rpm, r.actual_nm[axle], r.dc_current_a[axle])
             self._send(tx.frame(payload))
 
     def _received(self, msg: can.Message) -> int | None:

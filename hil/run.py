@@ -110,6 +110,7 @@ def run_in_process(
     vcu_node = VcuNode(vcu_bus, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
     threaded = not lockstep if vcu_thread is None else vcu_thread
+
     def vcu_main(start: float) -> None:
         try:
             vcu_node.run_lockstep() if lockstep else vcu_node.run_realtime(start=start + VCU_PHASE_S)
