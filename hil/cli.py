@@ -407,6 +407,18 @@ def _add_out(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
 
 
+def _add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _add_firmware(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+
+
+def _add_log(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
+
+
 def _add_run_args(p: argparse.ArgumentParser) -> None:
     from plant.split import IDLE_LOSS
 
@@ -455,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("float", "fixed", "c"),
         help="float: the float64 reference; fixed: the firmware model fed raw signals; c: the compiled C VCU",
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_json(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = _command(
@@ -468,10 +480,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cycle_args(p)
     _add_run_args(p)
     p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
-    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+    _add_firmware(p)
     _add_bus_args(p)
-    p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_log(p)
+    _add_json(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = _command(
@@ -484,9 +496,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cycle_args(p)
     _add_run_args(p)
     _add_bus_args(p)
-    p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
+    _add_log(p)
     p.add_argument("--peer-timeout", type=_finite("--peer-timeout"), default=5.0, help="s of silence = VCU lost")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_json(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
     p = _command(
@@ -497,7 +509,7 @@ def build_parser() -> argparse.ArgumentParser:
         "ecu --interface socketcan --channel vcan0 --strategy vdclink",
     )
     p.add_argument("--strategy", default="vdclink", choices=STRATEGIES)
-    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+    _add_firmware(p)
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
     _add_bus_args(p)
     p.add_argument("--peer-timeout", type=_finite("--peer-timeout"), default=5.0, help="s of silence = plant lost")
@@ -512,12 +524,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("log", type=Path, help="a bus log (.log, .asc, .blf) of a lockstep run")
     p.add_argument("--strategy", choices=STRATEGIES, help="default: the one the log's VCU_STATUS reports")
-    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+    _add_firmware(p)
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_json(p)
 
     p = _command(sub, "sizing", cmd_sizing, "Tables 3 and 4 beside the paper", "sizing")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_json(p)
 
     p = _command(
         sub, "maps", cmd_maps, "efficiency (Fig. 5) and gamma_opt (Fig. 11) maps: npz and PNG", "maps --out out/maps"
@@ -526,7 +538,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS)
 
     p = _command(sub, "dbc-report", cmd_dbc_report, "messages of the DBC and the bus load", "dbc-report")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_json(p)
 
     p = _command(
         sub,
@@ -547,7 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_out(p)
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention the tables optimise for")
     p.add_argument("--cost", action="store_true", help="also measure the lookup's energy cost on Manhattan")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_json(p)
 
     p = _command(
         sub,
@@ -557,7 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
         "ecu-check --out out/ecu",
     )
     _add_out(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_json(p)
 
     _command(sub, "fit-motor", cmd_fit_motor, "the IPMSM parameter fit and its report", "fit-motor")
     return parser
