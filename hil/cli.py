@@ -234,8 +234,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def _log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
     """--log FILE; with several strategies, one file each: FILE's stem + '-' + strategy."""
+    from hil.buslog import FORMATS
+
     if args.log is None:
         return None
+    if args.log.suffix.lower() not in FORMATS:
+        raise UsageError(f"{PROG}: --log {args.log}: the suffix must be one of {', '.join(FORMATS)}")
     if runs == 1:
         return args.log
     return args.log.with_name(f"{args.log.stem}-{strategy}{args.log.suffix}")
