@@ -105,3 +105,15 @@ def test_an_unknown_interface_is_a_one_line_error(capsys):
     code = main(["compare", "--interface", "nonesuch", "--duration", "1"])
     err = capsys.readouterr().err
     assert code == 2 and "cannot open the CAN bus" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_plant_without_an_ecu_reports_it_and_exits_3(netns):
+    name, port = netns
+    env = {**os.environ, "CAN_CONFIG": json.dumps({"port": port})}
+    proc = subprocess.run(
+        ["ip", "netns", "exec", name, _script(), "plant", "--interface", "udp_multicast", "--channel", GROUP,
+         "--peer-timeout", "1", "--duration", "5", "--quiet"],
+        env=env, capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 3
+    assert "no VCU answered" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
