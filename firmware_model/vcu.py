@@ -68,11 +68,14 @@ from firmware_model.config import (
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs, Outputs
 
 _SCALAR_FIELDS = [[name for name, _ in group] for group in SOURCES]
+_SCALAR_BOUNDS = [tuple(bounds for _, bounds in group) for group in SOURCES]
+_INVERTER_BOUNDS = tuple(bounds for _, bounds in INVERTER_SOURCES)
 assert [name for name, _ in INVERTER_SOURCES] == [f.name for f in fields(Inputs) if f.name.startswith("inv_")]
 
 
-def _in_range(pairs, values) -> bool:
-    for (_, (lo, hi)), v in zip(pairs, values, strict=True):
+def _in_range(bounds, values) -> bool:
+    """Every value within its (min, max): C's message_valid()."""
+    for (lo, hi), v in zip(bounds, values, strict=True):
         if v < lo or v > hi:
             return False
     return True
@@ -111,7 +114,7 @@ class Vcu:
                 if m < RX_INV0:
                     names = _SCALAR_FIELDS[m]
                     values = [getattr(inp, name) for name in names]
-                    valid = _in_range(SOURCES[m], values)
+                    valid = _in_range(_SCALAR_BOUNDS[m], values)
                     if valid:
                         for name, value in zip(names, values, strict=True):
                             setattr(store, name, value)
@@ -124,7 +127,7 @@ class Vcu:
                         inp.inv_torque[w],
                         inp.inv_current[w],
                     ]
-                    valid = _in_range(INVERTER_SOURCES, values)
+                    valid = _in_range(_INVERTER_BOUNDS, values)
                     if valid:
                         store.inv_state[w], store.inv_derate[w], store.inv_speed[w] = values[0], values[1], values[2]
                         store.inv_torque[w], store.inv_current[w] = values[3], values[4]
