@@ -11,9 +11,7 @@ from typing import NamedTuple
 
 from firmware_model.calib import Calibration
 from firmware_model.cint import div, i32, mul, shr
-from firmware_model.config import MIN_POWER_SPEED_RAW, Q14_ONE
-
-POWER_LSB_W = 10  # BmsLim_*Power
+from firmware_model.config import MIN_POWER_SPEED_RAW, POWER_LSB_W, Q14_ONE
 
 
 class Split(NamedTuple):

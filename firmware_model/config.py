@@ -5,6 +5,8 @@ Times count 10 ms steps; torques are 0.01 Nm of motor-shaft torque; fractions Q1
 
 from __future__ import annotations
 
+from firmware_model.wire_layout import BMS_LIMITS
+
 TICK_MS = 10
 
 # Mode state machine (Vcu_Mode)
@@ -55,3 +57,8 @@ Q14_ONE = 1 << 14
 SPEED_TOLERANCE_RAW = 800  # 200 rpm between a wheel and the median of the four
 VDC_FALLBACK_RAW = 7000  # 70 V, the pack's floor: the limits used when V_dc is unknown
 MIN_POWER_SPEED_RAW = 4  # below 1 rpm the power limit does not bind (P = T * omega = 0)
+
+# W per raw count of BmsLim_DischargePower and BmsLim_ChargePower, from the DBC (an integer there)
+_POWER_SCALES = {s.scale for s in BMS_LIMITS.signals if s.name.endswith("Power")}
+assert len(_POWER_SCALES) == 1 and next(iter(_POWER_SCALES))[1] == 1
+POWER_LSB_W = next(iter(_POWER_SCALES))[0]

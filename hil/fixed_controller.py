@@ -18,18 +18,13 @@ from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Outputs
 from firmware_model.rx_map import Mailbox
 from firmware_model.vcu import Vcu
-from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
+from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
 from hil import plant_signals as signals
-from hil.frames import scale
 from plant import gamma_tables
 from plant.allocation import Allocation, Controller, applied
 from plant.battery import BatteryModel, BatteryState
 from plant.maps import LossMap, MapSlice
 from plant.params import Params
-
-LIMITS_EVERY = BMS_LIMITS.cycle_ms // config.TICK_MS
-_SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
-_INVERTERS = tuple(MESSAGES[INV_FL_STATUS.frame_id + w] for w in range(4))
 
 
 class FixedController:
@@ -49,14 +44,14 @@ class FixedController:
         put = self.mailbox.put
         put(DRIVER_DEMAND, [0, 0, *signals.driver(demand_wheel_nm)])
         put(BMS_STATUS, [0, 0, *signals.bms_status(battery)])
-        if self.ticks % LIMITS_EVERY == 0:
+        if self.ticks % signals.LIMITS_EVERY == 0:
             put(BMS_LIMITS, [0, 0, *signals.bms_limits(self.bms, battery.soc)])
-        for w, layout in enumerate(_INVERTERS):
+        for w, layout in enumerate(signals.INVERTERS):
             put(layout, [0, 0, *signals.inverter(True, speed_rpm, self.setpoint_nm[w], 0.0)])
         self.ticks += 1
         out = self.vcu.step(self.mailbox.take())
         self.mailbox.clear()
-        self.setpoint_nm = [v * _SETPOINT_NM for v in out.setpoint]
+        self.setpoint_nm = [v * signals.SETPOINT_NM for v in out.setpoint]
         return out
 
     def idle(self, battery: BatteryState) -> None:
@@ -65,7 +60,7 @@ class FixedController:
     def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation:
         out = self._step(demand_wheel_nm, live.speed_rpm, battery)
         front, rear = self.setpoint_nm[0], self.setpoint_nm[2]
-        return applied(front, rear, out.gamma / 200.0, demand_wheel_nm, self.driveline)
+        return applied(front, rear, out.gamma * signals.GAMMA_PER_RAW, demand_wheel_nm, self.driveline)
 
 
 CONTROLLERS = ("float", "fixed", "c")

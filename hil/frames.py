@@ -34,6 +34,12 @@ def scale(layout: MessageLayout, signal: str) -> float:
     return float(Fraction(*next(s for s in layout.signals if s.name == signal).scale))
 
 
+def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> None:
+    """An acceptance filter: the node hears these 11-bit IDs only (a bus that echoes our own frames,
+    as UDP multicast does, must not feed them back)."""
+    bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in frame_ids])
+
+
 class Transmitter:
     """One message's sender: raw payload -> can.Message with the next alive counter and the CRC."""
 

@@ -18,12 +18,12 @@ import can
 
 from firmware_model.config import CMD_OFF, TICK_MS
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
-from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
+from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
 from firmware_model.wire_rx import Rejection, WireReceiver
 from hil import plant_signals as signals
 from hil.buslog import BusLog
 from hil.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
-from hil.frames import Transmitter, scale
+from hil.frames import Transmitter, accept_only
 from hil.timing import Timing
 from plant.allocation import Allocation, applied
 from plant.battery import BatteryModel
@@ -33,9 +33,6 @@ from plant.params import Params
 from plant.simulate import PlantOutcome, StepRequest, plant_loop
 
 COMMAND_TIMEOUT_STEPS = 3
-LIMITS_EVERY = BMS_LIMITS.cycle_ms // TICK_MS
-_SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
-_GAMMA = 1.0 / 200.0
 
 
 VCU_IDS = (*COMMAND_IDS, STATUS_ID, TICK_ACK.frame_id)
@@ -52,7 +49,7 @@ class Inverters:
     def command(self, wheel: int, raw: list[int]) -> None:
         _, _, enable, mode, setpoint = raw
         self.enabled[wheel] = enable == 1 and mode != CMD_OFF
-        self.setpoint_nm[wheel] = setpoint * _SETPOINT_NM if self.enabled[wheel] else 0.0
+        self.setpoint_nm[wheel] = setpoint * signals.SETPOINT_NM if self.enabled[wheel] else 0.0
         self.age[wheel] = 0
 
     def torques_nm(self) -> list[float]:
@@ -80,15 +77,14 @@ class PlantNode:
     ) -> None:
         self.bus = bus
         self.peer_poll = peer_poll  # lockstep with both nodes in this thread: let the VCU node answer
-        # acceptance filter: the VCU's messages and the lockstep acknowledgement only
-        bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in VCU_IDS])
+        accept_only(bus, VCU_IDS)  # the VCU's messages and the lockstep acknowledgement
         self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
         self.driveline = params.driveline
         self.bms = BatteryModel(params.battery)
         self.log = log
         self.peer_timeout_s = peer_timeout_s
         self.tx = {m.frame_id: Transmitter(m) for m in (DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS)}
-        self.inverter_tx = [Transmitter(MESSAGES[INV_FL_STATUS.frame_id + w]) for w in range(4)]
+        self.inverter_tx = [Transmitter(layout) for layout in signals.INVERTERS]
         self.tick_tx = Transmitter(TICK)
         self.rx = WireReceiver()
         self.inverters = Inverters()
@@ -108,7 +104,7 @@ class PlantNode:
     def _publish(self, r: StepRequest) -> None:
         self._send(self.tx[DRIVER_DEMAND.frame_id].frame(signals.driver(r.demand_nm)))
         self._send(self.tx[BMS_STATUS.frame_id].frame(signals.bms_status(r.battery)))
-        if r.k % LIMITS_EVERY == 0:
+        if r.k % signals.LIMITS_EVERY == 0:
             self._send(self.tx[BMS_LIMITS.frame_id].frame(signals.bms_limits(self.bms, r.battery.soc)))
         for w, tx in enumerate(self.inverter_tx):
             axle = 0 if w < 2 else 1
@@ -132,7 +128,7 @@ class PlantNode:
         if layout.frame_id in COMMAND_IDS:
             self.inverters.command(layout.frame_id - COMMAND_IDS[0], raw)
         elif layout.frame_id == STATUS_ID:
-            self.strategy, self.gamma = raw[3], raw[4] * _GAMMA
+            self.strategy, self.gamma = raw[3], raw[4] * signals.GAMMA_PER_RAW
         elif layout is TICK_ACK:
             return raw[2]
         return None

@@ -7,11 +7,23 @@ the VCU's mailbox). Payloads are the signals after CRC and counter, in DBC order
 
 from __future__ import annotations
 
-from firmware_model.config import DRV_MODE_DRIVE
-from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS
-from hil.frames import quantiser
+from firmware_model.config import DRV_MODE_DRIVE, TICK_MS
+from firmware_model.wire_layout import (
+    BMS_LIMITS,
+    BMS_STATUS,
+    DRIVER_DEMAND,
+    INV_FL_STATUS,
+    MESSAGES,
+    VCU_STATUS,
+    VCU_TRQ_CMD_FL,
+)
+from hil.frames import quantiser, scale
 from plant.battery import BatteryModel, BatteryState
 
+INVERTERS = tuple(MESSAGES[INV_FL_STATUS.frame_id + w] for w in range(4))  # FL, FR, RL, RR
+LIMITS_EVERY = BMS_LIMITS.cycle_ms // TICK_MS  # steps between two BMS_LIMITS
+SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")  # what the inverters read: Nm per raw count
+GAMMA_PER_RAW = scale(VCU_STATUS, "Vcu_Gamma")
 INV_STANDBY, INV_RUN = 1, 2
 FULL_BRAKE_NM = 8000.0  # wheel torque demand at 100 % brake pedal (the pedal is a plausibility signal)
 

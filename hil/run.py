@@ -1,8 +1,10 @@
 """One HIL run: the plant node and the VCU node on a python-can bus, lockstep or real time.
 
-`run_in_process` puts both nodes in threads of this process (the virtual bus,
-or any interface whose instances hear each other); `run_plant` and `run_vcu`
-are the two halves for two processes (`shuttle-hil plant`, `shuttle-hil ecu`).
+`run_in_process` puts both nodes in this process (the virtual bus, or any
+interface whose instances hear each other): in turn in one thread under the
+lockstep clock, the VCU in a thread of its own under the real-time clock;
+`run_plant` and `run_vcu` are the two halves for two processes
+(`shuttle-hil plant`, `shuttle-hil ecu`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from hil.vcu_node import VcuNode
 from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
-from plant.simulate import SimResult, check_run, make_result
+from plant.simulate import SimResult, checked_aux_w, make_result
 
 BITRATE = 500_000
 
@@ -99,8 +101,7 @@ def run_in_process(
     paid, but a VCU that hangs then hangs the run (in a thread it is reported).
     """
     _check_clock(clock)
-    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
-    check_run(soc0, aux_w)
+    aux_w = checked_aux_w(params, soc0, aux_w)
     bus = (bus or BusConfig()).resolved()
     if bus.interface == "virtual" and bus.channel is None:
         bus = BusConfig("virtual", f"shuttle-hil-{uuid.uuid4().hex[:8]}", bus.bitrate)  # a bus of its own
@@ -166,8 +167,7 @@ def run_plant(
 ) -> HilResult:
     """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
     _check_clock(clock)
-    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
-    check_run(soc0, aux_w)
+    aux_w = checked_aux_w(params, soc0, aux_w)
     bus = bus.resolved()
     log = BusLog(log_path) if log_path is not None else None
     can_bus = bus.open()

@@ -16,7 +16,7 @@ from firmware_model.rx_map import INVERTER_IDS, Mailbox
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, MESSAGES
 from hil.clock import END, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
-from hil.frames import Transmitter
+from hil.frames import Transmitter, accept_only
 
 PLANT_IDS = (DRIVER_DEMAND.frame_id, BMS_STATUS.frame_id, BMS_LIMITS.frame_id, *INVERTER_IDS, TICK.frame_id)
 
@@ -58,9 +58,7 @@ class VcuLogic:
 class VcuNode:
     def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S) -> None:
         self.bus = bus
-        # acceptance filter: the plant's messages and the lockstep tick (a bus that echoes our own frames,
-        # as UDP multicast does, must not feed them back)
-        bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in PLANT_IDS])
+        accept_only(bus, PLANT_IDS)  # the plant's messages and the lockstep tick
         self.logic = VcuLogic(vcu)
         self.peer_timeout_s = peer_timeout_s
 

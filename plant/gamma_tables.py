@@ -32,8 +32,6 @@ from plant.maps import LossMap, MapSlice
 from plant.params import DEFAULT, G_MS2, Params
 from plant.split import V_NORM, optimal_gamma
 
-GAMMA_LSB = Fraction(1, 200)  # Vcu_Gamma's step: gamma is stored as the wire's raw value
-TORQUE_LSB_NM = Fraction(1, 100)  # TrqCmd_Setpoint's step: every firmware torque is in 0.01 Nm
 Q14 = 1 << 14
 LIMIT_MARGIN_NM = 0.02  # below the interpolated plant limit, beside the sampled overshoot
 
@@ -44,8 +42,9 @@ def _scale(message: str, signal: str) -> Fraction:
 
 SPEED_LSB_RPM = _scale("INV_FL_STATUS", "Inv_MotorSpeed")
 DEMAND_LSB_NM = _scale("DRIVER_DEMAND", "Drv_TorqueDemand")
+GAMMA_LSB = _scale("VCU_STATUS", "Vcu_Gamma")  # gamma is stored as the wire's raw value
+TORQUE_LSB_NM = _scale("VCU_TRQ_CMD_FL", "TrqCmd_Setpoint")  # every firmware torque is in this unit
 VDC_LSB_V = _scale("BMS_STATUS", "Bms_PackVoltage")
-POWER_LSB_W = _scale("BMS_LIMITS", "BmsLim_DischargePower")
 
 
 DEFAULT_FORMAT = TableFormat(

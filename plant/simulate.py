@@ -135,11 +135,15 @@ class PlantOutcome(NamedTuple):
 PlantLoop = Generator[StepRequest, Allocation | None, PlantOutcome]
 
 
-def check_run(soc0: float, aux_w: float) -> None:
+def checked_aux_w(params: Params, soc0: float, aux_w: float | None) -> float:
+    """Refuse an initial SOC or auxiliary load a run cannot start from; the auxiliary load in W (default: the
+    driveline's)."""
+    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
     if not 0.0 <= soc0 <= 1.0:  # also rejects NaN
         raise ValueError(f"--soc0 must be within 0..1, got {soc0}")
     if not (math.isfinite(aux_w) and aux_w >= 0.0):
         raise ValueError(f"--aux-w must be a finite power >= 0 W, got {aux_w}")
+    return aux_w
 
 
 def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params: Params, lm: LossMap) -> PlantLoop:
@@ -292,8 +296,7 @@ def simulate(
     controller: Controller | None = None,
 ) -> SimResult:
     """The offline closed loop; `controller` defaults to the float reference for `strategy`."""
-    aux_w = params.driveline.aux_power_w if aux_w is None else aux_w
-    check_run(soc0, aux_w)
+    aux_w = checked_aux_w(params, soc0, aux_w)
     lm = loss_map or default_map(params)
     idle_paper = idle_loss == "paper"
     ctrl = controller or FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)

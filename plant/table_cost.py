@@ -23,6 +23,7 @@ from plant.cycle import load_shipped
 from plant.gamma_tables import (
     DEFAULT_FORMAT,
     DEMAND_LSB_NM,
+    GAMMA_LSB,
     SPEED_LSB_RPM,
     VDC_LSB_V,
     build,
@@ -110,7 +111,7 @@ def measure(
                 round(vdc / float(VDC_LSB_V)),
                 round(demand / float(DEMAND_LSB_NM)),
             )
-            return raw / 200.0
+            return raw * float(GAMMA_LSB)
     elif method == "trilinear":
         gamma = _trilinear(cal, lm, idle_paper, to_shaft)
     else:

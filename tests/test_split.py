@@ -41,3 +41,13 @@ def test_physical_convention_never_idles_a_motor_above_base_speed(loss_map):
     for share in np.linspace(0.02, 0.5, 10):
         gamma, _ = optimal_gamma(sl, share * 4 * sl.motoring_limit_nm, idle_paper=False)
         assert gamma > 0.0
+
+
+def test_the_firmware_numbers_the_strategies_as_the_plant_names_them_and_the_dbc_codes_them():
+    from dbc import database
+    from firmware_model.config import STRATEGY_NAMES
+    from plant.split import STRATEGIES
+
+    choices = database().get_message_by_name("VCU_STATUS").get_signal_by_name("Vcu_Strategy").choices
+    assert STRATEGY_NAMES == STRATEGIES
+    assert [str(choices[i]).lower() for i in range(len(STRATEGIES))] == list(STRATEGIES)

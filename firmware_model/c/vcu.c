@@ -105,8 +105,6 @@ typedef struct {
     int32_t limited;
 } split_t;
 
-#define POWER_LSB_W 10
-
 static int32_t power_torque(int32_t power_w, int32_t k, int32_t speed_raw)
 {
     return (power_w * k) / speed_raw;
@@ -134,7 +132,7 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
     }
     s.front = (demand / 2) - s.rear;
     if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
-        const int32_t available_w = (discharge_raw * POWER_LSB_W) - GT_AUX_POWER_W;
+        const int32_t available_w = (discharge_raw * VCU_POWER_LSB_W) - GT_AUX_POWER_W;
         const int32_t cap = power_torque(max_i32(available_w, 0), GT_MOTORING_POWER_K, speed_raw);
         if ((2 * (s.front + s.rear)) > cap) {
             scale_split(&s, cap);
@@ -166,7 +164,7 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
         s.limited = 1;
     }
     if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
-        const int32_t accepted_w = (charge_raw * POWER_LSB_W) + GT_AUX_POWER_W;
+        const int32_t accepted_w = (charge_raw * VCU_POWER_LSB_W) + GT_AUX_POWER_W;
         const int32_t cap = power_torque(accepted_w, GT_GENERATING_POWER_K, speed_raw);
         if ((-2 * (s.front + s.rear)) > cap) {
             scale_split(&s, -cap);
