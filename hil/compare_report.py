@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from hil.run import HilResult
-from hil.sim_report import _pct, as_json, benefit_pct
+from hil.sim_report import as_json, benefit_pct, pct
 from plant import paper
 from plant.simulate import SimResult
 
@@ -39,9 +39,9 @@ def table(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> str:
         r, o = h.result, offline[name]
         p_j, p_kmkwh, p_benefit = paper.TABLE6[name]
         lines.append(
-            f"{name:<10}{r.energy_kj:>10.1f}{r.km_per_kwh:>9.3f}{_pct(benefit_pct(r, ref)):>10}|"
-            f"{o.energy_kj:>10.1f}{o.km_per_kwh:>9.3f}{_pct(benefit_pct(o, ref_off)):>10}|"
-            f"{p_j:>9.1f}{p_kmkwh:>8.2f}{_pct(p_benefit):>10}"
+            f"{name:<10}{r.energy_kj:>10.1f}{r.km_per_kwh:>9.3f}{pct(benefit_pct(r, ref)):>10}|"
+            f"{o.energy_kj:>10.1f}{o.km_per_kwh:>9.3f}{pct(benefit_pct(o, ref_off)):>10}|"
+            f"{p_j:>9.1f}{p_kmkwh:>8.2f}{pct(p_benefit):>10}"
         )
     lines.append("")
     for name, h in hil.items():

@@ -41,7 +41,7 @@ def as_json(results: dict[str, SimResult]) -> dict[str, Any]:
     }
 
 
-def _pct(x: float | None) -> str:
+def pct(x: float | None) -> str:
     return "-" if x is None else f"{x:+.1f} %"
 
 
@@ -61,7 +61,7 @@ def table(results: dict[str, SimResult]) -> str:
         p_j, p_kmkwh, p_benefit = paper.TABLE6[name]
         lines.append(
             f"{name:<10}{r.soc0 * 100:>5.0f}%{s['vdc_start_v']:>7.1f}V{r.energy_kj:>10.1f}{r.km_per_kwh:>9.3f}"
-            f"{_pct(benefit_pct(r, reference)):>10} |{p_j:>9.1f}{p_kmkwh:>8.2f}{_pct(p_benefit):>9}"
+            f"{pct(benefit_pct(r, reference)):>10} |{p_j:>9.1f}{p_kmkwh:>8.2f}{pct(p_benefit):>9}"
             f"{paper.implied_energy_kj(p_kmkwh):>11.1f}"
         )
     bound = lossless_motor_km_per_kwh(first)
