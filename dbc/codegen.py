@@ -2,6 +2,9 @@
 
 - `firmware_model/wire_layout.py`: message and signal layouts as integers
   (committed; a test fails when it is stale).
+- `firmware_model/wire_codec.py`: per message, straight-line integer pack
+  (with the E2E counter and CRC), CRC and unpack-with-range-check functions,
+  the Python twin of cantools' C (committed; a test fails when it is stale).
 - `shuttle_wire.h/.c`: cantools' C pack/unpack of raw signal structs, built
   without floating point (so cantools' float encode and its truncation,
   cantools issue 635, are not used: the firmware computes raw integers itself).
@@ -9,7 +12,7 @@
 - `shuttle_wire_glue.c`: pack/unpack by frame ID over int64 arrays, the
   interface the Python tests call through ctypes.
 
-Run: `shuttle-hil codegen --out DIR` (C), `python -m dbc.codegen --python-layout PATH`.
+Run: `shuttle-hil codegen --out DIR` (C), `python -m dbc.codegen --python-layout PATH --python-codec PATH`.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ import cantools
 from cantools.database.can.c_source import camel_to_snake_case, generate
 
 from dbc import conventions, database, dbc_text
-from firmware_model.e2e import CRC8_TABLE
+from firmware_model.e2e import CRC8_TABLE, after_data_id
 
 C_DATABASE = "shuttle_wire"
 C_STATIC_SOURCES = ("e2e_p01.c", "e2e_p01.h")  # hand-written, shipped in firmware_model/c
@@ -75,6 +78,82 @@ def python_layout(db: cantools.database.can.Database) -> str:
     lines.append("")
     lines.append("MESSAGES: dict[int, MessageLayout] = {m.frame_id: m for m in (" + ", ".join(names) + ",)}")
     lines.append("BY_NAME: dict[str, MessageLayout] = {m.name: m for m in MESSAGES.values()}")
+    return "\n".join(lines) + "\n"
+
+
+def _crc_expr(data_id: int, dlc: int, byte: str) -> str:
+    """E2E Profile 1 CRC over bytes 1..dlc-1, unrolled, from the register after the data ID."""
+    expr = f"0x{after_data_id(data_id):02X}"
+    for i in range(1, dlc):
+        expr = f"_T[{expr} ^ {byte}[{i}]]"
+    return expr
+
+
+def _codec_functions(m: cantools.database.can.Message) -> list[str]:
+    name = camel_to_snake_case(m.name)
+    data_id = m.dbc.attributes["E2EDataID"].value
+    _, counter, *payload = m.signals  # byte 0 is the CRC (dbc.conventions)
+    args = ["counter", *(camel_to_snake_case(s.name) for s in payload)]
+    terms = [f"(counter & 0x{(1 << counter.length) - 1:X}) << {counter.start}"]
+    terms += [f"({a} & 0x{(1 << s.length) - 1:X}) << {s.start}" for a, s in zip(args[1:], payload, strict=True)]
+    lines = [
+        "",
+        "",
+        f"def pack_{name}({', '.join(f'{a}: int' for a in args)}) -> bytearray:",
+        f'    """{m.name}: raw payload -> frame, alive counter and CRC filled."""',
+        f'    b = ({" | ".join(terms)}).to_bytes({m.length}, "little")',
+        "    frame = bytearray(b)",
+        f"    frame[0] = {_crc_expr(data_id, m.length, 'b')}",
+        "    return frame",
+        "",
+        "",
+        f"def crc_{name}(d: bytes) -> int:",
+        f'    """{m.name}: the CRC byte 0 must hold."""',
+        f"    return {_crc_expr(data_id, m.length, 'd')}",
+        "",
+        "",
+        f"def unpack_{name}(d: bytes) -> list[int] | None:",
+        f'    """{m.name}: frame -> raw signals in DBC order; None if one is outside its DBC range."""',
+        '    w = int.from_bytes(d, "little")',
+    ]
+    values = ["d[0]", f"w >> {counter.start} & 0x{(1 << counter.length) - 1:X}"]
+    for a, s in zip(args[1:], payload, strict=True):
+        raw_min, raw_max, _ = _raw_range(s)
+        lines.append(f"    {a} = w >> {s.start} & 0x{(1 << s.length) - 1:X}")
+        if s.is_signed:  # sign-extend by subtraction, as the C does (no shift of a negative value)
+            lines.append(f"    if {a} >= 0x{1 << (s.length - 1):X}:")
+            lines.append(f"        {a} -= 0x{1 << s.length:X}")
+        lo, hi = (-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.is_signed else (0, (1 << s.length) - 1)
+        if raw_min != lo:
+            lines.append(f"    if not {raw_min} <= {a} <= {raw_max}:")
+        elif raw_max != hi:
+            lines.append(f"    if {a} > {raw_max}:")
+        if (raw_min, raw_max) != (lo, hi):
+            lines.append("        return None")
+        values.append(a)
+    lines.append(f"    return [{', '.join(values)}]")
+    return lines
+
+
+def python_codec(db: cantools.database.can.Database) -> str:
+    conventions.check(db)
+    lines = [
+        f'"""GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}) by dbc/codegen.py: do not edit.',
+        "",
+        "Straight-line integer pack and unpack per message, with C semantics: a raw value is",
+        "masked to its length before it is shifted in; a signed one is sign-extended by",
+        "subtracting 2^length. The CRC is E2E Profile 1's (`firmware_model.e2e`), unrolled.",
+        '"""',
+        "",
+        "from firmware_model.e2e import CRC8_TABLE as _T",
+        "from firmware_model.layout import Codec",
+    ]
+    registry = []
+    for m in sorted(db.messages, key=lambda m: m.frame_id):
+        lines += _codec_functions(m)
+        n = camel_to_snake_case(m.name)
+        registry.append(f"    0x{m.frame_id:03X}: Codec(pack_{n}, crc_{n}, unpack_{n}),")
+    lines += ["", "", "CODECS: dict[int, Codec] = {", *registry, "}"]
     return "\n".join(lines) + "\n"
 
 
@@ -166,6 +245,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description="generate the wire code from dbc/shuttle.dbc")
     ap.add_argument("--out", type=Path, help="directory for the C files")
     ap.add_argument("--python-layout", type=Path, help="path of firmware_model/wire_layout.py to rewrite")
+    ap.add_argument("--python-codec", type=Path, help="path of firmware_model/wire_codec.py to rewrite")
     args = ap.parse_args()
     if args.out:
         for path in write_c(args.out):
@@ -173,6 +253,9 @@ def main() -> None:
     if args.python_layout:
         args.python_layout.write_text(python_layout(database()), encoding="utf-8")
         print(args.python_layout)
+    if args.python_codec:
+        args.python_codec.write_text(python_codec(database()), encoding="utf-8")
+        print(args.python_codec)
 
 
 if __name__ == "__main__":

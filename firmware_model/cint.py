@@ -26,13 +26,20 @@ def i32(x: int) -> int:
 
 
 def mul(a: int, b: int) -> int:
-    return i32(a * b)
+    x = a * b
+    if INT32_MIN <= x <= INT32_MAX:  # i32() inlined: the model's hottest lines
+        return x
+    raise Int32OverflowError(f"{x} does not fit int32")
 
 
 def div(a: int, b: int) -> int:
     """a / b as C computes it: the quotient truncated toward zero."""
-    q = abs(a) // abs(b)
-    return i32(q if (a < 0) == (b < 0) else -q)
+    q = a // b  # floors: one above the truncated quotient's magnitude when the signs differ and b does not divide a
+    if q < 0 and q * b != a:
+        q += 1
+    if not INT32_MIN <= q <= INT32_MAX:  # INT32_MIN / -1
+        raise Int32OverflowError(f"{q} does not fit int32")
+    return q
 
 
 def shr(a: int, n: int) -> int:

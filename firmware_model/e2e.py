@@ -40,7 +40,7 @@ def crc8(data: bytes, start: int = CRC8_INIT, first_call: bool = True) -> int:
 
 
 @functools.lru_cache(maxsize=256)
-def _after_data_id(data_id: int) -> int:
+def after_data_id(data_id: int) -> int:
     """The CRC register after the data ID's two bytes: a constant per message (C would precompute it).
 
     Profile 1 chains Crc_CalculateCRC8 with start value 0xFF and "not first call",
@@ -53,7 +53,7 @@ def _after_data_id(data_id: int) -> int:
 
 def p01_crc(frame: bytes, data_id: int) -> int:
     """Crc_CalculateCRC8 chained over data ID low, data ID high, then bytes 1..n-1."""
-    crc = _after_data_id(data_id)
+    crc = after_data_id(data_id)
     table = CRC8_TABLE
     for i in range(1, len(frame)):
         crc = table[crc ^ frame[i]]
@@ -85,7 +85,10 @@ class Receiver:
     def check(self, frame: bytes) -> Status:
         if frame[0] != p01_crc(frame, self.data_id):
             return Status.WRONG_CRC
-        counter = frame[1] & 0x0F
+        return self.sequence(frame[1] & 0x0F)
+
+    def sequence(self, counter: int) -> Status:
+        """The alive counter of a frame whose CRC is good."""
         if counter >= COUNTER_MODULO:
             return Status.WRONG_SEQUENCE
         if self.last_counter < 0:
@@ -103,3 +106,6 @@ class Receiver:
 
 def next_counter(counter: int) -> int:
     return (counter + 1) % COUNTER_MODULO
+
+
+NEXT_COUNTER = tuple(next_counter(c) for c in range(COUNTER_MODULO))  # the same as a table

@@ -7,6 +7,7 @@ signal's unit, so that fixed-point code can state its Q format without floats.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 
@@ -29,3 +30,11 @@ class MessageLayout(NamedTuple):
     data_id: int  # E2E Profile 1 data ID
     sender: str
     signals: tuple[SignalLayout, ...]
+
+
+class Codec(NamedTuple):
+    """A message's generated functions (`firmware_model.wire_codec`)."""
+
+    pack: Callable[..., bytearray]  # (counter, *payload) -> frame with counter and CRC
+    crc: Callable[[bytes], int]  # frame -> the CRC byte 0 must hold
+    unpack: Callable[[bytes], list[int] | None]  # frame -> raw signals, None if one is out of its DBC range

@@ -15,6 +15,7 @@ from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, IN
 from firmware_model.wire_rx import Rejection, WireReceiver
 
 INVERTER_IDS = tuple(INV_FL_STATUS.frame_id + w for w in range(4))
+_INV_FIRST, _INV_LAST = INVERTER_IDS[0], INVERTER_IDS[-1]
 _ERRORS = {Rejection.BAD_CRC: RXERR_CRC, Rejection.COUNTER_REPEAT: RXERR_COUNTER, Rejection.COUNTER_JUMP: RXERR_COUNTER}
 
 
@@ -23,7 +24,9 @@ class Mailbox:
         self.receiver = receiver or WireReceiver()
         self.inputs = Inputs()
 
-    def frame(self, frame_id: int, data: bytes, extended: bool = False) -> tuple[MessageLayout, list[int]] | None:
+    def frame(
+        self, frame_id: int, data: bytes | bytearray, extended: bool = False
+    ) -> tuple[MessageLayout, list[int]] | None:
         """Judge and file one received frame; returns its layout and raw values when accepted."""
         got = self.receiver.receive(frame_id, data, extended)
         if got is None:
@@ -35,7 +38,11 @@ class Mailbox:
     def put(self, layout: MessageLayout, raw: list[int]) -> None:
         inp = self.inputs
         fid = layout.frame_id
-        if fid == DRIVER_DEMAND.frame_id:
+        if _INV_FIRST <= fid <= _INV_LAST:  # the most frequent: four of the seven frames of a step
+            w = fid - _INV_FIRST
+            _, _, inp.inv_state[w], inp.inv_derate[w], inp.inv_speed[w], inp.inv_torque[w], inp.inv_current[w] = raw
+            inp.rx_fresh |= 1 << (RX_INV0 + w)
+        elif fid == DRIVER_DEMAND.frame_id:
             _, _, inp.drv_mode, inp.drv_ready, inp.drv_torque, inp.drv_brake = raw
             inp.rx_fresh |= 1 << RX_DRIVER
         elif fid == BMS_STATUS.frame_id:
@@ -45,10 +52,6 @@ class Mailbox:
         elif fid == BMS_LIMITS.frame_id:
             _, _, inp.lim_discharge_power, inp.lim_charge_power, inp.lim_discharge_current, inp.lim_charge_current = raw
             inp.rx_fresh |= 1 << RX_LIMITS
-        elif fid in INVERTER_IDS:
-            w = fid - INV_FL_STATUS.frame_id
-            _, _, inp.inv_state[w], inp.inv_derate[w], inp.inv_speed[w], inp.inv_torque[w], inp.inv_current[w] = raw
-            inp.rx_fresh |= 1 << (RX_INV0 + w)
 
     def take(self) -> Inputs:
         """The inputs of this step, to be handed to the VCU's step before `clear` (the step copies what it keeps)."""

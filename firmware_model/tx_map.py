@@ -1,7 +1,7 @@
 """The VCU's transmit side: a step's `Outputs` -> raw payloads of its messages (CRC and counter excluded).
 
 Payloads are in each layout's signal order after CRC and counter, ready for
-`firmware_model.pack.pack` and `e2e.protect` with the message's alive counter.
+the message's generated packer (`firmware_model.wire_codec`) with its alive counter.
 """
 
 from __future__ import annotations

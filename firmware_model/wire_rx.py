@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-from firmware_model import e2e, pack
+from firmware_model import e2e
 from firmware_model.layout import MessageLayout
+from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import MESSAGES
 
 
@@ -23,39 +24,39 @@ class Rejection(IntEnum):
     OUT_OF_RANGE = 5
 
 
-_E2E_REJECTION = {
-    e2e.Status.WRONG_CRC: Rejection.BAD_CRC,
-    e2e.Status.REPEATED: Rejection.COUNTER_REPEAT,
-    e2e.Status.WRONG_SEQUENCE: Rejection.COUNTER_JUMP,
-}
+_REPEATED, _WRONG_SEQUENCE = e2e.Status.REPEATED, e2e.Status.WRONG_SEQUENCE
 
 
 class WireReceiver:
-    def __init__(self, messages: dict[int, MessageLayout] = MESSAGES, max_delta: int = e2e.MAX_DELTA_COUNTER) -> None:
-        self.messages = messages
-        self._e2e = {fid: e2e.Receiver(m.data_id, max_delta) for fid, m in messages.items()}
-        # the DBC range of each signal; CRC and counter take any value (E2E has judged them)
-        self._ranges = {
-            fid: tuple((s.raw_min, s.raw_max) if i >= 2 else (0, (1 << s.length) - 1) for i, s in enumerate(m.signals))
-            for fid, m in messages.items()
+    def __init__(self, max_delta: int = e2e.MAX_DELTA_COUNTER) -> None:
+        # per frame ID: layout, the generated CRC and unpack (`firmware_model.wire_codec`), the E2E state
+        self._by_id = {
+            fid: (m, CODECS[fid].crc, CODECS[fid].unpack, e2e.Receiver(m.data_id, max_delta))
+            for fid, m in MESSAGES.items()
         }
         self.rejected = [0] * len(Rejection)
         self.accepted = 0
         self.last_rejection: Rejection | None = None
 
-    def receive(self, frame_id: int, data: bytes, extended: bool = False) -> tuple[MessageLayout, list[int]] | None:
-        layout = None if extended else self.messages.get(frame_id)
-        if layout is None:
+    def receive(
+        self, frame_id: int, data: bytes | bytearray, extended: bool = False
+    ) -> tuple[MessageLayout, list[int]] | None:
+        entry = None if extended else self._by_id.get(frame_id)
+        if entry is None:
             return self._reject(Rejection.UNKNOWN_ID)
+        layout, crc, unpack, sequence = entry
         if len(data) != layout.dlc:
             return self._reject(Rejection.WRONG_DLC)
-        status = self._e2e[frame_id].check(data)
-        if status in _E2E_REJECTION:
-            return self._reject(_E2E_REJECTION[status])
-        raw = pack.unpack(layout, data)
-        for (lo, hi), value in zip(self._ranges[frame_id], raw, strict=True):
-            if value < lo or value > hi:
-                return self._reject(Rejection.OUT_OF_RANGE)
+        if data[0] != crc(data):
+            return self._reject(Rejection.BAD_CRC)
+        status = sequence.sequence(data[1] & 0x0F)
+        if status == _REPEATED:
+            return self._reject(Rejection.COUNTER_REPEAT)
+        if status == _WRONG_SEQUENCE:
+            return self._reject(Rejection.COUNTER_JUMP)
+        raw = unpack(data)
+        if raw is None:
+            return self._reject(Rejection.OUT_OF_RANGE)
         self.accepted += 1
         self.last_rejection = None
         return layout, raw

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import sys
 import time
 from collections.abc import Iterator
 
@@ -56,16 +57,25 @@ class Periodic:
             self.misses += skipped
 
 
+SWITCH_INTERVAL_S = 2e-4  # real time: a thread that wakes at its deadline waits at most this long for the GIL
+
+
 @contextlib.contextmanager
-def no_gc_pauses(realtime: bool) -> Iterator[None]:
+def realtime_interpreter(realtime: bool) -> Iterator[None]:
     """Real time: no cyclic garbage collection during the run (a full collection over the run's
-    traces stalls the interpreter for a period or more); reference counting still frees memory."""
-    if not realtime or not gc.isenabled():
+    traces stalls the interpreter for a period or more; reference counting still frees memory), and
+    a GIL switch interval of 0.2 ms instead of 5 ms, so that a node waking at its deadline while the
+    other node's thread computes gets the interpreter within a fraction of a period."""
+    if not realtime:
         yield
         return
+    was_enabled, interval = gc.isenabled(), sys.getswitchinterval()
     gc.collect()
     gc.disable()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     try:
         yield
     finally:
-        gc.enable()
+        sys.setswitchinterval(interval)
+        if was_enabled:
+            gc.enable()

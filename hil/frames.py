@@ -2,7 +2,7 @@
 
 A sender rounds a value to its signal's step and holds it in the signal's DBC
 range; `Transmitter` packs the raw payload (the signals after CRC and counter)
-with the firmware's integer packer and adds the E2E counter and CRC.
+with the message's generated packer, which fills the E2E counter and CRC.
 """
 
 from __future__ import annotations
@@ -11,9 +11,11 @@ from collections.abc import Callable
 from fractions import Fraction
 
 import can
+from can.interfaces.virtual import VirtualBus
 
-from firmware_model import e2e, pack
+from firmware_model import e2e
 from firmware_model.layout import MessageLayout
+from firmware_model.wire_codec import CODECS
 
 
 def quantiser(layout: MessageLayout, signal: str) -> Callable[[float], int]:
@@ -34,10 +36,18 @@ def scale(layout: MessageLayout, signal: str) -> float:
     return float(Fraction(*next(s for s in layout.signals if s.name == signal).scale))
 
 
-def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> None:
+def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> frozenset[int]:
     """An acceptance filter: the node hears these 11-bit IDs only (a bus that echoes our own frames,
-    as UDP multicast does, must not feed them back)."""
-    bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in frame_ids])
+    as UDP multicast does, must not feed them back).
+
+    The node checks the returned set on every frame, which is correct on any
+    transport; the bus is given the same filters too, so that socketcan drops
+    foreign frames in the kernel, except python-can's virtual bus, whose filter
+    would only repeat the set's check, slower, in Python.
+    """
+    if not isinstance(bus, VirtualBus):
+        bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in frame_ids])
+    return frozenset(frame_ids)
 
 
 class Transmitter:
@@ -45,11 +55,13 @@ class Transmitter:
 
     def __init__(self, layout: MessageLayout) -> None:
         self.layout = layout
+        self.frame_id = layout.frame_id
+        self.dlc = layout.dlc
+        self.pack = CODECS[layout.frame_id].pack
         self.counter = 0
 
     def frame(self, payload: list[int], timestamp: float = 0.0) -> can.Message:
-        layout = self.layout
-        data = bytearray(pack.pack(layout, [0, 0, *payload]))
-        e2e.protect(data, layout.data_id, self.counter)
-        self.counter = e2e.next_counter(self.counter)
-        return can.Message(timestamp=timestamp, arbitration_id=layout.frame_id, is_extended_id=False, data=data)
+        data = self.pack(self.counter, *payload)
+        self.counter = e2e.NEXT_COUNTER[self.counter]
+        # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
+        return can.Message(timestamp, self.frame_id, False, False, False, None, self.dlc, data)

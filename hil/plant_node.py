@@ -19,10 +19,20 @@ import can
 from firmware_model.config import CMD_OFF, TICK_MS
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
-from firmware_model.wire_rx import Rejection, WireReceiver
+from firmware_model.wire_rx import WireReceiver
 from hil import plant_signals as signals
 from hil.buslog import BusLog
-from hil.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
+from hil.clock import (
+    END,
+    HELLO_EVERY_S,
+    PEER_TIMEOUT_S,
+    START,
+    TICK,
+    TICK_ACK,
+    VCU_PHASE_S,
+    PeerLostError,
+    Periodic,
+)
 from hil.frames import Transmitter, accept_only
 from hil.timing import Timing
 from plant.allocation import Allocation, applied
@@ -35,7 +45,8 @@ from plant.simulate import PlantOutcome, StepRequest, plant_loop
 COMMAND_TIMEOUT_STEPS = 3
 
 
-VCU_IDS = (*COMMAND_IDS, STATUS_ID, TICK_ACK.frame_id)
+TICK_ID = TICK_ACK.frame_id
+VCU_IDS = (*COMMAND_IDS, STATUS_ID, TICK_ID)
 
 
 class Inverters:
@@ -76,14 +87,14 @@ class PlantNode:
         peer_poll: Callable[[], object] | None = None,
     ) -> None:
         self.bus = bus
-        self.peer_poll = peer_poll  # lockstep with both nodes in this thread: let the VCU node answer
-        accept_only(bus, VCU_IDS)  # the VCU's messages and the lockstep acknowledgement
+        self.peer_poll = peer_poll  # both nodes in this thread: let the VCU node answer (lockstep) or step (real time)
+        self.hears = accept_only(bus, VCU_IDS)  # the VCU's messages and the lockstep acknowledgement
         self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
         self.driveline = params.driveline
         self.bms = BatteryModel(params.battery)
         self.log = log
         self.peer_timeout_s = peer_timeout_s
-        self.tx = {m.frame_id: Transmitter(m) for m in (DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS)}
+        self.tx_driver, self.tx_bms, self.tx_limits = (Transmitter(m) for m in (DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS))
         self.inverter_tx = [Transmitter(layout) for layout in signals.INVERTERS]
         self.tick_tx = Transmitter(TICK)
         self.rx = WireReceiver()
@@ -97,39 +108,44 @@ class PlantNode:
     def _send(self, msg: can.Message) -> None:
         self.bus.send(msg)
         self.timing.sent += 1
-        self.timing.arrived(msg.arbitration_id, self.t_s)
+        self.timing.arrivals[msg.arbitration_id].append(self.t_s)
         if self.log is not None:
             self.log.write(msg, self.t_s, is_rx=False)
 
     def _publish(self, r: StepRequest) -> None:
-        self._send(self.tx[DRIVER_DEMAND.frame_id].frame(signals.driver(r.demand_nm)))
-        self._send(self.tx[BMS_STATUS.frame_id].frame(signals.bms_status(r.battery)))
+        send = self._send
+        send(self.tx_driver.frame(signals.driver(r.demand_nm)))
+        send(self.tx_bms.frame(signals.bms_status(r.battery)))
         if r.k % signals.LIMITS_EVERY == 0:
-            self._send(self.tx[BMS_LIMITS.frame_id].frame(signals.bms_limits(self.bms, r.battery.soc)))
+            send(self.tx_limits.frame(signals.bms_limits(self.bms, r.battery.soc)))
+        enabled, inverter = self.inverters.enabled, signals.inverter
         for w, tx in enumerate(self.inverter_tx):
-            axle = 0 if w < 2 else 1
-            payload = signals.inverter(self.inverters.enabled[w], r.speed_rpm, r.actual_nm[axle], r.dc_current_a[axle])
-            self._send(tx.frame(payload))
+            axle = w >> 1  # FL, FR front; RL, RR rear
+            send(tx.frame(inverter(enabled[w], r.speed_rpm, r.actual_nm[axle], r.dc_current_a[axle])))
 
     def _received(self, msg: can.Message) -> int | None:
         """File one frame from the VCU; the tick number if it was HIL_TICK_ACK."""
-        got = self.rx.receive(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
-        if got is not None and got[0] is TICK_ACK and got[1][2] == START:
+        fid = msg.arbitration_id
+        if fid not in self.hears or msg.is_extended_id:
+            return None  # not ours: an acceptance filter drops it
+        got = self.rx.receive(fid, msg.data)
+        if got is not None and fid == TICK_ID and got[1][2] == START:
             return START  # the start handshake: its repeats depend on wall time, so neither logged nor counted
-        self.timing.received += 1
+        timing = self.timing
+        timing.received += 1
         if self.log is not None:
             self.log.write(msg, self.t_s, is_rx=True)
         if got is None:
-            why = self.rx.last_rejection or Rejection.UNKNOWN_ID
-            self.timing.rejected[why.name.lower()] = self.timing.rejected.get(why.name.lower(), 0) + 1
+            why = self.rx.last_rejection.name.lower()
+            timing.rejected[why] = timing.rejected.get(why, 0) + 1
             return None
-        layout, raw = got
-        self.timing.arrived(layout.frame_id, self.t_s)
-        if layout.frame_id in COMMAND_IDS:
-            self.inverters.command(layout.frame_id - COMMAND_IDS[0], raw)
-        elif layout.frame_id == STATUS_ID:
+        raw = got[1]
+        timing.arrivals[fid].append(self.t_s)
+        if fid in COMMAND_IDS:
+            self.inverters.command(fid - COMMAND_IDS[0], raw)
+        elif fid == STATUS_ID:
             self.strategy, self.gamma = raw[3], raw[4] * signals.GAMMA_PER_RAW
-        elif layout is TICK_ACK:
+        elif fid == TICK_ID:
             return raw[2]
         return None
 
@@ -191,10 +207,10 @@ class PlantNode:
         self, progress: Callable[[], None] | None = None, period_s: float = 0.01, start: float | None = None
     ) -> PlantOutcome:
         loop = self.loop
+        request = next(loop)  # the loop's set-up (the map's lazy tables) before the clock starts
         clock = Periodic(period_s, start)
         if start is not None:
             time.sleep(max(start - time.monotonic(), 0.0))
-        request = next(loop)
         heard = time.monotonic()
         try:
             while True:
@@ -202,6 +218,9 @@ class PlantNode:
                 self._publish(request)
                 published = time.perf_counter()
                 deadline = clock.next_deadline()
+                if self.peer_poll is not None:  # the VCU node in this thread: its step, a phase after ours
+                    time.sleep(max(deadline - period_s + VCU_PHASE_S - time.monotonic(), 0.0))
+                    self.peer_poll()
                 last_command = None
                 while (remaining := deadline - time.monotonic()) > 0.0:
                     msg = self.bus.recv(remaining)

@@ -1,8 +1,8 @@
 """One HIL run: the plant node and the VCU node on a python-can bus, lockstep or real time.
 
 `run_in_process` puts both nodes in this process (the virtual bus, or any
-interface whose instances hear each other): in turn in one thread under the
-lockstep clock, the VCU in a thread of its own under the real-time clock;
+interface whose instances hear each other), in turn in one thread or the VCU
+in a thread of its own;
 `run_plant` and `run_vcu` are the two halves for two processes
 (`shuttle-hil plant`, `shuttle-hil ecu`).
 """
@@ -21,7 +21,7 @@ import can
 
 from firmware_model.config import STRATEGY_NAMES
 from hil.buslog import BusLog
-from hil.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, no_gc_pauses
+from hil.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
 from hil.plant_node import PlantNode
 from hil.vcu_node import VcuNode
 from plant.cycle import Cycle
@@ -93,12 +93,15 @@ def run_in_process(
 ) -> HilResult:
     """Both nodes in this process, each on its own python-can Bus; the plant's result and the bench's timing.
 
-    The VCU node runs in a thread of its own under the real-time clock (and with
-    `vcu_thread=True`).  Under the lockstep clock both nodes run by default in
-    this thread, in turn: the plant sends its frames and HIL_TICK, the VCU node
-    answers what is waiting on its bus, the plant reads the answer.  The frames
-    are the same; the two thread hand-offs per step (about 270 us here) are not
-    paid, but a VCU that hangs then hangs the run (in a thread it is reported).
+    By default both nodes run in this thread, in turn.  Lockstep: the plant
+    sends its frames and HIL_TICK, the VCU node answers what is waiting on its
+    bus, the plant reads the answer.  Real time: the plant sends at each 10 ms
+    deadline, the VCU node steps on what has arrived 1 ms later (`VCU_PHASE_S`),
+    the plant reads the commands until its next deadline.  The frames are the
+    same as with `vcu_thread=True` (the VCU in a thread of its own); what one
+    thread spares is the interpreter's hand-offs between threads (about 270 us
+    a step in lockstep; in real time, wake-ups that wait for the GIL), but a VCU
+    that hangs then hangs the run (in a thread it is reported).
     """
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)
@@ -110,7 +113,7 @@ def run_in_process(
     failure: list[BaseException] = []
     vcu_node = VcuNode(vcu_bus, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
-    threaded = not lockstep if vcu_thread is None else vcu_thread
+    threaded = bool(vcu_thread)
 
     def vcu_main(start: float) -> None:
         try:
@@ -122,10 +125,10 @@ def run_in_process(
     try:
         node = PlantNode(
             plant_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
-            None if threaded else vcu_node.poll,
+            None if threaded else vcu_node.poll if lockstep else vcu_node.step_now,
         )  # fmt: skip
         try:
-            with no_gc_pauses(not lockstep):  # collects first: before the common start is taken
+            with realtime_interpreter(not lockstep):  # collects first: before the common start is taken
                 start = time.monotonic() + 0.05  # real time: both periods from here, the VCU a phase behind
                 if threaded:
                     thread = threading.Thread(target=vcu_main, args=(start,), name="vcu-node", daemon=True)
@@ -173,7 +176,7 @@ def run_plant(
     can_bus = bus.open()
     try:
         node = PlantNode(can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s)
-        with no_gc_pauses(clock == "realtime"):
+        with realtime_interpreter(clock == "realtime"):
             outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
     finally:
         if log is not None:
@@ -191,7 +194,7 @@ def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float 
     can_bus = bus.open()
     try:
         node = VcuNode(can_bus, vcu, peer_timeout_s)
-        with no_gc_pauses(clock == "realtime"):
+        with realtime_interpreter(clock == "realtime"):
             node.run_lockstep() if clock == "lockstep" else node.run_realtime()
     finally:
         can_bus.shutdown()

@@ -43,7 +43,7 @@ class VcuLogic:
 
     def receive(self, msg: can.Message) -> int:
         """One frame into the mailbox; the tick number if it was HIL_TICK, else -1."""
-        got = self.mailbox.frame(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+        got = self.mailbox.frame(msg.arbitration_id, msg.data, msg.is_extended_id)
         return got[1][2] if got is not None and got[0] is TICK else -1
 
     def on_tick(self, tick: int) -> list[can.Message]:
@@ -58,7 +58,7 @@ class VcuLogic:
 class VcuNode:
     def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S) -> None:
         self.bus = bus
-        accept_only(bus, PLANT_IDS)  # the plant's messages and the lockstep tick
+        self.hears = accept_only(bus, PLANT_IDS)  # the plant's messages and the lockstep tick
         self.logic = VcuLogic(vcu)
         self.peer_timeout_s = peer_timeout_s
 
@@ -67,21 +67,38 @@ class VcuNode:
         return self.logic.steps
 
     def _receive(self, timeout_s: float) -> int | None:
-        """One frame; None if none came, else the tick number of HIL_TICK or -1."""
+        """One frame; None if none came, else the tick number of HIL_TICK or -1 (also for a frame not heard)."""
         msg = self.bus.recv(timeout_s)
-        return None if msg is None else self.logic.receive(msg)
+        if msg is None:
+            return None
+        return self.logic.receive(msg) if msg.arbitration_id in self.hears and not msg.is_extended_id else -1
 
     def _send(self, frames: list[can.Message]) -> None:
         for frame in frames:
             self.bus.send(frame)
 
     def poll(self) -> bool:
-        """Lockstep in one thread: answer every frame waiting on the bus, without blocking; False after END."""
-        while (msg := self.bus.recv(0.0)) is not None:
-            tick = self.logic.receive(msg)
+        """Lockstep in one thread: answer the frames waiting on the bus up to a HIL_TICK, without blocking;
+        False after END."""
+        recv, hears, receive = self.bus.recv, self.hears, self.logic.receive  # _receive(0.0), inlined: per frame
+        while (msg := recv(0.0)) is not None:
+            if msg.arbitration_id not in hears or msg.is_extended_id:
+                continue
+            tick = receive(msg)
             if tick == END:
                 return False
-            self._send(self.logic.on_tick(tick))
+            if tick != -1:
+                self._send(self.logic.on_tick(tick))
+                return True
+        return True
+
+    def step_now(self) -> bool:
+        """Real time in one thread: file what has arrived, take one step, send its frames; False after END."""
+        recv, hears, receive = self.bus.recv, self.hears, self.logic.receive
+        while (msg := recv(0.0)) is not None:
+            if msg.arbitration_id in hears and not msg.is_extended_id and receive(msg) == END:
+                return False
+        self._send(self.logic.step())
         return True
 
     def run_lockstep(self) -> None:
@@ -91,7 +108,8 @@ class VcuNode:
                 raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
             if tick == END:
                 return
-            self._send(self.logic.on_tick(tick))
+            if tick != -1:
+                self._send(self.logic.on_tick(tick))
 
     def run_realtime(self, period_s: float = 0.01, start: float | None = None) -> None:
         clock = Periodic(period_s, start)

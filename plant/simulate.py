@@ -174,6 +174,7 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
     e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = 0.0
     road = veh.LevelRoad(vp)
     roll_n = road.roll_n
+    lm.at(0.0, state.v_dc)  # builds the map's lazy tables now, not at the first moving step (a stall in real time)
     for k in range(n):
         ref = v_ref[k]
         demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)

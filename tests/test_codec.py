@@ -90,11 +90,9 @@ def test_a_repeated_or_jumping_counter_is_rejected():
 
 
 def test_a_value_outside_its_dbc_range_is_rejected_on_receive():
-    from firmware_model import e2e, pack
+    from firmware_model.wire_codec import CODECS
 
-    layout = MESSAGES[0xA0]
-    frame = bytearray(pack.pack(layout, [0, 0, 1, 1, 32000]))  # 320 Nm, the DBC allows 200
-    e2e.protect(frame, layout.data_id, 0)
+    frame = CODECS[0xA0].pack(0, 1, 1, 32000)  # 320 Nm, the DBC allows 200
     rx = Codec()
     assert rx.decode(can.Message(arbitration_id=0xA0, data=frame, is_extended_id=False)) is None
     assert _rejections(rx) == {"out_of_range": 1}

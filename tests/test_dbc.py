@@ -82,6 +82,13 @@ def test_generated_firmware_layout_is_up_to_date_with_the_dbc():
     )
 
 
+def test_generated_firmware_codec_is_up_to_date_with_the_dbc():
+    committed = (ROOT / "firmware_model" / "wire_codec.py").read_text()
+    assert committed == codegen.python_codec(database()), (
+        "run: python -m dbc.codegen --python-codec firmware_model/wire_codec.py"
+    )
+
+
 def test_a_dbc_that_breaks_the_crc_convention_is_refused():
     broken = (
         dbc_text()

@@ -1,5 +1,5 @@
 """Every message and signal over its full range: the cantools codec, the firmware's
-integer pack/unpack and the compiled C agree byte for byte."""
+generated integer pack/unpack (`firmware_model.wire_codec`) and the compiled C agree byte for byte."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dbc.codec import Codec
-from firmware_model import e2e, pack
 from firmware_model.layout import MessageLayout
+from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BY_NAME, MESSAGES
 
 
@@ -34,12 +34,12 @@ def test_codec_firmware_and_c_agree_byte_for_byte(wire_c, name):
     def check(raw):
         counter = raw[0]
         python_side = codec.encode_data(name, _physical(layout, raw), counter=counter)
-        firmware = bytearray(pack.pack(layout, (0, *raw)))
-        e2e.protect(firmware, layout.data_id, counter)
+        firmware = CODECS[layout.frame_id].pack(*raw)
         c_side = wire_c.protect(layout, wire_c.pack(layout, (0, *raw)), counter)
         assert python_side == bytes(firmware) == c_side
         expected = [python_side[0], *raw]
-        assert pack.unpack(layout, python_side) == expected
+        assert CODECS[layout.frame_id].unpack(python_side) == expected
+        assert CODECS[layout.frame_id].crc(python_side) == python_side[0]
         assert wire_c.unpack(layout, python_side) == expected
         decoded = codec.db.get_message_by_name(name).decode(python_side, scaling=False, decode_choices=False)
         assert [decoded[s.name] for s in layout.signals] == expected
@@ -50,7 +50,25 @@ def test_codec_firmware_and_c_agree_byte_for_byte(wire_c, name):
 @pytest.mark.parametrize("layout", MESSAGES.values(), ids=lambda m: m.name)
 def test_signed_extremes_survive_the_round_trip(wire_c, layout):
     for pick in (lambda s: s.raw_min, lambda s: s.raw_max):
-        raw = [0, 0, *(pick(s) for s in layout.signals[2:])]
-        data = pack.pack(layout, raw)
-        assert pack.unpack(layout, data) == raw == wire_c.unpack(layout, data)
+        payload = [pick(s) for s in layout.signals[2:]]
+        data = bytes(CODECS[layout.frame_id].pack(0, *payload))
+        raw = [data[0], 0, *payload]
+        assert CODECS[layout.frame_id].unpack(data) == raw == wire_c.unpack(layout, data)
         assert wire_c.pack(layout, raw) == data
+
+
+@pytest.mark.parametrize("layout", MESSAGES.values(), ids=lambda m: m.name)
+def test_generated_unpack_refuses_exactly_the_frames_with_a_signal_outside_its_dbc_range(layout):
+    db_message = Codec().db.get_message_by_frame_id(layout.frame_id)
+
+    @settings(max_examples=300, deadline=None)
+    @given(data=st.binary(min_size=layout.dlc, max_size=layout.dlc))
+    def check(data):
+        decoded = db_message.decode(data, scaling=False, decode_choices=False)
+        inside = all(s.raw_min <= decoded[s.name] <= s.raw_max for s in layout.signals[2:])
+        got = CODECS[layout.frame_id].unpack(data)
+        assert (got is not None) == inside
+        if inside:
+            assert got == [decoded[s.name] for s in layout.signals]
+
+    check()
