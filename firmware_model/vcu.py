@@ -202,7 +202,8 @@ class Vcu:
         speed = speed if speed > 0 else 0
         flags, wanted = self._faults(speed)
         self._next_mode(wanted)
-        vdc = s.bms_voltage if self.age[RX_BMS] <= TIMEOUT_TICKS[RX_BMS] else VDC_FALLBACK_RAW
+        # V_dc only from this step's BMS_STATUS: an older one may be above the sagging link (limits too high)
+        vdc = s.bms_voltage if self.age[RX_BMS] == 0 else VDC_FALLBACK_RAW
         motoring, generating = lookup.torque_limits(self.cal, speed, vdc)
         if self.mode != NORMAL:
             motoring = div(mul(motoring, DERATE_Q14), Q14_ONE)

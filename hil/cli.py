@@ -3,7 +3,8 @@
 Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
 traceback); 2 bad input (flag, file, value, a bus that cannot be opened), with a one-line
 message; 3 the other node of a HIL run fell silent or died; 4 a replay did not
-reproduce the recorded frames; 130 interrupted.
+reproduce the recorded frames; 5 the fault campaign saw a torque command beyond its
+limits; 130 interrupted.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
 EXIT_PEER_LOST = 3
 EXIT_MISMATCH = 4
+EXIT_VIOLATION = 5
 EXIT_INTERRUPTED = 130
 PROG = "shuttle-hil"
 T = TypeVar("T")
@@ -400,6 +402,27 @@ def cmd_ecu_check(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_faults(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hil import campaign, campaign_report
+
+    kinds = tuple(args.faults.split(",")) if args.faults else tuple(campaign.MATRIX)
+    unknown = [k for k in kinds if k not in campaign.MATRIX]
+    if unknown:
+        raise UsageError(f"{PROG}: unknown fault '{unknown[0]}' (choose from {', '.join(campaign.MATRIX)})")
+    if args.seeds < 1 or args.workers < 1:
+        raise UsageError(f"{PROG}: --seeds and --workers must be at least 1")
+    cycle = _load_cycle(args)
+    scenarios = campaign.matrix(cycle, args.seeds, kinds)
+    quiet = args.quiet or args.json
+    with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
+        report = campaign.campaign(cycle, scenarios, args.workers, bar.update)
+    print(json.dumps(campaign_report.as_json(report), indent=2) if args.json else campaign_report.table(report))
+    violations = report["baseline"]["limit_violations"] + sum(r["limit_violations"] for r in report["results"])
+    return EXIT_VIOLATION if violations else EXIT_OK
+
+
 def _command(sub, name: str, func, help_text: str, example: str) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help=help_text, description=help_text, epilog=f"example: {PROG} {example}")
     p.set_defaults(func=func)
@@ -531,6 +554,20 @@ def build_parser() -> argparse.ArgumentParser:
     _add_firmware(p)
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
     _add_json(p)
+
+    p = _command(
+        sub,
+        "faults",
+        cmd_faults,
+        "the fault campaign: each fault of the matrix times seeds over the cycle, lockstep, in a process pool",
+        "faults --cycle manhattan --seeds 2",
+    )
+    _add_cycle_args(p)
+    p.add_argument("--seeds", type=int, default=2, help="seeds per fault: each starts it at its own time (default 2)")
+    p.add_argument("--faults", help="comma-separated fault kinds (default: the whole matrix)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: one per core)")
+    _add_json(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = _command(sub, "sizing", cmd_sizing, "Tables 3 and 4 beside the paper", "sizing")
     _add_json(p)

@@ -90,6 +90,7 @@ def run_in_process(
     progress: Callable[[], None] | None = None,
     peer_timeout_s: float = PEER_TIMEOUT_S,
     vcu_thread: bool | None = None,
+    wrap: Callable[[can.BusABC, str], Any] | None = None,
 ) -> HilResult:
     """Both nodes in this process, each on its own python-can Bus; the plant's result and the bench's timing.
 
@@ -101,7 +102,8 @@ def run_in_process(
     same as with `vcu_thread=True` (the VCU in a thread of its own); what one
     thread spares is the interpreter's hand-offs between threads (about 270 us
     a step in lockstep; in real time, wake-ups that wait for the GIL), but a VCU
-    that hangs then hangs the run (in a thread it is reported).
+    that hangs then hangs the run (in a thread it is reported).  `wrap(bus, node)`
+    puts something between a node ("plant", "vcu") and its bus (`hil.faults.FaultyBus`).
     """
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)
@@ -110,8 +112,9 @@ def run_in_process(
         bus = BusConfig("virtual", f"shuttle-hil-{uuid.uuid4().hex[:8]}", bus.bitrate)  # a bus of its own
     log = BusLog(log_path) if log_path is not None else None
     plant_bus, vcu_bus = bus.open(), bus.open()
+    plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
     failure: list[BaseException] = []
-    vcu_node = VcuNode(vcu_bus, vcu, peer_timeout_s)
+    vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
     threaded = bool(vcu_thread)
 
@@ -124,7 +127,7 @@ def run_in_process(
     thread: threading.Thread | None = None
     try:
         node = PlantNode(
-            plant_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
+            plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
             None if threaded else vcu_node.poll if lockstep else vcu_node.step_now,
         )  # fmt: skip
         try:

@@ -73,6 +73,16 @@ def test_stale_bms_status_degrades_to_a_uniform_derated_split_at_the_fallback_vo
     assert out.fault_flags & c.FLT_BMS_STALE
 
 
+def test_a_bms_status_missing_for_one_step_puts_the_limits_at_the_fallback_voltage_for_that_step():
+    """An older V_dc may be above the link's present voltage (it sags as current rises), so the torque limits
+    come from the pack floor until BMS_STATUS arrives again; the mode stays NORMAL (not yet stale)."""
+    vcu = running()
+    assert vcu.step(HEALTHY).vdc_used == HEALTHY.bms_voltage
+    missing = vcu.step(without(c.RX_BMS))
+    assert missing.vdc_used == c.VDC_FALLBACK_RAW and missing.vcu_mode == c.NORMAL
+    assert vcu.step(HEALTHY).vdc_used == HEALTHY.bms_voltage
+
+
 def test_one_faulted_inverter_degrades_and_two_go_safe():
     vcu = running()
     one = vcu.step(without(99, inv_state=[3, 2, 2, 2]))

@@ -415,7 +415,8 @@ void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
     speed = (speed > 0) ? speed : 0;
     flags = faults(state, speed, &wanted);
     next_mode(state, wanted);
-    vdc = (is_stale(state, VCU_RX_BMS) == 0) ? s->bms_voltage : VCU_VDC_FALLBACK_RAW;
+    /* V_dc only from this step's BMS_STATUS: an older one may be above the sagging link (limits too high) */
+    vdc = (state->age[VCU_RX_BMS] == 0) ? s->bms_voltage : VCU_VDC_FALLBACK_RAW;
     motoring = (speed >= GT_MAX_SPEED_RAW) ? 0 : bilinear(gt_motoring_limit, speed, vdc);
     generating = bilinear(gt_generating_limit, speed, vdc);
     if (state->mode != VCU_NORMAL) {

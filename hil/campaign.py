@@ -1,0 +1,243 @@
+"""The reliability campaign: the fault matrix times seeds over a cycle, lockstep, in a process pool.
+
+Each scenario is one HIL run (virtual bus, lockstep, Python firmware, vdclink)
+with one fault from `hil.faults`, against the same cycle without a fault.  The
+VCU's frames are recorded as it sends them (before any fault), and judged:
+- detected, detection_ms: from the fault's onset (the first step at which it
+  changed a frame) to the VCU_STATUS that reports a fault flag or a mode other
+  than NORMAL (brake override is not a fault), the onset's own step counting 10 ms;
+- reaction: the worst mode it took, `none`, `degraded` or `safe`;
+- recovery_ms: from the fault's end to the step from which the VCU stays in
+  NORMAL without a fault flag to the end of the run (None if it never does);
+- energy_change_pct: battery energy against the fault-free run;
+- max_torque_error_nm: the largest difference, any wheel and step, between the
+  torque commands and the fault-free run's;
+- limit_violations: commands above the motor's true motoring limit or below its
+  true generating limit at the plant's speed and V_dc of that step (from the
+  loss map, not the VCU's tables), or outside the DBC range; must be 0;
+- ftti_ms, within_ftti: the detection time the design states for the fault
+  (`FTTI_MS`), None where it states none.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import random
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from firmware_model.calibration import CALIBRATION
+from firmware_model.config import (
+    FLT_BRAKE_OVERRIDE,
+    NORMAL,
+    SAFE,
+    SPEED_TOLERANCE_RAW,
+    TICK_MS,
+    TIMEOUT_TICKS,
+    VDCLINK,
+)
+from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
+from firmware_model.vcu import Vcu
+from firmware_model.wire_codec import CODECS
+from firmware_model.wire_layout import INV_FL_STATUS, VCU_TRQ_CMD_FL
+from hil.faults import Fault, FaultyBus, Injector
+from hil.frames import scale
+from hil.run import run_in_process
+from plant.cycle import Cycle
+from plant.maps import LossMap, default_map
+from plant.params import DEFAULT
+
+MODES = ("none", "degraded", "safe")
+FAULT_DURATION_STEPS = 200  # 2 s
+SETTLE_STEPS = 300  # after the fault: time to recover before the run ends
+SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
+LIMIT_TOLERANCE_NM = SETPOINT_NM  # one count of the setpoint: the wire's rounding
+_TIMEOUT_MS = (TIMEOUT_TICKS[0] + 1) * TICK_MS  # a 10 ms message missing: stale on the 4th step
+DRIFT_RPM_PER_S = 200.0
+SPEED_TOLERANCE_RPM = SPEED_TOLERANCE_RAW * scale(INV_FL_STATUS, "Inv_MotorSpeed")
+
+# the fault matrix: kind -> (target, parameters, stated detection time in ms or None)
+MATRIX: dict[str, tuple[str, dict[str, float], float | None]] = {
+    "loss": ("INV_FL_STATUS", {"rate": 0.5}, None),  # random: a timeout needs 3 losses in a row
+    "loss_burst": ("all", {}, _TIMEOUT_MS),  # stale: no valid frame for more than 3 periods
+    # half the frames late by 2 steps: each overtaken one arrives with an old counter, rejected in its step
+    "delay": ("BMS_STATUS", {"rate": 0.5, "delay_steps": 2}, 3 * TICK_MS),
+    "duplicate": ("DRIVER_DEMAND", {}, TICK_MS),  # the copy repeats its counter
+    "bit_flip": ("INV_RR_STATUS", {"rate": 1.0}, TICK_MS),  # the CRC catches it at once
+    "stale": ("DRIVER_DEMAND", {}, TICK_MS),  # a repeated counter at once, then a timeout
+    "wrong_dlc": ("BMS_STATUS", {}, _TIMEOUT_MS),
+    "babbling": ("all", {"load": 0.9}, _TIMEOUT_MS),
+    "bus_off": ("INV_RL", {}, _TIMEOUT_MS),
+    "speed_drift": ("INV_FL_STATUS", {"value": DRIFT_RPM_PER_S}, 1e3 * SPEED_TOLERANCE_RPM / DRIFT_RPM_PER_S + TICK_MS),
+    "vdc_high": ("BMS_STATUS", {"value": 10.0}, None),  # no second V_dc source on this bus: not detectable
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    fault: Fault
+    seed: int
+
+
+class Recorder:
+    """The VCU's commands and status per step, as it sends them (before any fault)."""
+
+    def __init__(self, steps: int) -> None:
+        self.setpoint = np.zeros((steps, 4), dtype=np.int64)
+        self.mode = np.full(steps, SAFE, dtype=np.int64)
+        self.flags = np.zeros(steps, dtype=np.int64)
+
+    def frame(self, step: int, frame_id: int, data: bytes) -> None:
+        if not 0 <= step < len(self.mode):
+            return
+        raw = CODECS[frame_id].unpack(data)
+        if raw is None:
+            return
+        if frame_id == STATUS_ID:
+            self.mode[step], self.flags[step] = raw[2], raw[5]
+        elif frame_id in COMMAND_IDS:
+            self.setpoint[step, frame_id - COMMAND_IDS[0]] = raw[4]
+
+
+class RecordingBus(FaultyBus):
+    """The VCU's wrapper: records each frame, then hands it to the injector."""
+
+    def __init__(self, inner, injector: Injector, recorder: Recorder) -> None:
+        super().__init__(inner, injector, "vcu")
+        self.recorder = recorder
+
+    def send(self, msg, timeout: float | None = None) -> None:
+        self.recorder.frame(self.injector.tick, msg.arbitration_id, bytes(msg.data))
+        super().send(msg, timeout)
+
+
+def matrix(cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX)) -> list[Scenario]:
+    """Every fault kind times `seeds` seeds; each seed starts the fault at its own moving step of the cycle."""
+    steps = _steps(cycle)
+    moving = np.flatnonzero(cycle.resampled_ms(TICK_MS * 1e-3)[:steps] > 3.0)  # above ~11 km/h
+    window = moving[(moving >= 2 * TIMEOUT_TICKS[2]) & (moving < steps - FAULT_DURATION_STEPS - SETTLE_STEPS)]
+    if window.size == 0:
+        raise ValueError(
+            f"cycle '{cycle.name}' is too short for the campaign: a fault needs {FAULT_DURATION_STEPS} steps "
+            f"of driving and {SETTLE_STEPS} to settle"
+        )
+    out = []
+    for kind in kinds:
+        target, params, _ = MATRIX[kind]
+        for seed in range(seeds):
+            start = int(window[random.Random(f"{kind}/{seed}").randrange(window.size)])
+            out.append(Scenario(Fault(kind, start, FAULT_DURATION_STEPS, target, **params), seed))
+    return out
+
+
+def _steps(cycle: Cycle) -> int:
+    return len(cycle.resampled_ms(TICK_MS * 1e-3)) - 1
+
+
+@dataclass
+class Run:
+    energy_kj: float
+    speed_error_kmh: float
+    recorder: Recorder
+    limits_nm: tuple[np.ndarray, np.ndarray]  # the true (motoring, generating) limit per step
+    first_effect: int | None  # the first step at which the fault changed a frame (None: never, or no fault)
+
+
+def run_one(cycle: Cycle, fault: Fault | None, seed: int, lm: LossMap | None = None) -> Run:
+    lm = lm or default_map(DEFAULT)
+    steps = _steps(cycle)
+    injector = Injector([fault] if fault else [], seed)
+    recorder = Recorder(steps)
+
+    def wrap(bus, node: str):
+        return RecordingBus(bus, injector, recorder) if node == "vcu" else FaultyBus(bus, injector, node)
+
+    hil = run_in_process(cycle, "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, lm, wrap=wrap)
+    trace = hil.result.trace
+    speed_rpm = trace.speed_kmh / 3.6 * DEFAULT.driveline.gear_ratio * 30.0 / (np.pi * DEFAULT.vehicle.wheel_radius_m)
+    limits = lm.torque_limits_nm(speed_rpm[:steps], trace.v_dc[:steps])
+    first = injector.first_effect.get(0)
+    return Run(hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder, limits, first)
+
+
+def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
+    f = scenario.fault
+    rec = run.recorder
+    faulty = (rec.flags & ~FLT_BRAKE_OVERRIDE != 0) | (rec.mode != NORMAL)
+    onset = run.first_effect if run.first_effect is not None else f.start_step
+    after = np.flatnonzero(faulty[onset:])
+    detected = after.size > 0
+    detection_ms = float((after[0] + 1) * TICK_MS) if detected else None  # the onset's own step: 10 ms
+    reaction = MODES[int(rec.mode[f.start_step :].max())] if detected else "none"
+    still = np.flatnonzero(faulty[f.end_step :])
+    if not detected:
+        recovery_ms = None
+    elif still.size == 0:
+        recovery_ms = 0.0
+    elif still[-1] + f.end_step == len(faulty) - 1:
+        recovery_ms = None  # faulty to the end
+    else:
+        recovery_ms = float((still[-1] + 1) * TICK_MS)
+    error = np.abs(rec.setpoint - baseline.recorder.setpoint) * SETPOINT_NM
+    ftti_ms = MATRIX[f.kind][2]
+    return {
+        "fault": f.kind,
+        "target": f.target,
+        "seed": scenario.seed,
+        "start_s": f.start_step * TICK_MS / 1e3,
+        "duration_s": f.steps * TICK_MS / 1e3,
+        "detected": detected,
+        "detection_ms": detection_ms,
+        "ftti_ms": ftti_ms,
+        "within_ftti": None if ftti_ms is None or not detected else bool(detection_ms <= ftti_ms),
+        "reaction": reaction,
+        "recovery_ms": recovery_ms,
+        "energy_change_pct": 100.0 * (run.energy_kj - baseline.energy_kj) / baseline.energy_kj,
+        "speed_error_kmh": run.speed_error_kmh,
+        "max_torque_error_nm": float(error.max()),
+        "limit_violations": violations(run),
+    }
+
+
+def violations(run: Run) -> int:
+    """Commands beyond the motor's true limits at their step (one count of tolerance), or outside the DBC."""
+    setpoint_nm = run.recorder.setpoint * SETPOINT_NM
+    motoring, generating = run.limits_nm
+    over = setpoint_nm > motoring[:, None] + LIMIT_TOLERANCE_NM
+    under = setpoint_nm < -generating[:, None] - LIMIT_TOLERANCE_NM
+    s = VCU_TRQ_CMD_FL.signals[4]
+    out_of_range = (run.recorder.setpoint < s.raw_min) | (run.recorder.setpoint > s.raw_max)
+    return int(over.sum() + under.sum() + out_of_range.sum())
+
+
+def _worker(args: tuple[Cycle, Scenario, Run]) -> dict[str, Any]:
+    cycle, scenario, baseline = args
+    return judge(scenario, run_one(cycle, scenario.fault, scenario.seed), baseline)
+
+
+def campaign(
+    cycle: Cycle, scenarios: list[Scenario], workers: int, progress: Callable[[], None] | None = None
+) -> dict[str, Any]:
+    """The fault-free run first, then every scenario, in a pool of `workers` processes (1: in this one)."""
+    baseline = run_one(cycle, None, 0)
+    jobs = [(cycle, s, baseline) for s in scenarios]
+    results = []
+    if workers <= 1:
+        for job in jobs:
+            results.append(_worker(job))
+            if progress is not None:
+                progress()
+    else:
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            for row in pool.imap(_worker, jobs):
+                results.append(row)
+                if progress is not None:
+                    progress()
+    return {
+        "cycle": cycle.name,
+        "baseline": {"energy_kj": baseline.energy_kj, "limit_violations": violations(baseline)},
+        "results": results,
+    }

@@ -1,0 +1,49 @@
+"""The fault campaign's table and JSON."""
+
+from __future__ import annotations
+
+from typing import Any
+
+JSON_KEYS = (
+    "fault",
+    "seed",
+    "detected",
+    "detection_ms",
+    "reaction",
+    "recovery_ms",
+    "energy_change_pct",
+    "max_torque_error_nm",
+    "limit_violations",
+)
+
+
+def _ms(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f}"
+
+
+def table(report: dict[str, Any]) -> str:
+    head = (
+        f"{'fault':<12} {'target':<14} {'seed':>4} {'at s':>7} {'detected':>8} {'ms':>6} {'FTTI':>6} "
+        f"{'reaction':<9} {'recov ms':>8} {'energy %':>8} {'v err km/h':>10} {'max dT Nm':>9} {'violations':>10}"
+    )
+    rows = [
+        f"{r['fault']:<12} {r['target']:<14} {r['seed']:>4} {r['start_s']:>7.2f} {('yes' if r['detected'] else 'no'):>8} "
+        f"{_ms(r['detection_ms']):>6} {_ms(r['ftti_ms']):>6} {r['reaction']:<9} {_ms(r['recovery_ms']):>8} "
+        f"{r['energy_change_pct']:>+8.2f} {r['speed_error_kmh']:>10.2f} {r['max_torque_error_nm']:>9.2f} "
+        f"{r['limit_violations']:>10d}"
+        for r in report["results"]
+    ]
+    base = report["baseline"]
+    late = [r for r in report["results"] if r["within_ftti"] is False]
+    total = sum(r["limit_violations"] for r in report["results"]) + base["limit_violations"]
+    foot = [
+        f"cycle {report['cycle']}: fault-free run {base['energy_kj']:.1f} kJ, {base['limit_violations']} violations; "
+        f"{len(report['results'])} scenarios, {sum(r['detected'] for r in report['results'])} detected, "
+        f"{len(late)} later than their FTTI, {total} limit violations in all",
+    ]
+    return "\n".join([head, "-" * len(head), *rows, "", *foot])
+
+
+def as_json(report: dict[str, Any]) -> dict[str, Any]:
+    """The issue's schema per row, plus what the table shows besides (target, start, FTTI, speed error)."""
+    return report

@@ -1,0 +1,248 @@
+"""Fault injection between the nodes: a python-can bus wrapper per node, one schedule in lockstep steps.
+
+Each node's bus is wrapped by a `FaultyBus` that applies the active faults to
+the frames the node sends; the frames stay real (the receivers' E2E, length
+and range checks judge them).  Time is the lockstep step: the plant's
+HIL_TICK(k) passes through the plant's wrapper, frames the plant sends before
+it belong to step k, frames the VCU sends after it too.  The bench's own tick
+frames are never faulted.  A fault acts on the steps [start, start + steps).
+
+The faults (`KINDS`), each on one message ID, one node or all:
+- `loss`: each frame lost with probability `rate`; `loss_burst`: all lost;
+- `delay`: a frame held back `delay_steps` with probability `rate`, released
+  after the newer frames of its step (so the receiver sees them out of order);
+- `duplicate`: every frame sent twice;
+- `bit_flip`: one random bit of a frame flipped with probability `rate`;
+- `stale`: the alive counter frozen at its value when the fault starts, the CRC
+  recomputed (a sender whose data stopped updating);
+- `wrong_dlc`: frames one byte short;
+- `babbling`: a node floods ID 0x000 taking `load` of the bus; the other
+  frames keep the bandwidth left in order of priority (lowest ID first) and
+  the rest lose arbitration every step (a few of the flood's frames are put on
+  the bus, as a log would show them);
+- `bus_off`: a node sends nothing for the fault's steps plus its controller's
+  recovery (128 x 11 recessive bits, 2.8 ms at 500 kbit/s: one step more);
+- `speed_drift`: INV_FL's speed reads high by `value` rpm/s since the start
+  (within range, CRC valid: a lying sensor);
+- `vdc_high`: BMS_STATUS's pack voltage reads `value` V high (within range).
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from typing import Any
+
+import can
+
+from dbc.busload import worst_case_frame_bits
+from firmware_model.wire_codec import CODECS
+from firmware_model.wire_layout import BMS_STATUS, INV_FL_STATUS, MESSAGES
+from hil.clock import START, TICK, TICK_ACK
+from hil.frames import scale
+
+KINDS = (
+    "loss",
+    "loss_burst",
+    "delay",
+    "duplicate",
+    "bit_flip",
+    "stale",
+    "wrong_dlc",
+    "babbling",
+    "bus_off",
+    "speed_drift",
+    "vdc_high",
+)
+BENCH_IDS = (TICK.frame_id, TICK_ACK.frame_id)
+BITRATE = 500_000
+STEP_S = 0.01
+BUS_OFF_RECOVERY_STEPS = 1  # 128 x 11 bit times = 2.8 ms, rounded up to a step
+BABBLE_ID = 0x000
+BABBLE_FRAMES_PER_STEP = 4  # of the flood, put on the bus each step (the rest is its bus load)
+
+
+@dataclass(frozen=True)
+class Fault:
+    kind: str
+    start_step: int
+    steps: int
+    target: str = "all"  # a message name, a node name (a DBC sender), or "all"
+    rate: float = 1.0
+    delay_steps: int = 2
+    load: float = 0.9  # babbling: the share of the bus the flood takes
+    value: float = 0.0  # speed_drift: rpm/s; vdc_high: V
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown fault '{self.kind}' (choose from {', '.join(KINDS)})")
+        if self.steps <= 0 or self.start_step < 0:
+            raise ValueError(f"fault {self.kind}: start {self.start_step} and {self.steps} steps must be >= 0 and > 0")
+        if not 0.0 <= self.rate <= 1.0 or not 0.0 <= self.load <= 1.0:
+            raise ValueError(f"fault {self.kind}: rate and load are shares within 0..1")
+        names = {m.name for m in MESSAGES.values()} | {m.sender for m in MESSAGES.values()} | {"all"}
+        if self.target not in names:
+            raise ValueError(f"fault {self.kind}: unknown target '{self.target}' (a message, a node or 'all')")
+
+    @property
+    def end_step(self) -> int:
+        """The first step without the fault (bus-off: after the controller's recovery)."""
+        return self.start_step + self.steps + (BUS_OFF_RECOVERY_STEPS if self.kind == "bus_off" else 0)
+
+    def hits(self, frame_id: int) -> bool:
+        layout = MESSAGES.get(frame_id)
+        if frame_id in BENCH_IDS or layout is None:
+            return False
+        return self.target in ("all", layout.name, layout.sender)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "start_step": self.start_step, "steps": self.steps, "target": self.target}
+
+
+def _arbitration_winners(load: float) -> frozenset[int]:
+    """The periodic IDs that still fit each 10 ms beside a flood taking `load` of the bus, by priority."""
+    budget = (1.0 - load) * BITRATE * STEP_S
+    winners = []
+    for fid in sorted(MESSAGES):
+        layout = MESSAGES[fid]
+        if fid in BENCH_IDS:
+            continue
+        per_step = worst_case_frame_bits(layout.dlc) * STEP_S * 1e3 / layout.cycle_ms
+        if per_step > budget:
+            break
+        budget -= per_step
+        winners.append(fid)
+    return frozenset(winners)
+
+
+class Injector:
+    """The fault schedule and its random source, shared by the wrappers of both nodes."""
+
+    def __init__(self, faults: list[Fault], seed: int) -> None:
+        self.faults = faults
+        self.rng = random.Random(seed)
+        self.tick = -1  # the last HIL_TICK the plant sent (START: -1)
+        self.held: list[tuple[int, can.Message]] = []  # (release step, frame) of delayed frames
+        self.frozen: dict[tuple[int, int], int] = {}  # (fault, frame ID) -> the counter it froze at
+        self.injected = 0  # frames faulted, dropped or added
+        self.first_effect: dict[int, int] = {}  # fault index -> the first step at which it changed a frame
+        self._winners = {f.load: _arbitration_winners(f.load) for f in faults if f.kind == "babbling"}
+        self._raw_per_rpm = 1.0 / scale(INV_FL_STATUS, "Inv_MotorSpeed")
+        self._raw_per_v = 1.0 / scale(BMS_STATUS, "Bms_PackVoltage")
+
+    def active(self, step: int) -> list[Fault]:
+        return [f for f in self.faults if f.start_step <= step < f.end_step]
+
+    def outgoing(self, msg: can.Message, step: int) -> list[can.Message]:
+        """What goes on the bus for one frame a node sends at `step`."""
+        out = [msg]
+        for index, fault in enumerate(self.faults):
+            if not (fault.start_step <= step < fault.end_step and fault.hits(msg.arbitration_id)):
+                continue
+            before = out
+            out = [m for frame in before for m in self._apply(index, fault, frame, step)]
+            if _changed(before, out):
+                self.first_effect.setdefault(index, step)
+        if out != [msg]:
+            self.injected += 1
+        return out
+
+    def _apply(self, index: int, fault: Fault, msg: can.Message, step: int) -> list[can.Message]:
+        kind, rng = fault.kind, self.rng
+        if kind == "loss":
+            return [] if rng.random() < fault.rate else [msg]
+        if kind in ("loss_burst", "bus_off"):
+            return []
+        if kind == "babbling":
+            return [msg] if msg.arbitration_id in self._winners[fault.load] else []
+        if kind == "delay":
+            if rng.random() < fault.rate:
+                self.held.append((step + fault.delay_steps, msg))
+                return []
+            return [msg]
+        if kind == "duplicate":
+            return [msg, _copy(msg, msg.data)]
+        if kind == "bit_flip":
+            if rng.random() >= fault.rate:
+                return [msg]
+            data = bytearray(msg.data)
+            bit = rng.randrange(8 * len(data))
+            data[bit // 8] ^= 1 << (bit % 8)
+            return [_copy(msg, data)]
+        if kind == "wrong_dlc":
+            return [_copy(msg, msg.data[:-1])]
+        return [self._rewrite(index, fault, msg, step)]
+
+    def _rewrite(self, index: int, fault: Fault, msg: can.Message, step: int) -> can.Message:
+        """A sender whose frame is well formed but wrong: stale (frozen counter) or a lying sensor."""
+        codec = CODECS[msg.arbitration_id]
+        raw = codec.unpack(bytes(msg.data))
+        if raw is None:
+            return msg
+        counter, payload = raw[1], raw[2:]
+        if fault.kind == "stale":
+            counter = self.frozen.setdefault((index, msg.arbitration_id), counter)
+        elif fault.kind == "speed_drift" and msg.arbitration_id == INV_FL_STATUS.frame_id:
+            drift_rpm = fault.value * (step - fault.start_step) * STEP_S
+            payload[2] = _within(MESSAGES[msg.arbitration_id], 4, payload[2] + round(drift_rpm * self._raw_per_rpm))
+        elif fault.kind == "vdc_high" and msg.arbitration_id == BMS_STATUS.frame_id:
+            payload[4] = _within(BMS_STATUS, 6, payload[4] + round(fault.value * self._raw_per_v))
+        return _copy(msg, codec.pack(counter, *payload))
+
+    def release(self, step: int) -> list[can.Message]:
+        """Delayed frames due by `step`, in the order they were held."""
+        due = [m for s, m in self.held if s <= step]
+        self.held = [(s, m) for s, m in self.held if s > step]
+        return due
+
+    def flood(self, step: int) -> list[can.Message]:
+        """The babbling node's frames of this step that the log shows."""
+        if not any(f.kind == "babbling" for f in self.active(step)):
+            return []
+        return [
+            can.Message(arbitration_id=BABBLE_ID, is_extended_id=False, data=self.rng.randbytes(8))
+            for _ in range(BABBLE_FRAMES_PER_STEP)
+        ]
+
+
+def _changed(before: list[can.Message], after: list[can.Message]) -> bool:
+    return len(before) != len(after) or any(a.data != b.data for a, b in zip(before, after, strict=True))
+
+
+def _copy(msg: can.Message, data: bytes | bytearray) -> can.Message:
+    return can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id, is_extended_id=False, data=data)
+
+
+def _within(layout, signal_index: int, raw: int) -> int:
+    s = layout.signals[signal_index]
+    return s.raw_min if raw < s.raw_min else s.raw_max if raw > s.raw_max else raw
+
+
+class FaultyBus:
+    """A node's bus with the injector on its transmit side; everything else is the wrapped bus's.
+
+    `node` is "plant" (its HIL_TICK frames advance the schedule) or "vcu".
+    """
+
+    def __init__(self, inner: can.BusABC, injector: Injector, node: str) -> None:
+        self.inner = inner
+        self.injector = injector
+        self.is_plant = node == "plant"
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        inj, inner = self.injector, self.inner
+        if msg.arbitration_id == TICK.frame_id and self.is_plant:
+            tick = CODECS[TICK.frame_id].unpack(bytes(msg.data))
+            step = inj.tick + 1
+            for frame in [*inj.release(step), *inj.flood(step)]:
+                inner.send(frame, timeout)
+            if tick is not None and tick[2] < START:  # START and END leave the step as it is
+                inj.tick = tick[2]
+            inner.send(msg, timeout)
+            return
+        step = inj.tick + 1 if self.is_plant else inj.tick
+        for frame in inj.outgoing(msg, step):
+            inner.send(frame, timeout)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
