@@ -1,24 +1,16 @@
-"""The fault campaign's table and JSON."""
+"""The fault campaign as a table (`--json` prints the report itself)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-JSON_KEYS = (
-    "fault",
-    "seed",
-    "detected",
-    "detection_ms",
-    "reaction",
-    "recovery_ms",
-    "energy_change_pct",
-    "max_torque_error_nm",
-    "limit_violations",
-)
-
 
 def _ms(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}"
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "no"
 
 
 def table(report: dict[str, Any]) -> str:
@@ -27,7 +19,7 @@ def table(report: dict[str, Any]) -> str:
         f"{'reaction':<9} {'recov ms':>8} {'energy %':>8} {'v err km/h':>10} {'max dT Nm':>9} {'violations':>10}"
     )
     rows = [
-        f"{r['fault']:<12} {r['target']:<14} {r['seed']:>4} {r['start_s']:>7.2f} {('yes' if r['detected'] else 'no'):>8} "
+        f"{r['fault']:<12} {r['target']:<14} {r['seed']:>4} {r['start_s']:>7.2f} {_yes(r['detected']):>8} "
         f"{_ms(r['detection_ms']):>6} {_ms(r['ftti_ms']):>6} {r['reaction']:<9} {_ms(r['recovery_ms']):>8} "
         f"{r['energy_change_pct']:>+8.2f} {r['speed_error_kmh']:>10.2f} {r['max_torque_error_nm']:>9.2f} "
         f"{r['limit_violations']:>10d}"
@@ -42,8 +34,3 @@ def table(report: dict[str, Any]) -> str:
         f"{len(late)} later than their FTTI, {total} limit violations in all",
     ]
     return "\n".join([head, "-" * len(head), *rows, "", *foot])
-
-
-def as_json(report: dict[str, Any]) -> dict[str, Any]:
-    """The issue's schema per row, plus what the table shows besides (target, start, FTTI, speed error)."""
-    return report

@@ -418,7 +418,7 @@ def cmd_faults(args: argparse.Namespace) -> int:
     quiet = args.quiet or args.json
     with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
         report = campaign.campaign(cycle, scenarios, args.workers, bar.update)
-    print(json.dumps(campaign_report.as_json(report), indent=2) if args.json else campaign_report.table(report))
+    print(json.dumps(report, indent=2) if args.json else campaign_report.table(report))
     violations = report["baseline"]["limit_violations"] + sum(r["limit_violations"] for r in report["results"])
     return EXIT_VIOLATION if violations else EXIT_OK
 
