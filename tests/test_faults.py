@@ -1,0 +1,147 @@
+"""Fault injection on real frames, and the campaign's verdicts on short runs."""
+
+from __future__ import annotations
+
+import json
+
+import can
+import pytest
+
+from firmware_model.wire_codec import CODECS
+from firmware_model.wire_layout import BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
+from firmware_model.wire_rx import Rejection, WireReceiver
+from hil import campaign
+from hil.cli import EXIT_BAD_INPUT, main
+from hil.faults import BUS_OFF_RECOVERY_STEPS, Fault, Injector, _arbitration_winners
+from hil.frames import Transmitter, scale
+
+
+def _frames(layout, payload, n):
+    tx = Transmitter(layout)
+    return [tx.frame(payload) for _ in range(n)]
+
+
+def _verdicts(frames_per_step):
+    rx = WireReceiver()
+    out = []
+    for frames in frames_per_step:
+        for msg in frames:
+            got = rx.receive(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+            out.append("ok" if got is not None else rx.last_rejection.name)
+    return out
+
+
+def _through(fault, layout, payload, steps=6):
+    inj = Injector([fault], seed=1)
+    return [inj.outgoing(msg, step) for step, msg in enumerate(_frames(layout, payload, steps))], inj
+
+
+INV_PAYLOAD = [2, 0, 4000, 1000, 500]
+
+
+def test_a_flipped_bit_is_caught_by_the_crc_in_every_frame():
+    out, _ = _through(Fault("bit_flip", 2, 3, "INV_FL_STATUS"), INV_FL_STATUS, INV_PAYLOAD)
+    assert _verdicts(out) == ["ok", "ok", "BAD_CRC", "BAD_CRC", "BAD_CRC", "COUNTER_JUMP"]
+
+
+def test_a_frozen_counter_is_seen_as_repeats_and_a_short_frame_as_a_wrong_length():
+    out, _ = _through(Fault("stale", 2, 3, "INV_FL_STATUS"), INV_FL_STATUS, INV_PAYLOAD)
+    assert _verdicts(out) == ["ok", "ok", "ok", "COUNTER_REPEAT", "COUNTER_REPEAT", "COUNTER_JUMP"]
+    out, _ = _through(Fault("wrong_dlc", 1, 1, "INV_FL_STATUS"), INV_FL_STATUS, INV_PAYLOAD)
+    assert _verdicts(out)[1] == Rejection.WRONG_DLC.name
+
+
+def test_duplicates_are_rejected_as_repeats_and_lost_frames_leave_the_counter_to_jump():
+    out, _ = _through(Fault("duplicate", 1, 1, "INV_FL_STATUS"), INV_FL_STATUS, INV_PAYLOAD, 3)
+    assert _verdicts(out) == ["ok", "ok", "COUNTER_REPEAT", "ok"]
+    out, _ = _through(Fault("loss_burst", 1, 2, "all"), INV_FL_STATUS, INV_PAYLOAD, 4)
+    assert [len(f) for f in out] == [1, 0, 0, 1] and _verdicts(out) == ["ok", "COUNTER_JUMP"]
+
+
+def test_a_delayed_frame_is_released_after_newer_ones_and_rejected():
+    inj = Injector([Fault("delay", 1, 1, "INV_FL_STATUS", rate=1.0, delay_steps=2)], seed=1)
+    frames = _frames(INV_FL_STATUS, INV_PAYLOAD, 4)
+    steps = [inj.outgoing(frames[0], 0), inj.outgoing(frames[1], 1), inj.outgoing(frames[2], 2)]
+    steps.append([*inj.outgoing(frames[3], 3), *inj.release(3)])
+    assert [len(s) for s in steps] == [1, 0, 1, 2]
+    assert _verdicts(steps) == ["ok", "ok", "ok", "COUNTER_JUMP"]  # counter 1 after 3: out of sequence
+
+
+def test_a_node_in_bus_off_is_silent_for_its_recovery_too_and_other_nodes_are_not():
+    fault = Fault("bus_off", 0, 2, "INV_FL")
+    assert fault.end_step == 2 + BUS_OFF_RECOVERY_STEPS
+    inj = Injector([fault], seed=1)
+    inv, bms = _frames(INV_FL_STATUS, INV_PAYLOAD, 1)[0], _frames(BMS_STATUS, [0] * 4 + [8000, 0, 2000], 1)[0]
+    assert [len(inj.outgoing(inv, s)) for s in range(4)] == [0, 0, 0, 1]
+    assert len(inj.outgoing(bms, 0)) == 1
+
+
+def test_a_babbling_node_leaves_the_bus_to_the_highest_priorities_that_fit():
+    winners = _arbitration_winners(0.9)
+    assert VCU_TRQ_CMD_FL.frame_id in winners and INV_FL_STATUS.frame_id not in winners
+    assert winners == frozenset(sorted(MESSAGES)[: len(winners)])  # a prefix in ID order
+    assert _arbitration_winners(0.0) >= {fid for fid in MESSAGES if fid < 0x7F0}
+
+
+def test_a_lying_sensor_sends_well_formed_frames_with_the_lie_inside_the_range():
+    drift = Fault("speed_drift", 0, 100, "INV_FL_STATUS", value=200.0)
+    out, _ = _through(drift, INV_FL_STATUS, INV_PAYLOAD, 5)
+    assert _verdicts(out) == ["ok"] * 5
+    speeds = [CODECS[INV_FL_STATUS.frame_id].unpack(bytes(f[0].data))[4] for f in out]
+    per_step_raw = 200.0 * 0.01 / scale(INV_FL_STATUS, "Inv_MotorSpeed")
+    assert speeds == [4000 + round(k * per_step_raw) for k in range(5)]
+    high = Fault("vdc_high", 0, 10, "BMS_STATUS", value=10.0)
+    out, _ = _through(high, BMS_STATUS, [0, 0, 0, 0, 8000, 0, 2000], 2)
+    assert _verdicts(out) == ["ok", "ok"] and CODECS[BMS_STATUS.frame_id].unpack(bytes(out[1][0].data))[6] == 9000
+
+
+def test_faults_touch_only_their_target_and_never_the_bench_tick():
+    inj = Injector([Fault("loss_burst", 0, 10, "DRIVER_DEMAND")], seed=1)
+    drv = _frames(DRIVER_DEMAND, [1, 1, 100, 0], 1)[0]
+    inv = _frames(INV_FL_STATUS, INV_PAYLOAD, 1)[0]
+    tick = can.Message(arbitration_id=0x7F0, is_extended_id=False, data=bytes(5))
+    assert inj.outgoing(drv, 0) == [] and inj.outgoing(inv, 0) == [inv]
+    assert Fault("loss_burst", 0, 10, "all").hits(0x7F0) is False and inj.outgoing(tick, 0) == [tick]
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [{"kind": "melt"}, {"target": "INV_XX"}, {"steps": 0}, {"rate": 1.5}],
+    ids=["kind", "target", "steps", "rate"],
+)
+def test_a_malformed_fault_is_refused_with_its_reason(bad):
+    spec = {"kind": "loss", "start_step": 0, "steps": 5, "target": "all"} | bad
+    with pytest.raises(ValueError, match=r"fault|unknown"):
+        Fault(**spec)
+
+
+@pytest.fixture(scope="module")
+def short_campaign(manhattan):
+    cycle = manhattan.truncated(45)
+    kinds = ("loss_burst", "bit_flip", "stale", "babbling", "bus_off", "delay", "speed_drift", "vdc_high")
+    return campaign.campaign(cycle, campaign.matrix(cycle, 1, kinds), workers=2)
+
+
+def test_the_campaign_detects_each_detectable_fault_within_its_ftti_and_recovers(short_campaign):
+    rows = {r["fault"]: r for r in short_campaign["results"]}
+    for kind, row in rows.items():
+        if campaign.MATRIX[kind][2] is None:
+            continue
+        assert row["detected"] and row["within_ftti"], row
+        assert row["recovery_ms"] is not None and row["recovery_ms"] <= 400.0, row
+    assert rows["stale"]["reaction"] == "safe" and rows["bus_off"]["reaction"] == "degraded"
+    assert rows["vdc_high"]["detected"] is False  # no second V_dc on this bus: reported, not hidden
+
+
+def test_no_fault_of_the_campaign_drives_a_torque_command_beyond_the_motors_true_limits(short_campaign):
+    assert short_campaign["baseline"]["limit_violations"] == 0
+    assert [r["limit_violations"] for r in short_campaign["results"]] == [0] * len(short_campaign["results"])
+
+
+def test_faults_command_prints_json_rows_with_the_issues_fields_and_refuses_an_unknown_fault(capsys):
+    assert main(["faults", "--duration", "40", "--seeds", "1", "--faults", "bit_flip", "--workers", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    keys = {"fault", "seed", "detected", "detection_ms", "reaction", "recovery_ms", "energy_change_pct"}
+    assert keys | {"max_torque_error_nm", "limit_violations"} <= set(report["results"][0])
+    assert main(["faults", "--faults", "melt"]) == EXIT_BAD_INPUT
+    assert "unknown fault 'melt'" in capsys.readouterr().err
