@@ -17,7 +17,7 @@ from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
 from hil import ecu_check
 from hil.ecu_c import CVcu, write_sources
-from tests.vcu_inputs import SEQUENCES, random_sequence
+from tests.vcu_inputs import SEQUENCES, random_sequence, wire_sequence
 
 SANITIZE = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
 
@@ -51,11 +51,13 @@ def sanitized_driver(tmp_path_factory) -> Path:
 
 
 def test_c_vcu_has_no_undefined_behaviour_or_memory_error_under_the_sanitizers(sanitized_driver, manhattan_fixed_runs):
-    """UBSan + ASan on 600 random sequences (edges and out-of-range values) and the Manhattan trace."""
+    """UBSan + ASan on 600 random sequences (edges and out-of-range values), 8 x 1000 steps of seeded frame mixes
+    through the mailbox (tests.vcu_inputs.WireTraffic, as the stateful test drives) and the Manhattan trace."""
     _, recorders = manhattan_fixed_runs
     n_in = len(Inputs().flat())
     records, expected = [], []
     sequences = [(s % 3, random_sequence(s, 40)) for s in range(600)]
+    sequences += [(s % 3, wire_sequence(s, 1000)) for s in range(8)]
     sequences.append((2, [inp for inp, _ in recorders["vdclink"].steps]))
     for strategy, seq in sequences:
         records.append(struct.pack("<2i", -1, strategy))

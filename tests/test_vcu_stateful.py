@@ -9,9 +9,6 @@ limits, the rate limit, and the mode machine's rules.
 
 from __future__ import annotations
 
-import copy
-import random
-
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
@@ -19,57 +16,32 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, ru
 from firmware_model import config as c
 from firmware_model import lookup
 from firmware_model.calibration import CALIBRATION
-from firmware_model.rx_map import Mailbox
 from firmware_model.vcu import Vcu
-from firmware_model.wire_codec import CODECS
-from firmware_model.wire_layout import MESSAGES, VCU_STATUS, VCU_TRQ_CMD_FL
+from firmware_model.wire_layout import VCU_STATUS, VCU_TRQ_CMD_FL
 from hil.ecu_c import CVcu
+from tests.vcu_inputs import WireTraffic, wire_sequence
 
-PLANT_IDS = sorted(fid for fid, m in MESSAGES.items() if m.sender in ("DRIVER", "BMS") or m.sender.startswith("INV"))
 SETPOINT = VCU_TRQ_CMD_FL.signals[4]
 
 
 class VcuOnTheWire(RuleBasedStateMachine):
     longest = 0  # steps of the longest example run
-    def __init__(self) -> None:
-        super().__init__()
-        self.counters = dict.fromkeys(PLANT_IDS, 0)
 
     @initialize(strategy=st.sampled_from([c.UNIFORM, c.VNORM, c.VDCLINK]))
     def start(self, strategy: int) -> None:
         self.vcu = Vcu(CALIBRATION, strategy)
         self.c_vcu = CVcu(VcuOnTheWire.c_library, strategy)
-        self.mailbox = Mailbox()
+        self.traffic = WireTraffic()
         self.out = None
         self.previous = [0, 0, 0, 0]
         self.modes: list[int] = []
 
-    def _bytes(self, fid: int, payload, how: str, noise: bytes) -> bytes:
-        counter = self.counters[fid]
-        if how != "s":  # "s": the sender's counter stopped
-            self.counters[fid] = (counter + 1) % 15
-        data = bytearray(CODECS[fid].pack(counter, *payload))
-        if how == "b":
-            data[noise[0] % len(data)] ^= 1 << (noise[1] % 8)
-        elif how == "d":
-            data = data[: noise[0] % len(data)] if noise[1] % 2 else data + bytes(1)
-        elif how == "r":
-            data = bytearray(noise[: MESSAGES[fid].dlc])
-        return bytes(data)
-
     @rule(seed=st.integers(0, 1 << 16))
     def step(self, seed: int) -> None:
         """One step's frames from a seed (hypothesis's buffer would not hold 1000 steps of drawn frames)."""
-        rng = random.Random(seed)
-        for _ in range(rng.randrange(11)):
-            fid = rng.choice(PLANT_IDS)
-            payload = [rng.randint(s.raw_min, s.raw_max) for s in MESSAGES[fid].signals[2:]]
-            self.mailbox.frame(fid, self._bytes(fid, payload, rng.choice("ok" * 6 + "bdsr"), rng.randbytes(8)))
-        inp = self.mailbox.take()
+        inp = self.traffic.step(seed)
         self.out = self.vcu.step(inp)
-        c_out = self.c_vcu.step(copy.deepcopy(inp))
-        self.mailbox.clear()
-        assert c_out == self.out
+        assert self.c_vcu.step(inp) == self.out
         self._check_rate()
         self.previous = list(self.out.setpoint)
         self.modes.append(self.out.vcu_mode)
@@ -124,3 +96,10 @@ def test_the_vcu_survives_arbitrary_frame_sequences_with_its_commands_in_limits(
     )
     VcuOnTheWire.TestCase().runTest()
     assert VcuOnTheWire.longest >= 1000
+
+
+def test_the_frame_mixes_exercise_both_accepted_and_rejected_frames():
+    steps = wire_sequence(0, 1000)
+    assert sum(inp.rx_fresh != 0 for inp in steps) > 500
+    assert sum(inp.rx_errors & c.RXERR_CRC != 0 for inp in steps) > 50
+    assert sum(inp.rx_errors & c.RXERR_COUNTER != 0 for inp in steps) > 50
