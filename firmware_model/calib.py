@@ -35,6 +35,8 @@ class Calibration(NamedTuple):
     gamma_vnorm: bytes  # [speed cell][demand cell] at V_norm
     motoring_limit: tuple[int, ...]  # [speed node][V_dc node], 0.01 Nm
     generating_limit: tuple[int, ...]  # [speed node][V_dc node], 0.01 Nm magnitude
+    ocv_soc_raw: tuple[int, ...]  # the pack's open-circuit voltage table: SOC nodes, 0.01 % (Bms_Soc)
+    ocv_v_raw: tuple[int, ...]  # its voltages, 0.01 V (Bms_PackVoltage)
     max_speed_raw: int  # overspeed: no traction torque at or above
     drive_to_shaft_q14: int  # wheel demand raw -> total shaft 0.01 Nm, Q14, traction (through the gear loss)
     brake_to_shaft_q14: int  # the same when braking (the gear loss on the wheel side)
@@ -43,3 +45,4 @@ class Calibration(NamedTuple):
     motoring_power_k: int  # torque limit (0.01 Nm) = P (W) * k / speed (raw): k = 100 * eta * 120/pi
     generating_power_k: int  # the same for the charging power: k = 100 / eta * 120/pi
     aux_power_w: int  # auxiliary load assumed beside the motors
+    ir_drop_q16: int  # the pack's internal resistance: V_dc raw drop per Bms_PackCurrent raw, Q16 (Eq. 25)

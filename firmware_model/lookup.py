@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from firmware_model.calib import Calibration
 from firmware_model.cint import div, i32, mul, shr
-from firmware_model.config import VDCLINK, VNORM
+from firmware_model.config import VDC_PLAUSIBILITY_RAW, VDCLINK, VNORM
 
 
 def _cell(raw: int, shift: int, cells: int) -> int:
@@ -58,3 +58,22 @@ def torque_limits(cal: Calibration, speed_raw: int, vdc_raw: int) -> tuple[int, 
     """(motoring, generating) shaft-torque limits, 0.01 Nm, both >= 0; no traction at overspeed."""
     motoring = 0 if speed_raw >= cal.max_speed_raw else _bilinear(cal.motoring_limit, cal, speed_raw, vdc_raw)
     return motoring, _bilinear(cal.generating_limit, cal, speed_raw, vdc_raw)
+
+
+def ocv_raw(cal: Calibration, soc_raw: int) -> int:
+    """The pack's open-circuit voltage (0.01 V) at a SOC (0.01 %), linear between nodes, flat outside."""
+    nodes, volts = cal.ocv_soc_raw, cal.ocv_v_raw
+    if soc_raw <= nodes[0]:
+        return volts[0]
+    if soc_raw >= nodes[-1]:
+        return volts[-1]
+    i = 0
+    while soc_raw > nodes[i + 1]:
+        i += 1
+    return volts[i] + div(mul(volts[i + 1] - volts[i], soc_raw - nodes[i]), nodes[i + 1] - nodes[i])
+
+
+def vdc_plausible(cal: Calibration, vdc_raw: int, current_raw: int, soc_raw: int) -> bool:
+    """V_dc within VDC_PLAUSIBILITY_RAW of OCV(SOC) - R I, all three from BMS_STATUS (Eq. 25-26)."""
+    deviation = vdc_raw - (ocv_raw(cal, soc_raw) - div(mul(current_raw, cal.ir_drop_q16), 1 << 16))
+    return -VDC_PLAUSIBILITY_RAW <= deviation <= VDC_PLAUSIBILITY_RAW

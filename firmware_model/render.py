@@ -41,12 +41,12 @@ def python_module(cal: Calibration) -> str:
         data = getattr(cal, name).hex()
         chunks = [data[i : i + 96] for i in range(0, len(data), 96)]
         lines += [f"    {name}=bytes.fromhex(", *[f'        "{c}"' for c in chunks], "    ),"]
-    for name in ("motoring_limit", "generating_limit"):
+    for name in ("motoring_limit", "generating_limit", "ocv_soc_raw", "ocv_v_raw"):
         values = getattr(cal, name)
         lines.append(f"    {name}=(")
         lines += ["        " + ", ".join(map(str, values[i : i + 16])) + "," for i in range(0, len(values), 16)]
         lines.append("    ),")
-    for name in Calibration._fields[8:]:  # the scalar constants
+    for name in Calibration._fields[10:]:  # the scalar constants
         lines.append(f"    {name}={getattr(cal, name)},")
     lines += [")", ""]
     return "\n".join(lines)
@@ -79,6 +79,8 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         "GT_MOTORING_POWER_K": cal.motoring_power_k,
         "GT_GENERATING_POWER_K": cal.generating_power_k,
         "GT_AUX_POWER_W": cal.aux_power_w,
+        "GT_IR_DROP_Q16": cal.ir_drop_q16,
+        "GT_OCV_NODES": len(cal.ocv_soc_raw),
     }
     nodes = (f.speed_cells + 1) * (f.vdc_cells + 1)
     h = [
@@ -99,6 +101,9 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         "/* [speed node][V_dc node] */",
         f"extern const uint16_t gt_motoring_limit[{nodes}];",
         f"extern const uint16_t gt_generating_limit[{nodes}];",
+        "/* open-circuit voltage of the pack (0.01 V) at SOC nodes (0.01 %) */",
+        f"extern const uint16_t gt_ocv_soc_raw[{len(cal.ocv_soc_raw)}];",
+        f"extern const uint16_t gt_ocv_v_raw[{len(cal.ocv_v_raw)}];",
         "",
         "#endif",
         "",
@@ -111,6 +116,8 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         _c_array("uint8_t", "gt_gamma_vnorm", cal.gamma_vnorm),
         _c_array("uint16_t", "gt_motoring_limit", cal.motoring_limit),
         _c_array("uint16_t", "gt_generating_limit", cal.generating_limit),
+        _c_array("uint16_t", "gt_ocv_soc_raw", cal.ocv_soc_raw),
+        _c_array("uint16_t", "gt_ocv_v_raw", cal.ocv_v_raw),
     ]
     return "\n".join(h), "\n".join(c)
 

@@ -46,6 +46,7 @@ from firmware_model.config import (
     FLT_LIMITS_STALE,
     FLT_RANGE,
     FLT_SPEED_PLAUSIBILITY,
+    FLT_VDC_PLAUSIBILITY,
     INV_STATE_FAULT,
     N_RX,
     NORMAL,
@@ -67,6 +68,7 @@ from firmware_model.config import (
 )
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs, Outputs
 
+_IMPLAUSIBLE = FLT_SPEED_PLAUSIBILITY | FLT_VDC_PLAUSIBILITY  # a sensor that lies: DEGRADED
 _SCALAR_FIELDS = [[name for name, _ in group] for group in SOURCES]
 _SCALAR_BOUNDS = [tuple(bounds for _, bounds in group) for group in SOURCES]
 _INVERTER_BOUNDS = tuple(bounds for _, bounds in INVERTER_SOURCES)
@@ -159,9 +161,11 @@ class Vcu:
                 flags |= FLT_SPEED_PLAUSIBILITY
         if not stale[RX_BMS] and s.bms_faults != 0:
             flags |= FLT_BATTERY
+        if not stale[RX_BMS] and not lookup.vdc_plausible(self.cal, s.bms_voltage, s.bms_current, s.bms_soc):
+            flags |= FLT_VDC_PLAUSIBILITY
         if stale[RX_DRIVER] or flags & FLT_BATTERY or bad_inverters >= 2:
             return flags, SAFE
-        if stale[RX_BMS] or stale[RX_LIMITS] or bad_inverters == 1 or flags & FLT_SPEED_PLAUSIBILITY:
+        if stale[RX_BMS] or stale[RX_LIMITS] or bad_inverters == 1 or flags & _IMPLAUSIBLE:
             return flags, DEGRADED
         return flags, NORMAL
 
@@ -202,8 +206,9 @@ class Vcu:
         speed = speed if speed > 0 else 0
         flags, wanted = self._faults(speed)
         self._next_mode(wanted)
-        # V_dc only from this step's BMS_STATUS: an older one may be above the sagging link (limits too high)
-        vdc = s.bms_voltage if self.age[RX_BMS] == 0 else VDC_FALLBACK_RAW
+        # V_dc only from this step's BMS_STATUS, and only if plausible: an older one may be above the sagging
+        # link (limits too high)
+        vdc = s.bms_voltage if self.age[RX_BMS] == 0 and not flags & FLT_VDC_PLAUSIBILITY else VDC_FALLBACK_RAW
         motoring, generating = lookup.torque_limits(self.cal, speed, vdc)
         if self.mode != NORMAL:
             motoring = div(mul(motoring, DERATE_Q14), Q14_ONE)

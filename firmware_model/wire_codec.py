@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 08efd12b45bb9d53) by dbc/codegen.py: do not edit.
+"""GENERATED from dbc/shuttle.dbc (sha256 ce03b448c8e8683b) by dbc/codegen.py: do not edit.
 
 Straight-line integer pack and unpack per message, with C semantics: a raw value is
 masked to its length before it is shifted in; a signed one is sign-extended by

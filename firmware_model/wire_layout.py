@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 08efd12b45bb9d53) by dbc/codegen.py: do not edit."""
+"""GENERATED from dbc/shuttle.dbc (sha256 ce03b448c8e8683b) by dbc/codegen.py: do not edit."""
 
 from firmware_model.layout import MessageLayout, SignalLayout
 

@@ -72,7 +72,7 @@ MATRIX: dict[str, tuple[str, dict[str, float], float | None]] = {
     "babbling": ("all", {"load": 0.9}, _TIMEOUT_MS),
     "bus_off": ("INV_RL", {}, _TIMEOUT_MS),
     "speed_drift": ("INV_FL_STATUS", {"value": DRIFT_RPM_PER_S}, 1e3 * SPEED_TOLERANCE_RPM / DRIFT_RPM_PER_S + TICK_MS),
-    "vdc_high": ("BMS_STATUS", {"value": 10.0}, None),  # no second V_dc source on this bus: not detectable
+    "vdc_high": ("BMS_STATUS", {"value": 10.0}, TICK_MS),  # off OCV(SOC) - R I by more than 3 V: at once
 }
 
 

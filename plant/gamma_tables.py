@@ -45,6 +45,8 @@ DEMAND_LSB_NM = _scale("DRIVER_DEMAND", "Drv_TorqueDemand")
 GAMMA_LSB = _scale("VCU_STATUS", "Vcu_Gamma")  # gamma is stored as the wire's raw value
 TORQUE_LSB_NM = _scale("VCU_TRQ_CMD_FL", "TrqCmd_Setpoint")  # every firmware torque is in this unit
 VDC_LSB_V = _scale("BMS_STATUS", "Bms_PackVoltage")
+SOC_LSB_PCT = _scale("BMS_STATUS", "Bms_Soc")
+CURRENT_LSB_A = _scale("BMS_STATUS", "Bms_PackCurrent")
 
 
 DEFAULT_FORMAT = TableFormat(
@@ -172,6 +174,8 @@ def build(
         # truncated (not rounded) to 0.01 Nm: the firmware never asks for more than the motor gives
         motoring_limit=tuple(int(x / lsb) for x in mot.ravel()),
         generating_limit=tuple(int(x / lsb) for x in gen.ravel()),
+        ocv_soc_raw=tuple(round(100.0 * soc / float(SOC_LSB_PCT)) for soc in params.battery.ocv_soc),
+        ocv_v_raw=tuple(round(v / float(VDC_LSB_V)) for v in params.battery.ocv_v),
         max_speed_raw=round(params.motor.max_speed_rpm / float(SPEED_LSB_RPM)),
         drive_to_shaft_q14=round(float(DEMAND_LSB_NM) / lsb * to_shaft * Q14),
         brake_to_shaft_q14=round(float(DEMAND_LSB_NM) / lsb * dl.gear_efficiency / dl.gear_ratio * Q14),
@@ -180,6 +184,7 @@ def build(
         motoring_power_k=round(eta_mot / (lsb * speed_to_rad_s)),
         generating_power_k=round(1.0 / (eta_gen * lsb * speed_to_rad_s)),
         aux_power_w=round(dl.aux_power_w),
+        ir_drop_q16=round(params.battery.internal_resistance_ohm * float(CURRENT_LSB_A / VDC_LSB_V) * (1 << 16)),
     )
 
 
@@ -190,6 +195,7 @@ def flash_bytes(cal: Calibration) -> dict[str, int]:
         "gamma_vnorm": len(cal.gamma_vnorm),
         "motoring_limit": 2 * len(cal.motoring_limit),
         "generating_limit": 2 * len(cal.generating_limit),
+        "ocv": 2 * (len(cal.ocv_soc_raw) + len(cal.ocv_v_raw)),
     }
 
 

@@ -130,7 +130,7 @@ def test_the_campaign_detects_each_detectable_fault_within_its_ftti_and_recovers
         assert row["detected"] and row["within_ftti"], row
         assert row["recovery_ms"] is not None and row["recovery_ms"] <= 400.0, row
     assert rows["stale"]["reaction"] == "safe" and rows["bus_off"]["reaction"] == "degraded"
-    assert rows["vdc_high"]["detected"] is False  # no second V_dc on this bus: reported, not hidden
+    assert rows["vdc_high"]["reaction"] == "degraded"  # V_dc against the BMS's own SOC and current
 
 
 def test_no_fault_of_the_campaign_drives_a_torque_command_beyond_the_motors_true_limits(short_campaign):

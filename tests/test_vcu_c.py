@@ -17,6 +17,7 @@ from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
 from hil import ecu_check
 from hil.ecu_c import CVcu, write_sources
+from plant.gamma_tables import flash_bytes
 from tests.vcu_inputs import SEQUENCES, random_sequence, wire_sequence
 
 SANITIZE = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
@@ -85,7 +86,7 @@ needs_cppcheck = pytest.mark.skipif(
 def test_controller_cross_compiles_for_cortex_m4_with_no_ram_and_the_tables_in_flash(tmp_path):
     sizes = {s.name: s for s in ecu_check.arm_sizes(write_sources(tmp_path))}
     assert sizes["vcu.c"].text > 0 and sizes["vcu.c"].data == 0 and sizes["vcu.c"].bss == 0
-    table_bytes = len(CALIBRATION.gamma_vdclink) + len(CALIBRATION.gamma_vnorm) + 4 * len(CALIBRATION.motoring_limit)
+    table_bytes = sum(flash_bytes(CALIBRATION).values())
     assert sizes["gamma_tables.c"].text == table_bytes  # const tables: flash only
     assert sizes["gamma_tables.c"].data == 0
 

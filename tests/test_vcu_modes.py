@@ -6,7 +6,9 @@ import copy
 import itertools
 
 from firmware_model import config as c
+from firmware_model import lookup
 from firmware_model.calibration import CALIBRATION
+from firmware_model.cint import div, mul
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
 
@@ -81,6 +83,22 @@ def test_a_bms_status_missing_for_one_step_puts_the_limits_at_the_fallback_volta
     missing = vcu.step(without(c.RX_BMS))
     assert missing.vdc_used == c.VDC_FALLBACK_RAW and missing.vcu_mode == c.NORMAL
     assert vcu.step(HEALTHY).vdc_used == HEALTHY.bms_voltage
+
+
+def test_a_bms_voltage_off_its_own_soc_and_current_degrades_to_the_fallback_voltage_and_recovers():
+    vcu = running()
+    ocv = lookup.ocv_raw(CALIBRATION, HEALTHY.bms_soc)
+    near = vcu.step(without(99, bms_voltage=ocv + c.VDC_PLAUSIBILITY_RAW))
+    assert near.vcu_mode == c.NORMAL and near.vdc_used == ocv + c.VDC_PLAUSIBILITY_RAW
+    high = vcu.step(without(99, bms_voltage=ocv + c.VDC_PLAUSIBILITY_RAW + 1))
+    assert high.fault_flags & c.FLT_VDC_PLAUSIBILITY and high.vcu_mode == c.DEGRADED
+    assert high.vdc_used == c.VDC_FALLBACK_RAW
+    # discharging 200 A through the pack's resistance lowers the plausible voltage with it (Eq. 25)
+    drop = div(mul(2000, CALIBRATION.ir_drop_q16), 1 << 16)
+    sagging = vcu.step(without(99, bms_current=2000, bms_voltage=ocv - drop))
+    assert not sagging.fault_flags & c.FLT_VDC_PLAUSIBILITY
+    modes = [vcu.step(HEALTHY).vcu_mode for _ in range(c.RECOVERY_TICKS)]
+    assert modes[-1] == c.NORMAL
 
 
 def test_one_faulted_inverter_degrades_and_two_go_safe():

@@ -8,7 +8,10 @@ import random
 
 from hypothesis import strategies as st
 
-from firmware_model.config import N_RX
+from firmware_model import lookup
+from firmware_model.calibration import CALIBRATION
+from firmware_model.cint import div, mul
+from firmware_model.config import N_RX, VDC_PLAUSIBILITY_RAW
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs
 from firmware_model.rx_map import Mailbox
 from firmware_model.wire_codec import CODECS
@@ -21,12 +24,16 @@ def normal_driving(demand: st.SearchStrategy[int], speed: st.SearchStrategy[int]
     @st.composite
     def build(draw) -> Inputs:
         s = draw(speed)
+        soc, current = draw(st.integers(0, 10000)), draw(st.integers(-3000, 3000))  # any SOC, +-300 A
+        # a healthy BMS: its voltage within the plausibility band of OCV(SOC) - R I
+        vdc = lookup.ocv_raw(CALIBRATION, soc) - div(mul(current, CALIBRATION.ir_drop_q16), 1 << 16)
         return Inputs(
             drv_torque=draw(demand),
             drv_mode=1,
             drv_ready=1,
-            bms_voltage=draw(st.integers(6600, 11600)),
-            bms_soc=2000,
+            bms_voltage=vdc + draw(st.integers(-VDC_PLAUSIBILITY_RAW, VDC_PLAUSIBILITY_RAW)),
+            bms_current=current,
+            bms_soc=soc,
             lim_discharge_power=draw(st.integers(0, 20000)),
             lim_charge_power=draw(st.integers(0, 20000)),
             inv_state=[2] * 4,

@@ -299,6 +299,36 @@ static int32_t median_speed(const int32_t *speeds)
     return (max_i32(a, c) + min_i32(b, d)) / 2; /* the larger minimum and the smaller maximum */
 }
 
+/* The pack's open-circuit voltage (0.01 V) at a SOC (0.01 %), linear between nodes, flat outside. */
+static int32_t ocv_raw(int32_t soc)
+{
+    int32_t result;
+    if (soc <= (int32_t)gt_ocv_soc_raw[0]) {
+        result = (int32_t)gt_ocv_v_raw[0];
+    } else if (soc >= (int32_t)gt_ocv_soc_raw[GT_OCV_NODES - 1]) {
+        result = (int32_t)gt_ocv_v_raw[GT_OCV_NODES - 1];
+    } else {
+        int32_t i = 0;
+        while (soc > (int32_t)gt_ocv_soc_raw[i + 1]) {
+            i++;
+        }
+        {
+            const int32_t s0 = (int32_t)gt_ocv_soc_raw[i];
+            const int32_t v0 = (int32_t)gt_ocv_v_raw[i];
+            const int32_t dv = (int32_t)gt_ocv_v_raw[i + 1] - v0;
+            result = v0 + ((dv * (soc - s0)) / ((int32_t)gt_ocv_soc_raw[i + 1] - s0));
+        }
+    }
+    return result;
+}
+
+/* V_dc within VCU_VDC_PLAUSIBILITY_RAW of OCV(SOC) - R I, all three from BMS_STATUS (Eq. 25-26). */
+static int32_t vdc_plausible(int32_t vdc, int32_t current, int32_t soc)
+{
+    const int32_t deviation = vdc - (ocv_raw(soc) - ((current * GT_IR_DROP_Q16) / 65536));
+    return ((deviation >= -VCU_VDC_PLAUSIBILITY_RAW) && (deviation <= VCU_VDC_PLAUSIBILITY_RAW)) ? 1 : 0;
+}
+
 static int32_t is_stale(const vcu_state_t *state, int32_t m)
 {
     return (state->age[m] > timeout_ticks[m]) ? 1 : 0;
@@ -333,10 +363,13 @@ static int32_t faults(const vcu_state_t *state, int32_t speed, int32_t *wanted)
     if ((is_stale(state, VCU_RX_BMS) == 0) && (s->bms_faults != 0)) {
         flags |= VCU_FLT_BATTERY;
     }
+    if ((is_stale(state, VCU_RX_BMS) == 0) && (vdc_plausible(s->bms_voltage, s->bms_current, s->bms_soc) == 0)) {
+        flags |= VCU_FLT_VDC_PLAUSIBILITY;
+    }
     if ((is_stale(state, VCU_RX_DRIVER) != 0) || ((flags & VCU_FLT_BATTERY) != 0) || (bad_inverters >= 2)) {
         *wanted = VCU_SAFE;
     } else if ((is_stale(state, VCU_RX_BMS) != 0) || (is_stale(state, VCU_RX_LIMITS) != 0) || (bad_inverters == 1)
-               || ((flags & VCU_FLT_SPEED_PLAUSIBILITY) != 0)) {
+               || ((flags & (VCU_FLT_SPEED_PLAUSIBILITY | VCU_FLT_VDC_PLAUSIBILITY)) != 0)) {
         *wanted = VCU_DEGRADED;
     } else {
         *wanted = VCU_NORMAL;
@@ -415,8 +448,10 @@ void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
     speed = (speed > 0) ? speed : 0;
     flags = faults(state, speed, &wanted);
     next_mode(state, wanted);
-    /* V_dc only from this step's BMS_STATUS: an older one may be above the sagging link (limits too high) */
-    vdc = (state->age[VCU_RX_BMS] == 0) ? s->bms_voltage : VCU_VDC_FALLBACK_RAW;
+    /* V_dc only from this step's BMS_STATUS, and only if plausible: an older one may be above the sagging
+     * link (limits too high) */
+    vdc = ((state->age[VCU_RX_BMS] == 0) && ((flags & VCU_FLT_VDC_PLAUSIBILITY) == 0)) ? s->bms_voltage
+                                                                                        : VCU_VDC_FALLBACK_RAW;
     motoring = (speed >= GT_MAX_SPEED_RAW) ? 0 : bilinear(gt_motoring_limit, speed, vdc);
     generating = bilinear(gt_generating_limit, speed, vdc);
     if (state->mode != VCU_NORMAL) {
