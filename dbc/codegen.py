@@ -39,6 +39,10 @@ def dbc_hash() -> str:
     return hashlib.sha256(dbc_text().encode()).hexdigest()[:16]
 
 
+def _banner() -> str:
+    return f"GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}) by dbc/codegen.py: do not edit."
+
+
 def _raw_range(s: cantools.database.can.Signal) -> tuple[int, int, tuple[int, int]]:
     scale = Fraction(str(s.scale))
     offset = Fraction(str(s.offset))
@@ -53,7 +57,7 @@ def _raw_range(s: cantools.database.can.Signal) -> tuple[int, int, tuple[int, in
 def python_layout(db: cantools.database.can.Database) -> str:
     conventions.check(db)
     lines = [
-        f'"""GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}) by dbc/codegen.py: do not edit."""',
+        f'"""{_banner()}"""',
         "",
         "from firmware_model.layout import MessageLayout, SignalLayout",
         "",
@@ -138,7 +142,7 @@ def _codec_functions(m: cantools.database.can.Message) -> list[str]:
 def python_codec(db: cantools.database.can.Database) -> str:
     conventions.check(db)
     lines = [
-        f'"""GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}) by dbc/codegen.py: do not edit.',
+        f'"""{_banner()}',
         "",
         "Straight-line integer pack and unpack per message, with C semantics: a raw value is",
         "masked to its length before it is shifted in; a signed one is sign-extended by",

@@ -114,26 +114,21 @@ def _bus_config(args: argparse.Namespace):
     return BusConfig(args.interface, args.channel, args.bitrate)
 
 
-def cmd_compare(args: argparse.Namespace) -> int:
+def _compare_runs(args: argparse.Namespace, cycle, params, lm, names: tuple[str, ...], quiet: bool, bus, clock, logs):
+    """The HIL run and the offline float run of each strategy: ({name: HilResult}, {name: SimResult}).
+
+    `logs(strategy)` is the bus log's path for that run, or None."""
     import tempfile
 
     from tqdm import tqdm
 
-    from hil import compare_report
     from hil.fixed_controller import make_vcu
     from hil.run import run_in_process
-    from plant.maps import default_map
     from plant.params import DT_S
     from plant.simulate import simulate
-    from plant.split import STRATEGIES
 
-    cycle = _load_cycle(args)
-    params = _params(args)
-    lm = default_map(params)
-    names = STRATEGIES if args.strategy == "all" else (args.strategy,)
     steps = len(cycle.resampled_ms(DT_S)) - 1
     hil, offline = {}, {}
-    quiet = args.quiet or args.json
     with (
         tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
         tqdm(
@@ -142,12 +137,27 @@ def cmd_compare(args: argparse.Namespace) -> int:
     ):
         for name in names:
             vcu = make_vcu(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
-            log = _log_path(args, name, len(names))
             hil[name] = run_in_process(
                 cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
-                _bus_config(args), args.clock, log, bar.update,
+                bus, clock, logs(name), bar.update,
             )  # fmt: skip
             offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm)
+    return hil, offline
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from hil import compare_report
+    from plant.maps import default_map
+    from plant.split import STRATEGIES
+
+    cycle = _load_cycle(args)
+    params = _params(args)
+    lm = default_map(params)
+    names = STRATEGIES if args.strategy == "all" else (args.strategy,)
+    hil, offline = _compare_runs(
+        args, cycle, params, lm, names, args.quiet or args.json, _bus_config(args), args.clock,
+        lambda name: _log_path(args, name, len(names)),
+    )  # fmt: skip
     if args.json:
         print(json.dumps(compare_report.as_compare_json(hil, offline), indent=2))
     else:
@@ -423,6 +433,51 @@ def cmd_faults(args: argparse.Namespace) -> int:
     return EXIT_VIOLATION if violations else EXIT_OK
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from tqdm import tqdm
+
+    from hil import campaign, report
+    from hil.fixed_controller import make_vcu
+    from hil.run import run_in_process
+    from plant.maps import default_map
+    from plant.split import STRATEGIES
+
+    faults = None
+    if args.faults_json is not None:
+        try:
+            faults = json.loads(args.faults_json.read_text(encoding="utf-8"))
+            if not isinstance(faults.get("results"), list):
+                raise ValueError("no 'results' list (write it with `shuttle-hil faults --json`)")
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise UsageError(f"{PROG} report: cannot read the campaign JSON {args.faults_json}: {exc}") from None
+    cycle = _load_cycle(args)
+    params = _params(args)
+    lm = default_map(params)
+    hil, offline = _compare_runs(args, cycle, params, lm, STRATEGIES, args.quiet, None, "lockstep", lambda _: None)
+    realtime = None
+    if args.realtime > 0:
+        with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+            vcu = make_vcu(args.controller, "vdclink", args.idle_loss, params, lm, Path(build_dir))
+            rt = run_in_process(
+                cycle.truncated(args.realtime), "vdclink", vcu, args.controller, params, lm, args.idle_loss,
+                args.soc0, args.aux_w, clock="realtime",
+            )  # fmt: skip
+        realtime = rt.samples
+    if faults is None and args.fault_duration > 0:
+        short = cycle.truncated(args.fault_duration)
+        scenarios = campaign.matrix(short, args.fault_seeds)
+        with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if args.quiet else None) as bar:
+            faults = campaign.campaign(short, scenarios, os.cpu_count() or 1, bar.update)
+    traces = f"the HIL runs, VCU '{args.controller}'"
+    inputs = report.ReportInputs(hil, offline, traces, realtime, faults)
+    paths = _writing("report", args.out, lambda: report.write(args.out, inputs, params, lm, args.idle_loss == "paper"))
+    if not args.quiet:
+        print("\n".join(map(str, paths)))
+    return EXIT_OK
+
+
 def _command(sub, name: str, func, help_text: str, example: str) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help=help_text, description=help_text, epilog=f"example: {PROG} {example}")
     p.set_defaults(func=func)
@@ -568,6 +623,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: one per core)")
     _add_json(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    p = _command(
+        sub,
+        "report",
+        cmd_report,
+        "an HTML report with its figures: Table 6 over the HIL, Figs. 5, 11, 15, 16, the bench's timing, the faults",
+        "report --out out/report",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory (index.html and the PNGs)")
+    _add_cycle_args(p)
+    _add_run_args(p)
+    _add_firmware(p)
+    p.add_argument("--realtime", type=_finite("--realtime"), default=10.0, help="s of a real-time run (0: none)")
+    p.add_argument("--faults-json", type=Path, help="a `faults --json` report to show instead of running one")
+    p.add_argument(
+        "--fault-duration", type=_finite("--fault-duration"), default=120.0, help="s of the cycle the campaign runs"
+    )
+    p.add_argument("--fault-seeds", type=int, default=1, help="seeds per fault (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no list of files")
 
     p = _command(sub, "sizing", cmd_sizing, "Tables 3 and 4 beside the paper", "sizing")
     _add_json(p)

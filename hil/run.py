@@ -23,6 +23,7 @@ from firmware_model.config import STRATEGY_NAMES
 from hil.buslog import BusLog
 from hil.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
 from hil.plant_node import PlantNode
+from hil.timing import Timing
 from hil.vcu_node import VcuNode
 from plant.cycle import Cycle
 from plant.maps import LossMap
@@ -66,7 +67,8 @@ class BusOpenError(RuntimeError):
 @dataclass
 class HilResult:
     result: SimResult
-    timing: dict[str, Any]
+    timing: dict[str, Any]  # the summary (`Timing.summary`), as `--json` prints it
+    samples: Timing  # what it summarises: arrival times per message, latencies
 
 
 def _check_clock(clock: str) -> None:
@@ -151,7 +153,7 @@ def run_in_process(
         plant_bus.shutdown()
         vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
-    return HilResult(result, _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps})
+    return HilResult(result, _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps}, node.timing)
 
 
 def _timing(node: PlantNode, clock: str, bus: BusConfig) -> dict[str, Any]:
@@ -187,7 +189,7 @@ def run_plant(
         can_bus.shutdown()
     strategy = STRATEGY_NAMES[node.strategy] if 0 <= node.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
-    return HilResult(result, _timing(node, clock, bus))
+    return HilResult(result, _timing(node, clock, bus), node.timing)
 
 
 def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S) -> int:

@@ -1,0 +1,142 @@
+"""`shuttle-hil report`: one HTML page with its PNGs, from the HIL comparison and the fault campaign.
+
+The directory it writes is self-contained: `index.html` names its pictures by
+relative path, styles itself inline and loads nothing from the network.
+"""
+
+from __future__ import annotations
+
+import html
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hil import campaign_report, report_figures
+from hil.compare_report import table as compare_table
+from hil.figures import efficiency_figure, gamma_figure
+from hil.run import HilResult
+from hil.timing import Timing
+from plant.efficiency_maps import GAMMA_V_DC, efficiency_maps, gamma_maps
+from plant.maps import LossMap
+from plant.params import Params
+from plant.simulate import SimResult
+
+STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 1180px; margin: 2em auto; color: #222; line-height: 1.45; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 2em; border-bottom: 1px solid #ccc; }
+img { max-width: 100%; border: 1px solid #ddd; } pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; }
+table { border-collapse: collapse; font-size: 0.85em; } td, th { border: 1px solid #ccc; padding: 2px 6px; }
+th { background: #eee; } td.num { text-align: right; } .bad { background: #fdd; } .note { color: #555; }
+"""
+
+
+@dataclass
+class ReportInputs:
+    hil: dict[str, HilResult]  # the compare run, per strategy
+    offline: dict[str, SimResult]  # the offline float runs
+    traces_from: str  # what the Fig. 15/16 traces are: the HIL runs, or offline runs of the same firmware
+    realtime: Timing | None  # a short real-time run's measurements (None: not run)
+    faults: dict[str, Any] | None  # the campaign's report (`hil.campaign.campaign`)
+
+
+def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_paper: bool) -> list[Path]:
+    """Figures and index.html into `out`; the paths written."""
+    out.mkdir(parents=True, exist_ok=True)
+    results = {name: h.result for name, h in inputs.hil.items()}
+    maps = efficiency_maps(params)
+    written = {
+        "fig5_efficiency.png": lambda p: efficiency_figure(maps, (75.0, 90.0, 105.0), p),
+        "fig11_gamma_opt.png": lambda p: gamma_figure(
+            *gamma_maps(params, lm, idle_paper), GAMMA_V_DC, "gamma_opt (front share) of the optimiser", p
+        ),
+        "fig15_operating_points.png": lambda p: report_figures.operating_points_figure(results, maps, params, p),
+        "fig16_traces.png": lambda p: report_figures.traces_figure(results, p),
+        "hil_timing.png": lambda p: report_figures.timing_figure(
+            {name: h.samples for name, h in inputs.hil.items()}, inputs.realtime, p
+        ),
+    }
+    paths = []
+    for name, draw in written.items():
+        draw(out / name)
+        paths.append(out / name)
+    page = out / "index.html"
+    page.write_text(_html(inputs), encoding="utf-8")
+    return [*paths, page]
+
+
+def _figure(name: str, caption: str) -> str:
+    return f'<figure><img src="{name}" alt="{html.escape(caption)}"><figcaption>{caption}</figcaption></figure>'
+
+
+def _faults_table(report: dict[str, Any]) -> str:
+    cols = (
+        ("fault", "fault"),
+        ("target", "target"),
+        ("seed", "seed"),
+        ("start_s", "at [s]"),
+        ("detected", "detected"),
+        ("detection_ms", "detection [ms]"),
+        ("ftti_ms", "FTTI [ms]"),
+        ("reaction", "reaction"),
+        ("recovery_ms", "recovery [ms]"),
+        ("energy_change_pct", "energy [%]"),
+        ("speed_error_kmh", "speed error [km/h]"),
+        ("max_torque_error_nm", "max torque error [Nm]"),
+        ("limit_violations", "limit violations"),
+    )
+    head = "".join(f"<th>{label}</th>" for _, label in cols)
+    rows = []
+    for r in report["results"]:
+        cells = []
+        for key, _ in cols:
+            v = r[key]
+            text = "-" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
+            bad = (
+                (key == "limit_violations" and v)
+                or (key == "detected" and not v)
+                or (key == "detection_ms" and r.get("within_ftti") is False)
+            )
+            cls = ' class="num bad"' if bad else ' class="num"'
+            cells.append(f"<td{cls}>{html.escape(text)}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
+
+
+def _html(inputs: ReportInputs) -> str:
+    first = next(iter(inputs.hil.values()))
+    r0 = first.result
+    parts = [
+        "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>shuttle-hil report: {html.escape(r0.cycle)}</title><style>{STYLE}</style></head><body>",
+        f"<h1>shuttle-hil: {html.escape(r0.cycle)} at SOC {r0.soc0:.0%}</h1>",
+        "<p class='note'>Torque split between the axles (gamma, front share) for the least electric power, with motor "
+        "maps that depend on the DC-link voltage. The plant and the VCU run as two CAN nodes talking only in the "
+        "DBC's frames.</p>",
+        "<h2>Energy over the cycle (Table 6)</h2>",
+        f"<pre>{html.escape(compare_table(inputs.hil, inputs.offline))}</pre>",
+        "<h2>Motor efficiency maps (Fig. 5)</h2>",
+        _figure("fig5_efficiency.png", "Motor efficiency over speed and torque at 75, 90 and 105 V DC link."),
+        "<h2>gamma_opt (Fig. 11)</h2>",
+        _figure("fig11_gamma_opt.png", "The front share that minimises electric power, per speed and demand."),
+        "<h2>Operating points (Fig. 15)</h2>",
+        _figure(
+            "fig15_operating_points.png",
+            f"Front and rear motor operating points on the cycle over the 90 V efficiency map ({inputs.traces_from}).",
+        ),
+        "<h2>Time traces (Fig. 16)</h2>",
+        _figure("fig16_traces.png", f"Speed, gamma, V_dc, SOC and battery energy ({inputs.traces_from})."),
+        "<h2>The bench's timing</h2>",
+        _figure(
+            "hil_timing.png",
+            "Lockstep: wall time from HIL_TICK to the VCU's HIL_TICK_ACK per step."
+            + (" Real time: cycle times of a plant and a VCU message." if inputs.realtime is not None else ""),
+        ),
+    ]
+    if inputs.faults is not None:
+        parts += [
+            "<h2>Fault campaign</h2>",
+            f"<pre>{html.escape(campaign_report.table(inputs.faults).splitlines()[-1])}</pre>",
+            _faults_table(inputs.faults),
+        ]
+    parts.append("</body></html>")
+    return "\n".join(parts)

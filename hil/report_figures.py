@@ -1,0 +1,98 @@
+"""The report's figures of a cycle run: operating points (Fig. 15), time traces (Fig. 16), HIL timing histograms."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from hil.timing import Timing
+from plant.efficiency_maps import EfficiencyMaps
+from plant.params import Params
+from plant.simulate import SimResult
+
+COLOURS = {"uniform": "tab:gray", "vnorm": "tab:blue", "vdclink": "tab:red"}
+
+
+def motor_speed_rpm(result: SimResult, params: Params) -> np.ndarray:
+    v_ms = result.trace.speed_kmh / 3.6
+    return v_ms * params.driveline.gear_ratio * 30.0 / (np.pi * params.vehicle.wheel_radius_m)
+
+
+def operating_points_figure(results: dict[str, SimResult], maps: EfficiencyMaps, params: Params, path: Path) -> None:
+    """Fig. 15: each strategy's front and rear motor operating points over the 90 V (motoring) efficiency map."""
+    k = int(np.argmin(np.abs(maps.v_dc - 90.0)))
+    eta = maps.efficiency[:, :, k].T * 100
+    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.4), sharey=True, constrained_layout=True)
+    for ax, (name, r) in zip(np.atleast_1d(axes), results.items(), strict=True):
+        mesh = ax.pcolormesh(maps.speed_rpm, maps.torque_nm, eta, vmin=70, vmax=97, cmap="Greys", shading="auto")
+        ax.plot(maps.speed_rpm, maps.torque_limit_nm[:, k], "k-", lw=1.2)
+        ax.plot(maps.speed_rpm, -maps.torque_limit_nm[:, k], "k-", lw=1.2)
+        speed = motor_speed_rpm(r, params)
+        for torque, label, colour in ((r.trace.rear_nm, "rear", "tab:blue"), (r.trace.front_nm, "front", "tab:orange")):
+            on = torque != 0.0
+            ax.scatter(speed[on], torque[on], s=3, alpha=0.35, color=colour, label=f"{label}: {on.sum()} steps")
+        ax.set_title(f"{name}: {r.energy_kj:.0f} kJ")
+        ax.set_ylim(-80.0, 135.0)  # braking points below 0: the map is the motoring one
+        ax.set_xlabel("motor speed [rpm]")
+        ax.legend(loc="upper right", fontsize=8, markerscale=4)
+    np.atleast_1d(axes)[0].set_ylabel("motor shaft torque [Nm]")
+    fig.colorbar(mesh, ax=axes, label="motor efficiency at 90 V [%]")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def traces_figure(results: dict[str, SimResult], path: Path) -> None:
+    """Fig. 16: speed, gamma, V_dc, SOC and cumulative battery energy over the cycle, per strategy."""
+    fig, axes = plt.subplots(5, 1, figsize=(11, 11), sharex=True, constrained_layout=True)
+    first = next(iter(results.values())).trace
+    axes[0].plot(first.time_s, first.speed_ref_kmh, color="k", lw=0.8, label="cycle")
+    for name, r in results.items():
+        t, c = r.trace, COLOURS.get(name)
+        axes[0].plot(t.time_s, t.speed_kmh, lw=0.6, color=c, label=name)
+        axes[1].plot(t.time_s, t.gamma, lw=0.6, color=c, label=name)
+        axes[2].plot(t.time_s, t.v_dc, lw=0.6, color=c, label=name)
+        axes[3].plot(t.time_s, 100.0 * t.soc, lw=0.8, color=c, label=name)
+        dt = np.diff(t.time_s, append=t.time_s[-1] + (t.time_s[1] - t.time_s[0]))
+        axes[4].plot(t.time_s, np.cumsum(t.battery_power_w * dt) / 1e3, lw=1.0, color=c, label=name)
+    for ax, label in zip(
+        axes, ("speed [km/h]", "gamma (front share)", "V_dc [V]", "SOC [%]", "battery energy [kJ]"), strict=True
+    ):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8, ncol=4)
+    axes[-1].set_xlabel("time [s]")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def timing_figure(lockstep: dict[str, Timing], realtime: Timing | None, path: Path) -> None:
+    """The HIL's latency histograms (lockstep: wall time for the VCU's answer) and, from a real-time run,
+    the cycle times of the plant's INV_FL_STATUS and the VCU's VCU_TRQ_CMD_FL against the DBC's 10 ms."""
+    panels = 2 if realtime is not None else 1
+    fig, axes = plt.subplots(1, panels, figsize=(6.5 * panels, 4.2), constrained_layout=True)
+    axes = np.atleast_1d(axes)
+    for name, timing in lockstep.items():
+        lat = np.asarray(timing.latency_s) * 1e3
+        axes[0].hist(lat, bins=np.linspace(0, np.percentile(lat, 99.9), 80), histtype="step", color=COLOURS.get(name))
+        axes[0].plot([], [], color=COLOURS.get(name), label=f"{name}: p99 {np.percentile(lat, 99):.2f} ms")
+    axes[0].set_xlabel("lockstep: HIL_TICK to HIL_TICK_ACK, wall time [ms]")
+    axes[0].set_ylabel("steps")
+    axes[0].set_yscale("log")
+    axes[0].legend(fontsize=8)
+    if realtime is not None:
+        for fid, label in ((0x120, "INV_FL_STATUS (plant)"), (0x0A0, "VCU_TRQ_CMD_FL (VCU)")):
+            cycle_ms = np.diff(np.asarray(realtime.arrivals[fid])) * 1e3
+            axes[1].hist(cycle_ms, bins=np.linspace(5, 15, 101), histtype="step", label=label)
+        for edge in (9.0, 11.0):
+            axes[1].axvline(edge, color="k", ls=":", lw=0.8)
+        axes[1].set_xlabel("real time: cycle time [ms] (dotted: DBC 10 ms +-10 %)")
+        axes[1].set_ylabel("frames")
+        axes[1].set_yscale("log")
+        axes[1].legend(fontsize=8)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

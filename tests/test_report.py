@@ -1,0 +1,37 @@
+"""`shuttle-hil report`: an HTML page whose pictures exist, from a short run; bad input is one line."""
+
+from __future__ import annotations
+
+import json
+import re
+
+from hil.cli import EXIT_BAD_INPUT, EXIT_OK, main
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_writes_a_page_whose_every_picture_is_a_png_beside_it(tmp_path, capsys):
+    faults = tmp_path / "faults.json"
+    assert main(["faults", "--duration", "40", "--seeds", "1", "--faults", "bit_flip,stale", "--workers", "1",
+                 "--json", "--quiet"]) == EXIT_OK  # fmt: skip
+    faults.write_text(capsys.readouterr().out)
+    out = tmp_path / "report"
+    assert main(["report", "--out", str(out), "--duration", "30", "--realtime", "2", "--faults-json", str(faults),
+                 "--quiet"]) == EXIT_OK  # fmt: skip
+    page = (out / "index.html").read_text()
+    pictures = re.findall(r'<img src="([^"]+)"', page)
+    assert len(pictures) == 5
+    for name in pictures:
+        assert (out / name).read_bytes()[:8] == PNG
+    assert "http" not in page  # self-contained: nothing from the network
+    assert "Table 6" in page and "vdclink" in page
+    assert page.count("<tr>") == 1 + len(json.loads(faults.read_text())["results"])  # the campaign's rows
+
+
+def test_report_refuses_a_campaign_file_that_is_not_one(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"rows": []}')
+    assert main(["report", "--out", str(tmp_path / "r"), "--faults-json", str(bad)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot read the campaign JSON" in err
+    assert main(["report", "--out", str(tmp_path / "r"), "--faults-json", str(tmp_path / "missing.json")]) == 2
