@@ -325,10 +325,14 @@ def cmd_fit_motor(args: argparse.Namespace) -> int:
     from plant import motor_fit
     from plant.params import DEFAULT
 
+    shipped, refit = motor_fit.evaluate(DEFAULT.motor), motor_fit.fit(DEFAULT.motor)
+    if args.json:
+        print(json.dumps({"shipped": shipped.as_json(), "refit": refit.as_json()}, indent=2))
+        return EXIT_OK
     print("shipped parameters (plant/params.py):")
-    print("\n".join(motor_fit.evaluate(DEFAULT.motor).lines()[1:]))
+    print("\n".join(shipped.lines()[1:]))
     print("\nrefit from them:")
-    print("\n".join(motor_fit.fit(DEFAULT.motor).lines()))
+    print("\n".join(refit.lines()))
     return EXIT_OK
 
 
@@ -686,7 +690,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_out(p)
     _add_json(p)
 
-    _command(sub, "fit-motor", cmd_fit_motor, "the IPMSM parameter fit and its report", "fit-motor")
+    p = _command(sub, "fit-motor", cmd_fit_motor, "the IPMSM parameter fit and its report", "fit-motor")
+    _add_json(p)
     return parser
 
 
@@ -709,6 +714,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # the reader went away (`| head`): nothing left to say to it
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except Exception as exc:  # a bug: one line, unless the developer asks for the traceback
         if os.environ.get("SHUTTLE_HIL_DEBUG"):
             raise

@@ -37,6 +37,30 @@ class FitReport:
     peak_power_kw: float
     iterations: int
 
+    def as_json(self) -> dict[str, object]:
+        m = self.motor
+        return {
+            "psi_a_wb": m.psi_a_wb,
+            "ld_h": m.ld_h,
+            "lq_h": m.lq_h,
+            "ra_ohm": m.ra_ohm,
+            "rc_ohm": m.rc_ohm,
+            "current_limit_a": m.current_limit_a,
+            "iterations": self.iterations,
+            "statements": [
+                {"statement": name, "paper": paper, "model": model} for name, paper, model in self._statements()
+            ],
+        }
+
+    def _statements(self) -> list[tuple[str, float, float]]:
+        rows = [
+            (f"base speed at 25 Nm, {v:.0f} V (rpm)", target, got)
+            for (v, target), got in zip(BASE_TARGETS, self.base_speed_rpm, strict=False)
+        ]
+        rows.append(("peak torque at 90 V (Nm)", PEAK_TORQUE_TARGET_NM, self.peak_torque_nm))
+        rows.append(("peak power at 90 V (kW)", PEAK_POWER_TARGET_KW, self.peak_power_kw))
+        return rows
+
     def lines(self) -> list[str]:
         m = self.motor
         out = [
@@ -45,13 +69,7 @@ class FitReport:
             f"  Ra {m.ra_ohm * 1e3:.1f} mOhm  Rc {m.rc_ohm:.1f} Ohm  current limit {m.current_limit_a:.1f} A",
             f"{'statement':<36}{'paper':>10}{'model':>10}{'error':>9}",
         ]
-        rows = [
-            (f"base speed at 25 Nm, {v:.0f} V (rpm)", target, got)
-            for (v, target), got in zip(BASE_TARGETS, self.base_speed_rpm, strict=False)
-        ]
-        rows.append(("peak torque at 90 V (Nm)", PEAK_TORQUE_TARGET_NM, self.peak_torque_nm))
-        rows.append(("peak power at 90 V (kW)", PEAK_POWER_TARGET_KW, self.peak_power_kw))
-        for name, paper, model in rows:
+        for name, paper, model in self._statements():
             out.append(f"{name:<36}{paper:>10.1f}{model:>10.1f}{100 * (model / paper - 1):>8.1f}%")
         return out
 
