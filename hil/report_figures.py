@@ -24,24 +24,34 @@ def motor_speed_rpm(result: SimResult, params: Params) -> np.ndarray:
 
 
 def operating_points_figure(results: dict[str, SimResult], maps: EfficiencyMaps, params: Params, path: Path) -> None:
-    """Fig. 15: each strategy's front and rear motor operating points over the 90 V (motoring) efficiency map."""
+    """Fig. 15: each strategy's front (top row) and rear (bottom row) motor operating points, one dot a step with
+    torque, over the 90 V (motoring) efficiency map."""
     k = int(np.argmin(np.abs(maps.v_dc - 90.0)))
     eta = maps.efficiency[:, :, k].T * 100
-    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.4), sharey=True, constrained_layout=True)
-    for ax, (name, r) in zip(np.atleast_1d(axes), results.items(), strict=True):
-        mesh = ax.pcolormesh(maps.speed_rpm, maps.torque_nm, eta, vmin=70, vmax=97, cmap="Greys", shading="auto")
-        ax.plot(maps.speed_rpm, maps.torque_limit_nm[:, k], "k-", lw=1.2)
-        ax.plot(maps.speed_rpm, -maps.torque_limit_nm[:, k], "k-", lw=1.2)
+    n = len(results)
+    fig, axes = plt.subplots(2, n, figsize=(5.0 * n, 7.6), sharex=True, sharey=True, constrained_layout=True)
+    axes = np.asarray(axes).reshape(2, n)
+    for col, (name, r) in enumerate(results.items()):
         speed = motor_speed_rpm(r, params)
-        for torque, label, colour in ((r.trace.rear_nm, "rear", "tab:blue"), (r.trace.front_nm, "front", "tab:orange")):
+        for row, (axle, torque, colour) in enumerate(
+            (("front", r.trace.front_nm, "tab:orange"), ("rear", r.trace.rear_nm, "tab:blue"))
+        ):
+            ax = axes[row, col]
+            mesh = ax.pcolormesh(maps.speed_rpm, maps.torque_nm, eta, vmin=70, vmax=97, cmap="Greys", shading="auto")
+            ax.plot(maps.speed_rpm, maps.torque_limit_nm[:, k], "k-", lw=1.0)
+            ax.plot(maps.speed_rpm, -maps.torque_limit_nm[:, k], "k-", lw=1.0)
             on = torque != 0.0
-            ax.scatter(speed[on], torque[on], s=3, alpha=0.35, color=colour, label=f"{label}: {on.sum()} steps")
-        ax.set_title(f"{name}: {r.energy_kj:.0f} kJ")
-        ax.set_ylim(-80.0, 135.0)  # braking points below 0: the map is the motoring one
-        ax.set_xlabel("motor speed [rpm]")
-        ax.legend(loc="upper right", fontsize=8, markerscale=4)
-    np.atleast_1d(axes)[0].set_ylabel("motor shaft torque [Nm]")
-    fig.colorbar(mesh, ax=axes, label="motor efficiency at 90 V [%]")
+            ax.scatter(speed[on], torque[on], s=2, alpha=0.3, color=colour, label=f"{axle}: {on.sum()} steps")
+            ax.axhline(0.0, color="k", lw=0.5)
+            ax.set_ylim(-80.0, 135.0)  # braking below 0 Nm, where the map (motoring) is not drawn
+            ax.legend(loc="upper right", fontsize=8, markerscale=4)
+            if row == 0:
+                ax.set_title(f"{name}: {r.energy_kj:.0f} kJ")
+            else:
+                ax.set_xlabel("motor speed [rpm]")
+            if col == 0:
+                ax.set_ylabel(f"{axle} motor shaft torque [Nm]")
+    fig.colorbar(mesh, ax=axes, label="motor efficiency at 90 V [%]", shrink=0.7)
     fig.savefig(path, dpi=100)
     plt.close(fig)
 

@@ -215,3 +215,29 @@ def test_ecu_check_prints_cortex_m4_sizes_and_misra_findings(capsys, tmp_path):
     doc = json.loads(out)
     assert {s["name"] for s in doc["cortex_m4"]} == {"vcu.c", "gamma_tables.c"}
     assert doc["misra"] == {}
+
+
+def _subcommands() -> list[str]:
+    from hil.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    return sorted(sub.choices)
+
+
+@pytest.mark.parametrize("command", _subcommands())
+def test_every_command_has_help_with_an_example(capsys, command):
+    with pytest.raises(SystemExit) as done:
+        main([command, "--help"])
+    assert done.value.code == 0
+    text = capsys.readouterr().out
+    assert f"example: shuttle-hil {command}" in text
+
+
+@pytest.mark.parametrize("command", ["sim", "compare", "plant", "replay", "sizing", "dbc-report", "tables",
+                                     "ecu-check", "faults", "fit-motor"])  # fmt: skip
+def test_every_command_that_prints_figures_offers_json(command):
+    from hil.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert "--json" in sub.choices[command]._option_string_actions
