@@ -490,7 +490,11 @@ def _command(sub, name: str, func, help_text: str, example: str) -> argparse.Arg
 
 def _add_out(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    _add_quiet(p, "print nothing on success")
+
+
+def _add_quiet(p: argparse.ArgumentParser, what: str = "no progress bar") -> None:
+    p.add_argument("--quiet", action="store_true", help=what)
 
 
 def _add_json(p: argparse.ArgumentParser) -> None:
@@ -554,7 +558,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="float: the float64 reference; fixed: the firmware model fed raw signals; c: the compiled C VCU",
     )
     _add_json(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_quiet(p)
 
     p = _command(
         sub,
@@ -570,7 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_bus_args(p)
     _add_log(p)
     _add_json(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_quiet(p)
 
     p = _command(
         sub,
@@ -585,7 +589,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_log(p)
     p.add_argument("--peer-timeout", type=_finite("--peer-timeout"), default=5.0, help="s of silence = VCU lost")
     _add_json(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    _add_quiet(p, "no progress bar, no summary")
 
     p = _command(
         sub,
@@ -599,7 +603,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
     _add_bus_args(p)
     p.add_argument("--peer-timeout", type=_finite("--peer-timeout"), default=5.0, help="s of silence = plant lost")
-    p.add_argument("--quiet", action="store_true", help="no summary")
+    _add_quiet(p, "no summary")
 
     p = _command(
         sub,
@@ -626,7 +630,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--faults", help="comma-separated fault kinds (default: the whole matrix)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: one per core)")
     _add_json(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_quiet(p)
 
     p = _command(
         sub,
@@ -645,7 +649,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--fault-duration", type=_finite("--fault-duration"), default=120.0, help="s of the cycle the campaign runs"
     )
     p.add_argument("--fault-seeds", type=int, default=1, help="seeds per fault (default 1)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no list of files")
+    _add_quiet(p, "no progress bar, no list of files")
 
     p = _command(sub, "sizing", cmd_sizing, "Tables 3 and 4 beside the paper", "sizing")
     _add_json(p)
