@@ -80,9 +80,12 @@ class Fault:
             raise ValueError(f"fault {self.kind}: start {self.start_step} and {self.steps} steps must be >= 0 and > 0")
         if not 0.0 <= self.rate <= 1.0 or not 0.0 <= self.load <= 1.0:
             raise ValueError(f"fault {self.kind}: rate and load are shares within 0..1")
-        names = {m.name for m in MESSAGES.values()} | {m.sender for m in MESSAGES.values()} | {"all"}
+        nodes = {m.sender for m in MESSAGES.values() if m.frame_id not in BENCH_IDS}
+        names = {m.name for m in MESSAGES.values()} | nodes | {"all"}
         if self.target not in names:
             raise ValueError(f"fault {self.kind}: unknown target '{self.target}' (a message, a node or 'all')")
+        if self.kind == "bus_off" and self.target not in nodes:
+            raise ValueError(f"fault bus_off: the target is a node ({', '.join(sorted(nodes))}), not '{self.target}'")
 
     @property
     def end_step(self) -> int:
@@ -189,10 +192,16 @@ class Injector:
             payload[4] = _within(BMS_STATUS, 6, payload[4] + round(fault.value * self._raw_per_v))
         return _copy(msg, codec.pack(counter, *payload))
 
-    def release(self, step: int) -> list[can.Message]:
-        """Delayed frames due by `step`, in the order they were held."""
-        due = [m for s, m in self.held if s <= step]
-        self.held = [(s, m) for s, m in self.held if s > step]
+    def release(self, step: int, vcu: bool) -> list[can.Message]:
+        """The VCU's (or the plant's) delayed frames due by `step`, in the order they were held."""
+        due: list[can.Message] = []
+        keep: list[tuple[int, can.Message]] = []
+        for at, m in self.held:
+            if at <= step and (MESSAGES[m.arbitration_id].sender == "VCU") == vcu:
+                due.append(m)
+            else:
+                keep.append((at, m))
+        self.held = keep
         return due
 
     def flood(self, step: int) -> list[can.Message]:
@@ -230,14 +239,21 @@ class FaultyBus:
         self.is_plant = node == "plant"
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        """A node's frame out through the faults; before its bench tick frame (the last of its step), the
+        node's delayed frames that are due and, from the plant's side, the babbling node's."""
         inj, inner = self.injector, self.inner
         if msg.arbitration_id == TICK.frame_id and self.is_plant:
             tick = CODECS[TICK.frame_id].unpack(bytes(msg.data))
             step = inj.tick + 1
-            for frame in [*inj.release(step), *inj.flood(step)]:
+            for frame in [*inj.release(step, vcu=False), *inj.flood(step)]:
                 inner.send(frame, timeout)
             if tick is not None and tick[2] < START:  # START and END leave the step as it is
                 inj.tick = tick[2]
+            inner.send(msg, timeout)
+            return
+        if msg.arbitration_id == TICK_ACK.frame_id and not self.is_plant:
+            for frame in inj.release(inj.tick, vcu=True):
+                inner.send(frame, timeout)
             inner.send(msg, timeout)
             return
         step = inj.tick + 1 if self.is_plant else inj.tick

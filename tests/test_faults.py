@@ -12,7 +12,8 @@ from firmware_model.wire_layout import BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS,
 from firmware_model.wire_rx import Rejection, WireReceiver
 from hil import campaign
 from hil.cli import EXIT_BAD_INPUT, main
-from hil.faults import BUS_OFF_RECOVERY_STEPS, Fault, Injector, _arbitration_winners
+from hil.clock import TICK, TICK_ACK
+from hil.faults import BUS_OFF_RECOVERY_STEPS, Fault, FaultyBus, Injector, _arbitration_winners
 from hil.frames import Transmitter, scale
 
 
@@ -62,7 +63,8 @@ def test_a_delayed_frame_is_released_after_newer_ones_and_rejected():
     inj = Injector([Fault("delay", 1, 1, "INV_FL_STATUS", rate=1.0, delay_steps=2)], seed=1)
     frames = _frames(INV_FL_STATUS, INV_PAYLOAD, 4)
     steps = [inj.outgoing(frames[0], 0), inj.outgoing(frames[1], 1), inj.outgoing(frames[2], 2)]
-    steps.append([*inj.outgoing(frames[3], 3), *inj.release(3)])
+    assert inj.release(3, vcu=True) == []  # a plant frame goes out on the plant's side only
+    steps.append([*inj.outgoing(frames[3], 3), *inj.release(3, vcu=False)])
     assert [len(s) for s in steps] == [1, 0, 1, 2]
     assert _verdicts(steps) == ["ok", "ok", "ok", "COUNTER_JUMP"]  # counter 1 after 3: out of sequence
 
@@ -106,8 +108,8 @@ def test_faults_touch_only_their_target_and_never_the_bench_tick():
 
 @pytest.mark.parametrize(
     "bad",
-    [{"kind": "melt"}, {"target": "INV_XX"}, {"steps": 0}, {"rate": 1.5}],
-    ids=["kind", "target", "steps", "rate"],
+    [{"kind": "melt"}, {"target": "INV_XX"}, {"steps": 0}, {"rate": 1.5}, {"kind": "bus_off", "target": "BMS_STATUS"}],
+    ids=["kind", "target", "steps", "rate", "bus_off_of_a_message"],
 )
 def test_a_malformed_fault_is_refused_with_its_reason(bad):
     spec = {"kind": "loss", "start_step": 0, "steps": 5, "target": "all"} | bad
@@ -145,3 +147,30 @@ def test_faults_command_prints_json_rows_with_the_issues_fields_and_refuses_an_u
     assert keys | {"max_torque_error_nm", "limit_violations"} <= set(report["results"][0])
     assert main(["faults", "--faults", "melt"]) == EXIT_BAD_INPUT
     assert "unknown fault 'melt'" in capsys.readouterr().err
+
+
+def test_delayed_vcu_commands_go_out_on_the_vcus_bus_before_its_acknowledgement():
+    channel = "test-faults-delay"
+    plant_side, vcu_side = can.Bus(interface="virtual", channel=channel), can.Bus(interface="virtual", channel=channel)
+    try:
+        inj = Injector([Fault("delay", 0, 1, "VCU_TRQ_CMD_FL", rate=1.0, delay_steps=2)], seed=1)
+        plant, vcu = FaultyBus(plant_side, inj, "plant"), FaultyBus(vcu_side, inj, "vcu")
+        cmd = _frames(VCU_TRQ_CMD_FL, [1, 1, 500], 1)[0]
+        ack = Transmitter(TICK_ACK)
+        heard = []
+        for k in range(3):
+            plant.send(Transmitter(TICK).frame([k]))
+            if k == 0:
+                vcu.send(cmd)  # held: due at step 2
+            vcu.send(ack.frame([k]))
+            while (msg := plant_side.recv(0.0)) is not None:
+                heard.append((k, msg.arbitration_id))
+        assert heard == [
+            (0, TICK_ACK.frame_id),
+            (1, TICK_ACK.frame_id),
+            (2, cmd.arbitration_id),
+            (2, TICK_ACK.frame_id),
+        ]
+    finally:
+        plant_side.shutdown()
+        vcu_side.shutdown()
