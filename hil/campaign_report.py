@@ -4,6 +4,24 @@ from __future__ import annotations
 
 from typing import Any
 
+ROW_KEYS = (
+    "fault", "target", "seed", "start_s", "detected", "detection_ms", "ftti_ms", "within_ftti", "reaction",
+    "recovery_ms", "energy_change_pct", "speed_error_kmh", "max_torque_error_nm", "limit_violations",
+)  # fmt: skip
+
+
+def check(report: object) -> None:
+    """A `faults --json` report, or ValueError naming what is missing."""
+    if not isinstance(report, dict) or not isinstance(report.get("results"), list):
+        raise ValueError("no 'results' list (write it with `shuttle-hil faults --json`)")
+    for key in ("cycle", "baseline"):
+        if key not in report:
+            raise ValueError(f"no '{key}'")
+    for i, row in enumerate(report["results"]):
+        missing = [k for k in ROW_KEYS if not isinstance(row, dict) or k not in row]
+        if missing:
+            raise ValueError(f"result {i} has no '{missing[0]}'")
+
 
 def _ms(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}"

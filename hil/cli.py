@@ -442,7 +442,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from hil import campaign, report
+    from hil import campaign, campaign_report, report
     from hil.fixed_controller import make_vcu
     from hil.run import run_in_process
     from plant.maps import default_map
@@ -452,8 +452,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.faults_json is not None:
         try:
             faults = json.loads(args.faults_json.read_text(encoding="utf-8"))
-            if not isinstance(faults.get("results"), list):
-                raise ValueError("no 'results' list (write it with `shuttle-hil faults --json`)")
+            campaign_report.check(faults)
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise UsageError(f"{PROG} report: cannot read the campaign JSON {args.faults_json}: {exc}") from None
     cycle = _load_cycle(args)

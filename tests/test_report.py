@@ -35,3 +35,6 @@ def test_report_refuses_a_campaign_file_that_is_not_one(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cannot read the campaign JSON" in err
     assert main(["report", "--out", str(tmp_path / "r"), "--faults-json", str(tmp_path / "missing.json")]) == 2
+    bad.write_text('{"cycle": "x", "baseline": {}, "results": [{"fault": "loss"}]}')
+    assert main(["report", "--out", str(tmp_path / "r"), "--faults-json", str(bad)]) == EXIT_BAD_INPUT
+    assert "result 0 has no 'target'" in capsys.readouterr().err
