@@ -381,7 +381,14 @@ def cmd_tables(args: argparse.Namespace) -> int:
     report: dict = {"source_hash": cal.source_hash, "idle_loss": cal.idle_loss, "format": cal.fmt._asdict()}
     report["flash_bytes"] = {**flash, "total": sum(flash.values())}
     if args.cost:
-        report["lookup_cost"] = [c._asdict() | {"fmt": c.fmt._asdict()} for c in table_cost.sweep(lm, args.idle_loss)]
+        from tqdm import tqdm
+
+        quiet = args.quiet or args.json
+        with tqdm(
+            total=len(table_cost.SWEEP), desc="lookup cost", unit="table", disable=True if quiet else None
+        ) as bar:
+            costs = table_cost.sweep(lm, args.idle_loss, progress=bar.update)
+        report["lookup_cost"] = [c._asdict() | {"fmt": c.fmt._asdict()} for c in costs]
     if args.json:
         print(json.dumps(report, indent=2))
     elif not args.quiet:

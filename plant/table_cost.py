@@ -12,6 +12,7 @@ nor 0.5 across the step of gamma_opt).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -126,10 +127,17 @@ def measure(
     return Cost(name, method, fmt, len(cal.gamma_vdclink), extra_j, 100.0 * extra_j / run.energy.battery_terminal)
 
 
-def sweep(lm: LossMap, idle_loss: str = "paper", params: Params = DEFAULT) -> list[Cost]:
-    """`SWEEP` measured on the float vdclink run of Manhattan at 20 % SOC."""
+def sweep(
+    lm: LossMap, idle_loss: str = "paper", params: Params = DEFAULT, progress: Callable[[], object] | None = None
+) -> list[Cost]:
+    """`SWEEP` measured on the float vdclink run of Manhattan at 20 % SOC; `progress()` after each table."""
     run = simulate(load_shipped("manhattan"), "vdclink", idle_loss, 0.20, params=params, loss_map=lm)
-    return [measure(run, lm, fmt, method, params, name) for name, method, fmt in SWEEP]
+    costs = []
+    for name, method, fmt in SWEEP:
+        costs.append(measure(run, lm, fmt, method, params, name))
+        if progress is not None:
+            progress()
+    return costs
 
 
 def report(costs: list[dict[str, Any]]) -> str:
