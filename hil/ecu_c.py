@@ -50,6 +50,9 @@ CInputs = _struct("CInputs", Inputs)
 COutputs = _struct("COutputs", Outputs)
 
 
+STATE_BYTES = 4096  # room for vcu_state_t (a test compiles sizeof against it)
+
+
 class CVcu:
     """One C VCU instance (its state lives in a ctypes buffer)."""
 
@@ -57,7 +60,7 @@ class CVcu:
         self.lib = ctypes.CDLL(str(library))
         self.lib.vcu_step.restype = None
         self.lib.vcu_init.restype = None
-        self._state = ctypes.create_string_buffer(4096)  # larger than vcu_state_t
+        self._state = ctypes.create_string_buffer(STATE_BYTES)
         self.lib.vcu_init(self._state, ctypes.c_int32(strategy))
         self._in = CInputs()
         self._out = COutputs()

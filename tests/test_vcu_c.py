@@ -97,3 +97,18 @@ def test_misra_check_reports_a_violation_by_rule(tmp_path):
     bad.write_text("int f(int x)\n{\n    if (x) return 1;\n    return 0;\n}\n")
     findings = ecu_check.misra_findings([bad])
     assert findings and all(k.startswith("misra-c2012-") for k in findings)
+
+
+def test_the_c_state_fits_the_buffer_python_gives_it(tmp_path):
+    from hil.ecu_c import STATE_BYTES
+
+    out = tmp_path / "src"
+    write_sources(out)
+    probe = tmp_path / "size.c"
+    probe.write_text(
+        '#include <stdio.h>\n#include "vcu.h"\nint main(void) { printf("%zu", sizeof(vcu_state_t)); return 0; }\n'
+    )
+    exe = tmp_path / "size"
+    subprocess.run(["gcc", f"-I{out}", "-o", str(exe), str(probe)], check=True, capture_output=True)
+    size = int(subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout)
+    assert 0 < size <= STATE_BYTES
