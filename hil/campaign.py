@@ -157,7 +157,7 @@ def run_one(cycle: Cycle, fault: Fault | None, seed: int, lm: LossMap | None = N
 
     hil = run_in_process(cycle, "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, lm, wrap=wrap)
     trace = hil.result.trace
-    speed_rpm = trace.speed_kmh / 3.6 * DEFAULT.driveline.gear_ratio * 30.0 / (np.pi * DEFAULT.vehicle.wheel_radius_m)
+    speed_rpm = trace.speed_kmh / 3.6 * DEFAULT.motor_rpm_per_ms
     limits = lm.torque_limits_nm(speed_rpm[:steps], trace.v_dc[:steps])
     first = injector.first_effect.get(0)
     return Run(hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder, limits, first)

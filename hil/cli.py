@@ -530,6 +530,7 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
 
 
 def _add_bus_args(p: argparse.ArgumentParser) -> None:
+    from dbc import BITRATE
     from hil.clock import CLOCKS
 
     p.add_argument(
@@ -537,7 +538,7 @@ def _add_bus_args(p: argparse.ArgumentParser) -> None:
         help="python-can interface: virtual, socketcan, udp_multicast (default: python-can's config, else virtual)",
     )
     p.add_argument("--channel", help="python-can channel (virtual: a fresh one per run; socketcan: vcan0)")
-    p.add_argument("--bitrate", type=int, default=500_000, help="bit rate (default 500000, the DBC's)")
+    p.add_argument("--bitrate", type=int, default=BITRATE, help=f"bit rate (default {BITRATE}, the DBC's)")
     p.add_argument("--clock", default="lockstep", choices=CLOCKS, help="lockstep (simulated time) or realtime")
 
 

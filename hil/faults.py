@@ -29,13 +29,17 @@ The faults (`KINDS`), each on one message ID, one node or all:
 
 from __future__ import annotations
 
+import math
 import random
 from dataclasses import dataclass
 from typing import Any
 
 import can
 
+from dbc import BITRATE
 from dbc.busload import worst_case_frame_bits
+from firmware_model.cint import sat
+from firmware_model.config import TICK_MS
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BMS_STATUS, INV_FL_STATUS, MESSAGES
 from hil.clock import START, TICK, TICK_ACK
@@ -55,9 +59,9 @@ KINDS = (
     "vdc_high",
 )
 BENCH_IDS = (TICK.frame_id, TICK_ACK.frame_id)
-BITRATE = 500_000
-STEP_S = 0.01
-BUS_OFF_RECOVERY_STEPS = 1  # 128 x 11 bit times = 2.8 ms, rounded up to a step
+STEP_S = TICK_MS * 1e-3
+# a CAN controller leaves bus-off after 128 occurrences of 11 recessive bits (2.8 ms at 500 kbit/s): a step
+BUS_OFF_RECOVERY_STEPS = math.ceil(128 * 11 / BITRATE / STEP_S)
 BABBLE_ID = 0x000
 BABBLE_FRAMES_PER_STEP = 4  # of the flood, put on the bus each step (the rest is its bus load)
 
@@ -92,14 +96,14 @@ class Fault:
         """The first step without the fault (bus-off: after the controller's recovery)."""
         return self.start_step + self.steps + (BUS_OFF_RECOVERY_STEPS if self.kind == "bus_off" else 0)
 
+    def acts_at(self, step: int) -> bool:
+        return self.start_step <= step < self.end_step
+
     def hits(self, frame_id: int) -> bool:
         layout = MESSAGES.get(frame_id)
         if frame_id in BENCH_IDS or layout is None:
             return False
         return self.target in ("all", layout.name, layout.sender)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"kind": self.kind, "start_step": self.start_step, "steps": self.steps, "target": self.target}
 
 
 def _arbitration_winners(load: float) -> frozenset[int]:
@@ -127,27 +131,24 @@ class Injector:
         self.tick = -1  # the last HIL_TICK the plant sent (START: -1)
         self.held: list[tuple[int, can.Message]] = []  # (release step, frame) of delayed frames
         self.frozen: dict[tuple[int, int], int] = {}  # (fault, frame ID) -> the counter it froze at
-        self.injected = 0  # frames faulted, dropped or added
         self.first_effect: dict[int, int] = {}  # fault index -> the first step at which it changed a frame
         self._winners = {f.load: _arbitration_winners(f.load) for f in faults if f.kind == "babbling"}
         self._raw_per_rpm = 1.0 / scale(INV_FL_STATUS, "Inv_MotorSpeed")
         self._raw_per_v = 1.0 / scale(BMS_STATUS, "Bms_PackVoltage")
 
     def active(self, step: int) -> list[Fault]:
-        return [f for f in self.faults if f.start_step <= step < f.end_step]
+        return [f for f in self.faults if f.acts_at(step)]
 
     def outgoing(self, msg: can.Message, step: int) -> list[can.Message]:
         """What goes on the bus for one frame a node sends at `step`."""
         out = [msg]
         for index, fault in enumerate(self.faults):
-            if not (fault.start_step <= step < fault.end_step and fault.hits(msg.arbitration_id)):
+            if not (fault.acts_at(step) and fault.hits(msg.arbitration_id)):
                 continue
             before = out
             out = [m for frame in before for m in self._apply(index, fault, frame, step)]
             if _changed(before, out):
                 self.first_effect.setdefault(index, step)
-        if out != [msg]:
-            self.injected += 1
         return out
 
     def _apply(self, index: int, fault: Fault, msg: can.Message, step: int) -> list[can.Message]:
@@ -187,7 +188,7 @@ class Injector:
             counter = self.frozen.setdefault((index, msg.arbitration_id), counter)
         elif fault.kind == "speed_drift" and msg.arbitration_id == INV_FL_STATUS.frame_id:
             drift_rpm = fault.value * (step - fault.start_step) * STEP_S
-            payload[2] = _within(MESSAGES[msg.arbitration_id], 4, payload[2] + round(drift_rpm * self._raw_per_rpm))
+            payload[2] = _within(INV_FL_STATUS, 4, payload[2] + round(drift_rpm * self._raw_per_rpm))
         elif fault.kind == "vdc_high" and msg.arbitration_id == BMS_STATUS.frame_id:
             payload[4] = _within(BMS_STATUS, 6, payload[4] + round(fault.value * self._raw_per_v))
         return _copy(msg, codec.pack(counter, *payload))
@@ -223,8 +224,9 @@ def _copy(msg: can.Message, data: bytes | bytearray) -> can.Message:
 
 
 def _within(layout, signal_index: int, raw: int) -> int:
+    """A lie the receiver's range check lets through: held within the signal's DBC range."""
     s = layout.signals[signal_index]
-    return s.raw_min if raw < s.raw_min else s.raw_max if raw > s.raw_max else raw
+    return sat(raw, s.raw_min, s.raw_max)
 
 
 class FaultyBus:

@@ -18,11 +18,6 @@ from plant.simulate import SimResult
 COLOURS = {"uniform": "tab:gray", "vnorm": "tab:blue", "vdclink": "tab:red"}
 
 
-def motor_speed_rpm(result: SimResult, params: Params) -> np.ndarray:
-    v_ms = result.trace.speed_kmh / 3.6
-    return v_ms * params.driveline.gear_ratio * 30.0 / (np.pi * params.vehicle.wheel_radius_m)
-
-
 def operating_points_figure(results: dict[str, SimResult], maps: EfficiencyMaps, params: Params, path: Path) -> None:
     """Fig. 15: each strategy's front (top row) and rear (bottom row) motor operating points, one dot a step with
     torque, over the 90 V (motoring) efficiency map."""
@@ -32,7 +27,7 @@ def operating_points_figure(results: dict[str, SimResult], maps: EfficiencyMaps,
     fig, axes = plt.subplots(2, n, figsize=(5.0 * n, 7.6), sharex=True, sharey=True, constrained_layout=True)
     axes = np.asarray(axes).reshape(2, n)
     for col, (name, r) in enumerate(results.items()):
-        speed = motor_speed_rpm(r, params)
+        speed = r.trace.speed_kmh / 3.6 * params.motor_rpm_per_ms
         for row, (axle, torque, colour) in enumerate(
             (("front", r.trace.front_nm, "tab:orange"), ("rear", r.trace.rear_nm, "tab:blue"))
         ):

@@ -19,6 +19,7 @@ from typing import Any
 
 import can
 
+from dbc import BITRATE
 from firmware_model.config import STRATEGY_NAMES
 from hil.buslog import BusLog
 from hil.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
@@ -29,8 +30,6 @@ from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
 from plant.simulate import SimResult, checked_aux_w, make_result
-
-BITRATE = 500_000
 
 
 @dataclass

@@ -135,5 +135,10 @@ class Params:
     motor: Motor = field(default_factory=Motor)
     battery: Battery = field(default_factory=Battery)
 
+    @property
+    def motor_rpm_per_ms(self) -> float:
+        """Motor speed (rpm) per vehicle speed (m/s): through the wheel's rolling radius and the gear."""
+        return self.driveline.gear_ratio * 30.0 / (math.pi * self.vehicle.wheel_radius_m)
+
 
 DEFAULT = Params()

@@ -158,7 +158,7 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
     radius, mass = vp.wheel_radius_m, vp.mass_kg
     driveline = params.driveline
     gear = driveline.gear_ratio
-    to_rpm = gear * 30.0 / (math.pi * radius)  # vehicle m/s -> motor rpm
+    to_rpm = params.motor_rpm_per_ms
     eta_inv = driveline.inverter_efficiency
     r_i = params.battery.internal_resistance_ohm
 

@@ -11,7 +11,6 @@ nor 0.5 across the step of gamma_opt).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -63,7 +62,7 @@ class Cost(NamedTuple):
 def _points(run: SimResult, params: Params) -> list[tuple[float, float, float]]:
     """(motor rpm, wheel demand Nm, V_dc) of the trace's traction steps."""
     t = run.trace
-    to_rpm = params.driveline.gear_ratio * 30.0 / (math.pi * params.vehicle.wheel_radius_m) / 3.6
+    to_rpm = params.motor_rpm_per_ms / 3.6  # per km/h
     moving = (t.demand_nm > 0.0) & (t.speed_kmh > 0.0)
     return list(zip((t.speed_kmh * to_rpm)[moving], t.demand_nm[moving], t.v_dc[moving], strict=True))
 
