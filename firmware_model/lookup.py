@@ -73,7 +73,12 @@ def ocv_raw(cal: Calibration, soc_raw: int) -> int:
     return volts[i] + div(mul(volts[i + 1] - volts[i], soc_raw - nodes[i]), nodes[i + 1] - nodes[i])
 
 
+def expected_vdc_raw(cal: Calibration, current_raw: int, soc_raw: int) -> int:
+    """The pack's terminal voltage (0.01 V) at this current and SOC: OCV(SOC) - R I (Eq. 25-26)."""
+    return ocv_raw(cal, soc_raw) - div(mul(current_raw, cal.ir_drop_q16), 1 << 16)
+
+
 def vdc_plausible(cal: Calibration, vdc_raw: int, current_raw: int, soc_raw: int) -> bool:
-    """V_dc within VDC_PLAUSIBILITY_RAW of OCV(SOC) - R I, all three from BMS_STATUS (Eq. 25-26)."""
-    deviation = vdc_raw - (ocv_raw(cal, soc_raw) - div(mul(current_raw, cal.ir_drop_q16), 1 << 16))
+    """V_dc within VDC_PLAUSIBILITY_RAW of OCV(SOC) - R I, all three from BMS_STATUS."""
+    deviation = vdc_raw - expected_vdc_raw(cal, current_raw, soc_raw)
     return -VDC_PLAUSIBILITY_RAW <= deviation <= VDC_PLAUSIBILITY_RAW

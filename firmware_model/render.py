@@ -37,17 +37,18 @@ def python_module(cal: Calibration) -> str:
         f"    source_hash={cal.source_hash!r},",
         f"    source={cal.source!r},",
     ]
-    for name in ("gamma_vdclink", "gamma_vnorm"):
-        data = getattr(cal, name).hex()
-        chunks = [data[i : i + 96] for i in range(0, len(data), 96)]
-        lines += [f"    {name}=bytes.fromhex(", *[f'        "{c}"' for c in chunks], "    ),"]
-    for name in ("motoring_limit", "generating_limit", "ocv_soc_raw", "ocv_v_raw"):
-        values = getattr(cal, name)
-        lines.append(f"    {name}=(")
-        lines += ["        " + ", ".join(map(str, values[i : i + 16])) + "," for i in range(0, len(values), 16)]
-        lines.append("    ),")
-    for name in Calibration._fields[10:]:  # the scalar constants
-        lines.append(f"    {name}={getattr(cal, name)},")
+    for name in Calibration._fields[4:]:  # the tables and constants, after the format and the source
+        value = getattr(cal, name)
+        if isinstance(value, bytes):  # the gamma tables
+            data = value.hex()
+            chunks = [data[i : i + 96] for i in range(0, len(data), 96)]
+            lines += [f"    {name}=bytes.fromhex(", *[f'        "{c}"' for c in chunks], "    ),"]
+        elif isinstance(value, tuple):  # limit and OCV tables
+            lines.append(f"    {name}=(")
+            lines += ["        " + ", ".join(map(str, value[i : i + 16])) + "," for i in range(0, len(value), 16)]
+            lines.append("    ),")
+        else:
+            lines.append(f"    {name}={value},")
     lines += [")", ""]
     return "\n".join(lines)
 

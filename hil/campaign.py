@@ -48,7 +48,7 @@ from hil.frames import scale
 from hil.run import run_in_process
 from plant.cycle import Cycle
 from plant.maps import LossMap, default_map
-from plant.params import DEFAULT
+from plant.params import DEFAULT, DT_S
 
 MODES = ("none", "degraded", "safe")
 FAULT_DURATION_STEPS = 200  # 2 s
@@ -116,8 +116,8 @@ class RecordingBus(FaultyBus):
 
 def matrix(cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX)) -> list[Scenario]:
     """Every fault kind times `seeds` seeds; each seed starts the fault at its own moving step of the cycle."""
-    steps = _steps(cycle)
-    moving = np.flatnonzero(cycle.resampled_ms(TICK_MS * 1e-3)[:steps] > 3.0)  # above ~11 km/h
+    steps = cycle.steps(DT_S)
+    moving = np.flatnonzero(cycle.resampled_ms(DT_S)[:steps] > 3.0)  # above ~11 km/h
     window = moving[(moving >= 2 * TIMEOUT_TICKS[2]) & (moving < steps - FAULT_DURATION_STEPS - SETTLE_STEPS)]
     if window.size == 0:
         raise ValueError(
@@ -133,10 +133,6 @@ def matrix(cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX)) -> 
     return out
 
 
-def _steps(cycle: Cycle) -> int:
-    return len(cycle.resampled_ms(TICK_MS * 1e-3)) - 1
-
-
 @dataclass
 class Run:
     energy_kj: float
@@ -148,7 +144,7 @@ class Run:
 
 def run_one(cycle: Cycle, fault: Fault | None, seed: int, lm: LossMap | None = None) -> Run:
     lm = lm or default_map(DEFAULT)
-    steps = _steps(cycle)
+    steps = cycle.steps(DT_S)
     injector = Injector([fault] if fault else [], seed)
     recorder = Recorder(steps)
 

@@ -127,7 +127,7 @@ def _compare_runs(args: argparse.Namespace, cycle, params, lm, names: tuple[str,
     from plant.params import DT_S
     from plant.simulate import simulate
 
-    steps = len(cycle.resampled_ms(DT_S)) - 1
+    steps = cycle.steps(DT_S)
     hil, offline = {}, {}
     with (
         tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
@@ -176,7 +176,7 @@ def cmd_plant(args: argparse.Namespace) -> int:
     cycle = _load_cycle(args)
     params = _params(args)
     lm = default_map(params)
-    steps = len(cycle.resampled_ms(DT_S)) - 1
+    steps = cycle.steps(DT_S)
     with tqdm(total=steps, desc="plant", unit="step", unit_scale=True, disable=args.quiet or args.json or None) as bar:
         hil = run_plant(
             cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, _bus_config(args), args.clock, args.log,

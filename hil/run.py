@@ -90,7 +90,7 @@ def run_in_process(
     log_path: Path | None = None,
     progress: Callable[[], None] | None = None,
     peer_timeout_s: float = PEER_TIMEOUT_S,
-    vcu_thread: bool | None = None,
+    vcu_thread: bool = False,
     wrap: Callable[[can.BusABC, str], Any] | None = None,
 ) -> HilResult:
     """Both nodes in this process, each on its own python-can Bus; the plant's result and the bench's timing.
@@ -117,7 +117,6 @@ def run_in_process(
     failure: list[BaseException] = []
     vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
-    threaded = bool(vcu_thread)
 
     def vcu_main(start: float) -> None:
         try:
@@ -129,12 +128,12 @@ def run_in_process(
     try:
         node = PlantNode(
             plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
-            None if threaded else vcu_node.poll if lockstep else vcu_node.step_now,
+            None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now,
         )  # fmt: skip
         try:
             with realtime_interpreter(not lockstep):  # collects first: before the common start is taken
                 start = time.monotonic() + 0.05  # real time: both periods from here, the VCU a phase behind
-                if threaded:
+                if vcu_thread:
                     thread = threading.Thread(target=vcu_main, args=(start,), name="vcu-node", daemon=True)
                     thread.start()
                 outcome = node.run_lockstep(progress) if lockstep else node.run_realtime(progress, start=start)

@@ -80,11 +80,7 @@ class VcuNode:
     def poll(self) -> bool:
         """Lockstep in one thread: answer the frames waiting on the bus up to a HIL_TICK, without blocking;
         False after END."""
-        recv, hears, receive = self.bus.recv, self.hears, self.logic.receive  # _receive(0.0), inlined: per frame
-        while (msg := recv(0.0)) is not None:
-            if msg.arbitration_id not in hears or msg.is_extended_id:
-                continue
-            tick = receive(msg)
+        while (tick := self._receive(0.0)) is not None:
             if tick == END:
                 return False
             if tick != -1:
@@ -94,9 +90,8 @@ class VcuNode:
 
     def step_now(self) -> bool:
         """Real time in one thread: file what has arrived, take one step, send its frames; False after END."""
-        recv, hears, receive = self.bus.recv, self.hears, self.logic.receive
-        while (msg := recv(0.0)) is not None:
-            if msg.arbitration_id in hears and not msg.is_extended_id and receive(msg) == END:
+        while (tick := self._receive(0.0)) is not None:
+            if tick == END:
                 return False
         self._send(self.logic.step())
         return True

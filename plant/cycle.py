@@ -42,9 +42,13 @@ class Cycle:
         t = np.append(self.time_s[self.time_s < duration_s], duration_s)
         return Cycle(self.name, t, np.interp(t, self.time_s, self.speed_kmh))
 
+    def steps(self, dt_s: float) -> int:
+        """How many steps of dt_s the cycle lasts (`resampled_ms` gives one more point: both ends)."""
+        return round(self.duration_s / dt_s)
+
     def resampled_ms(self, dt_s: float) -> NDArray[np.float64]:
         """Reference speed in m/s at every step k*dt_s, k = 0..duration/dt_s."""
-        n = round(self.duration_s / dt_s)
+        n = self.steps(dt_s)
         return np.interp(np.arange(n + 1) * dt_s, self.time_s, self.speed_kmh) / 3.6
 
 

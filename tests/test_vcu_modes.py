@@ -8,7 +8,6 @@ import itertools
 from firmware_model import config as c
 from firmware_model import lookup
 from firmware_model.calibration import CALIBRATION
-from firmware_model.cint import div, mul
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
 
@@ -94,8 +93,9 @@ def test_a_bms_voltage_off_its_own_soc_and_current_degrades_to_the_fallback_volt
     assert high.fault_flags & c.FLT_VDC_PLAUSIBILITY and high.vcu_mode == c.DEGRADED
     assert high.vdc_used == c.VDC_FALLBACK_RAW
     # discharging 200 A through the pack's resistance lowers the plausible voltage with it (Eq. 25)
-    drop = div(mul(2000, CALIBRATION.ir_drop_q16), 1 << 16)
-    sagging = vcu.step(without(99, bms_current=2000, bms_voltage=ocv - drop))
+    sagging = vcu.step(
+        without(99, bms_current=2000, bms_voltage=lookup.expected_vdc_raw(CALIBRATION, 2000, HEALTHY.bms_soc))
+    )
     assert not sagging.fault_flags & c.FLT_VDC_PLAUSIBILITY
     modes = [vcu.step(HEALTHY).vcu_mode for _ in range(c.RECOVERY_TICKS)]
     assert modes[-1] == c.NORMAL

@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 
 from firmware_model import lookup
 from firmware_model.calibration import CALIBRATION
-from firmware_model.cint import div, mul
 from firmware_model.config import N_RX, VDC_PLAUSIBILITY_RAW
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs
 from firmware_model.rx_map import Mailbox
@@ -26,7 +25,7 @@ def normal_driving(demand: st.SearchStrategy[int], speed: st.SearchStrategy[int]
         s = draw(speed)
         soc, current = draw(st.integers(0, 10000)), draw(st.integers(-3000, 3000))  # any SOC, +-300 A
         # a healthy BMS: its voltage within the plausibility band of OCV(SOC) - R I
-        vdc = lookup.ocv_raw(CALIBRATION, soc) - div(mul(current, CALIBRATION.ir_drop_q16), 1 << 16)
+        vdc = lookup.expected_vdc_raw(CALIBRATION, current, soc)
         return Inputs(
             drv_torque=draw(demand),
             drv_mode=1,
