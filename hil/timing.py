@@ -20,15 +20,12 @@ TOLERANCE = 0.10
 
 class Timing:
     def __init__(self) -> None:
-        self.arrivals: dict[int, list[float]] = defaultdict(list)
+        self.arrivals: dict[int, list[float]] = defaultdict(list)  # frame ID -> times, appended by the node
         self.latency_s: list[float] = []
         self.deadline_misses = 0
         self.sent = 0
         self.received = 0
         self.rejected: dict[str, int] = {}
-
-    def arrived(self, frame_id: int, t_s: float) -> None:
-        self.arrivals[frame_id].append(t_s)
 
     def summary(self) -> dict[str, Any]:
         messages = {}
