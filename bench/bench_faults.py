@@ -10,7 +10,7 @@ import argparse
 import os
 import time
 
-from hil.campaign import campaign, matrix
+from hil.faults.campaign import campaign, matrix
 from plant.cycle import load_shipped
 
 

@@ -23,8 +23,8 @@ from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
-from hil.ecu_c import CVcu, build_library, write_sources
-from hil.fixed_controller import FixedController
+from hil.ecu.fixed_controller import FixedController
+from hil.ecu.host_c import CVcu, build_library, write_sources
 from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT

@@ -21,7 +21,7 @@ import can
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
-from hil.run import run_in_process
+from hil.bench.run import run_in_process
 from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT

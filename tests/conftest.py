@@ -47,7 +47,7 @@ def wire_c(tmp_path_factory):
 @pytest.fixture(scope="session")
 def vcu_c(tmp_path_factory):
     """The C VCU with the committed calibration, compiled with the strict flags."""
-    from hil.ecu_c import build_library
+    from hil.ecu.host_c import build_library
 
     return build_library(tmp_path_factory.mktemp("vcu_c"))
 
@@ -71,7 +71,7 @@ def manhattan_fixed_runs(manhattan, loss_map):
     from firmware_model.calibration import CALIBRATION
     from firmware_model.config import STRATEGY_NAMES
     from firmware_model.vcu import Vcu
-    from hil.fixed_controller import FixedController
+    from hil.ecu.fixed_controller import FixedController
 
     runs, recorders = {}, {}
     for strategy in STRATEGY_NAMES:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from hil.cli import main
+from hil.cli.main import main
 
 
 def _run(capsys, *argv):
@@ -218,7 +218,7 @@ def test_ecu_check_prints_cortex_m4_sizes_and_misra_findings(capsys, tmp_path):
 
 
 def _subcommands() -> list[str]:
-    from hil.cli import build_parser
+    from hil.cli.main import build_parser
 
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
@@ -237,7 +237,7 @@ def test_every_command_has_help_with_an_example(capsys, command):
 @pytest.mark.parametrize("command", ["sim", "compare", "plant", "replay", "sizing", "dbc-report", "tables",
                                      "ecu-check", "faults", "fit-motor"])  # fmt: skip
 def test_every_command_that_prints_figures_offers_json(command):
-    from hil.cli import build_parser
+    from hil.cli.main import build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert "--json" in sub.choices[command]._option_string_actions

@@ -10,11 +10,11 @@ import pytest
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
 from firmware_model.wire_rx import Rejection, WireReceiver
-from hil import campaign
-from hil.cli import EXIT_BAD_INPUT, main
-from hil.clock import TICK, TICK_ACK
-from hil.faults import BUS_OFF_RECOVERY_STEPS, Fault, FaultyBus, Injector, _arbitration_winners
-from hil.frames import Transmitter, scale
+from hil.bench.clock import TICK, TICK_ACK
+from hil.bench.frames import Transmitter, scale
+from hil.cli.main import EXIT_BAD_INPUT, main
+from hil.faults import campaign
+from hil.faults.inject import BUS_OFF_RECOVERY_STEPS, Fault, FaultyBus, Injector, _arbitration_winners
 
 
 def _frames(layout, payload, n):

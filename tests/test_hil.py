@@ -16,10 +16,10 @@ from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
 from firmware_model.wire_layout import MESSAGES
-from hil.clock import PeerLostError
-from hil.ecu_c import CVcu
-from hil.fixed_controller import FixedController
-from hil.run import run_in_process
+from hil.bench.clock import PeerLostError
+from hil.bench.run import run_in_process
+from hil.ecu.fixed_controller import FixedController
+from hil.ecu.host_c import CVcu
 from plant.params import DEFAULT
 from plant.simulate import simulate
 
@@ -172,7 +172,7 @@ def test_an_interrupted_run_leaves_a_valid_log(tmp_path):
 
 @pytest.mark.parametrize(("suffix", "controller"), [(".log", "fixed"), (".asc", "c")])
 def test_replay_reproduces_the_recorded_commands_bit_for_bit(segment, loss_map, tmp_path, capsys, suffix, controller):
-    from hil.cli import main
+    from hil.cli.main import main
 
     log = tmp_path / f"bus{suffix}"
     _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), log)
@@ -182,7 +182,7 @@ def test_replay_reproduces_the_recorded_commands_bit_for_bit(segment, loss_map, 
 
 
 def test_replay_of_a_tampered_log_reports_the_difference_and_exits_4(segment, loss_map, tmp_path, capsys):
-    from hil.cli import main
+    from hil.cli.main import main
 
     log = tmp_path / "bus.log"
     _run(segment.truncated(5.0), loss_map, Vcu(CALIBRATION, VDCLINK), log)
@@ -198,7 +198,7 @@ def test_replay_of_a_tampered_log_reports_the_difference_and_exits_4(segment, lo
 
 
 def test_replay_of_a_log_without_lockstep_ticks_is_a_one_line_error(tmp_path, capsys):
-    from hil.cli import main
+    from hil.cli.main import main
 
     log = tmp_path / "empty.log"
     log.write_text("(0.000000) can0 100#0000000000 R\n")

@@ -14,7 +14,7 @@ import pytest
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
-from hil.run import run_in_process
+from hil.bench.run import run_in_process
 from plant.params import DEFAULT
 
 SECONDS = "20"
@@ -87,7 +87,7 @@ def _socketcan_unavailable() -> str | None:
     except OSError as exc:
         return f"the kernel has no CAN support (socket(AF_CAN) failed: {exc.strerror})"
     if not os.path.exists("/sys/class/net/vcan0"):
-        return "no vcan0 (run: sudo hil/vcan-setup.sh)"
+        return "no vcan0 (run: sudo hil/bench/vcan-setup.sh)"
     return None
 
 
@@ -100,7 +100,7 @@ def test_plant_and_ecu_processes_over_socketcan_vcan0_match_the_in_process_run(m
 
 
 def test_an_unknown_interface_is_a_one_line_error(capsys):
-    from hil.cli import main
+    from hil.cli.main import main
 
     code = main(["compare", "--interface", "nonesuch", "--duration", "1"])
     err = capsys.readouterr().err

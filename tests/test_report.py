@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import re
 
-from hil.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from hil.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -91,7 +91,7 @@ def test_soc_outside_zero_to_one_is_rejected(manhattan, loss_map):
 
 
 def test_even_lossless_motors_miss_the_papers_4_83_km_per_kwh_with_400w_auxiliary(manhattan_runs):
-    from hil.sim_report import lossless_motor_km_per_kwh
+    from hil.report.sim_table import lossless_motor_km_per_kwh
 
     run = manhattan_runs[("vnorm", "paper")]
     bound = lossless_motor_km_per_kwh(run)

@@ -15,8 +15,8 @@ from dbc.cbuild import STRICT_FLAGS
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
-from hil import ecu_check
-from hil.ecu_c import CVcu, write_sources
+from hil.ecu import target_check
+from hil.ecu.host_c import CVcu, write_sources
 from plant.gamma_tables import flash_bytes
 from tests.vcu_inputs import SEQUENCES, random_sequence, wire_sequence
 
@@ -84,7 +84,7 @@ needs_cppcheck = pytest.mark.skipif(
 
 @needs_arm
 def test_controller_cross_compiles_for_cortex_m4_with_no_ram_and_the_tables_in_flash(tmp_path):
-    sizes = {s.name: s for s in ecu_check.arm_sizes(write_sources(tmp_path))}
+    sizes = {s.name: s for s in target_check.arm_sizes(write_sources(tmp_path))}
     assert sizes["vcu.c"].text > 0 and sizes["vcu.c"].data == 0 and sizes["vcu.c"].bss == 0
     table_bytes = sum(flash_bytes(CALIBRATION).values())
     assert sizes["gamma_tables.c"].text == table_bytes  # const tables: flash only
@@ -95,12 +95,12 @@ def test_controller_cross_compiles_for_cortex_m4_with_no_ram_and_the_tables_in_f
 def test_misra_check_reports_a_violation_by_rule(tmp_path):
     bad = tmp_path / "bad.c"
     bad.write_text("int f(int x)\n{\n    if (x) return 1;\n    return 0;\n}\n")
-    findings = ecu_check.misra_findings([bad])
+    findings = target_check.misra_findings([bad])
     assert findings and all(k.startswith("misra-c2012-") for k in findings)
 
 
 def test_the_c_state_fits_the_buffer_python_gives_it(tmp_path):
-    from hil.ecu_c import STATE_BYTES
+    from hil.ecu.host_c import STATE_BYTES
 
     out = tmp_path / "src"
     write_sources(out)

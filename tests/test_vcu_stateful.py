@@ -18,7 +18,7 @@ from firmware_model import lookup
 from firmware_model.calibration import CALIBRATION
 from firmware_model.vcu import Vcu
 from firmware_model.wire_layout import VCU_STATUS, VCU_TRQ_CMD_FL
-from hil.ecu_c import CVcu
+from hil.ecu.host_c import CVcu
 from tests.vcu_inputs import WireTraffic, wire_sequence
 
 SETPOINT = VCU_TRQ_CMD_FL.signals[4]

@@ -20,9 +20,9 @@ from firmware_model.config import CMD_OFF, TICK_MS
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
 from firmware_model.wire_rx import WireReceiver
-from hil import plant_signals as signals
-from hil.buslog import BusLog
-from hil.clock import (
+from hil.bench import plant_signals as signals
+from hil.bench.buslog import BusLog
+from hil.bench.clock import (
     END,
     HELLO_EVERY_S,
     PEER_TIMEOUT_S,
@@ -33,8 +33,8 @@ from hil.clock import (
     PeerLostError,
     Periodic,
 )
-from hil.frames import Transmitter, accept_only
-from hil.timing import Timing
+from hil.bench.frames import Transmitter, accept_only
+from hil.bench.timing import Timing
 from plant.allocation import Allocation, applied
 from plant.battery import BatteryModel
 from plant.cycle import Cycle

@@ -1,7 +1,7 @@
 """Replay a recorded bus log into a fresh VCU and check that it sends the recorded frames, bit for bit.
 
 The plant's frames of the log (DRIVER_DEMAND, BMS, inverters, HIL_TICK) are fed
-in their order to the VCU's own node logic (`hil.vcu_node.VcuLogic`); the
+in their order to the VCU's own node logic (`hil.bench.vcu_node.VcuLogic`); the
 frames it answers with are compared with the VCU's frames of the log (the four
 commands and VCU_STATUS), in order; HIL_TICK_ACK is the bench's, not the VCU's
 output, and its counter depends on the start handshake, so it is left out.  The log must come from a
@@ -17,8 +17,8 @@ import can
 
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_rx import WireReceiver
-from hil.clock import START
-from hil.vcu_node import PLANT_IDS, VcuLogic
+from hil.bench.clock import START
+from hil.bench.vcu_node import PLANT_IDS, VcuLogic
 
 OUTPUT_IDS = (*COMMAND_IDS, STATUS_ID)
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from hil.run import HilResult
-from hil.sim_report import as_json, benefit_pct, pct
+from hil.bench.run import HilResult
+from hil.report.sim_table import as_json, benefit_pct, pct
 from plant import paper
 from plant.simulate import SimResult
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env sh
 # Create the bench's virtual CAN interface (needs root and a kernel with the vcan module).
-# Usage: sudo hil/vcan-setup.sh [NAME]   (default vcan0); then, in two shells:
+# Usage: sudo hil/bench/vcan-setup.sh [NAME]   (default vcan0); then, in two shells:
 #   shuttle-hil ecu   --interface socketcan --channel vcan0 --strategy vdclink
 #   shuttle-hil plant --interface socketcan --channel vcan0 --cycle manhattan
 set -eu

@@ -11,11 +11,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hil import campaign_report, report_figures
-from hil.compare_report import table as compare_table
-from hil.figures import efficiency_figure, gamma_figure
-from hil.run import HilResult
-from hil.timing import Timing
+from hil.bench.run import HilResult
+from hil.bench.timing import Timing
+from hil.report import campaign_table, run_figures
+from hil.report.compare_table import table as compare_table
+from hil.report.map_figures import efficiency_figure, gamma_figure
 from plant.efficiency_maps import GAMMA_V_DC, efficiency_maps, gamma_maps
 from plant.maps import LossMap
 from plant.params import Params
@@ -36,7 +36,7 @@ class ReportInputs:
     offline: dict[str, SimResult]  # the offline float runs
     traces_from: str  # what the Fig. 15/16 traces are: the HIL runs, or offline runs of the same firmware
     realtime: Timing | None  # a short real-time run's measurements (None: not run)
-    faults: dict[str, Any] | None  # the campaign's report (`hil.campaign.campaign`)
+    faults: dict[str, Any] | None  # the campaign's report (`hil.faults.campaign.campaign`)
 
 
 def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_paper: bool) -> list[Path]:
@@ -49,9 +49,9 @@ def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_pap
         "fig11_gamma_opt.png": lambda p: gamma_figure(
             *gamma_maps(params, lm, idle_paper), GAMMA_V_DC, "gamma_opt (front share) of the optimiser", p
         ),
-        "fig15_operating_points.png": lambda p: report_figures.operating_points_figure(results, maps, params, p),
-        "fig16_traces.png": lambda p: report_figures.traces_figure(results, p),
-        "hil_timing.png": lambda p: report_figures.timing_figure(
+        "fig15_operating_points.png": lambda p: run_figures.operating_points_figure(results, maps, params, p),
+        "fig16_traces.png": lambda p: run_figures.traces_figure(results, p),
+        "hil_timing.png": lambda p: run_figures.timing_figure(
             {name: h.samples for name, h in inputs.hil.items()}, inputs.realtime, p
         ),
     }
@@ -135,7 +135,7 @@ def _html(inputs: ReportInputs) -> str:
     if inputs.faults is not None:
         parts += [
             "<h2>Fault campaign</h2>",
-            f"<pre>{html.escape(campaign_report.table(inputs.faults).splitlines()[-1])}</pre>",
+            f"<pre>{html.escape(campaign_table.table(inputs.faults).splitlines()[-1])}</pre>",
             _faults_table(inputs.faults),
         ]
     parts.append("</body></html>")

@@ -1,7 +1,7 @@
 """The reliability campaign: the fault matrix times seeds over a cycle, lockstep, in a process pool.
 
 Each scenario is one HIL run (virtual bus, lockstep, Python firmware, vdclink)
-with one fault from `hil.faults`, against the same cycle without a fault.  The
+with one fault from `hil.faults.inject`, against the same cycle without a fault.  The
 VCU's frames are recorded as it sends them (before any fault), and judged:
 - detected, detection_ms: from the fault's onset (the first step at which it
   changed a frame) to the VCU_STATUS that reports a fault flag or a mode other
@@ -43,9 +43,9 @@ from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.vcu import Vcu
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import INV_FL_STATUS, VCU_TRQ_CMD_FL
-from hil.faults import Fault, FaultyBus, Injector
-from hil.frames import scale
-from hil.run import run_in_process
+from hil.bench.frames import scale
+from hil.bench.run import run_in_process
+from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle
 from plant.maps import LossMap, default_map
 from plant.params import DEFAULT, DT_S

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from hil.timing import Timing
+from hil.bench.timing import Timing
 from plant.efficiency_maps import EfficiencyMaps
 from plant.params import Params
 from plant.simulate import SimResult

@@ -1,6 +1,6 @@
 """The VCU as a bus node: frames in through the firmware's receive path, a step per tick, frames out.
 
-The VCU is the Python firmware model or the compiled C (`hil.ecu_c.CVcu`),
+The VCU is the Python firmware model or the compiled C (`hil.ecu.host_c.CVcu`),
 anything with `step(Inputs) -> Outputs`.  Under the lockstep clock it steps on
 HIL_TICK and answers HIL_TICK_ACK after its commands; under the real-time clock
 it steps every 10 ms of the monotonic clock on whatever has arrived.
@@ -15,8 +15,8 @@ import can
 from firmware_model.rx_map import INVERTER_IDS, Mailbox
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, MESSAGES
-from hil.clock import END, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
-from hil.frames import Transmitter, accept_only
+from hil.bench.clock import END, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
+from hil.bench.frames import Transmitter, accept_only
 
 PLANT_IDS = (DRIVER_DEMAND.frame_id, BMS_STATUS.frame_id, BMS_LIMITS.frame_id, *INVERTER_IDS, TICK.frame_id)
 

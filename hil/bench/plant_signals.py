@@ -17,7 +17,7 @@ from firmware_model.wire_layout import (
     VCU_STATUS,
     VCU_TRQ_CMD_FL,
 )
-from hil.frames import quantiser, scale
+from hil.bench.frames import quantiser, scale
 from plant.battery import BatteryModel, BatteryState
 
 INVERTERS = tuple(MESSAGES[INV_FL_STATUS.frame_id + w] for w in range(4))  # FL, FR, RL, RR

@@ -42,8 +42,8 @@ from firmware_model.cint import sat
 from firmware_model.config import TICK_MS
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BMS_STATUS, INV_FL_STATUS, MESSAGES
-from hil.clock import START, TICK, TICK_ACK
-from hil.frames import scale
+from hil.bench.clock import START, TICK, TICK_ACK
+from hil.bench.frames import scale
 
 KINDS = (
     "loss",

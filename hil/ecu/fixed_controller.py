@@ -1,7 +1,7 @@
 """The firmware VCU (Python model or compiled C) in the offline closed loop, fed raw signals.
 
 Each step the plant's values become the raw payloads the plant's nodes would
-send (`hil.plant_signals`, the HIL's own mapping), filed straight into the
+send (`hil.bench.plant_signals`, the HIL's own mapping), filed straight into the
 VCU's mailbox (no frame, no E2E); the VCU steps and its setpoints come back in
 Nm.  The BMS limits are fresh every 10th step (their 100 ms cycle); the others
 every step.  Offline, an inverter reports the last command as its torque and
@@ -19,7 +19,7 @@ from firmware_model.io import Outputs
 from firmware_model.rx_map import Mailbox
 from firmware_model.vcu import Vcu
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
-from hil import plant_signals as signals
+from hil.bench import plant_signals as signals
 from plant import gamma_tables
 from plant.allocation import Allocation, Controller, applied
 from plant.battery import BatteryModel, BatteryState
@@ -80,7 +80,7 @@ def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossM
     if kind == "fixed":
         return Vcu(cal, index)
     if kind == "c":
-        from hil.ecu_c import CVcu, build_library
+        from hil.ecu.host_c import CVcu, build_library
 
         return CVcu(build_library(build_dir, cal), index)
     raise ValueError(f"unknown firmware controller '{kind}' (choose from fixed, c)")

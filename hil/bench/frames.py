@@ -45,7 +45,7 @@ def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> frozenset[int]:
     foreign frames in the kernel, except python-can's virtual bus, whose filter
     would only repeat the set's check, slower, in Python.
     """
-    if not isinstance(getattr(bus, "inner", bus), VirtualBus):  # a wrapper (hil.faults.FaultyBus): its bus
+    if not isinstance(getattr(bus, "inner", bus), VirtualBus):  # a wrapper (hil.faults.inject.FaultyBus): its bus
         bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in frame_ids])
     return frozenset(frame_ids)
 

@@ -21,11 +21,11 @@ import can
 
 from dbc import BITRATE
 from firmware_model.config import STRATEGY_NAMES
-from hil.buslog import BusLog
-from hil.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
-from hil.plant_node import PlantNode
-from hil.timing import Timing
-from hil.vcu_node import VcuNode
+from hil.bench.buslog import BusLog
+from hil.bench.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
+from hil.bench.plant_node import PlantNode
+from hil.bench.timing import Timing
+from hil.bench.vcu_node import VcuNode
 from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
@@ -104,7 +104,7 @@ def run_in_process(
     thread spares is the interpreter's hand-offs between threads (about 270 us
     a step in lockstep; in real time, wake-ups that wait for the GIL), but a VCU
     that hangs then hangs the run (in a thread it is reported).  `wrap(bus, node)`
-    puts something between a node ("plant", "vcu") and its bus (`hil.faults.FaultyBus`).
+    puts something between a node ("plant", "vcu") and its bus (`hil.faults.inject.FaultyBus`).
     """
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)

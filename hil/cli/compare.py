@@ -1,0 +1,81 @@
+"""`shuttle-hil compare`: the three strategies over the CAN HIL, beside the offline float run and the paper."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from hil.cli import options
+from hil.cli.main import EXIT_OK
+
+
+def register(sub) -> None:
+    from plant.split import STRATEGIES
+
+    p = options.command(
+        sub,
+        "compare",
+        run,
+        "the three strategies over the CAN HIL (plant and VCU nodes), beside the offline float run and the paper",
+        "compare --cycle manhattan --soc0 0.20",
+    )
+    options.add_cycle_args(p)
+    options.add_run_args(p)
+    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
+    options.add_firmware(p)
+    options.add_bus_args(p)
+    options.add_log(p)
+    options.add_json(p)
+    options.add_quiet(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hil.report import compare_table
+    from plant.maps import default_map
+    from plant.split import STRATEGIES
+
+    cycle = options.load_cycle(args)
+    params = options.params(args)
+    lm = default_map(params)
+    names = STRATEGIES if args.strategy == "all" else (args.strategy,)
+    hil, offline = compare_runs(
+        args, cycle, params, lm, names, args.quiet or args.json, options.bus_config(args), args.clock,
+        lambda name: options.log_path(args, name, len(names)),
+    )  # fmt: skip
+    if args.json:
+        print(json.dumps(compare_table.as_compare_json(hil, offline), indent=2))
+    else:
+        print(compare_table.table(hil, offline))
+    return EXIT_OK
+
+
+def compare_runs(args: argparse.Namespace, cycle, params, lm, names: tuple[str, ...], quiet: bool, bus, clock, logs):
+    """The HIL run and the offline float run of each strategy: ({name: HilResult}, {name: SimResult}).
+
+    `logs(strategy)` is the bus log's path for that run, or None."""
+    import tempfile
+
+    from tqdm import tqdm
+
+    from hil.bench.run import run_in_process
+    from hil.ecu.fixed_controller import make_vcu
+    from plant.params import DT_S
+    from plant.simulate import simulate
+
+    steps = cycle.steps(DT_S)
+    hil, offline = {}, {}
+    with (
+        tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
+        tqdm(
+            total=steps * len(names), desc="HIL", unit="step", unit_scale=True, disable=True if quiet else None
+        ) as bar,
+    ):
+        for name in names:
+            vcu = make_vcu(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
+            hil[name] = run_in_process(
+                cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
+                bus, clock, logs(name), bar.update,
+            )  # fmt: skip
+            offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm)
+    return hil, offline

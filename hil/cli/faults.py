@@ -1,0 +1,48 @@
+"""`shuttle-hil faults`: the fault campaign over the cycle; exit 5 on a torque command beyond its limits."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+from hil.cli import options
+from hil.cli.main import EXIT_OK, EXIT_VIOLATION, PROG, UsageError
+
+
+def register(sub) -> None:
+    p = options.command(
+        sub,
+        "faults",
+        run,
+        "the fault campaign: each fault of the matrix times seeds over the cycle, lockstep, in a process pool",
+        "faults --cycle manhattan --seeds 2",
+    )
+    options.add_cycle_args(p)
+    p.add_argument("--seeds", type=int, default=2, help="seeds per fault: each starts it at its own time (default 2)")
+    p.add_argument("--faults", help="comma-separated fault kinds (default: the whole matrix)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: one per core)")
+    options.add_json(p)
+    options.add_quiet(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hil.faults import campaign
+    from hil.report import campaign_table
+
+    kinds = tuple(args.faults.split(",")) if args.faults else tuple(campaign.MATRIX)
+    unknown = [k for k in kinds if k not in campaign.MATRIX]
+    if unknown:
+        raise UsageError(f"{PROG}: unknown fault '{unknown[0]}' (choose from {', '.join(campaign.MATRIX)})")
+    if args.seeds < 1 or args.workers < 1:
+        raise UsageError(f"{PROG}: --seeds and --workers must be at least 1")
+    cycle = options.load_cycle(args)
+    scenarios = campaign.matrix(cycle, args.seeds, kinds)
+    quiet = args.quiet or args.json
+    with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
+        report = campaign.campaign(cycle, scenarios, args.workers, bar.update)
+    print(json.dumps(report, indent=2) if args.json else campaign_table.table(report))
+    violations = report["baseline"]["limit_violations"] + sum(r["limit_violations"] for r in report["results"])
+    return EXIT_VIOLATION if violations else EXIT_OK

@@ -1,0 +1,78 @@
+"""The `shuttle-hil` command.
+
+Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
+traceback); 2 bad input (flag, file, value, a bus that cannot be opened), with a one-line
+message; 3 the other node of a HIL run fell silent or died; 4 a replay did not
+reproduce the recorded frames; 5 the fault campaign saw a torque command beyond its
+limits; 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+
+EXIT_OK = 0
+EXIT_INTERNAL = 1
+EXIT_BAD_INPUT = 2
+EXIT_PEER_LOST = 3
+EXIT_MISMATCH = 4
+EXIT_VIOLATION = 5
+EXIT_INTERRUPTED = 130
+PROG = "shuttle-hil"
+# the modules of hil/cli that add verbs, in the order `--help` lists them; each has `register(subparsers)`
+VERB_MODULES = ("sim", "compare", "nodes", "replay", "faults", "report", "design", "wire", "firmware", "fit_motor")
+
+
+class UsageError(Exception):
+    """Bad input from the user; printed as one line, exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in VERB_MODULES:  # imported here: each verb module imports this one for the exit codes
+        importlib.import_module(f"hil.cli.{name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from hil.bench.clock import PeerLostError
+    from hil.bench.replay import ReplayError
+    from hil.bench.run import BusOpenError
+    from plant.cycle import CycleError
+
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except PeerLostError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_PEER_LOST
+    except (UsageError, CycleError, ValueError, BusOpenError, ReplayError) as exc:
+        text = str(exc)
+        print(text if text.startswith(PROG) else f"{PROG}: error: {text}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # the reader went away (`| head`): nothing left to say to it
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+    except Exception as exc:  # a bug: one line, unless the developer asks for the traceback
+        if os.environ.get("SHUTTLE_HIL_DEBUG"):
+            raise
+        print(
+            f"{PROG}: internal error: {type(exc).__name__}: {exc} (set SHUTTLE_HIL_DEBUG=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL

@@ -1,0 +1,91 @@
+"""`shuttle-hil plant` and `shuttle-hil ecu`: the two halves of the bench, each a node of its own."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from hil.cli import options
+from hil.cli.main import EXIT_OK
+
+
+def register(sub) -> None:
+    from plant.split import IDLE_LOSS, STRATEGIES
+
+    p = options.command(
+        sub,
+        "plant",
+        run_plant,
+        "the plant (driver, BMS, inverters, vehicle) as bus nodes, for a VCU in another process or on hardware",
+        "plant --interface socketcan --channel vcan0 --cycle manhattan",
+    )
+    options.add_cycle_args(p)
+    options.add_run_args(p)
+    options.add_bus_args(p)
+    options.add_log(p)
+    p.add_argument("--peer-timeout", type=options.finite("--peer-timeout"), default=5.0, help="s of silence = VCU lost")
+    options.add_json(p)
+    options.add_quiet(p, "no progress bar, no summary")
+
+    p = options.command(
+        sub,
+        "ecu",
+        run_ecu,
+        "the VCU (Python firmware or compiled C) as a bus node, until the plant ends the run",
+        "ecu --interface socketcan --channel vcan0 --strategy vdclink",
+    )
+    p.add_argument("--strategy", default="vdclink", choices=STRATEGIES)
+    options.add_firmware(p)
+    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
+    options.add_bus_args(p)
+    p.add_argument(
+        "--peer-timeout", type=options.finite("--peer-timeout"), default=5.0, help="s of silence = plant lost"
+    )
+    options.add_quiet(p, "no summary")
+
+
+def run_plant(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hil.bench.run import run_plant
+    from hil.report import sim_table
+    from plant.maps import default_map
+    from plant.params import DT_S
+
+    cycle = options.load_cycle(args)
+    params = options.params(args)
+    lm = default_map(params)
+    steps = cycle.steps(DT_S)
+    with tqdm(total=steps, desc="plant", unit="step", unit_scale=True, disable=args.quiet or args.json or None) as bar:
+        hil = run_plant(
+            cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, options.bus_config(args), args.clock, args.log,
+            bar.update, args.peer_timeout,
+        )  # fmt: skip
+    doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    elif not args.quiet:
+        r = hil.result
+        print(
+            f"plant: {r.cycle}, {r.distance_km:.3f} km, VCU strategy '{r.strategy}': {r.energy_kj:.1f} kJ, "
+            f"{r.km_per_kwh:.3f} km/kWh; {hil.timing['frames_sent']} frames sent, "
+            f"{hil.timing['frames_received']} received"
+        )
+    return EXIT_OK
+
+
+def run_ecu(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from hil.bench.run import run_vcu
+    from hil.ecu.fixed_controller import make_vcu
+    from plant.maps import default_map
+
+    params = options.params(args)
+    with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+        vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, default_map(params), Path(build_dir))
+        steps = run_vcu(vcu, options.bus_config(args), args.clock, args.peer_timeout)
+    if not args.quiet:
+        print(f"ecu: {steps} steps, strategy '{args.strategy}', controller '{args.controller}'")
+    return EXIT_OK

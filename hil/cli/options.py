@@ -1,0 +1,135 @@
+"""The flags several verbs share, and what they turn into (a cycle, parameters, a bus, a log path)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+from hil.cli.main import PROG, UsageError
+
+T = TypeVar("T")
+
+
+def command(sub, name: str, func, help_text: str, example: str) -> argparse.ArgumentParser:
+    """A verb's sub-parser: its help, an example in the epilog, and the function that runs it."""
+    p = sub.add_parser(name, help=help_text, description=help_text, epilog=f"example: {PROG} {example}")
+    p.set_defaults(func=func)
+    return p
+
+
+def finite(kind: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got '{text}'") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be finite, got '{text}'")
+        return value
+
+    return parse
+
+
+def add_cycle_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cycle", default="manhattan", help="shipped cycle name (default: manhattan)")
+    p.add_argument("--cycle-file", type=Path, help="CSV with header time_s,speed_kmh (overrides --cycle)")
+    p.add_argument("--duration", type=finite("--duration"), help="run only the first S seconds")
+
+
+def load_cycle(args: argparse.Namespace):
+    from plant import cycle
+
+    c = cycle.load_file(args.cycle_file) if args.cycle_file else cycle.load_shipped(args.cycle)
+    return c.truncated(args.duration)
+
+
+def add_run_args(p: argparse.ArgumentParser) -> None:
+    from plant.split import IDLE_LOSS
+
+    p.add_argument("--soc0", type=finite("--soc0"), default=0.20, help="initial SOC, 0..1 (default 0.20)")
+    p.add_argument(
+        "--idle-loss",
+        default="paper",
+        choices=IDLE_LOSS,
+        help="paper: a motor at 0 Nm draws 0 W (Eq. 21); physical: it pays iron and field-weakening loss",
+    )
+    p.add_argument("--aux-w", type=finite("--aux-w"), help="auxiliary (12 V DC-DC) load in W (default 400)")
+    p.add_argument("--battery-r-mohm", type=finite("--battery-r-mohm"), help="pack internal resistance (default 10)")
+
+
+def params(args: argparse.Namespace):
+    """The shipped parameters, with --battery-r-mohm if the verb has it and it was given."""
+    import dataclasses
+
+    from plant.params import DEFAULT
+
+    if getattr(args, "battery_r_mohm", None) is None:
+        return DEFAULT
+    if not args.battery_r_mohm > 0:
+        raise UsageError(f"{PROG}: --battery-r-mohm must be positive, got {args.battery_r_mohm}")
+    battery = dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=args.battery_r_mohm / 1e3)
+    return dataclasses.replace(DEFAULT, battery=battery)
+
+
+def add_bus_args(p: argparse.ArgumentParser) -> None:
+    from dbc import BITRATE
+    from hil.bench.clock import CLOCKS
+
+    p.add_argument(
+        "--interface",
+        help="python-can interface: virtual, socketcan, udp_multicast (default: python-can's config, else virtual)",
+    )
+    p.add_argument("--channel", help="python-can channel (virtual: a fresh one per run; socketcan: vcan0)")
+    p.add_argument("--bitrate", type=int, default=BITRATE, help=f"bit rate (default {BITRATE}, the DBC's)")
+    p.add_argument("--clock", default="lockstep", choices=CLOCKS, help="lockstep (simulated time) or realtime")
+
+
+def bus_config(args: argparse.Namespace):
+    from hil.bench.run import BusConfig
+
+    return BusConfig(args.interface, args.channel, args.bitrate)
+
+
+def add_log(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
+
+
+def log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
+    """--log FILE; with several strategies, one file each: FILE's stem + '-' + strategy."""
+    from hil.bench.buslog import FORMATS
+
+    if args.log is None:
+        return None
+    if args.log.suffix.lower() not in FORMATS:
+        raise UsageError(f"{PROG}: --log {args.log}: the suffix must be one of {', '.join(FORMATS)}")
+    if runs == 1:
+        return args.log
+    return args.log.with_name(f"{args.log.stem}-{strategy}{args.log.suffix}")
+
+
+def add_firmware(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+
+
+def add_out(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    add_quiet(p, "print nothing on success")
+
+
+def add_quiet(p: argparse.ArgumentParser, what: str = "no progress bar") -> None:
+    p.add_argument("--quiet", action="store_true", help=what)
+
+
+def add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def writing(verb: str, out: Path, write: Callable[[], T]) -> T:
+    """Run `write`; a file-system error is the user's: one line naming the directory."""
+    try:
+        return write()
+    except OSError as exc:
+        raise UsageError(f"{PROG} {verb}: cannot write to {out}: {exc.strerror}") from None

@@ -1,0 +1,60 @@
+"""`shuttle-hil replay`: a recorded lockstep log into a fresh VCU, compared bit for bit (exit 4 if not)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from hil.cli import options
+from hil.cli.main import EXIT_MISMATCH, EXIT_OK, PROG, UsageError
+
+
+def register(sub) -> None:
+    from plant.split import IDLE_LOSS, STRATEGIES
+
+    p = options.command(
+        sub,
+        "replay",
+        run,
+        "feed a recorded lockstep log to a fresh VCU and check that it sends the recorded frames bit for bit",
+        "replay out/run.log",
+    )
+    p.add_argument("log", type=Path, help="a bus log (.log, .asc, .blf) of a lockstep run")
+    p.add_argument("--strategy", choices=STRATEGIES, help="default: the one the log's VCU_STATUS reports")
+    options.add_firmware(p)
+    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
+    options.add_json(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from firmware_model.config import STRATEGY_NAMES
+    from hil.bench.replay import read_log, recorded_strategy, replay
+    from hil.ecu.fixed_controller import make_vcu
+    from plant.maps import default_map
+    from plant.params import DEFAULT
+
+    frames = read_log(args.log)
+    strategy = args.strategy
+    if strategy is None:
+        index = recorded_strategy(frames)
+        if index is None or not 0 <= index < len(STRATEGY_NAMES):
+            raise UsageError(f"{PROG} replay: {args.log} has no VCU_STATUS to take the strategy from (give --strategy)")
+        strategy = STRATEGY_NAMES[index]
+    with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+        vcu = make_vcu(args.controller, strategy, args.idle_loss, DEFAULT, default_map(DEFAULT), Path(build_dir))
+        report = replay(frames, vcu)
+    same = not report.mismatches and report.missing == 0
+    if args.json:
+        print(json.dumps({"strategy": strategy, **report._asdict(), "identical": same}, indent=2, default=list))
+    else:
+        verdict = "identical" if same else f"{len(report.mismatches)}+ differ, {report.missing} missing"
+        print(
+            f"replay of {args.log}: {report.steps} steps, strategy '{strategy}', controller '{args.controller}': "
+            f"{report.frames_compared} VCU frames compared, {verdict}"
+        )
+        for m in report.mismatches[:5]:
+            print(f"  frame {m.index} (step {m.step}): recorded {m.recorded}, replayed {m.replayed}")
+    return EXIT_OK if same else EXIT_MISMATCH

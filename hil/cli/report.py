@@ -1,0 +1,97 @@
+"""`shuttle-hil report`: the HTML report (Table 6 over the HIL, Figs. 5, 11, 15, 16, timing, fault campaign)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from hil.cli import options
+from hil.cli.compare import compare_runs
+from hil.cli.main import EXIT_OK, PROG, UsageError
+
+
+def register(sub) -> None:
+    p = options.command(
+        sub,
+        "report",
+        run,
+        "an HTML report with its figures: Table 6 over the HIL, Figs. 5, 11, 15, 16, the bench's timing, the faults",
+        "report --out out/report",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory (index.html and the PNGs)")
+    options.add_cycle_args(p)
+    options.add_run_args(p)
+    options.add_firmware(p)
+    p.add_argument("--realtime", type=options.finite("--realtime"), default=10.0, help="s of a real-time run (0: none)")
+    p.add_argument("--faults-json", type=Path, help="a `faults --json` report to show instead of running one")
+    p.add_argument(
+        "--fault-duration", type=options.finite("--fault-duration"), default=120.0,
+        help="s of the cycle the campaign runs",
+    )  # fmt: skip
+    p.add_argument("--fault-seeds", type=int, default=1, help="seeds per fault (default 1)")
+    options.add_quiet(p, "no progress bar, no list of files")
+
+
+def run(args: argparse.Namespace) -> int:
+    from hil.report import page
+    from plant.maps import default_map
+    from plant.split import STRATEGIES
+
+    faults = _read_campaign(args.faults_json) if args.faults_json is not None else None
+    cycle = options.load_cycle(args)
+    params = options.params(args)
+    lm = default_map(params)
+    hil, offline = compare_runs(args, cycle, params, lm, STRATEGIES, args.quiet, None, "lockstep", lambda _: None)
+    realtime = _realtime_samples(args, cycle, params, lm) if args.realtime > 0 else None
+    if faults is None and args.fault_duration > 0:
+        faults = _campaign(args, cycle)
+    traces = f"the HIL runs, VCU '{args.controller}'"
+    inputs = page.ReportInputs(hil, offline, traces, realtime, faults)
+    paths = options.writing(
+        "report", args.out, lambda: page.write(args.out, inputs, params, lm, args.idle_loss == "paper")
+    )
+    if not args.quiet:
+        print("\n".join(map(str, paths)))
+    return EXIT_OK
+
+
+def _read_campaign(path: Path) -> dict:
+    """A `faults --json` report, checked row by row."""
+    from hil.report import campaign_table
+
+    try:
+        faults = json.loads(path.read_text(encoding="utf-8"))
+        campaign_table.check(faults)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"{PROG} report: cannot read the campaign JSON {path}: {exc}") from None
+    return faults
+
+
+def _realtime_samples(args: argparse.Namespace, cycle, params, lm):
+    """The timing samples of a real-time vdclink run over the first --realtime seconds."""
+    import tempfile
+
+    from hil.bench.run import run_in_process
+    from hil.ecu.fixed_controller import make_vcu
+
+    with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+        vcu = make_vcu(args.controller, "vdclink", args.idle_loss, params, lm, Path(build_dir))
+        rt = run_in_process(
+            cycle.truncated(args.realtime), "vdclink", vcu, args.controller, params, lm, args.idle_loss,
+            args.soc0, args.aux_w, clock="realtime",
+        )  # fmt: skip
+    return rt.samples
+
+
+def _campaign(args: argparse.Namespace, cycle) -> dict:
+    """The fault campaign over the first --fault-duration seconds, one process per core."""
+    from tqdm import tqdm
+
+    from hil.faults import campaign
+
+    short = cycle.truncated(args.fault_duration)
+    scenarios = campaign.matrix(short, args.fault_seeds)
+    with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if args.quiet else None) as bar:
+        return campaign.campaign(short, scenarios, os.cpu_count() or 1, bar.update)

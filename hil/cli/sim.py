@@ -1,0 +1,63 @@
+"""`shuttle-hil sim`: the offline strategy comparison (Table 6), float, fixed-point or C controller."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from hil.cli import options
+from hil.cli.main import EXIT_OK, PROG
+
+
+def register(sub) -> None:
+    from plant.split import STRATEGIES
+
+    p = options.command(
+        sub,
+        "sim",
+        run,
+        "offline strategy comparison (Table 6)",
+        "sim --cycle manhattan --strategy all --soc0 0.20 --idle-loss paper",
+    )
+    options.add_cycle_args(p)
+    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
+    options.add_run_args(p)
+    p.add_argument(
+        "--controller",
+        default="float",
+        choices=("float", "fixed", "c"),
+        help="float: the float64 reference; fixed: the firmware model fed raw signals; c: the compiled C VCU",
+    )
+    options.add_json(p)
+    options.add_quiet(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from tqdm import tqdm
+
+    from hil.ecu.fixed_controller import make_controller
+    from hil.report import sim_table
+    from plant.maps import default_map
+    from plant.simulate import simulate
+    from plant.split import STRATEGIES
+
+    cycle = options.load_cycle(args)
+    params = options.params(args)
+    names = STRATEGIES if args.strategy == "all" else (args.strategy,)
+    lm = default_map(params)
+    results = {}
+    with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
+        for name in tqdm(names, desc="sim", unit="strategy", disable=True if args.quiet or args.json else None):
+            ctrl = make_controller(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
+            results[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, ctrl)
+    if args.json:
+        print(json.dumps(sim_table.as_json(results), indent=2))
+    else:
+        print(sim_table.table(results))
+    for warning in sim_table.as_json(results)["warnings"]:
+        print(f"{PROG} sim: warning: {warning}", file=sys.stderr)
+    return EXIT_OK

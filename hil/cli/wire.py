@@ -1,0 +1,45 @@
+"""`shuttle-hil dbc-report` and `shuttle-hil codegen`: the wire protocol, from the DBC."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from hil.cli import options
+from hil.cli.main import EXIT_OK
+
+
+def register(sub) -> None:
+    p = options.command(sub, "dbc-report", run_dbc_report, "messages of the DBC and the bus load", "dbc-report")
+    options.add_json(p)
+
+    p = options.command(
+        sub,
+        "codegen",
+        run_codegen,
+        "write the ECU's wire C (pack/unpack, E2E) generated from the DBC",
+        "codegen --out out/c",
+    )
+    options.add_out(p)
+
+
+def run_dbc_report(args: argparse.Namespace) -> int:
+    from dbc import busload
+
+    if args.json:
+        rows = [r._asdict() for r in busload.rows()]
+        print(
+            json.dumps({"bitrate": busload.BITRATE, "messages": rows, "load_pct": busload.total_load_pct()}, indent=2)
+        )
+    else:
+        print(busload.report())
+    return EXIT_OK
+
+
+def run_codegen(args: argparse.Namespace) -> int:
+    from dbc.codegen import write_c
+
+    paths = options.writing("codegen", args.out, lambda: write_c(args.out))
+    if not args.quiet:
+        print("\n".join(map(str, paths)))
+    return EXIT_OK
