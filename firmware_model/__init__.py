@@ -1,4 +1,5 @@
-"""The VCU as it will run on a 32-bit microcontroller (integer fixed point).
+"""The VCU as it will run on a 32-bit microcontroller: integer fixed point, C semantics.
 
-Empty until the firmware issue: it will import nothing from `plant` or `hil`.
+It imports nothing from `plant`, `hil` or `dbc` (tests/test_firmware_purity.py): the tables and wire layouts
+reach it as generated data (`calibration.py`, `wire_layout.py`, `wire_codec.py`).
 """

@@ -249,8 +249,16 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         rolling=e_roll,
     )
     e.kinetic_end = 0.5 * mass * speed * speed
+    trace = _trace(rows, n)
+    distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
+    return PlantOutcome(e, trace, distance_km, limited_steps)
+
+
+def _trace(rows: list[tuple[float, ...]], n: int) -> Trace:
+    """The loop's per-step rows (reference and actual speed in m/s, demand, gamma, front and rear shaft torque,
+    V_dc, SOC, battery power) as a `Trace` of n steps."""
     cols = np.array(rows).T if rows else np.zeros((9, 0))
-    trace = Trace(
+    return Trace(
         time_s=np.arange(n) * DT_S,
         speed_ref_kmh=cols[0] * 3.6,
         speed_kmh=cols[1] * 3.6,
@@ -262,8 +270,6 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         soc=cols[7],
         battery_power_w=cols[8],
     )
-    distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
-    return PlantOutcome(e, trace, distance_km, limited_steps)
 
 
 def make_result(

@@ -29,7 +29,7 @@ from hil.bench.vcu_node import VcuNode
 from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
-from plant.simulate import SimResult, checked_aux_w, make_result
+from plant.simulate import PlantOutcome, SimResult, checked_aux_w, make_result
 
 
 @dataclass
@@ -108,15 +108,45 @@ def run_in_process(
     """
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)
-    bus = (bus or BusConfig()).resolved()
-    if bus.interface == "virtual" and bus.channel is None:
-        bus = BusConfig("virtual", f"shuttle-hil-{uuid.uuid4().hex[:8]}", bus.bitrate)  # a bus of its own
+    bus = _own_channel((bus or BusConfig()).resolved())
     log = BusLog(log_path) if log_path is not None else None
     plant_bus, vcu_bus = bus.open(), bus.open()
     plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
-    failure: list[BaseException] = []
     vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
+    try:
+        node = PlantNode(
+            plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
+            None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now,
+        )  # fmt: skip
+        outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
+    finally:
+        if log is not None:
+            log.close()
+        plant_bus.shutdown()
+        vcu_bus.shutdown()
+    result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
+    return HilResult(result, _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps}, node.port.timing)
+
+
+def _own_channel(bus: BusConfig) -> BusConfig:
+    """The virtual bus without a channel gets one of its own, so that concurrent runs do not hear each other."""
+    if bus.interface == "virtual" and bus.channel is None:
+        return BusConfig("virtual", f"shuttle-hil-{uuid.uuid4().hex[:8]}", bus.bitrate)
+    return bus
+
+
+def _run_both(
+    node: PlantNode,
+    vcu_node: VcuNode,
+    lockstep: bool,
+    vcu_thread: bool,
+    progress: Callable[[], None] | None,
+    peer_timeout_s: float,
+) -> PlantOutcome:
+    """Both nodes to the end of the run, in this thread (the plant polls the VCU node) or the VCU in a thread
+    of its own, whose failure is raised here."""
+    failure: list[BaseException] = []
 
     def vcu_main(start: float) -> None:
         try:
@@ -126,36 +156,25 @@ def run_in_process(
 
     thread: threading.Thread | None = None
     try:
-        node = PlantNode(
-            plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
-            None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now,
-        )  # fmt: skip
-        try:
-            with realtime_interpreter(not lockstep):  # collects first: before the common start is taken
-                start = time.monotonic() + 0.05  # real time: both periods from here, the VCU a phase behind
-                if vcu_thread:
-                    thread = threading.Thread(target=vcu_main, args=(start,), name="vcu-node", daemon=True)
-                    thread.start()
-                outcome = node.run_lockstep(progress) if lockstep else node.run_realtime(progress, start=start)
-        except BaseException:
-            if failure:
-                raise failure[0] from None
-            raise
-        if thread is not None:
-            thread.join(peer_timeout_s)
+        with realtime_interpreter(not lockstep):  # collects first: before the common start is taken
+            start = time.monotonic() + 0.05  # real time: both periods from here, the VCU a phase behind
+            if vcu_thread:
+                thread = threading.Thread(target=vcu_main, args=(start,), name="vcu-node", daemon=True)
+                thread.start()
+            outcome = node.run_lockstep(progress) if lockstep else node.run_realtime(progress, start=start)
+    except BaseException:
         if failure:
-            raise failure[0]
-    finally:
-        if log is not None:
-            log.close()
-        plant_bus.shutdown()
-        vcu_bus.shutdown()
-    result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
-    return HilResult(result, _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps}, node.timing)
+            raise failure[0] from None
+        raise
+    if thread is not None:
+        thread.join(peer_timeout_s)
+    if failure:
+        raise failure[0]
+    return outcome
 
 
 def _timing(node: PlantNode, clock: str, bus: BusConfig) -> dict[str, Any]:
-    return node.timing.summary() | {"clock": clock, "interface": bus.interface, "channel": bus.channel}
+    return node.port.timing.summary() | {"clock": clock, "interface": bus.interface, "channel": bus.channel}
 
 
 def run_plant(
@@ -185,9 +204,9 @@ def run_plant(
         if log is not None:
             log.close()
         can_bus.shutdown()
-    strategy = STRATEGY_NAMES[node.strategy] if 0 <= node.strategy < len(STRATEGY_NAMES) else "unknown"
+    strategy = STRATEGY_NAMES[node.port.strategy] if 0 <= node.port.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
-    return HilResult(result, _timing(node, clock, bus), node.timing)
+    return HilResult(result, _timing(node, clock, bus), node.port.timing)
 
 
 def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S) -> int:
