@@ -115,3 +115,48 @@ def netns():
         yield name, 43000 + os.getpid() % 1000 * 10 + int(name[-2:], 16) % 10
     finally:
         subprocess.run(["ip", "netns", "del", name], check=False)
+
+
+def _socketcan_unavailable(channel: str) -> str | None:
+    import os
+    import socket
+
+    if not hasattr(socket, "AF_CAN"):
+        return "this Python has no AF_CAN"
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+    except OSError as exc:
+        return f"the kernel has no CAN support (socket(AF_CAN) failed: {exc.strerror})"
+    if not os.path.exists(f"/sys/class/net/{channel}"):
+        return f"no {channel} (run: sudo hil/bench/vcan-setup.sh {channel})"
+    return None
+
+
+def _unavailable(why: str) -> None:
+    """Skip on a host without it; inside the vcan guest, where it must be there, fail."""
+    import os
+
+    from hil.bench.guest import GUEST_ENV
+
+    if os.environ.get(GUEST_ENV):
+        pytest.fail(f"inside the vcan guest, yet {why}")
+    pytest.skip(f"{why}; here: shuttle-hil vcan-guest -- python -m pytest -m socketcan")
+
+
+@pytest.fixture(scope="session")
+def vcan0() -> str:
+    """The kernel's vcan0 (skips without it, except in the guest)."""
+    why = _socketcan_unavailable("vcan0")
+    if why:
+        _unavailable(why)
+    return "vcan0"
+
+
+@pytest.fixture(scope="session")
+def can_utils() -> None:
+    """candump, canplayer and cangen on PATH."""
+    import shutil
+
+    missing = [tool for tool in ("candump", "canplayer", "cangen") if shutil.which(tool) is None]
+    if missing:
+        _unavailable(f"{', '.join(missing)} not installed (apt install can-utils)")

@@ -1,11 +1,10 @@
-"""The HIL across processes: udp_multicast in a network namespace, socketcan on vcan0 where the kernel has it."""
+"""The HIL across processes: udp_multicast in a network namespace (kernel SocketCAN: tests/test_socketcan.py)."""
 
 from __future__ import annotations
 
 import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 
@@ -77,26 +76,6 @@ def test_an_ecu_without_a_plant_reports_it_and_exits_3(netns):
     )  # fmt: skip
     assert proc.returncode == 3
     assert "no frame from the plant" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
-
-
-def _socketcan_unavailable() -> str | None:
-    if not hasattr(socket, "AF_CAN"):
-        return "this Python has no AF_CAN"
-    try:
-        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
-    except OSError as exc:
-        return f"the kernel has no CAN support (socket(AF_CAN) failed: {exc.strerror})"
-    if not os.path.exists("/sys/class/net/vcan0"):
-        return "no vcan0 (run: sudo hil/bench/vcan-setup.sh)"
-    return None
-
-
-@pytest.mark.skipif(_socketcan_unavailable() is not None, reason=str(_socketcan_unavailable()))
-def test_plant_and_ecu_processes_over_socketcan_vcan0_match_the_in_process_run(manhattan, loss_map):
-    doc = _two_processes([], ["--interface", "socketcan", "--channel", "vcan0"], dict(os.environ))
-    assert doc["strategies"]["vdclink"]["energy_kj"] == pytest.approx(
-        _in_process_energy_kj(manhattan, loss_map), rel=1e-9
-    )
 
 
 def test_an_unknown_interface_is_a_one_line_error(capsys):

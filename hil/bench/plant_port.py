@@ -108,6 +108,7 @@ class PlantPort:
         """File one frame from the VCU; the tick number if it was HIL_TICK_ACK."""
         fid = msg.arbitration_id
         if fid not in self.hears or msg.is_extended_id:
+            self.timing.foreign += 1
             return None  # not ours: an acceptance filter drops it
         got = self.rx.receive(fid, msg.data)
         if got is not None and fid == TICK_ID and got[1][2] == START:

@@ -5,7 +5,8 @@ in their order to the VCU's own node logic (`hil.bench.vcu_node.VcuLogic`); the
 frames it answers with are compared with the VCU's frames of the log (the four
 commands and VCU_STATUS), in order; HIL_TICK_ACK is the bench's, not the VCU's
 output, and its counter depends on the start handshake, so it is left out.  The log must come from a
-lockstep run (the ticks say when the VCU stepped).
+lockstep run (the ticks say when the VCU stepped).  Ticks after the VCU's last recorded frame went
+unanswered (the VCU was lost): they are counted, not replayed.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import can
 
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_rx import WireReceiver
-from hil.bench.clock import START
+from hil.bench.clock import END, START
 from hil.bench.vcu_node import PLANT_IDS, VcuLogic
 
 OUTPUT_IDS = (*COMMAND_IDS, STATUS_ID)
@@ -39,6 +40,7 @@ class ReplayReport(NamedTuple):
     frames_compared: int
     mismatches: list[Mismatch]
     missing: int  # recorded frames the replay did not produce, or the reverse (> 0: lengths differ)
+    unanswered: int  # ticks at the end of the log that the recorded VCU never answered (it was lost)
 
 
 def _text(fid: int, data: bytes) -> str:
@@ -69,12 +71,15 @@ def replay(frames: list[can.Message], vcu, limit: int = 20) -> ReplayReport:
     logic = VcuLogic(vcu)
     recorded: list[tuple[int, bytes]] = []
     replayed: list[tuple[int, int, bytes]] = []  # tick, id, data
-    ticks = 0
-    for msg in frames:
+    ticks = unanswered = 0
+    last_answer = max((i for i, m in enumerate(frames) if m.arbitration_id in OUTPUT_IDS), default=-1)
+    for i, msg in enumerate(frames):
         fid = msg.arbitration_id
         if fid in PLANT_IDS:
             tick = logic.receive(msg)
-            if tick >= 0 and tick != START:
+            if i > last_answer and tick >= 0 and tick not in (START, END):
+                unanswered += 1
+            elif tick >= 0 and tick != START:
                 answer = logic.on_tick(tick)
                 ticks += bool(answer)
                 replayed += [(tick, f.arbitration_id, bytes(f.data)) for f in answer if f.arbitration_id in OUTPUT_IDS]
@@ -86,4 +91,5 @@ def replay(frames: list[can.Message], vcu, limit: int = 20) -> ReplayReport:
     for i, ((fid, data), (tick, r_fid, r_data)) in enumerate(zip(recorded, replayed, strict=False)):
         if (fid, data) != (r_fid, r_data) and len(mismatches) < limit:
             mismatches.append(Mismatch(i, tick, _text(fid, data), _text(r_fid, r_data)))
-    return ReplayReport(ticks, min(len(recorded), len(replayed)), mismatches, abs(len(recorded) - len(replayed)))
+    compared = min(len(recorded), len(replayed))
+    return ReplayReport(ticks, compared, mismatches, abs(len(recorded) - len(replayed)), unanswered)

@@ -126,7 +126,11 @@ def run_in_process(
         plant_bus.shutdown()
         vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
-    return HilResult(result, _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps}, node.port.timing)
+    return HilResult(
+        result,
+        _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign},
+        node.port.timing,
+    )
 
 
 def _own_channel(bus: BusConfig) -> BusConfig:
@@ -209,8 +213,8 @@ def run_plant(
     return HilResult(result, _timing(node, clock, bus), node.port.timing)
 
 
-def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S) -> int:
-    """The VCU half of a two-process run, until the plant ends it; returns the steps taken."""
+def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S) -> VcuNode:
+    """The VCU half of a two-process run, until the plant ends it; the node (its `steps`, `foreign`)."""
     _check_clock(clock)
     bus = bus.resolved()
     can_bus = bus.open()
@@ -220,4 +224,4 @@ def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float 
             node.run_lockstep() if clock == "lockstep" else node.run_realtime()
     finally:
         can_bus.shutdown()
-    return node.steps
+    return node

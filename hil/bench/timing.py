@@ -26,6 +26,7 @@ class Timing:
         self.sent = 0
         self.received = 0
         self.rejected: dict[str, int] = {}
+        self.foreign = 0  # frames of IDs the node does not hear that reached it (socketcan: 0, filtered in the kernel)
 
     def summary(self) -> dict[str, Any]:
         messages = {}
@@ -57,4 +58,5 @@ class Timing:
             "frames_sent": self.sent,
             "frames_received": self.received,
             "frames_rejected": dict(self.rejected),
+            "frames_foreign": self.foreign,
         }

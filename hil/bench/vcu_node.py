@@ -61,6 +61,7 @@ class VcuNode:
         self.hears = accept_only(bus, PLANT_IDS)  # the plant's messages and the lockstep tick
         self.logic = VcuLogic(vcu)
         self.peer_timeout_s = peer_timeout_s
+        self.foreign = 0  # frames of IDs the node does not hear that reached it (socketcan: 0, filtered in the kernel)
 
     @property
     def steps(self) -> int:
@@ -71,7 +72,10 @@ class VcuNode:
         msg = self.bus.recv(timeout_s)
         if msg is None:
             return None
-        return self.logic.receive(msg) if msg.arbitration_id in self.hears and not msg.is_extended_id else -1
+        if msg.arbitration_id in self.hears and not msg.is_extended_id:
+            return self.logic.receive(msg)
+        self.foreign += 1
+        return -1
 
     def _send(self, frames: list[can.Message]) -> None:
         for frame in frames:

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 from pathlib import Path
 
+from hil.bench.guest import GUEST_ENV
 from hil.cli import options
-from hil.cli.main import EXIT_OK
+from hil.cli.main import EXIT_OK, PROG
 
 
 def register(sub) -> None:
@@ -47,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(compare_table.as_compare_json(hil, offline), indent=2))
     else:
         print(compare_table.table(hil, offline))
+    if args.clock == "realtime" and os.environ.get(GUEST_ENV):
+        print(f"{PROG} compare: note: timed in an emulated (TCG) guest: the timing is not judged", file=sys.stderr)
     return EXIT_OK
 
 

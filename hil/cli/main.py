@@ -4,7 +4,8 @@ Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
 traceback); 2 bad input (flag, file, value, a bus that cannot be opened), with a one-line
 message; 3 the other node of a HIL run fell silent or died; 4 a replay did not
 reproduce the recorded frames; 5 the fault campaign saw a torque command beyond its
-limits; 130 interrupted.
+limits; 6 the vcan guest did not boot or its command ran past --timeout (`vcan-guest`
+else exits with its command's status); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -21,10 +22,23 @@ EXIT_BAD_INPUT = 2
 EXIT_PEER_LOST = 3
 EXIT_MISMATCH = 4
 EXIT_VIOLATION = 5
+EXIT_GUEST = 6
 EXIT_INTERRUPTED = 130
 PROG = "shuttle-hil"
 # the modules of hil/cli that add verbs, in the order `--help` lists them; each has `register(subparsers)`
-VERB_MODULES = ("sim", "compare", "nodes", "replay", "faults", "report", "design", "wire", "firmware", "fit_motor")
+VERB_MODULES = (
+    "sim",
+    "compare",
+    "nodes",
+    "replay",
+    "faults",
+    "report",
+    "design",
+    "wire",
+    "firmware",
+    "fit_motor",
+    "guest",
+)
 
 
 class UsageError(Exception):

@@ -80,12 +80,14 @@ def run_ecu(args: argparse.Namespace) -> int:
 
     from hil.bench.run import run_vcu
     from hil.ecu.fixed_controller import make_vcu
-    from plant.maps import default_map
 
     params = options.params(args)
     with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
-        vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, default_map(params), Path(build_dir))
-        steps = run_vcu(vcu, options.bus_config(args), args.clock, args.peer_timeout)
+        vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, None, Path(build_dir))
+        node = run_vcu(vcu, options.bus_config(args), args.clock, args.peer_timeout)
     if not args.quiet:
-        print(f"ecu: {steps} steps, strategy '{args.strategy}', controller '{args.controller}'")
+        print(
+            f"ecu: {node.steps} steps, strategy '{args.strategy}', controller '{args.controller}'; "
+            f"{node.foreign} frames of other IDs reached the node"
+        )
     return EXIT_OK

@@ -33,7 +33,6 @@ def run(args: argparse.Namespace) -> int:
     from firmware_model.config import STRATEGY_NAMES
     from hil.bench.replay import read_log, recorded_strategy, replay
     from hil.ecu.fixed_controller import make_vcu
-    from plant.maps import default_map
     from plant.params import DEFAULT
 
     frames = read_log(args.log)
@@ -44,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"{PROG} replay: {args.log} has no VCU_STATUS to take the strategy from (give --strategy)")
         strategy = STRATEGY_NAMES[index]
     with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
-        vcu = make_vcu(args.controller, strategy, args.idle_loss, DEFAULT, default_map(DEFAULT), Path(build_dir))
+        vcu = make_vcu(args.controller, strategy, args.idle_loss, DEFAULT, None, Path(build_dir))
         report = replay(frames, vcu)
     same = not report.mismatches and report.missing == 0
     if args.json:
@@ -54,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"replay of {args.log}: {report.steps} steps, strategy '{strategy}', controller '{args.controller}': "
             f"{report.frames_compared} VCU frames compared, {verdict}"
+            + (f"; the last {report.unanswered} ticks went unanswered (the VCU was lost)" if report.unanswered else "")
         )
         for m in report.mismatches[:5]:
             print(f"  frame {m.index} (step {m.step}): recorded {m.recorded}, replayed {m.replayed}")

@@ -23,7 +23,7 @@ from hil.bench import plant_signals as signals
 from plant import gamma_tables
 from plant.allocation import Allocation, Controller, applied
 from plant.battery import BatteryModel, BatteryState
-from plant.maps import LossMap, MapSlice
+from plant.maps import LossMap, MapSlice, default_map
 from plant.params import Params
 
 
@@ -66,14 +66,15 @@ class FixedController:
 CONTROLLERS = ("float", "fixed", "c")
 
 
-def calibration_for(params: Params, idle_loss: str, lm: LossMap) -> Calibration:
-    """The committed calibration when it was built from these parameters, else a fresh build."""
+def calibration_for(params: Params, idle_loss: str, lm: LossMap | None) -> Calibration:
+    """The committed calibration when it was built from these parameters, else a fresh build (from `lm`, or
+    from the parameters' loss map, built only then)."""
     if CALIBRATION.source_hash == gamma_tables.source_hash(params, CALIBRATION.fmt, idle_loss):
         return CALIBRATION
-    return gamma_tables.build(lm, params, CALIBRATION.fmt, idle_loss)
+    return gamma_tables.build(lm if lm is not None else default_map(params), params, CALIBRATION.fmt, idle_loss)
 
 
-def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap, build_dir: Path):
+def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap | None, build_dir: Path):
     """A firmware VCU (`step(Inputs) -> Outputs`): the Python model ("fixed") or the C built in build_dir ("c")."""
     cal = calibration_for(params, idle_loss, lm)
     index = config.STRATEGY_NAMES.index(strategy)

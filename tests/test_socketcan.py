@@ -1,0 +1,264 @@
+"""The bench on kernel SocketCAN (vcan0), with can-utils on the wire.
+
+These run where the kernel has CAN: on this machine inside the guest,
+`shuttle-hil vcan-guest -- python -m pytest -m socketcan tests/test_socketcan.py`
+(`.ci/run` does it).  There a missing vcan0 or can-utils fails the test instead of
+skipping it.  Timeouts are sized for the emulated guest, where Python runs some
+30 times slower than on the host and a process takes about 25 s to start.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from dbc import database
+from firmware_model.calibration import CALIBRATION
+from firmware_model.config import VDCLINK
+from firmware_model.vcu import Vcu
+from hil.bench.clock import START, TICK, TICK_ACK
+from hil.bench.frames import Transmitter, accept_only
+from hil.bench.run import BusConfig, run_in_process
+from hil.bench.vcu_node import PLANT_IDS
+from plant.params import DEFAULT
+
+pytestmark = pytest.mark.socketcan
+
+SECONDS = 10.0  # of the cycle: 1000 lockstep steps, about 10 s on vcan0 in the guest
+PROCESS_TIMEOUT_S = 600
+CHANNEL = "vcan0"
+BUS = ["--interface", "socketcan", "--channel", CHANNEL]
+VCU_OUTPUT_IDS = {0x0A0, 0x0A1, 0x0A2, 0x0A3, 0x130}  # the four torque commands and VCU_STATUS
+
+
+def _script() -> str:
+    return os.path.join(os.path.dirname(sys.executable), "shuttle-hil")
+
+
+def _frames(path: Path) -> list[can.Message]:
+    return list(can.LogReader(str(path)))
+
+
+def _key(msg: can.Message) -> tuple[int, bytes]:
+    return msg.arbitration_id, bytes(msg.data)
+
+
+def _is_start_handshake(msg: can.Message) -> bool:
+    """HIL_TICK(START) or its answer, decoded by cantools (the bench neither logs nor counts them)."""
+    if msg.arbitration_id not in (TICK.frame_id, TICK_ACK.frame_id):
+        return False
+    decoded = database().decode_message(msg.arbitration_id, bytes(msg.data))
+    return decoded.get("Hil_Tick", decoded.get("HilAck_Tick")) == START
+
+
+class _Candump:
+    """`candump -L vcan0` into a file while the block runs."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __enter__(self) -> _Candump:
+        self._file = self.path.open("w")
+        self._proc = subprocess.Popen(["candump", "-L", CHANNEL], stdout=self._file, stderr=subprocess.PIPE)
+        time.sleep(1.0)  # candump binds its socket
+        return self
+
+    def __exit__(self, *exc) -> None:
+        time.sleep(0.5)
+        self._proc.send_signal(signal.SIGINT)
+        self._proc.wait(30)
+        self._file.close()
+
+
+def _two_processes(tmp: Path, plant_args: list[str], ecu_args: list[str] = ()):
+    ecu = subprocess.Popen(
+        [_script(), "ecu", *BUS, "--strategy", "vdclink", "--peer-timeout", "120", *ecu_args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    plant = subprocess.Popen(
+        [_script(), "plant", *BUS, "--duration", str(SECONDS), "--json", "--quiet", *plant_args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    return ecu, plant
+
+
+@pytest.fixture(scope="module")
+def live_run(vcan0, can_utils, tmp_path_factory, manhattan, loss_map):
+    """Plant and ECU as two processes over vcan0, recorded by candump, and the same run in one process on the
+    virtual bus: (plant's JSON, plant's log, candump's log, reference energy, reference log)."""
+    tmp = tmp_path_factory.mktemp("vcan")
+    with _Candump(tmp / "candump.log"):
+        ecu, plant = _two_processes(tmp, ["--log", str(tmp / "plant.log"), "--peer-timeout", "120"])
+        try:
+            out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
+            _, ecu_err = ecu.communicate(timeout=120)
+        finally:
+            ecu.kill()
+            plant.kill()
+    assert plant.returncode == 0, err
+    assert ecu.returncode == 0, ecu_err
+    reference = run_in_process(
+        manhattan.truncated(SECONDS), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map,
+        log_path=tmp / "reference.log",
+    )  # fmt: skip
+    return json.loads(out), tmp / "plant.log", tmp / "candump.log", reference.result.energy_kj, tmp / "reference.log"
+
+
+def test_plant_and_ecu_processes_over_vcan0_equal_the_in_process_run_frame_for_frame(live_run):
+    doc, plant_log, _candump, reference_kj, reference_log = live_run
+    assert doc["timing"]["interface"] == "socketcan"
+    assert doc["strategies"]["vdclink"]["energy_kj"] == reference_kj
+    over_vcan, in_process = _frames(plant_log), _frames(reference_log)
+    assert len(over_vcan) == len(in_process) > 12 * 1000
+    for i, (a, b) in enumerate(zip(over_vcan, in_process, strict=True)):
+        assert (a.timestamp, *_key(a), a.is_rx) == (b.timestamp, *_key(b), b.is_rx), f"frame {i}"
+
+
+def test_candump_of_a_live_run_holds_the_bench_frames_and_decodes_with_cantools(live_run):
+    _doc, plant_log, candump_log, _kj, _ref = live_run
+    dumped = [m for m in _frames(candump_log) if not _is_start_handshake(m)]
+    assert [_key(m) for m in dumped] == [_key(m) for m in _frames(plant_log)]
+    decoded = subprocess.run(
+        [os.path.join(os.path.dirname(sys.executable), "cantools"), "decode", "dbc/shuttle.dbc"],
+        stdin=candump_log.open(), capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S,
+    )  # fmt: skip
+    assert decoded.returncode == 0, decoded.stderr
+    lines = [line for line in decoded.stdout.splitlines() if line.startswith("(")]
+    assert len(lines) >= len(dumped) and not [line for line in lines if "Unknown frame id" in line]
+    assert sum("VCU_TRQ_CMD_FL(" in line for line in lines) == 1000
+
+
+def test_replay_of_the_candump_log_reproduces_the_vcu_commands_bit_for_bit(live_run):
+    _doc, _plant_log, candump_log, _kj, _ref = live_run
+    done = subprocess.run(
+        [_script(), "replay", str(candump_log), "--json"], capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads(done.stdout)
+    assert report["identical"] and report["steps"] == 1000 and report["frames_compared"] == 5000
+
+
+def _handshake_with(bus: can.BusABC, timeout_s: float) -> None:
+    """HIL_TICK(START) until the ECU answers, as the plant node does (it is listening from then on)."""
+    tx = Transmitter(TICK)
+    give_up = time.monotonic() + timeout_s
+    while time.monotonic() < give_up:
+        bus.send(tx.frame([START]))
+        msg = bus.recv(0.5)
+        while msg is not None:
+            if msg.arbitration_id == TICK_ACK.frame_id and _is_start_handshake(msg):
+                return
+            msg = bus.recv(0.0)
+    raise AssertionError(f"no ECU answered HIL_TICK(START) within {timeout_s} s")
+
+
+def test_canplayer_plays_a_recorded_log_into_a_live_ecu_which_answers_as_recorded(live_run, tmp_path):
+    _doc, plant_log, _candump, _kj, _ref = live_run
+    recorded = _frames(plant_log)
+    plant_frames = [m for m in recorded if m.arbitration_id in PLANT_IDS]
+    # canplayer's input: the plant's frames with their (lockstep) times, in candump's log format
+    played = tmp_path / "plant-only.log"
+    played.write_text(
+        "".join(f"({m.timestamp + 1.0:.6f}) {CHANNEL} {m.arbitration_id:03X}#{bytes(m.data).hex().upper()}\n"
+                for m in plant_frames)
+    )  # fmt: skip
+    ecu = subprocess.Popen(
+        [_script(), "ecu", *BUS, "--strategy", "vdclink", "--peer-timeout", "120", "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        with can.Bus(interface="socketcan", channel=CHANNEL) as bus:
+            _handshake_with(bus, 300)
+        with _Candump(tmp_path / "answers.log"):
+            subprocess.run(["canplayer", "-I", str(played)], check=True, timeout=PROCESS_TIMEOUT_S)
+            _, err = ecu.communicate(timeout=120)  # the log's HIL_TICK(END) ends it
+    finally:
+        ecu.kill()
+    assert ecu.returncode == 0, err
+    answers = [_key(m) for m in _frames(tmp_path / "answers.log") if m.arbitration_id in VCU_OUTPUT_IDS]
+    assert answers == [_key(m) for m in recorded if m.arbitration_id in VCU_OUTPUT_IDS]
+
+
+def _kernel_filters(sock: socket.socket) -> list[tuple[int, int]]:
+    """The CAN_RAW_FILTER list the kernel holds for this socket: (can_id, can_mask) pairs."""
+    raw = sock.getsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FILTER, 8 * 64)
+    return [struct.unpack_from("=II", raw, i) for i in range(0, len(raw), 8)]
+
+
+def test_the_nodes_acceptance_list_is_a_kernel_filter_on_vcan0(vcan0):
+    with can.Bus(interface="socketcan", channel=CHANNEL) as bus:
+        accept_only(bus, PLANT_IDS)
+        held = _kernel_filters(bus.socket)
+    eff = socket.CAN_EFF_FLAG
+    assert sorted(held) == sorted((fid, 0x7FF | eff) for fid in PLANT_IDS)  # 11-bit only: extended IDs never match
+
+
+def _rx_packets() -> int:
+    return int(Path(f"/sys/class/net/{CHANNEL}/statistics/rx_packets").read_text())
+
+
+def test_foreign_traffic_on_vcan0_never_reaches_the_nodes_and_changes_nothing(live_run, manhattan, loss_map):
+    _doc, _log, _candump, reference_kj, _ref = live_run
+    floods = [
+        subprocess.Popen(["cangen", CHANNEL, "-e", "-I", "r", "-g", "1"]),  # random 29-bit IDs
+        subprocess.Popen(["cangen", CHANNEL, "-I", "555", "-L", "8", "-g", "1"]),  # an 11-bit ID of nobody's
+    ]
+    before = _rx_packets()
+    try:
+        run = run_in_process(
+            manhattan.truncated(SECONDS), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map,
+            bus=BusConfig("socketcan", CHANNEL),
+        )  # fmt: skip
+    finally:
+        for flood in floods:
+            flood.kill()
+            flood.wait()
+    flooded = _rx_packets() - before - run.timing["frames_sent"] - run.timing["frames_received"]
+    assert flooded > 1000, "cangen put no traffic on vcan0"
+    assert run.timing["frames_foreign"] == 0 and run.timing["vcu_frames_foreign"] == 0
+    assert not run.timing["frames_rejected"]
+    assert run.result.energy_kj == reference_kj
+
+
+def test_a_killed_ecu_process_ends_the_plant_with_exit_3_and_its_log_replays(vcan0, tmp_path):
+    log = tmp_path / "cut.log"
+    ecu, plant = _two_processes(tmp_path, ["--log", str(log), "--peer-timeout", "5"])
+    try:
+        give_up = time.monotonic() + PROCESS_TIMEOUT_S
+        while (not log.exists() or log.stat().st_size < 200_000) and time.monotonic() < give_up:
+            assert plant.poll() is None, plant.stderr.read()
+            time.sleep(0.5)
+        ecu.kill()
+        _, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
+    finally:
+        ecu.kill()
+        plant.kill()
+    assert plant.returncode == 3, err
+    assert len(err.strip().splitlines()) == 1 and "no HIL_TICK_ACK for step" in err
+    done = subprocess.run(
+        [_script(), "replay", str(log), "--json"], capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads(done.stdout)
+    assert report["identical"] and report["frames_compared"] > 1000 and report["unanswered"] == 1
+
+
+def test_the_realtime_clock_runs_over_vcan0_and_reports_its_timing(vcan0):
+    done = subprocess.run(
+        [_script(), "compare", *BUS, "--clock", "realtime", "--duration", "3", "--strategy", "vdclink", "--quiet"],
+        capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "clock realtime" in done.stdout and "frames sent" in done.stdout and "latency p50" in done.stdout
+    if os.environ.get("SHUTTLE_HIL_GUEST"):
+        assert "timing is not judged" in done.stderr
