@@ -23,10 +23,11 @@ import can
 import pytest
 
 from dbc import database
+from firmware_model import e2e
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
-from hil.bench.clock import START, TICK, TICK_ACK
+from hil.bench.clock import END, START, TICK, TICK_ACK
 from hil.bench.frames import Transmitter, accept_only
 from hil.bench.run import BusConfig, run_in_process
 from hil.bench.vcu_node import PLANT_IDS
@@ -133,9 +134,11 @@ def test_candump_of_a_live_run_holds_the_bench_frames_and_decodes_with_cantools(
         stdin=candump_log.open(), capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S,
     )  # fmt: skip
     assert decoded.returncode == 0, decoded.stderr
-    lines = [line for line in decoded.stdout.splitlines() if line.startswith("(")]
-    assert len(lines) >= len(dumped) and not [line for line in lines if "Unknown frame id" in line]
-    assert sum("VCU_TRQ_CMD_FL(" in line for line in lines) == 1000
+    lines = decoded.stdout.splitlines()
+    assert sum(line.startswith("(") for line in lines) == len(_frames(candump_log))  # a heading per frame
+    assert not [line for line in lines if "Unknown frame id" in line]
+    names = [line[:-1] for line in lines if line.endswith("(") and not line.startswith(" ")]
+    assert names.count("VCU_TRQ_CMD_FL") == 1000 and names.count("HIL_TICK") == 1000 + 2  # with START and END
 
 
 def test_replay_of_the_candump_log_reproduces_the_vcu_commands_bit_for_bit(live_run):
@@ -148,8 +151,10 @@ def test_replay_of_the_candump_log_reproduces_the_vcu_commands_bit_for_bit(live_
     assert report["identical"] and report["steps"] == 1000 and report["frames_compared"] == 5000
 
 
-def _handshake_with(bus: can.BusABC, timeout_s: float) -> None:
-    """HIL_TICK(START) until the ECU answers, as the plant node does (it is listening from then on)."""
+def _handshake_with(bus: can.BusABC, timeout_s: float, first_counter: int) -> None:
+    """HIL_TICK(START) until the ECU answers, as the plant node does (it is listening from then on); then one
+    more, whose counter comes right before `first_counter` (the receiver resynchronises on it, so that the
+    first played tick is in sequence)."""
     tx = Transmitter(TICK)
     give_up = time.monotonic() + timeout_s
     while time.monotonic() < give_up:
@@ -157,36 +162,49 @@ def _handshake_with(bus: can.BusABC, timeout_s: float) -> None:
         msg = bus.recv(0.5)
         while msg is not None:
             if msg.arbitration_id == TICK_ACK.frame_id and _is_start_handshake(msg):
+                tx.counter = (first_counter - 1) % e2e.COUNTER_MODULO
+                bus.send(tx.frame([START]))
                 return
             msg = bus.recv(0.0)
     raise AssertionError(f"no ECU answered HIL_TICK(START) within {timeout_s} s")
 
 
+def _first_steps(frames: list[can.Message], steps: int) -> list[can.Message]:
+    """The plant's frames of the first `steps` steps, then HIL_TICK(END) with the counter that follows."""
+    plant = [m for m in frames if m.arbitration_id in PLANT_IDS]
+    ticks = [i for i, m in enumerate(plant) if m.arbitration_id == TICK.frame_id]
+    last = plant[ticks[steps - 1]]
+    end = Transmitter(TICK)
+    end.counter = e2e.NEXT_COUNTER[database().decode_message(TICK.frame_id, bytes(last.data))["Hil_Counter"]]
+    return [*plant[: ticks[steps - 1] + 1], end.frame([END], last.timestamp + 0.01)]
+
+
 def test_canplayer_plays_a_recorded_log_into_a_live_ecu_which_answers_as_recorded(live_run, tmp_path):
     _doc, plant_log, _candump, _kj, _ref = live_run
     recorded = _frames(plant_log)
-    plant_frames = [m for m in recorded if m.arbitration_id in PLANT_IDS]
-    # canplayer's input: the plant's frames with their (lockstep) times, in candump's log format
-    played = tmp_path / "plant-only.log"
+    steps, slower = 300, 4  # played at 40 ms a step: the emulated guest's ECU keeps up with real time
+    frames = _first_steps(recorded, steps)
+    played = tmp_path / "plant-only.log"  # canplayer's input, in candump's log format
     played.write_text(
-        "".join(f"({m.timestamp + 1.0:.6f}) {CHANNEL} {m.arbitration_id:03X}#{bytes(m.data).hex().upper()}\n"
-                for m in plant_frames)
+        "".join(f"({1.0 + m.timestamp * slower:.6f}) {CHANNEL} {m.arbitration_id:03X}#{bytes(m.data).hex().upper()}\n"
+                for m in frames)
     )  # fmt: skip
+    first_tick = next(m for m in frames if m.arbitration_id == TICK.frame_id)
     ecu = subprocess.Popen(
         [_script(), "ecu", *BUS, "--strategy", "vdclink", "--peer-timeout", "120", "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
         with can.Bus(interface="socketcan", channel=CHANNEL) as bus:
-            _handshake_with(bus, 300)
+            _handshake_with(bus, 300, database().decode_message(TICK.frame_id, bytes(first_tick.data))["Hil_Counter"])
         with _Candump(tmp_path / "answers.log"):
             subprocess.run(["canplayer", "-I", str(played)], check=True, timeout=PROCESS_TIMEOUT_S)
-            _, err = ecu.communicate(timeout=120)  # the log's HIL_TICK(END) ends it
+            _, err = ecu.communicate(timeout=120)  # HIL_TICK(END) ends it
     finally:
         ecu.kill()
     assert ecu.returncode == 0, err
     answers = [_key(m) for m in _frames(tmp_path / "answers.log") if m.arbitration_id in VCU_OUTPUT_IDS]
-    assert answers == [_key(m) for m in recorded if m.arbitration_id in VCU_OUTPUT_IDS]
+    assert answers == [_key(m) for m in recorded if m.arbitration_id in VCU_OUTPUT_IDS][: 5 * steps]
 
 
 def _kernel_filters(sock: socket.socket) -> list[tuple[int, int]]:

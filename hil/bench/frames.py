@@ -43,10 +43,14 @@ def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> frozenset[int]:
     The node checks the returned set on every frame, which is correct on any
     transport; the bus is given the same filters too, so that socketcan drops
     foreign frames in the kernel, except python-can's virtual bus, whose filter
-    would only repeat the set's check, slower, in Python.
+    would only repeat the set's check, slower, in Python.  What reached the
+    socket before its filter is dropped with it: a node sets its filter before
+    it talks, and its peer repeats what it must hear first (HIL_TICK(START)).
     """
     if not isinstance(getattr(bus, "inner", bus), VirtualBus):  # a wrapper (hil.faults.inject.FaultyBus): its bus
         bus.set_filters([{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in frame_ids])
+        while bus.recv(0.0) is not None:
+            pass
     return frozenset(frame_ids)
 
 

@@ -149,7 +149,7 @@ echo "{UP}"
 {shlex.join(cmd)} </dev/null >/dev/ttyS0 2>/dev/ttyS1
 echo $? > {shlex.quote(str(shared / "rc"))}
 sync
-echo "{DONE}"
+printf '\\n%s\\n' "{DONE}"
 echo o > /proc/sysrq-trigger
 sleep 60
 """
@@ -171,7 +171,8 @@ def qemu_argv(tools: Tools, initrd_path: Path, script: Path, stderr_file: Path, 
 
 
 class _Console:
-    """The guest's console: boot lines kept for an error message, the command's lines passed on."""
+    """The guest's console: boot lines kept for an error message, then the command's output passed on as it
+    comes (a chunk at a time: a progress line need not end), up to the end marker."""
 
     def __init__(self, stream, out: TextIO) -> None:
         self.tail: collections.deque[str] = collections.deque(maxlen=CONSOLE_TAIL_LINES)
@@ -179,27 +180,47 @@ class _Console:
         self.done = threading.Event()
         self.up_at: float | None = None
         self._out = out
-        self._thread = threading.Thread(target=self._read, args=(stream,), name="guest-console", daemon=True)
+        self._thread = threading.Thread(target=self._read, args=(stream.fileno(),), name="guest-console", daemon=True)
         self._thread.start()
 
-    def _read(self, stream) -> None:
-        for raw in iter(stream.readline, b""):
-            line = raw.decode("utf-8", errors="replace").replace("\r\n", "\n").replace("\r", "")
+    def _read(self, fd: int) -> None:
+        pending = b""
+        up, done = UP.encode() + b"\n", b"\n" + DONE.encode()
+        while chunk := os.read(fd, 65536):
+            pending = (pending + chunk).replace(b"\r\n", b"\n")
             if self.done.is_set():
                 continue
-            if line.rstrip("\n") == UP:
+            if not self.up.is_set():
+                if up not in pending:
+                    *lines, pending = pending.split(b"\n")
+                    self.tail.extend(line.decode("utf-8", errors="replace").rstrip("\r") for line in lines)
+                    continue
+                pending = pending.split(up, 1)[1]
                 self.up_at = time.monotonic()
                 self.up.set()
-            elif line.rstrip("\n") == DONE:
+            if done in pending:
+                self._write(pending.split(done, 1)[0].decode("utf-8", errors="replace"))
                 self.done.set()
-            elif self.up.is_set():
-                self._out.write(line)
-                self._out.flush()
-            else:
-                self.tail.append(line.rstrip("\n"))
+                continue
+            keep = _partial_suffix(pending, done)  # a marker may be cut between two chunks
+            self._write(pending[: len(pending) - keep].decode("utf-8", errors="replace"))
+            pending = pending[len(pending) - keep :]
+
+    def _write(self, text: str) -> None:
+        if text:
+            self._out.write(text.replace("\r", ""))
+            self._out.flush()
 
     def join(self) -> None:
         self._thread.join(2.0)
+
+
+def _partial_suffix(data: bytes, marker: bytes) -> int:
+    """The length of the longest end of `data` that begins `marker` (0 if none)."""
+    for k in range(min(len(marker) - 1, len(data)), 0, -1):
+        if data.endswith(marker[:k]):
+            return k
+    return 0
 
 
 class _Follower:
