@@ -151,21 +151,31 @@ def test_replay_of_the_candump_log_reproduces_the_vcu_commands_bit_for_bit(live_
     assert report["identical"] and report["steps"] == 1000 and report["frames_compared"] == 5000
 
 
-def _handshake_with(bus: can.BusABC, timeout_s: float, first_counter: int) -> None:
-    """HIL_TICK(START) until the ECU answers, as the plant node does (it is listening from then on); then one
-    more, whose counter comes right before `first_counter` (the receiver resynchronises on it, so that the
-    first played tick is in sequence)."""
-    tx = Transmitter(TICK)
+def _ecu_listening() -> bool:
+    """The ECU's socket holds its kernel filters on vcan0 (HIL_TICK among them): it hears from now on."""
+    try:
+        table = Path("/proc/net/can/rcvlist_fil").read_text().lower()
+    except OSError:
+        return False
+    rows = [line.split() for line in table.splitlines()]
+    return any(row[:1] == [CHANNEL] and int(row[1], 16) == TICK.frame_id for row in rows if len(row) > 2)
+
+
+def _handshake_with(bus: can.BusABC, timeout_s: float, counter: int) -> None:
+    """HIL_TICK(START) with this alive counter (the one before the first played tick's, so that the ECU's
+    receiver sees one unbroken sequence) until the ECU answers, as the plant node does."""
     give_up = time.monotonic() + timeout_s
+    while not _ecu_listening():
+        assert time.monotonic() < give_up, f"the ECU set no kernel filter on {CHANNEL} within {timeout_s} s"
+        time.sleep(0.2)
+    tx = Transmitter(TICK)
     while time.monotonic() < give_up:
+        tx.counter = counter  # the same frame again: a receiver that missed it takes it as the first
         bus.send(tx.frame([START]))
-        msg = bus.recv(0.5)
-        while msg is not None:
+        answer_by = time.monotonic() + 2.0
+        while (msg := bus.recv(max(answer_by - time.monotonic(), 0.0))) is not None:
             if msg.arbitration_id == TICK_ACK.frame_id and _is_start_handshake(msg):
-                tx.counter = (first_counter - 1) % e2e.COUNTER_MODULO
-                bus.send(tx.frame([START]))
                 return
-            msg = bus.recv(0.0)
     raise AssertionError(f"no ECU answered HIL_TICK(START) within {timeout_s} s")
 
 
@@ -196,7 +206,8 @@ def test_canplayer_plays_a_recorded_log_into_a_live_ecu_which_answers_as_recorde
     )  # fmt: skip
     try:
         with can.Bus(interface="socketcan", channel=CHANNEL) as bus:
-            _handshake_with(bus, 300, database().decode_message(TICK.frame_id, bytes(first_tick.data))["Hil_Counter"])
+            first = database().decode_message(TICK.frame_id, bytes(first_tick.data))["Hil_Counter"]
+            _handshake_with(bus, 300, (first - 1) % e2e.COUNTER_MODULO)
         with _Candump(tmp_path / "answers.log"):
             subprocess.run(["canplayer", "-I", str(played)], check=True, timeout=PROCESS_TIMEOUT_S)
             _, err = ecu.communicate(timeout=120)  # HIL_TICK(END) ends it
