@@ -149,7 +149,7 @@ echo "{UP}"
 {shlex.join(cmd)} </dev/null >/dev/ttyS0 2>/dev/ttyS1
 echo $? > {shlex.quote(str(shared / "rc"))}
 sync
-printf '\\n%s\\n' "{DONE}"
+echo "{DONE}"
 echo o > /proc/sysrq-trigger
 sleep 60
 """
@@ -185,7 +185,7 @@ class _Console:
 
     def _read(self, fd: int) -> None:
         pending = b""
-        up, done = UP.encode() + b"\n", b"\n" + DONE.encode()
+        up, done = UP.encode() + b"\n", DONE.encode()  # the end marker follows the output as it ends
         while chunk := os.read(fd, 65536):
             pending = (pending + chunk).replace(b"\r\n", b"\n")
             if self.done.is_set():
