@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -11,8 +12,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from plant.params import DT_S
+
 HEADER = ["time_s", "speed_kmh"]
 SHIPPED = {"manhattan": "manhattan_bus_cycle.csv"}
+# Bounds on what a cycle may ask, so that a typo cannot run for days or overflow the wire's integers:
+MAX_DURATION_S = 36_000.0  # 10 h, a long shift; a run keeps about 480 B of trace per 10 ms step (1.7 GB here)
+MAX_SPEED_KMH = 1000.0  # far above any road cycle (the bus cannot pass 48.7 km/h; faster is run and warned)
+NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.IGNORECASE)
 
 
 class CycleError(ValueError):
@@ -21,9 +28,27 @@ class CycleError(ValueError):
 
 @dataclass(frozen=True)
 class Cycle:
+    """A speed trace: time from 0 s strictly increasing, at least one 10 ms step long and at most
+    `MAX_DURATION_S`; speeds finite, >= 0 and at most `MAX_SPEED_KMH` (checked on construction)."""
+
     name: str
     time_s: NDArray[np.float64]
     speed_kmh: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        t, v = np.asarray(self.time_s, dtype=float), np.asarray(self.speed_kmh, dtype=float)
+        if t.ndim != 1 or t.shape != v.shape or t.size < 2:
+            raise CycleError(f"{self.name}: needs at least two samples of time and speed")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+            raise CycleError(f"{self.name}: time and speed must be finite")
+        if t[0] != 0.0 or np.any(np.diff(t) <= 0):
+            raise CycleError(f"{self.name}: time must start at 0 s and increase strictly")
+        if np.any(v < 0) or np.any(v > MAX_SPEED_KMH):
+            raise CycleError(f"{self.name}: speeds must be within 0..{MAX_SPEED_KMH:g} km/h, got up to {v.max():g}")
+        if t[-1] < DT_S:
+            raise CycleError(f"{self.name}: lasts {t[-1]:g} s, less than one {DT_S * 1e3:g} ms step")
+        if t[-1] > MAX_DURATION_S:
+            raise CycleError(f"{self.name}: lasts {t[-1]:g} s, more than the {MAX_DURATION_S:g} s a run may take")
 
     @property
     def duration_s(self) -> float:
@@ -39,6 +64,8 @@ class Cycle:
             return self
         if not duration_s > 0:
             raise CycleError(f"--duration must be positive, got {duration_s}")
+        if duration_s < DT_S:
+            raise CycleError(f"--duration must be at least one step, {DT_S:g} s, got {duration_s:g}")
         t = np.append(self.time_s[self.time_s < duration_s], duration_s)
         return Cycle(self.name, t, np.interp(t, self.time_s, self.speed_kmh))
 
@@ -52,8 +79,15 @@ class Cycle:
         return np.interp(np.arange(n + 1) * dt_s, self.time_s, self.speed_kmh) / 3.6
 
 
+def _number(cell: str) -> float:
+    """A decimal number as a CSV writes it (Python's float() would also take '1_0' as 10)."""
+    if not NUMBER.fullmatch(cell.strip()):
+        raise ValueError(cell)
+    return float(cell)
+
+
 def parse(text: str, name: str) -> Cycle:
-    rows = list(csv.reader(text.splitlines()))
+    rows = list(csv.reader(text.removeprefix("\ufeff").splitlines()))  # a byte-order mark is no part of the header
     if not rows or [c.strip() for c in rows[0]] != HEADER:
         got = ",".join(rows[0]) if rows else "an empty file"
         raise CycleError(f"{name}: the header must be 'time_s,speed_kmh', got '{got}'")
@@ -64,7 +98,7 @@ def parse(text: str, name: str) -> Cycle:
         if len(row) != 2:
             raise CycleError(f"{name}:{line_no}: expected 2 columns, got {len(row)}")
         try:
-            t, v = float(row[0]), float(row[1])
+            t, v = _number(row[0]), _number(row[1])
         except ValueError:
             raise CycleError(f"{name}:{line_no}: not a number: '{','.join(row)}'") from None
         if not (math.isfinite(t) and math.isfinite(v)):

@@ -149,25 +149,38 @@ def test_a_vcu_node_that_falls_silent_is_reported_instead_of_hanging(segment, lo
     assert time.monotonic() - t0 < 10
 
 
-def test_an_interrupted_run_leaves_a_valid_log(tmp_path):
-    log = tmp_path / "bus.log"
+@pytest.mark.parametrize(
+    ("sig", "code", "said", "clock", "suffix"),
+    [
+        (signal.SIGINT, 130, "interrupted", "lockstep", ".log"),
+        (signal.SIGTERM, 143, "terminated", "lockstep", ".log"),
+        (signal.SIGTERM, 143, "terminated", "realtime", ".log"),
+        (signal.SIGTERM, 143, "terminated", "realtime", ".blf"),
+    ],
+)
+def test_an_interrupted_or_terminated_run_says_so_and_keeps_its_log(tmp_path, sig, code, said, clock, suffix):
+    log = tmp_path / f"bus{suffix}"
     script = shutil.which("shuttle-hil") or os.path.join(os.path.dirname(sys.executable), "shuttle-hil")
     proc = subprocess.Popen(
-        [script, "compare", "--strategy", "uniform", "--log", str(log), "--quiet"],
+        [script, "compare", "--strategy", "uniform", "--log", str(log), "--clock", clock, "--quiet"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     deadline = time.monotonic() + 60
-    while (not log.exists() or log.stat().st_size < 50_000) and time.monotonic() < deadline:
+    while (not log.exists() or log.stat().st_size < 20_000) and time.monotonic() < deadline:
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+    time.sleep(2.0)  # a realtime run then has frames up to about 2 s after its first write
+    proc.send_signal(sig)
     _out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
-    assert "interrupted" in err and "Traceback" not in err
-    frames = list(can.LogReader(str(log)))  # every line parses: the file ends on a whole frame
+    assert proc.returncode == code, err
+    assert err.strip() == f"shuttle-hil: {said}"
+    frames = list(can.LogReader(str(log)))  # every frame parses: the file ends on a whole frame
     assert len(frames) > 500
-    assert log.read_text().endswith("\n")
+    if clock == "realtime":  # the log was 0.5 s long or less 2 s before the signal: its tail up to it is kept
+        assert frames[-1].timestamp - frames[0].timestamp > 1.5
+    if suffix == ".log":
+        assert log.read_text().endswith("\n")
 
 
 @pytest.mark.parametrize(("suffix", "controller"), [(".log", "fixed"), (".asc", "c")])

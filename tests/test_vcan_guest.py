@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from hil.bench import guest
-from hil.cli.main import EXIT_BAD_INPUT, EXIT_GUEST, EXIT_INTERRUPTED, main
+from hil.cli.main import EXIT_BAD_INPUT, EXIT_GUEST, EXIT_INTERRUPTED, EXIT_TERMINATED, main
 
 
 def _guest_unavailable() -> str | None:
@@ -103,8 +103,12 @@ def test_a_guest_that_does_not_boot_in_time_is_reported_with_exit_6(capsys):
 
 
 @needs_guest
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_an_interrupt_powers_the_guest_off_and_exits_130(sig):
+@pytest.mark.parametrize(
+    ("sig", "code", "said"),
+    [(signal.SIGINT, EXIT_INTERRUPTED, "interrupted"), (signal.SIGTERM, EXIT_TERMINATED, "terminated")],
+    ids=["ctrl-c", "sigterm"],
+)
+def test_an_interrupt_or_a_termination_powers_the_guest_off_with_its_exit_code(sig, code, said):
     script = os.path.join(os.path.dirname(sys.executable), "shuttle-hil")
     proc = subprocess.Popen(
         [script, "vcan-guest", "--", "sh", "-c", "echo ready; sleep 600"],
@@ -116,5 +120,5 @@ def test_an_interrupt_powers_the_guest_off_and_exits_130(sig):
         _out, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
-    assert proc.returncode == EXIT_INTERRUPTED and err.strip() == "shuttle-hil: interrupted"
+    assert proc.returncode == code and err.strip() == f"shuttle-hil: {said}"
     assert not _guests_running()

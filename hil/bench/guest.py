@@ -279,7 +279,7 @@ def run(
 
     `timeout_s` bounds the command (from its start), `boot_timeout_s` the boot.
     QEMU is killed on every way out, Ctrl-C and SIGTERM included (both raise
-    KeyboardInterrupt here, after the guest is gone)."""
+    KeyboardInterrupt here, after the guest is gone, unless SIGTERM already has a handler)."""
     if not cmd:
         raise GuestError("no command to run in the guest")
     tools = find_tools()
@@ -298,7 +298,7 @@ def run(
 
 def _boot(argv: list[str], shared: Path, out: TextIO, err: TextIO, timeout_s: float, boot_timeout_s: float) -> GuestRun:
     started = time.monotonic()
-    previous = _sigterm_raises() if threading.current_thread() is threading.main_thread() else None
+    previous = _sigterm_raises() if _sigterm_unhandled() else None
     qemu = subprocess.Popen(
         argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
     )
@@ -335,6 +335,12 @@ def _wait(qemu: subprocess.Popen, console: _Console, started: float, timeout_s: 
             qemu.wait(0.2)
         except subprocess.TimeoutExpired:
             pass
+
+
+def _sigterm_unhandled() -> bool:
+    """SIGTERM would kill this process outright, leaving QEMU behind (the command line handles it itself)."""
+    main_thread = threading.current_thread() is threading.main_thread()
+    return main_thread and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
 def _sigterm_raises():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
@@ -46,10 +45,12 @@ def run(args: argparse.Namespace) -> int:
         args, cycle, params, lm, names, args.quiet or args.json, options.bus_config(args), args.clock,
         lambda name: options.log_path(args, name, len(names)),
     )  # fmt: skip
+    doc = compare_table.as_compare_json(hil, offline)
     if args.json:
-        print(json.dumps(compare_table.as_compare_json(hil, offline), indent=2))
+        options.print_json(doc, "compare")
     else:
         print(compare_table.table(hil, offline))
+    options.print_warnings(doc["warnings"], "compare")
     if args.clock == "realtime" and os.environ.get(GUEST_ENV):
         print(f"{PROG} compare: note: timed in an emulated (TCG) guest: the timing is not judged", file=sys.stderr)
     return EXIT_OK

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from hil.cli import options
@@ -31,7 +30,7 @@ def run_sizing(args: argparse.Namespace) -> int:
     for title, rows in (("Table 3: vehicle", sizing.table3(DEFAULT)), ("Table 4: per unit", sizing.table4(DEFAULT))):
         out.append({"table": title, "rows": [r.__dict__ for r in rows]})
     if args.json:
-        print(json.dumps({"tables": out, "driveline": sizing.driveline_lines(DEFAULT)}, indent=2))
+        options.print_json({"tables": out, "driveline": sizing.driveline_lines(DEFAULT)}, "sizing")
         return EXIT_OK
     for table in out:
         print(table["table"])

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 
 from hil.cli import options
@@ -32,7 +31,9 @@ def run(args: argparse.Namespace) -> int:
     from hil.faults import campaign
     from hil.report import campaign_table
 
-    kinds = tuple(args.faults.split(",")) if args.faults else tuple(campaign.MATRIX)
+    if args.faults is not None and not args.faults.strip(" ,"):
+        raise UsageError(f"{PROG}: --faults names no fault (choose from {', '.join(campaign.MATRIX)})")
+    kinds = tuple(k.strip() for k in args.faults.split(",")) if args.faults else tuple(campaign.MATRIX)
     unknown = [k for k in kinds if k not in campaign.MATRIX]
     if unknown:
         raise UsageError(f"{PROG}: unknown fault '{unknown[0]}' (choose from {', '.join(campaign.MATRIX)})")
@@ -43,6 +44,9 @@ def run(args: argparse.Namespace) -> int:
     quiet = args.quiet or args.json
     with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
         report = campaign.campaign(cycle, scenarios, args.workers, bar.update)
-    print(json.dumps(report, indent=2) if args.json else campaign_table.table(report))
+    if args.json:
+        options.print_json(report, "faults")
+    else:
+        print(campaign_table.table(report))
     violations = report["baseline"]["limit_violations"] + sum(r["limit_violations"] for r in report["results"])
     return EXIT_VIOLATION if violations else EXIT_OK

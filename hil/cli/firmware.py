@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from hil.cli import options
 from hil.cli.main import EXIT_OK, PROG, UsageError
@@ -52,7 +51,7 @@ def run_tables(args: argparse.Namespace) -> int:
     if args.cost:
         report["lookup_cost"] = _lookup_cost(lm, args.idle_loss, args.quiet or args.json)
     if args.json:
-        print(json.dumps(report, indent=2))
+        options.print_json(report, "tables")
     elif not args.quiet:
         names = ("gamma_tables.h", "vcu.h", "vcu_config.h", "calibration.py")
         print("\n".join(map(str, sorted({*paths, *(args.out / n for n in names)}))))
@@ -87,7 +86,7 @@ def run_ecu_check(args: argparse.Namespace) -> int:
     except target_check.BuildError as exc:
         raise UsageError(f"{PROG} ecu-check: {exc}") from None
     if args.json:
-        print(json.dumps({"cortex_m4": [s._asdict() for s in sizes], "misra": findings}, indent=2))
+        options.print_json({"cortex_m4": [s._asdict() for s in sizes], "misra": findings}, "ecu-check")
         return EXIT_OK
     print(f"Cortex-M4 ({' '.join(target_check.ARM_FLAGS)}):")
     for s in sizes:

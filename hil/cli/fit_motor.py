@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from hil.cli import options
 from hil.cli.main import EXIT_OK
@@ -20,7 +19,7 @@ def run(args: argparse.Namespace) -> int:
 
     shipped, refit = motor_fit.evaluate(DEFAULT.motor), motor_fit.fit(DEFAULT.motor)
     if args.json:
-        print(json.dumps({"shipped": shipped.as_json(), "refit": refit.as_json()}, indent=2))
+        options.print_json({"shipped": shipped.as_json(), "refit": refit.as_json()}, "fit-motor")
         return EXIT_OK
     print("shipped parameters (plant/params.py):")
     print("\n".join(shipped.lines()[1:]))

@@ -5,7 +5,7 @@ traceback); 2 bad input (flag, file, value, a bus that cannot be opened), with a
 message; 3 the other node of a HIL run fell silent or died; 4 a replay did not
 reproduce the recorded frames; 5 the fault campaign saw a torque command beyond its
 limits; 6 the vcan guest did not boot or its command ran past --timeout (`vcan-guest`
-else exits with its command's status); 130 interrupted.
+else exits with its command's status); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
@@ -13,7 +13,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 EXIT_OK = 0
@@ -24,6 +26,7 @@ EXIT_MISMATCH = 4
 EXIT_VIOLATION = 5
 EXIT_GUEST = 6
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM, as a shell reports it
 PROG = "shuttle-hil"
 # the modules of hil/cli that add verbs, in the order `--help` lists them; each has `register(subparsers)`
 VERB_MODULES = (
@@ -43,6 +46,15 @@ VERB_MODULES = (
 
 class UsageError(Exception):
     """Bad input from the user; printed as one line, exit 2."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, as Ctrl-C is: every `finally` runs, so a bus log is flushed and
+    closed and a guest or a worker pool is stopped."""
+
+
+def _terminated(signum, frame) -> None:
+    raise Terminated
 
 
 class _Parser(argparse.ArgumentParser):
@@ -66,9 +78,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from hil.bench.run import BusOpenError
     from plant.cycle import CycleError
 
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if in_main_thread else None
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
+    except Terminated:
+        print(f"{PROG}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except PeerLostError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_PEER_LOST
@@ -90,3 +107,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from hil.cli import options
@@ -24,7 +23,9 @@ def register(sub) -> None:
     options.add_run_args(p)
     options.add_bus_args(p)
     options.add_log(p)
-    p.add_argument("--peer-timeout", type=options.finite("--peer-timeout"), default=5.0, help="s of silence = VCU lost")
+    p.add_argument(
+        "--peer-timeout", type=options.positive("--peer-timeout"), default=5.0, help="s of silence = VCU lost"
+    )
     options.add_json(p)
     options.add_quiet(p, "no progress bar, no summary")
 
@@ -40,7 +41,7 @@ def register(sub) -> None:
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
     options.add_bus_args(p)
     p.add_argument(
-        "--peer-timeout", type=options.finite("--peer-timeout"), default=5.0, help="s of silence = plant lost"
+        "--peer-timeout", type=options.positive("--peer-timeout"), default=5.0, help="s of silence = plant lost"
     )
     options.add_quiet(p, "no summary")
 
@@ -64,7 +65,7 @@ def run_plant(args: argparse.Namespace) -> int:
         )  # fmt: skip
     doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
     if args.json:
-        print(json.dumps(doc, indent=2))
+        options.print_json(doc, "plant")
     elif not args.quiet:
         r = hil.result
         print(
@@ -72,6 +73,7 @@ def run_plant(args: argparse.Namespace) -> int:
             f"{r.km_per_kwh:.3f} km/kWh; {hil.timing['frames_sent']} frames sent, "
             f"{hil.timing['frames_received']} received"
         )
+    options.print_warnings(doc["warnings"], "plant")
     return EXIT_OK
 
 

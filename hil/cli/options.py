@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from hil.cli.main import PROG, UsageError
 
 T = TypeVar("T")
+MAX_BATTERY_R_MOHM = 1000.0  # 1 Ohm: at the pack's lowest OCV, 73 V, it gives 1.3 kW at most
 
 
 def command(sub, name: str, func, help_text: str, example: str) -> argparse.ArgumentParser:
@@ -31,6 +34,39 @@ def finite(kind: str) -> Callable[[str], float]:
         return value
 
     return parse
+
+
+def positive(kind: str) -> Callable[[str], float]:
+    """A finite number > 0 (a timeout, a duration)."""
+    number = finite(kind)
+
+    def parse(text: str) -> float:
+        value = number(text)
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"{kind} must be positive, got '{text}'")
+        return value
+
+    return parse
+
+
+def positive_int(kind: str) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a whole number, got '{text}'") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{kind} must be at least 1, got '{text}'")
+        return value
+
+    return parse
+
+
+def directory(text: str) -> Path:
+    """An output directory: a name is required ('' would silently mean the current directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("--out must name a directory, got ''")
+    return Path(text)
 
 
 def add_cycle_args(p: argparse.ArgumentParser) -> None:
@@ -68,8 +104,11 @@ def params(args: argparse.Namespace):
 
     if getattr(args, "battery_r_mohm", None) is None:
         return DEFAULT
-    if not args.battery_r_mohm > 0:
-        raise UsageError(f"{PROG}: --battery-r-mohm must be positive, got {args.battery_r_mohm}")
+    if not 0 < args.battery_r_mohm <= MAX_BATTERY_R_MOHM:
+        raise UsageError(
+            f"{PROG}: --battery-r-mohm must be within 0..{MAX_BATTERY_R_MOHM:g} mOhm (more and the pack cannot carry"
+            f" the bus), got {args.battery_r_mohm:g}"
+        )
     battery = dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=args.battery_r_mohm / 1e3)
     return dataclasses.replace(DEFAULT, battery=battery)
 
@@ -83,7 +122,9 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         help="python-can interface: virtual, socketcan, udp_multicast (default: python-can's config, else virtual)",
     )
     p.add_argument("--channel", help="python-can channel (virtual: a fresh one per run; socketcan: vcan0)")
-    p.add_argument("--bitrate", type=int, default=BITRATE, help=f"bit rate (default {BITRATE}, the DBC's)")
+    p.add_argument(
+        "--bitrate", type=positive_int("--bitrate"), default=BITRATE, help=f"bit rate (default {BITRATE}, the DBC's)"
+    )
     p.add_argument("--clock", default="lockstep", choices=CLOCKS, help="lockstep (simulated time) or realtime")
 
 
@@ -115,7 +156,7 @@ def add_firmware(p: argparse.ArgumentParser) -> None:
 
 
 def add_out(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--out", type=directory, required=True, help="output directory")
     add_quiet(p, "print nothing on success")
 
 
@@ -133,3 +174,30 @@ def writing(verb: str, out: Path, write: Callable[[], T]) -> T:
         return write()
     except OSError as exc:
         raise UsageError(f"{PROG} {verb}: cannot write to {out}: {exc.strerror}") from None
+
+
+def print_json(doc: Any, verb: str) -> None:
+    """The one way `--json` prints: strict JSON (RFC 8259).  A NaN or infinite number, which JSON cannot
+    carry, is printed as null, and one warning line on stderr names where."""
+    where: list[str] = []
+    print(json.dumps(_strict(doc, "", where), indent=2, allow_nan=False))
+    if where:
+        shown = ", ".join(where[:5]) + (f" and {len(where) - 5} more" if len(where) > 5 else "")
+        print(f"{PROG} {verb}: warning: not a finite number, printed as null: {shown}", file=sys.stderr)
+
+
+def _strict(value: Any, path: str, where: list[str]) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        where.append(path or "the value")
+        return None
+    if isinstance(value, dict):
+        return {k: _strict(v, f"{path}.{k}" if path else str(k), where) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v, f"{path}[{i}]", where) for i, v in enumerate(value)]
+    return value
+
+
+def print_warnings(warnings: list[str], verb: str) -> None:
+    """A run's warnings, one line each on stderr, whatever its output's form."""
+    for warning in warnings:
+        print(f"{PROG} {verb}: warning: {warning}", file=sys.stderr)

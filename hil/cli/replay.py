@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from hil.cli import options
@@ -47,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         report = replay(frames, vcu)
     same = not report.mismatches and report.missing == 0
     if args.json:
-        print(json.dumps({"strategy": strategy, **report._asdict(), "identical": same}, indent=2, default=list))
+        options.print_json({"strategy": strategy, **report._asdict(), "identical": same}, "replay")
     else:
         verdict = "identical" if same else f"{len(report.mismatches)}+ differ, {report.missing} missing"
         print(

@@ -20,7 +20,7 @@ def register(sub) -> None:
         "an HTML report with its figures: Table 6 over the HIL, Figs. 5, 11, 15, 16, the bench's timing, the faults",
         "report --out out/report",
     )
-    p.add_argument("--out", type=Path, required=True, help="output directory (index.html and the PNGs)")
+    p.add_argument("--out", type=options.directory, required=True, help="output directory (index.html and the PNGs)")
     options.add_cycle_args(p)
     options.add_run_args(p)
     options.add_firmware(p)
@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from plant.maps import default_map
     from plant.split import STRATEGIES
 
+    options.writing("report", args.out, lambda: args.out.mkdir(parents=True, exist_ok=True))  # before the runs
     faults = _read_campaign(args.faults_json) if args.faults_json is not None else None
     cycle = options.load_cycle(args)
     params = options.params(args)

@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 
 from hil.cli import options
-from hil.cli.main import EXIT_OK, PROG
+from hil.cli.main import EXIT_OK
 
 
 def register(sub) -> None:
@@ -55,9 +53,8 @@ def run(args: argparse.Namespace) -> int:
             ctrl = make_controller(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
             results[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, ctrl)
     if args.json:
-        print(json.dumps(sim_table.as_json(results), indent=2))
+        options.print_json(sim_table.as_json(results), "sim")
     else:
         print(sim_table.table(results))
-    for warning in sim_table.as_json(results)["warnings"]:
-        print(f"{PROG} sim: warning: {warning}", file=sys.stderr)
+    options.print_warnings(sim_table.as_json(results)["warnings"], "sim")
     return EXIT_OK

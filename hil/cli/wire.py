@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from hil.cli import options
 from hil.cli.main import EXIT_OK
@@ -28,9 +27,8 @@ def run_dbc_report(args: argparse.Namespace) -> int:
 
     if args.json:
         rows = [r._asdict() for r in busload.rows()]
-        print(
-            json.dumps({"bitrate": busload.BITRATE, "messages": rows, "load_pct": busload.total_load_pct()}, indent=2)
-        )
+        doc = {"bitrate": busload.BITRATE, "messages": rows, "load_pct": busload.total_load_pct()}
+        options.print_json(doc, "dbc-report")
     else:
         print(busload.report())
     return EXIT_OK

@@ -1,0 +1,93 @@
+"""Bad input from a careless or hostile user: one clear line and exit 2, or a defined behaviour (issue: 24 defects)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hil.cli.main import EXIT_BAD_INPUT, main
+from plant.cycle import MAX_DURATION_S, MAX_SPEED_KMH, Cycle, CycleError
+
+
+def _run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["faults", "--faults", ""], "names no fault"),  # D8
+        (["faults", "--faults", ",,"], "names no fault"),
+        (["compare", "--bitrate", "0", "--duration", "1"], "--bitrate must be at least 1"),  # D9
+        (["compare", "--bitrate", "-500000", "--duration", "1"], "--bitrate must be at least 1"),
+        (["codegen", "--out", ""], "--out must name a directory"),  # D11
+        (["maps", "--out", "  "], "--out must name a directory"),
+        (["plant", "--peer-timeout", "-1"], "--peer-timeout must be positive"),  # D22
+        (["ecu", "--peer-timeout", "0"], "--peer-timeout must be positive"),
+        (["sim", "--battery-r-mohm", "1e6", "--duration", "5"], "--battery-r-mohm must be within"),  # D21
+        (["sim", "--duration", "0.005"], "at least one step"),  # D13, D17
+        (["compare", "--duration", "0.001"], "at least one step"),
+    ],
+)
+def test_a_bad_flag_is_one_line_naming_it_with_exit_2(capsys, argv, needle):
+    code, _out, err = _run(capsys, *argv)
+    assert code == EXIT_BAD_INPUT, err
+    assert len(err.strip().splitlines()) == 1 and needle in err
+
+
+@pytest.mark.parametrize(
+    ("content", "needle"),
+    [
+        ("time_s,speed_kmh\n0,0\n1_0,5\n", "not a number"),  # D10: float() would read 10
+        ("time_s,speed_kmh\n0,0\n10,1e308\n", f"within 0..{MAX_SPEED_KMH:g} km/h"),  # D5, D14
+        ("time_s,speed_kmh\n0,0\n200000,10\n", f"more than the {MAX_DURATION_S:g} s"),  # D16
+        ("time_s,speed_kmh\n0,0\n0.004,1\n", "less than one 10 ms step"),  # D13, D17
+    ],
+)
+def test_a_bad_cycle_file_is_one_line_with_exit_2(capsys, tmp_path, content, needle):
+    path = tmp_path / "cycle.csv"
+    path.write_text(content)
+    for verb in ("sim", "compare"):
+        code, _out, err = _run(capsys, verb, "--cycle-file", str(path))
+        assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and needle in err, err
+
+
+def test_a_cycle_file_with_a_byte_order_mark_is_read(capsys, tmp_path):  # D18
+    path = tmp_path / "cycle.csv"
+    path.write_text("\ufefftime_s,speed_kmh\n0,0\n5,10\n10,0\n", encoding="utf-8")
+    code, out, err = _run(capsys, "sim", "--cycle-file", str(path), "--strategy", "uniform", "--json")
+    assert code == 0, err
+    assert json.loads(out)["distance_km"] > 0
+
+
+def test_a_cycle_with_nan_speeds_is_refused_by_the_library_too():  # D7
+    with pytest.raises(CycleError, match="finite"):
+        Cycle("made", np.array([0.0, 1.0, 2.0]), np.array([0.0, math.nan, 0.0]))
+
+
+def test_json_is_strict_a_non_finite_figure_is_null_with_a_warning(capsys):  # D6
+    code, out, err = _run(capsys, "sim", "--duration", "0.01", "--aux-w", "0", "--json")
+    assert code == 0
+    doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} is not JSON"))
+    assert doc["strategies"]["uniform"]["km_per_kwh"] is None
+    assert "printed as null: strategies.uniform.km_per_kwh" in err and len(err.strip().splitlines()) == 1
+
+
+def test_compare_warns_on_stderr_in_text_output_as_sim_does(capsys, tmp_path):  # D2
+    path = tmp_path / "fast.csv"
+    path.write_text("time_s,speed_kmh\n0,0\n5,500\n6,0\n")
+    code, out, err = _run(capsys, "compare", "--cycle-file", str(path), "--strategy", "uniform", "--quiet")
+    assert code == 0 and "uniform" in out
+    assert "shuttle-hil compare: warning:" in err
+
+
+def test_report_refuses_an_output_path_that_is_a_file_before_any_run(capsys, tmp_path):  # D24
+    target = tmp_path / "a-file"
+    target.write_text("not a directory")
+    code, out, err = _run(capsys, "report", "--out", str(target), "--quiet")
+    assert code == EXIT_BAD_INPUT and "cannot write to" in err and not out
