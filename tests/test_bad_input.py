@@ -91,3 +91,50 @@ def test_report_refuses_an_output_path_that_is_a_file_before_any_run(capsys, tmp
     target.write_text("not a directory")
     code, out, err = _run(capsys, "report", "--out", str(target), "--quiet")
     assert code == EXIT_BAD_INPUT and "cannot write to" in err and not out
+
+
+@pytest.fixture(scope="module")
+def short_log(tmp_path_factory):
+    """A lockstep log of one second of the cycle, in candump's format."""
+    path = tmp_path_factory.mktemp("logs") / "run.log"
+    assert main(["compare", "--strategy", "vdclink", "--duration", "1", "--log", str(path), "--quiet"]) == 0
+    return path
+
+
+def _damaged(tmp_path, name: str, text: str | bytes):
+    path = tmp_path / name
+    (path.write_bytes if isinstance(text, bytes) else path.write_text)(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("name", "make", "needle"),
+    [  # D4: cut inside the last frame line; D19: a garbage line; D20: candump text named .asc; D15: not a BLF
+        ("cut.log", lambda log: log[: log.rindex("#") + 7], "a damaged log: frame"),
+        ("garbage.log", lambda log: log + "this is not a frame\n", "not a candump log line"),
+        ("named.asc", lambda log: log, "holds no frames in the format its suffix names (.asc)"),
+        ("text.blf", lambda log: log, "cannot read the log"),
+    ],
+)
+def test_a_damaged_or_misnamed_log_is_one_line_with_exit_2_not_a_mismatch(capsys, tmp_path, short_log, name, make,
+                                                                          needle):  # fmt: skip
+    path = _damaged(tmp_path, name, make(short_log.read_text()))
+    code, _out, err = _run(capsys, "replay", str(path))
+    assert code == EXIT_BAD_INPUT, err
+    assert len(err.strip().splitlines()) == 1 and needle in err
+
+
+def test_a_blf_with_flipped_bytes_is_one_line_with_exit_2(capsys, tmp_path):  # D15
+    path = tmp_path / "run.blf"
+    assert main(["compare", "--strategy", "vdclink", "--duration", "1", "--log", str(path), "--quiet"]) == 0
+    data = bytearray(path.read_bytes())
+    for i in range(len(data) // 2, len(data) // 2 + 64):
+        data[i] ^= 0xFF
+    path.write_bytes(bytes(data))
+    code, _out, err = _run(capsys, "replay", str(path))
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+
+
+def test_the_whole_log_still_replays(capsys, short_log):
+    code, out, _err = _run(capsys, "replay", str(short_log))
+    assert code == 0 and "identical" in out

@@ -11,12 +11,14 @@ unanswered (the VCU was lost): they are counted, not replayed.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import NamedTuple
 
 import can
 
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
+from firmware_model.wire_layout import MESSAGES
 from firmware_model.wire_rx import WireReceiver
 from hil.bench.clock import END, START
 from hil.bench.vcu_node import PLANT_IDS, VcuLogic
@@ -47,13 +49,40 @@ def _text(fid: int, data: bytes) -> str:
     return f"{fid:03X}#{data.hex().upper()}"
 
 
+CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
+
+
 def read_log(path: Path) -> list[can.Message]:
+    """The frames of a bus log, by its suffix; a file that is not one is a one-line ReplayError."""
     if not path.exists():
         raise ReplayError(f"{path}: no such file")
+    if path.suffix.lower() == ".log":
+        _check_candump_lines(path)
     try:
-        return list(can.LogReader(str(path)))
-    except (ValueError, OSError, EOFError) as exc:
+        frames = list(can.LogReader(str(path)))
+    except Exception as exc:  # a third-party parser on untrusted bytes: anything it raises means a damaged file
+        raise ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {exc}") from None
+    if not frames:
+        raise ReplayError(f"{path}: holds no frames in the format its suffix names ({path.suffix})")
+    lengths = {fid: layout.dlc for fid, layout in MESSAGES.items()}
+    for i, msg in enumerate(frames, start=1):
+        want = lengths.get(msg.arbitration_id)
+        if want is not None and not msg.is_extended_id and len(msg.data) != want:
+            raise ReplayError(
+                f"{path}: a damaged log: frame {i} (ID 0x{msg.arbitration_id:03X}) has {len(msg.data)} bytes, "
+                f"the DBC's is {want}"
+            )
+    return frames
+
+
+def _check_candump_lines(path: Path) -> None:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
         raise ReplayError(f"{path}: cannot read the log: {exc}") from None
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        if line.strip() and not CANDUMP_LINE.fullmatch(line.strip()):
+            raise ReplayError(f"{path}:{line_no}: not a candump log line: '{line.strip()[:60]}'")
 
 
 def recorded_strategy(frames: list[can.Message]) -> int | None:
