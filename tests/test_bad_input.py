@@ -138,3 +138,27 @@ def test_a_blf_with_flipped_bytes_is_one_line_with_exit_2(capsys, tmp_path):  # 
 def test_the_whole_log_still_replays(capsys, short_log):
     code, out, _err = _run(capsys, "replay", str(short_log))
     assert code == 0 and "identical" in out
+
+
+@pytest.mark.parametrize("field", ["drv_torque", "bms_voltage", "lim_discharge_power", "inv_speed"])
+@pytest.mark.parametrize("value", [2**40, -(2**40), 2**31])
+def test_the_c_vcu_treats_an_input_beyond_int32_as_the_python_model_does(vcu_c, field, value):  # D12
+    from dataclasses import replace
+
+    from firmware_model.calibration import CALIBRATION
+    from firmware_model.config import VDCLINK
+    from firmware_model.io import Inputs
+    from firmware_model.vcu import Vcu
+    from hil.ecu.host_c import CVcu
+
+    python, c = Vcu(CALIBRATION, VDCLINK), CVcu(vcu_c, VDCLINK)
+    good = Inputs(drv_ready=1, bms_voltage=8200, bms_soc=2000, rx_fresh=(1 << 8) - 1)
+    bad = replace(good, **{field: [value] * 4 if field.startswith("inv_") else value})
+    for inp in (good, bad, good):
+        assert c.step(inp) == python.step(inp)
+
+
+def test_an_ecu_alone_on_the_virtual_bus_is_told_why_it_hears_nothing(capsys):  # D23
+    code, _out, err = _run(capsys, "ecu", "--peer-timeout", "0.3", "--quiet")
+    assert code == 3 and len(err.strip().splitlines()) == 1
+    assert "virtual bus joins the nodes of one process only" in err

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 
 from hil.cli import options
@@ -59,10 +61,11 @@ def run_plant(args: argparse.Namespace) -> int:
     lm = default_map(params)
     steps = cycle.steps(DT_S)
     with tqdm(total=steps, desc="plant", unit="step", unit_scale=True, disable=args.quiet or args.json or None) as bar:
-        hil = run_plant(
-            cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, options.bus_config(args), args.clock, args.log,
-            bar.update, args.peer_timeout,
-        )  # fmt: skip
+        with _hint_for_the_virtual_bus(options.bus_config(args)):
+            hil = run_plant(
+                cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, options.bus_config(args), args.clock,
+                args.log, bar.update, args.peer_timeout,
+            )  # fmt: skip
     doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
     if args.json:
         options.print_json(doc, "plant")
@@ -86,10 +89,27 @@ def run_ecu(args: argparse.Namespace) -> int:
     params = options.params(args)
     with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
         vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, None, Path(build_dir))
-        node = run_vcu(vcu, options.bus_config(args), args.clock, args.peer_timeout)
+        with _hint_for_the_virtual_bus(options.bus_config(args)):
+            node = run_vcu(vcu, options.bus_config(args), args.clock, args.peer_timeout)
     if not args.quiet:
         print(
             f"ecu: {node.steps} steps, strategy '{args.strategy}', controller '{args.controller}'; "
             f"{node.foreign} frames of other IDs reached the node"
         )
     return EXIT_OK
+
+
+@contextlib.contextmanager
+def _hint_for_the_virtual_bus(bus) -> Iterator[None]:
+    """A lost peer on python-can's virtual bus: that bus joins the nodes of one process only."""
+    from hil.bench.clock import PeerLostError
+
+    try:
+        yield
+    except PeerLostError as exc:
+        if bus.resolved().interface != "virtual":
+            raise
+        raise PeerLostError(
+            f"{exc} (the virtual bus joins the nodes of one process only: for two processes give both "
+            "--interface socketcan or udp_multicast)"
+        ) from None

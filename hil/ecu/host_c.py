@@ -14,6 +14,7 @@ from pathlib import Path
 from dbc.cbuild import compile_shared
 from firmware_model.calib import Calibration
 from firmware_model.calibration import CALIBRATION
+from firmware_model.cint import INT32_MAX, INT32_MIN, sat
 from firmware_model.io import Inputs, Outputs
 from firmware_model.render import c_config, c_tables
 
@@ -66,13 +67,16 @@ class CVcu:
         self._out = COutputs()
 
     def step(self, inp: Inputs) -> Outputs:
+        """One step; an input beyond int32 (the C's type; ctypes would wrap it) is saturated to int32, which is
+        out of every signal's range, so the C flags it as the Python model flags the value itself."""
         c_in = self._in
         for f in fields(Inputs):
             value = getattr(inp, f.name)
             if isinstance(value, list):
-                getattr(c_in, f.name)[:] = value
+                getattr(c_in, f.name)[:] = [v if INT32_MIN <= v <= INT32_MAX else sat(v, INT32_MIN, INT32_MAX)
+                                            for v in value]  # fmt: skip
             else:
-                setattr(c_in, f.name, value)
+                setattr(c_in, f.name, value if INT32_MIN <= value <= INT32_MAX else sat(value, INT32_MIN, INT32_MAX))
         self.lib.vcu_step(self._state, ctypes.byref(c_in), ctypes.byref(self._out))
         o = self._out
         return Outputs(
