@@ -143,6 +143,10 @@ def checked_aux_w(params: Params, soc0: float, aux_w: float | None) -> float:
         raise ValueError(f"--soc0 must be within 0..1, got {soc0}")
     if not (math.isfinite(aux_w) and aux_w >= 0.0):
         raise ValueError(f"--aux-w must be a finite power >= 0 W, got {aux_w}")
+    ocv_v = BatteryModel(params.battery).ocv_v(soc0)
+    most_w = ocv_v * ocv_v / (4.0 * params.battery.internal_resistance_ohm)  # Eq. 25's largest power
+    if aux_w >= most_w:
+        raise ValueError(f"--aux-w {aux_w:g} W is more than the pack gives at SOC {soc0:.0%} ({most_w / 1e3:.1f} kW)")
     return aux_w
 
 

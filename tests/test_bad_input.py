@@ -162,3 +162,23 @@ def test_an_ecu_alone_on_the_virtual_bus_is_told_why_it_hears_nothing(capsys):  
     code, _out, err = _run(capsys, "ecu", "--peer-timeout", "0.3", "--quiet")
     assert code == 3 and len(err.strip().splitlines()) == 1
     assert "virtual bus joins the nodes of one process only" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["sim", "--aux-w", "1e9", "--duration", "5"], "--aux-w 1e+09 W is more than the pack gives"),
+        (["replay", "/tmp"], "not a file"),
+        (["replay", "/dev/null"], "not a file"),
+    ],
+)
+def test_more_bad_input_found_by_trying(capsys, argv, needle):
+    code, _out, err = _run(capsys, *argv)
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and needle in err, err
+
+
+def test_replay_of_a_file_with_an_unknown_suffix_names_the_formats(capsys, tmp_path, short_log):
+    path = tmp_path / "run.txt"
+    path.write_text(short_log.read_text())
+    code, _out, err = _run(capsys, "replay", str(path))
+    assert code == EXIT_BAD_INPUT and "the suffix must be one of .log, .asc, .blf" in err

@@ -20,6 +20,7 @@ import can
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import MESSAGES
 from firmware_model.wire_rx import WireReceiver
+from hil.bench.buslog import FORMATS
 from hil.bench.clock import END, START
 from hil.bench.vcu_node import PLANT_IDS, VcuLogic
 
@@ -56,6 +57,10 @@ def read_log(path: Path) -> list[can.Message]:
     """The frames of a bus log, by its suffix; a file that is not one is a one-line ReplayError."""
     if not path.exists():
         raise ReplayError(f"{path}: no such file")
+    if not path.is_file():
+        raise ReplayError(f"{path}: not a file")
+    if path.suffix.lower() not in FORMATS:
+        raise ReplayError(f"{path}: the suffix must be one of {', '.join(FORMATS)} (the log's format)")
     if path.suffix.lower() == ".log":
         _check_candump_lines(path)
     try:

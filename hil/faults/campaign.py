@@ -227,7 +227,7 @@ def campaign(
             if progress is not None:
                 progress()
     else:
-        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        with multiprocessing.get_context("spawn").Pool(min(workers, len(scenarios))) as pool:  # no idle worker
             for row in pool.imap(_worker, jobs):
                 results.append(row)
                 if progress is not None:
