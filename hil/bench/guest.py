@@ -282,6 +282,8 @@ def run(
     KeyboardInterrupt here, after the guest is gone, unless SIGTERM already has a handler)."""
     if not cmd:
         raise GuestError("no command to run in the guest")
+    if not SETUP_SCRIPT.is_file():
+        raise GuestUnavailableError(f"{SETUP_SCRIPT} is missing: the package is installed without its data")
     tools = find_tools()
     initrd_path = initrd(tools, cache_dir())
     cache_dir().mkdir(parents=True, exist_ok=True)
