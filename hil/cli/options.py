@@ -23,43 +23,32 @@ def command(sub, name: str, func, help_text: str, example: str) -> argparse.Argu
     return p
 
 
-def finite(kind: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
+def _parsed(kind: str, convert: Callable[[str], T], noun: str, ok: Callable[[T], bool], rule: str):
+    """An argparse type: `convert` the text (else "KIND must be NOUN"), then check it (else "KIND must be RULE")."""
+
+    def parse(text: str) -> T:
         try:
-            value = float(text)
+            value = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got '{text}'") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{kind} must be finite, got '{text}'")
+            raise argparse.ArgumentTypeError(f"{kind} must be {noun}, got '{text}'") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be {rule}, got '{text}'")
         return value
 
     return parse
+
+
+def finite(kind: str) -> Callable[[str], float]:
+    return _parsed(kind, float, "a number", math.isfinite, "finite")
 
 
 def positive(kind: str) -> Callable[[str], float]:
-    """A finite number > 0 (a timeout, a duration)."""
-    number = finite(kind)
-
-    def parse(text: str) -> float:
-        value = number(text)
-        if not value > 0:
-            raise argparse.ArgumentTypeError(f"{kind} must be positive, got '{text}'")
-        return value
-
-    return parse
+    """A finite number > 0 (a timeout)."""
+    return _parsed(kind, float, "a number", lambda v: math.isfinite(v) and v > 0, "positive")
 
 
 def positive_int(kind: str) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a whole number, got '{text}'") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{kind} must be at least 1, got '{text}'")
-        return value
-
-    return parse
+    return _parsed(kind, int, "a whole number", lambda v: v >= 1, "at least 1")
 
 
 def directory(text: str) -> Path:
