@@ -67,8 +67,13 @@ class FloatController:
         # For skipping the battery checks when they cannot bind: the largest loss of one
         # motor anywhere on the map, and the pack's smallest limits over its SOC range.
         self.max_motor_loss_w = float(np.max(lm.p_cu_w + lm.p_fe_w))
-        socs = np.linspace(0.0, 1.0, 1001)
+        # (over the SOC window where the BMS does not derate; inside its bands the check always runs)
+        b = params.battery
+        self.discharge_full_above = b.soc_floor + b.soc_derate_band
+        self.charge_full_below = b.soc_ceiling - b.soc_derate_band
+        socs = np.linspace(self.discharge_full_above, 1.0, 1001)
         self.min_discharge_limit_w = min(self.battery.discharge_limit_w(float(x)) for x in socs)
+        socs = np.linspace(0.0, self.charge_full_below, 1001)
         self.min_charge_limit_w = min(self.battery.charge_limit_w(float(x)) for x in socs)
 
     def _power_w(self, live: MapSlice, front_nm: float, rear_nm: float) -> float:
@@ -111,7 +116,7 @@ class FloatController:
         omega = live.speed_rpm * (math.pi / 30.0)
         # an upper bound of the DC power: every motor at the map's largest loss
         bound = (demand * omega + 4.0 * self.max_motor_loss_w) / live.inverter_efficiency + self.aux_w
-        if bound > self.min_discharge_limit_w:
+        if bound > self.min_discharge_limit_w or soc < self.discharge_full_above:
             p_max = self.battery.discharge_limit_w(soc)
             if self._power_w(live, front, rear) > p_max:
                 front, rear = self._scale_to_power(live, front, rear, lambda p: p <= p_max)
@@ -129,7 +134,7 @@ class FloatController:
         limited = front == -cap or rear == -cap
         # regeneration returns at most the shaft power (losses only reduce it)
         lowest = 2.0 * (front + rear) * live.speed_rpm * (math.pi / 30.0) + self.aux_w
-        if lowest < -self.min_charge_limit_w:
+        if lowest < -self.min_charge_limit_w or soc > self.charge_full_below:
             p_min = -self.battery.charge_limit_w(soc)
             if self._power_w(live, front, rear) < p_min:
                 front, rear = self._scale_to_power(live, front, rear, lambda p: p >= p_min)

@@ -54,17 +54,31 @@ class BatteryModel:
         ocv = self.ocv_v(state.soc)
         i = self.current_for_power(ocv, power_w)
         soc = state.soc - i * dt_s / self.capacity_as  # Eq. 26, discharge positive
-        return BatteryState(soc, ocv - i * self.r_ohm, i)
+        # the plant stops drawing from an empty pack (and charging a full one), so this clamp only takes the
+        # last step's overshoot, at most one 10 ms step of the auxiliary load (~1e-7 of the capacity)
+        return BatteryState(min(max(soc, 0.0), 1.0), ocv - i * self.r_ohm, i)
+
+    def discharge_derate(self, soc: float) -> float:
+        """The BMS's discharge factor: 1 above the floor's band, falling linearly to 0 at the SOC floor."""
+        p = self.p
+        return min(max((soc - p.soc_floor) / p.soc_derate_band, 0.0), 1.0)
+
+    def charge_derate(self, soc: float) -> float:
+        """The BMS's charge factor: 1 below the ceiling's band, falling linearly to 0 at the SOC ceiling."""
+        p = self.p
+        return min(max((p.soc_ceiling - soc) / p.soc_derate_band, 0.0), 1.0)
 
     def discharge_current_limit_a(self, soc: float) -> float:
-        """Largest discharge current (>= 0) within the current limit and the minimum voltage."""
+        """Largest discharge current (>= 0) within the current limit and the minimum voltage, derated near the
+        SOC floor."""
         i = min(self.p.max_discharge_current_a, (self.ocv_v(soc) - self.p.min_voltage_v) / self.r_ohm)
-        return max(i, 0.0)
+        return max(i, 0.0) * self.discharge_derate(soc)
 
     def charge_current_limit_a(self, soc: float) -> float:
-        """Largest charging current (>= 0) within the current limit and the maximum voltage."""
+        """Largest charging current (>= 0) within the current limit and the maximum voltage, derated near the
+        SOC ceiling."""
         i = min(self.p.max_charge_current_a, (self.p.max_voltage_v - self.ocv_v(soc)) / self.r_ohm)
-        return max(i, 0.0)
+        return max(i, 0.0) * self.charge_derate(soc)
 
     def discharge_limit_w(self, soc: float) -> float:
         """Terminal power at the discharge current limit."""

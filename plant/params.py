@@ -113,6 +113,12 @@ class Battery:
     max_voltage_v: float = 112.0
     max_discharge_current_a: float = 800.0  # ~4.3C peak
     max_charge_current_a: float = 500.0  # ~2.7C regen peak
+    # The BMS's SOC window (assumed, typical of an NMC traction pack: a reserve at both ends protects the cells
+    # from deep discharge and overcharge): the limits fall linearly to zero over the last `soc_derate_band`
+    # before the floor and the ceiling.  Table 6's run (20 % -> 12.8 %) never reaches the band.
+    soc_floor: float = 0.05
+    soc_ceiling: float = 0.95
+    soc_derate_band: float = 0.05
 
     @property
     def nominal_voltage_v(self) -> float:

@@ -130,6 +130,8 @@ class PlantOutcome(NamedTuple):
     trace: Trace
     distance_km: float
     limited_steps: int
+    empty_at_s: float | None = None  # when the pack first ran empty (it then gives nothing)
+    full_at_s: float | None = None  # when it was first full (it then takes nothing)
 
 
 PlantLoop = Generator[StepRequest, Allocation | None, PlantOutcome]
@@ -175,7 +177,9 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
     actual, currents = (0.0, 0.0), (0.0, 0.0)
     # energy accounts (J), summed as plain floats: this loop is the hot path
     e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
-    e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = 0.0
+    e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = e_aux = 0.0
+    empty_at_s: float | None = None
+    full_at_s: float | None = None
     road = veh.LevelRoad(vp)
     roll_n = road.roll_n
     lm.at(0.0, state.v_dc)  # builds the map's lazy tables now, not at the first moving step (a stall in real time)
@@ -186,9 +190,13 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
             # at rest with no demand: no current, no loss, nothing to split
             yield StepRequest(k, 0.0, None, state, 0.0, actual, currents)
             actual, currents = (0.0, 0.0), (0.0, 0.0)
-            rows.append((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_w))
-            state = battery.step(state, aux_w, DT_S)
-            e_batt += aux_w * DT_S
+            aux_now = aux_w if state.soc > 0.0 else 0.0  # an empty pack feeds no auxiliary load either
+            if aux_now == 0.0 and empty_at_s is None and aux_w > 0.0:
+                empty_at_s = k * DT_S
+            rows.append((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_now))
+            state = battery.step(state, aux_now, DT_S)
+            e_batt += aux_now * DT_S
+            e_aux += aux_now * DT_S
             e_internal += state.current_a * state.current_a * r_i * DT_S
             continue
         live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
@@ -196,6 +204,13 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         limited_steps += alloc.limited
         # the inverter gives at most what the motor can (a command past the limit is clipped)
         front_nm, rear_nm = live.clip_nm(alloc.front_nm), live.clip_nm(alloc.rear_nm)
+        aux_now, empty = aux_w, state.soc <= 0.0
+        if empty:  # an empty pack gives nothing: no traction, no auxiliary load (regeneration still charges it)
+            front_nm, rear_nm, aux_now = min(front_nm, 0.0), min(rear_nm, 0.0), 0.0
+            empty_at_s = k * DT_S if empty_at_s is None else empty_at_s
+        elif state.soc >= 1.0:  # a full pack takes nothing: no regeneration (the friction brakes take it all)
+            front_nm, rear_nm = max(front_nm, 0.0), max(rear_nm, 0.0)
+            full_at_s = k * DT_S if full_at_s is None else full_at_s
         wheel_front = driveline.wheel_torque_nm(front_nm)
         wheel_rear = driveline.wheel_torque_nm(rear_nm)
         motor_wheel = 2.0 * (wheel_front + wheel_rear)
@@ -210,7 +225,7 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         p_dc = 0.0
         p_inverter = []
         for shaft, wheel in ((front_nm, wheel_front), (rear_nm, wheel_rear)):  # x2: left and right
-            cu, fe = (0.0, 0.0) if shaft == 0.0 and idle_paper else live.losses_w(shaft)
+            cu, fe = (0.0, 0.0) if shaft == 0.0 and (idle_paper or empty) else live.losses_w(shaft)  # empty: off
             p_mech = shaft * omega_w * gear
             p_ac = p_mech + cu + fe
             p_in = inverter_dc_power_w(p_ac, eta_inv)
@@ -229,7 +244,8 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         e_friction -= friction_wheel * omega_w * DT_S
         e_aero += road.aero_n(speed) * v_mid * DT_S
         e_roll += roll_n * v_mid * DT_S
-        p_batt = p_dc + aux_w
+        p_batt = p_dc + aux_now
+        e_aux += aux_now * DT_S
         rows.append((ref, speed, demand, alloc.gamma, front_nm, rear_nm, state.v_dc, state.soc, p_batt))
         state = battery.step(state, p_batt, DT_S)
         e_batt += p_batt * DT_S
@@ -248,14 +264,14 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         copper_loss=e_cu,
         iron_loss=e_fe,
         inverter_loss=e_inv,
-        aux=aux_w * n * DT_S,
+        aux=e_aux,
         aero=e_aero,
         rolling=e_roll,
     )
     e.kinetic_end = 0.5 * mass * speed * speed
     trace = _trace(rows, n)
     distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
-    return PlantOutcome(e, trace, distance_km, limited_steps)
+    return PlantOutcome(e, trace, distance_km, limited_steps, empty_at_s, full_at_s)
 
 
 def _trace(rows: list[tuple[float, ...]], n: int) -> Trace:
@@ -282,10 +298,14 @@ def make_result(
 ) -> SimResult:  # fmt: skip
     """A finished plant run as a `SimResult`, with the tracking warning if the cycle was not followed."""
     chain = params.driveline.inverter_efficiency * params.driveline.gear_efficiency
-    e, trace, distance_km, limited_steps = outcome
+    e, trace, distance_km, limited_steps, empty_at_s, full_at_s = outcome
     result = SimResult(
         cycle.name, strategy, idle_loss, controller, aux_w, soc0, distance_km, e, trace, limited_steps, chain
     )
+    if empty_at_s is not None:
+        result.warnings.append(f"pack empty at t = {empty_at_s:.1f} s: no traction or auxiliary load while empty")
+    if full_at_s is not None:
+        result.warnings.append(f"pack full at t = {full_at_s:.1f} s: no regeneration while full (friction brakes)")
     if result.max_speed_error_kmh > TRACKING_WARN_KMH:
         worst = int(np.argmax(np.abs(trace.speed_ref_kmh - trace.speed_kmh)))
         result.warnings.append(

@@ -19,7 +19,8 @@ B = BatteryModel(DEFAULT.battery)
 def test_terminal_voltage_times_current_is_the_power_drawn(soc, power):
     state = B.step(B.initial(soc), power, 0.01)
     assert state.v_dc * state.current_a == pytest.approx(power, rel=1e-9, abs=1e-6)
-    if abs(power) > 1.0:
+    assert 0.0 <= state.soc <= 1.0  # never outside the pack's charge, even for the step that overshoots
+    if abs(power) > 1.0 and 0.0 < soc < 1.0:
         assert (state.soc < soc) == (power > 0)  # discharging lowers SOC, charging raises it
 
 
@@ -62,3 +63,53 @@ def test_20_mohm_pack_without_a_voltage_floor_would_sag_to_about_66v(manhattan, 
         manhattan.truncated(400), "uniform", params=dataclasses.replace(DEFAULT, battery=battery), loss_map=loss_map
     )
     assert run.trace.v_dc.min() == pytest.approx(66.0, abs=2.0)
+
+
+P = DEFAULT.battery
+
+
+@pytest.mark.parametrize(
+    ("soc", "discharge", "charge"),
+    [  # the stated rule: linear over 5 % to zero at the 5 % floor and the 95 % ceiling
+        (0.0, 0.0, 1.0), (P.soc_floor, 0.0, 1.0), (P.soc_floor + P.soc_derate_band / 2, 0.5, 1.0),
+        (P.soc_floor + P.soc_derate_band, 1.0, 1.0), (0.5, 1.0, 1.0), (P.soc_ceiling - P.soc_derate_band, 1.0, 1.0),
+        (P.soc_ceiling - P.soc_derate_band / 4, 1.0, 0.25), (P.soc_ceiling, 1.0, 0.0), (1.0, 1.0, 0.0),
+    ],
+)  # fmt: skip
+def test_the_bms_derates_its_limits_to_zero_at_the_soc_floor_and_ceiling(soc, discharge, charge):
+    assert B.discharge_derate(soc) == pytest.approx(discharge)
+    assert B.charge_derate(soc) == pytest.approx(charge)
+    undrated = dataclasses.replace(P, soc_floor=-1.0, soc_ceiling=2.0)
+    full = BatteryModel(undrated)
+    assert B.discharge_current_limit_a(soc) == pytest.approx(full.discharge_current_limit_a(soc) * discharge)
+    assert B.charge_current_limit_a(soc) == pytest.approx(full.charge_current_limit_a(soc) * charge)
+
+
+def test_table6_run_never_reaches_the_bms_derate_band(manhattan_runs):
+    for run in manhattan_runs.values():
+        assert run.trace.soc.min() > P.soc_floor + P.soc_derate_band
+        assert not [w for w in run.warnings if "pack" in w]
+
+
+@pytest.mark.parametrize("controller", ["float", "fixed"])
+def test_a_pack_below_its_floor_drives_nothing_and_never_reports_soc_below_zero(manhattan, loss_map, controller):
+    from hil.ecu.fixed_controller import make_controller
+
+    ctrl = make_controller(controller, "vdclink", "paper", DEFAULT, loss_map, None)
+    run = simulate(manhattan.truncated(400.0), "vdclink", "paper", 0.02, loss_map=loss_map, controller=ctrl)
+    assert run.trace.soc.min() >= 0.0 and run.trace.soc[-1] < 0.02
+    assert run.energy.wheel_traction < 0.01 * run.energy.battery_terminal  # the fixed point lets a launch through
+    assert any("could not follow the cycle" in w for w in run.warnings)
+
+
+def test_an_empty_pack_gives_nothing_more_and_the_run_warns_once(manhattan, loss_map):
+    run = simulate(manhattan.truncated(400.0), "vdclink", "paper", 0.001, loss_map=loss_map)
+    assert run.trace.soc.min() == 0.0
+    empty = [w for w in run.warnings if w.startswith("pack empty at t = ")]
+    assert len(empty) == 1
+    t_empty = float(empty[0].split("t = ")[1].split(" s")[0])
+    # what it gave before it was empty: the auxiliary load alone (no traction below the floor), about its charge
+    assert run.energy.aux == pytest.approx(DEFAULT.driveline.aux_power_w * t_empty, rel=0.01)
+    assert run.energy.battery_terminal == pytest.approx(run.energy.aux, rel=0.01)
+    charge_j = 0.001 * P.capacity_as * B.ocv_v(0.0)
+    assert run.energy.battery_terminal == pytest.approx(charge_j, rel=0.05)
