@@ -41,9 +41,12 @@ def traction(cal: Calibration, demand_raw: int, gamma: int, motoring: int, disch
     if rear > motoring:
         rear = motoring
     front = div(demand, 2) - rear
-    if speed_raw >= MIN_POWER_SPEED_RAW:
-        available_w = mul(discharge_raw, POWER_LSB_W) - cal.aux_power_w
-        cap = _power_torque(available_w if available_w > 0 else 0, cal.motoring_power_k, speed_raw)
+    available_w = mul(discharge_raw, POWER_LSB_W) - cal.aux_power_w
+    if available_w <= 0:  # the BMS gives nothing beyond the auxiliary load: no traction, at any speed
+        if front + rear > 0:
+            front, rear, limited = 0, 0, 1
+    elif speed_raw >= MIN_POWER_SPEED_RAW:  # below it the power cap is not computed (torque x speed ~ 0)
+        cap = _power_torque(available_w, cal.motoring_power_k, speed_raw)
         if i32(2 * (front + rear)) > cap:
             front, rear = _scale(front, rear, cap)
             limited = 1

@@ -47,8 +47,11 @@ def traction(demand_raw: int, gamma: int, motoring: float, discharge_raw: int, s
     demand = min(demand, 4.0 * motoring)
     rear = min(demand * (200 - gamma) / 400.0, motoring)
     front = demand / 2.0 - rear
+    available_w = discharge_raw * 10.0 - _DL.aux_power_w
+    if available_w <= 0.0:  # the BMS gives nothing beyond the auxiliary load: no traction, at any speed
+        return 0.0, 0.0
     if speed_raw >= 4:
-        cap = max(discharge_raw * 10.0 - _DL.aux_power_w, 0.0) * ETA_MOT / (speed_raw * RAD_S_PER_RAW) * 100.0
+        cap = available_w * ETA_MOT / (speed_raw * RAD_S_PER_RAW) * 100.0
         total = 2.0 * (front + rear)
         if total > cap:
             front, rear = front * cap / total, rear * cap / total

@@ -91,14 +91,16 @@ def test_table6_run_never_reaches_the_bms_derate_band(manhattan_runs):
         assert not [w for w in run.warnings if "pack" in w]
 
 
-@pytest.mark.parametrize("controller", ["float", "fixed"])
-def test_a_pack_below_its_floor_drives_nothing_and_never_reports_soc_below_zero(manhattan, loss_map, controller):
+@pytest.mark.parametrize("controller", ["float", "fixed", "c"])
+def test_a_pack_below_its_floor_drives_nothing_and_never_reports_soc_below_zero(manhattan, loss_map, controller,
+                                                                                 tmp_path):  # fmt: skip
     from hil.ecu.fixed_controller import make_controller
 
-    ctrl = make_controller(controller, "vdclink", "paper", DEFAULT, loss_map, None)
+    ctrl = make_controller(controller, "vdclink", "paper", DEFAULT, loss_map, tmp_path)
     run = simulate(manhattan.truncated(400.0), "vdclink", "paper", 0.02, loss_map=loss_map, controller=ctrl)
     assert run.trace.soc.min() >= 0.0 and run.trace.soc[-1] < 0.02
-    assert run.energy.wheel_traction < 0.01 * run.energy.battery_terminal  # the fixed point lets a launch through
+    assert run.energy.wheel_traction == 0.0  # a zero discharge limit allows no traction, at standstill too
+    assert run.trace.front_nm.max() <= 0.0 and run.trace.rear_nm.max() <= 0.0
     assert any("could not follow the cycle" in w for w in run.warnings)
 
 

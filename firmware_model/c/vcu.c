@@ -131,13 +131,21 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
         s.rear = motoring;
     }
     s.front = (demand / 2) - s.rear;
-    if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
-        const int32_t available_w = (discharge_raw * VCU_POWER_LSB_W) - GT_AUX_POWER_W;
-        const int32_t cap = power_torque(max_i32(available_w, 0), GT_MOTORING_POWER_K, speed_raw);
+    const int32_t available_w = (discharge_raw * VCU_POWER_LSB_W) - GT_AUX_POWER_W;
+    if (available_w <= 0) { /* the BMS gives nothing beyond the auxiliary load: no traction, at any speed */
+        if ((s.front + s.rear) > 0) {
+            s.front = 0;
+            s.rear = 0;
+            s.limited = 1;
+        }
+    } else if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
+        const int32_t cap = power_torque(available_w, GT_MOTORING_POWER_K, speed_raw);
         if ((2 * (s.front + s.rear)) > cap) {
             scale_split(&s, cap);
             s.limited = 1;
         }
+    } else {
+        /* below VCU_MIN_POWER_SPEED_RAW the power cap is not computed (torque x speed ~ 0) */
     }
     return s;
 }
