@@ -172,7 +172,10 @@ def test_an_interrupted_or_terminated_run_says_so_and_keeps_its_log(tmp_path, si
         time.sleep(0.2)
     time.sleep(2.0)  # a realtime run then has frames up to about 2 s after its first write
     proc.send_signal(sig)
-    _out, err = proc.communicate(timeout=30)
+    try:
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()  # nothing left behind if the assertion below fails
     assert proc.returncode == code, err
     assert err.strip() == f"shuttle-hil: {said}"
     frames = list(can.LogReader(str(log)))  # every frame parses: the file ends on a whole frame

@@ -53,7 +53,20 @@ class Terminated(KeyboardInterrupt):
     closed and a guest or a worker pool is stopped."""
 
 
+TERMINATION_GRACE_S = 15.0  # what the `finally` blocks may take after SIGTERM before the process ends anyway
+
+
 def _terminated(signum, frame) -> None:
+    """Raise Terminated, and make sure the process ends even if the exception is lost (raised inside a
+    finaliser, say) or the clean-up hangs: after TERMINATION_GRACE_S it exits 143 at once."""
+
+    def end_now() -> None:
+        print(f"{PROG}: terminated (the clean-up took over {TERMINATION_GRACE_S:.0f} s)", file=sys.stderr, flush=True)
+        os._exit(EXIT_TERMINATED)
+
+    watchdog = threading.Timer(TERMINATION_GRACE_S, end_now)
+    watchdog.daemon = True
+    watchdog.start()
     raise Terminated
 
 
