@@ -190,9 +190,10 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
             # at rest with no demand: no current, no loss, nothing to split
             yield StepRequest(k, 0.0, None, state, 0.0, actual, currents)
             actual, currents = (0.0, 0.0), (0.0, 0.0)
-            aux_now = aux_w if state.soc > 0.0 else 0.0  # an empty pack feeds no auxiliary load either
-            if aux_now == 0.0 and empty_at_s is None and aux_w > 0.0:
-                empty_at_s = k * DT_S
+            aux_now = aux_w
+            if state.soc <= 0.0:  # an empty pack feeds no auxiliary load either (the same rule as when moving)
+                aux_now = 0.0
+                empty_at_s = k * DT_S if empty_at_s is None else empty_at_s
             rows.append((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_now))
             state = battery.step(state, aux_now, DT_S)
             e_batt += aux_now * DT_S

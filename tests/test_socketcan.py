@@ -81,9 +81,10 @@ class _Candump:
         self._file.close()
 
 
-def _two_processes(tmp: Path, plant_args: list[str], ecu_args: list[str] = ()):
+def _two_processes(plant_args: list[str]) -> tuple[subprocess.Popen, subprocess.Popen]:
+    """`shuttle-hil ecu` and `shuttle-hil plant PLANT_ARGS` over vcan0, started in that order."""
     ecu = subprocess.Popen(
-        [_script(), "ecu", *BUS, "--strategy", "vdclink", "--peer-timeout", "120", *ecu_args],
+        [_script(), "ecu", *BUS, "--strategy", "vdclink", "--peer-timeout", "120"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     plant = subprocess.Popen(
@@ -99,7 +100,7 @@ def live_run(vcan0, can_utils, tmp_path_factory, manhattan, loss_map):
     virtual bus: (plant's JSON, plant's log, candump's log, reference energy, reference log)."""
     tmp = tmp_path_factory.mktemp("vcan")
     with _Candump(tmp / "candump.log"):
-        ecu, plant = _two_processes(tmp, ["--log", str(tmp / "plant.log"), "--peer-timeout", "120"])
+        ecu, plant = _two_processes(["--log", str(tmp / "plant.log"), "--peer-timeout", "120"])
         try:
             out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
             _, ecu_err = ecu.communicate(timeout=120)
@@ -261,7 +262,7 @@ def test_foreign_traffic_on_vcan0_never_reaches_the_nodes_and_changes_nothing(li
 
 def test_a_killed_ecu_process_ends_the_plant_with_exit_3_and_its_log_replays(vcan0, tmp_path):
     log = tmp_path / "cut.log"
-    ecu, plant = _two_processes(tmp_path, ["--log", str(log), "--peer-timeout", "5"])
+    ecu, plant = _two_processes(["--log", str(log), "--peer-timeout", "5"])
     try:
         give_up = time.monotonic() + PROCESS_TIMEOUT_S
         while (not log.exists() or log.stat().st_size < 200_000) and time.monotonic() < give_up:

@@ -51,10 +51,6 @@ class GuestUnavailableError(GuestError):
     """What the guest needs is missing here: the message names the apt package."""
 
 
-class GuestTimeoutError(GuestError):
-    """The command ran past its time."""
-
-
 @dataclass(frozen=True)
 class Tools:
     qemu: str
@@ -285,9 +281,9 @@ def run(
     if not SETUP_SCRIPT.is_file():
         raise GuestUnavailableError(f"{SETUP_SCRIPT} is missing: the package is installed without its data")
     tools = find_tools()
-    initrd_path = initrd(tools, cache_dir())
-    cache_dir().mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="run-", dir=cache_dir()) as tmp:
+    cache = cache_dir()
+    initrd_path = initrd(tools, cache)  # makes the cache directory
+    with tempfile.TemporaryDirectory(prefix="run-", dir=cache) as tmp:
         shared = Path(tmp)
         script = shared / "init.sh"
         script.write_text(init_script(cmd, (cwd or Path.cwd()).resolve(), dict(env or os.environ), shared))
@@ -332,7 +328,7 @@ def _wait(qemu: subprocess.Popen, console: _Console, started: float, timeout_s: 
         if not console.up.is_set() and now - started > boot_timeout_s:
             raise GuestError(f"the guest did not boot within {boot_timeout_s:.0f} s", list(console.tail))
         if console.up_at is not None and now - console.up_at > timeout_s:
-            raise GuestTimeoutError(f"the command ran past --timeout {timeout_s:.0f} s; the guest was stopped")
+            raise GuestError(f"the command ran past --timeout {timeout_s:.0f} s; the guest was stopped")
         try:
             qemu.wait(0.2)
         except subprocess.TimeoutExpired:

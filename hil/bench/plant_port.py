@@ -19,11 +19,7 @@ from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
 from firmware_model.wire_rx import WireReceiver
 from hil.bench import plant_signals as signals
 from hil.bench.buslog import BusLog
-from hil.bench.clock import (
-    START,
-    TICK,
-    TICK_ACK,
-)
+from hil.bench.clock import START, TICK, TICK_ACK
 from hil.bench.frames import Transmitter, accept_only
 from hil.bench.timing import Timing
 from plant.allocation import Allocation, applied

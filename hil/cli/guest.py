@@ -17,12 +17,12 @@ def register(sub) -> None:
         "run a command in a QEMU guest of this machine's root whose kernel has vcan0 and vcan1 (kernel SocketCAN)",
         "vcan-guest -- shuttle-hil compare --interface socketcan --channel vcan0 --duration 30",
     )
-    p.add_argument("--timeout", type=options.finite("--timeout"), default=900.0,
+    p.add_argument("--timeout", type=options.positive("--timeout"), default=900.0,
                    help="s the command may run in the guest (default 900)")  # fmt: skip
-    p.add_argument("--boot-timeout", type=options.finite("--boot-timeout"), default=180.0,
+    p.add_argument("--boot-timeout", type=options.positive("--boot-timeout"), default=180.0,
                    help="s the guest may take to boot (default 180)")  # fmt: skip
     p.add_argument("--memory-mb", type=int, default=4096, help="guest memory (default 4096)")
-    p.add_argument("--cpus", type=int, default=2, help="guest processors (default 2)")
+    p.add_argument("--cpus", type=options.positive_int("--cpus"), default=2, help="guest processors (default 2)")
     p.add_argument("--verbose", action="store_true", help="say how long the boot took, on stderr")
     p.add_argument("cmd", nargs=argparse.REMAINDER, help="the command and its arguments (after --)")
 
@@ -33,10 +33,8 @@ def run(args: argparse.Namespace) -> int:
     cmd = args.cmd[1:] if args.cmd[:1] == ["--"] else args.cmd
     if not cmd:
         raise UsageError(f"{PROG} vcan-guest: give the command to run, e.g. {PROG} vcan-guest -- ip link show vcan0")
-    if args.timeout <= 0 or args.boot_timeout <= 0 or args.memory_mb < 256 or args.cpus < 1:
-        raise UsageError(
-            f"{PROG} vcan-guest: --timeout and --boot-timeout must be > 0, --memory-mb >= 256, --cpus >= 1"
-        )
+    if args.memory_mb < 256:
+        raise UsageError(f"{PROG} vcan-guest: --memory-mb must be at least 256, got {args.memory_mb}")
     try:
         done = guest.run(
             cmd, timeout_s=args.timeout, boot_timeout_s=args.boot_timeout, memory_mb=args.memory_mb, cpus=args.cpus

@@ -61,9 +61,10 @@ def run_plant(args: argparse.Namespace) -> int:
     lm = default_map(params)
     steps = cycle.steps(DT_S)
     with tqdm(total=steps, desc="plant", unit="step", unit_scale=True, disable=args.quiet or args.json or None) as bar:
-        with _hint_for_the_virtual_bus(options.bus_config(args)):
+        bus = options.bus_config(args)
+        with _hint_for_the_virtual_bus(bus):
             hil = run_plant(
-                cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, options.bus_config(args), args.clock,
+                cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, bus, args.clock,
                 args.log, bar.update, args.peer_timeout,
             )  # fmt: skip
     doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
@@ -89,8 +90,9 @@ def run_ecu(args: argparse.Namespace) -> int:
     params = options.params(args)
     with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
         vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, None, Path(build_dir))
-        with _hint_for_the_virtual_bus(options.bus_config(args)):
-            node = run_vcu(vcu, options.bus_config(args), args.clock, args.peer_timeout)
+        bus = options.bus_config(args)
+        with _hint_for_the_virtual_bus(bus):
+            node = run_vcu(vcu, bus, args.clock, args.peer_timeout)
     if not args.quiet:
         print(
             f"ecu: {node.steps} steps, strategy '{args.strategy}', controller '{args.controller}'; "
