@@ -280,7 +280,8 @@ def test_a_killed_ecu_process_ends_the_plant_with_exit_3_and_its_log_replays(vca
     )
     assert done.returncode == 0, done.stdout + done.stderr
     report = json.loads(done.stdout)
-    assert report["identical"] and report["frames_compared"] > 1000 and report["unanswered"] == 1
+    assert report["identical"] and report["frames_compared"] > 1000
+    assert report["unanswered"] <= 1  # 0 when the ECU died after its commands but before HIL_TICK_ACK
 
 
 def test_the_realtime_clock_runs_over_vcan0_and_reports_its_timing(vcan0):

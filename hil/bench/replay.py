@@ -5,8 +5,8 @@ in their order to the VCU's own node logic (`hil.bench.vcu_node.VcuLogic`); the
 frames it answers with are compared with the VCU's frames of the log (the four
 commands and VCU_STATUS), in order; HIL_TICK_ACK is the bench's, not the VCU's
 output, and its counter depends on the start handshake, so it is left out.  The log must come from a
-lockstep run (the ticks say when the VCU stepped).  Ticks after the VCU's last recorded frame went
-unanswered (the VCU was lost): they are counted, not replayed.
+lockstep run (the ticks say when the VCU stepped).  In a log cut short (no HIL_TICK(END)) the steps the
+VCU was lost answering, wholly or in part, are counted as unanswered, not compared.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class ReplayReport(NamedTuple):
     frames_compared: int
     mismatches: list[Mismatch]
     missing: int  # recorded frames the replay did not produce, or the reverse (> 0: lengths differ)
-    unanswered: int  # ticks at the end of the log that the recorded VCU never answered (it was lost)
+    unanswered: int  # steps at the end of a cut log that the recorded VCU did not (fully) answer: it was lost
 
 
 def _text(fid: int, data: bytes) -> str:
@@ -105,20 +105,22 @@ def replay(frames: list[can.Message], vcu, limit: int = 20) -> ReplayReport:
     logic = VcuLogic(vcu)
     recorded: list[tuple[int, bytes]] = []
     replayed: list[tuple[int, int, bytes]] = []  # tick, id, data
-    ticks = unanswered = 0
-    last_answer = max((i for i, m in enumerate(frames) if m.arbitration_id in OUTPUT_IDS), default=-1)
-    for i, msg in enumerate(frames):
+    ticks, ended = 0, False
+    for msg in frames:
         fid = msg.arbitration_id
         if fid in PLANT_IDS:
             tick = logic.receive(msg)
-            if i > last_answer and tick >= 0 and tick not in (START, END):
-                unanswered += 1
-            elif tick >= 0 and tick != START:
+            ended = ended or tick == END
+            if tick >= 0 and tick != START:
                 answer = logic.on_tick(tick)
                 ticks += bool(answer)
                 replayed += [(tick, f.arbitration_id, bytes(f.data)) for f in answer if f.arbitration_id in OUTPUT_IDS]
         elif fid in OUTPUT_IDS:
             recorded.append((fid, bytes(msg.data)))
+    unanswered = 0
+    if not ended and len(replayed) > len(recorded):  # a run cut short: the VCU was lost answering its last steps
+        cut = {tick for tick, _, _ in replayed[len(recorded) :]}
+        unanswered, ticks, replayed = len(cut), ticks - len(cut), replayed[: len(recorded)]
     if ticks == 0:
         raise ReplayError("the log holds no lockstep step (no HIL_TICK): record it with --clock lockstep")
     mismatches = []
