@@ -9,8 +9,9 @@
   without floating point (so cantools' float encode and its truncation,
   cantools issue 635, are not used: the firmware computes raw integers itself).
 - `e2e_crc8_table.h`: the CRC-8 table of `firmware_model.e2e`, for `e2e_p01.c`.
-- `shuttle_wire_glue.c`: pack/unpack by frame ID over int64 arrays, the
-  interface the Python tests call through ctypes.
+- `shuttle_wire_glue.h/.c`: the message table (ID, E2E data ID, DLC), pack,
+  unpack and DBC range check by frame ID over int64 arrays: what the ECU's
+  receive and transmit paths (`firmware_model/c/ecu.c`) and the tests call.
 
 Run: `shuttle-hil codegen --out DIR` (C), `python -m dbc.codegen --python-layout PATH --python-codec PATH`.
 """
@@ -169,14 +170,91 @@ def _struct_fields(header: str, message: str) -> list[tuple[str, str]]:
     return re.findall(r"^\s+(u?int\d+_t) (\w+);", body.group(1), re.M)
 
 
+GLUE_HEADER = """/* GENERATED from dbc/shuttle.dbc by dbc/codegen.py: message table, pack/unpack by frame ID. */
+#ifndef SHUTTLE_WIRE_GLUE_H
+#define SHUTTLE_WIRE_GLUE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+typedef struct {{
+    uint32_t frame_id;
+    uint16_t data_id; /* E2EDataID */
+    uint8_t dlc;
+    uint8_t signals; /* CRC and counter included */
+}} wire_message_t;
+
+#define WIRE_MESSAGES ({messages}U)
+#define WIRE_MAX_SIGNALS ({max_signals}U)
+
+extern const wire_message_t wire_messages[WIRE_MESSAGES]; /* by frame ID, ascending */
+
+/* The index of a frame ID in wire_messages, or -1 when the DBC has no such message. */
+int32_t wire_index(uint32_t frame_id);
+/* Raw signals (DBC order) -> payload, and back; the cantools result (bytes, 0, or < 0 unknown/short). */
+int wire_pack(uint32_t frame_id, const int64_t *raw, uint8_t *dst, size_t size);
+int wire_unpack(uint32_t frame_id, const uint8_t *src, size_t size, int64_t *raw);
+/* Every payload signal (after CRC and counter) inside its DBC range. */
+bool wire_in_range(uint32_t frame_id, const int64_t *raw);
+
+#endif /* SHUTTLE_WIRE_GLUE_H */
+"""
+
+
+def _glue_header(db: cantools.database.can.Database) -> str:
+    return GLUE_HEADER.format(messages=len(db.messages), max_signals=max(len(m.signals) for m in db.messages))
+
+
+def _range_checks(m: cantools.database.can.Message) -> list[str]:
+    """C conditions that hold when each payload signal of m is inside its DBC range (none: all values fit)."""
+    conds = []
+    for i, s in enumerate(m.signals[2:], start=2):
+        raw_min, raw_max, _ = _raw_range(s)
+        lo, hi = (-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.is_signed else (0, (1 << s.length) - 1)
+        if raw_min != lo:
+            conds.append(f"(raw[{i}] >= {raw_min}LL)")
+        if raw_max != hi:
+            conds.append(f"(raw[{i}] <= {raw_max}LL)")
+    return conds
+
+
 def _glue(db: cantools.database.can.Database, header: str) -> str:
+    messages = sorted(db.messages, key=lambda m: m.frame_id)
+    table = [
+        f"    {{{m.frame_id}U, 0x{m.dbc.attributes['E2EDataID'].value:04X}U, {m.length}U, {len(m.signals)}U}},"
+        for m in messages
+    ]
     out = [
-        f"/* GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}): pack/unpack by frame ID over int64 arrays. */",
+        f"/* GENERATED from dbc/shuttle.dbc (sha256 {dbc_hash()}): the message table, pack/unpack by frame ID. */",
         f'#include "{C_DATABASE}.h"',
+        f'#include "{C_DATABASE}_glue.h"',
         "",
-        "int wire_pack(uint32_t frame_id, const int64_t *raw, uint8_t *dst, size_t size);",
-        "int wire_unpack(uint32_t frame_id, const uint8_t *src, size_t size, int64_t *raw);",
+        "const wire_message_t wire_messages[WIRE_MESSAGES] = {",
+        *table,
+        "};",
         "",
+        "int32_t wire_index(uint32_t frame_id)",
+        "{",
+        "    int32_t index = -1;",
+        "    switch (frame_id) {",
+        *(f"    case {m.frame_id}U: index = {i}; break;" for i, m in enumerate(messages)),
+        "    default: break;",
+        "    }",
+        "    return index;",
+        "}",
+        "",
+        "bool wire_in_range(uint32_t frame_id, const int64_t *raw)",
+        "{",
+        "    bool ok = true;",
+        "    switch (frame_id) {",
+    ]
+    for m in messages:
+        conds = _range_checks(m)
+        if conds:
+            out += [f"    case {m.frame_id}U:", f"        ok = {' && '.join(conds)};", "        break;"]
+    out += ["    default:", "        break;", "    }", "    return ok;", "}", ""]
+    out += [
         "int wire_pack(uint32_t frame_id, const int64_t *raw, uint8_t *dst, size_t size)",
         "{",
         "    int result = -1;",
@@ -188,7 +266,7 @@ def _glue(db: cantools.database.can.Database, header: str) -> str:
         "    int result = -1;",
         "    switch (frame_id) {",
     ]
-    for m in sorted(db.messages, key=lambda m: m.frame_id):
+    for m in messages:
         name = camel_to_snake_case(m.name)
         fields = _struct_fields(header, name)
         out.append(f"    case {m.frame_id}U: {{")
@@ -227,6 +305,7 @@ def c_sources(db: cantools.database.can.Database | None = None) -> dict[str, str
     files = {
         f"{C_DATABASE}.h": header,
         f"{C_DATABASE}.c": source,
+        f"{C_DATABASE}_glue.h": _glue_header(db),
         f"{C_DATABASE}_glue.c": _glue(db, header),
         "e2e_crc8_table.h": _crc_table_header(),
     }

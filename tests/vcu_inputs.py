@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import random
 
+import can
 from hypothesis import strategies as st
 
 from firmware_model import lookup
@@ -102,12 +103,18 @@ class WireTraffic:
             data = bytearray(rng.randbytes(layout.dlc))
         return bytes(data)
 
-    def step(self, seed: int) -> Inputs:
-        """The inputs of one step (a copy), the frames drawn from `seed`."""
-        rng = random.Random(seed)
+    def frames(self, rng: random.Random) -> list[tuple[int, bytes]]:
+        """One step's frames: up to 10 on the plant's IDs, as `step` files them."""
+        out = []
         for _ in range(rng.randrange(11)):
             fid = rng.choice(PLANT_IDS)
-            self.mailbox.frame(fid, self._bytes(fid, rng))
+            out.append((fid, self._bytes(fid, rng)))
+        return out
+
+    def step(self, seed: int) -> Inputs:
+        """The inputs of one step (a copy), the frames drawn from `seed`."""
+        for fid, data in self.frames(random.Random(seed)):
+            self.mailbox.frame(fid, data)
         inp = copy.deepcopy(self.mailbox.take())
         self.mailbox.clear()
         return inp
@@ -116,3 +123,53 @@ class WireTraffic:
 def wire_sequence(seed: int, steps: int) -> list[Inputs]:
     traffic, rng = WireTraffic(), random.Random(seed)
     return [traffic.step(rng.randrange(1 << 16)) for _ in range(steps)]
+
+
+TICK_ID = MESSAGES[2032].frame_id
+OTHER_IDS = sorted(set(MESSAGES) - set(PLANT_IDS) - {TICK_ID})  # the VCU's own messages and HIL_TICK_ACK
+
+
+def _message(fid: int, data: bytes, extended: bool = False) -> can.Message:
+    return can.Message(arbitration_id=fid, data=data, is_extended_id=extended, is_fd=len(data) > 8)
+
+
+def _beyond_range(rng: random.Random, traffic: WireTraffic) -> tuple[int, bytes]:
+    """A well-formed frame (CRC, next counter) with one payload signal just outside its DBC range."""
+    fid = rng.choice(PLANT_IDS)
+    layout = MESSAGES[fid]
+    payload = [rng.randint(s.raw_min, s.raw_max) for s in layout.signals[2:]]
+    narrow = [i for i, s in enumerate(layout.signals[2:]) if s.raw_max < (1 << s.length) - 1 and not s.signed]
+    i = rng.choice(narrow)
+    payload[i] = layout.signals[2 + i].raw_max + 1
+    counter = traffic.counters[fid]
+    traffic.counters[fid] = (counter + 1) % 15
+    return fid, bytes(CODECS[fid].pack(counter, *payload))
+
+
+def frame_steps(seed: int, steps: int) -> list[list[can.Message]]:
+    """Seeded bus traffic for a whole VCU node, step by step: `WireTraffic`'s mixes, now and then a frame the
+    node should not act on (an unknown or 29-bit ID, the VCU's own messages, a CAN FD payload), then HIL_TICK(k),
+    mostly well formed, sometimes damaged, repeated or missing.  The first step's tick is START."""
+    rng, traffic = random.Random(seed), WireTraffic()
+    tick_counter, out = 0, []
+    for k in range(steps):
+        frames = [_message(fid, data) for fid, data in traffic.frames(rng)]
+        if rng.random() < 0.2:
+            fid = rng.choice([*OTHER_IDS, 0x7FF, 0x000, 0x123])
+            frames.insert(rng.randrange(len(frames) + 1), _message(fid, rng.randbytes(rng.choice((0, 4, 8)))))
+        if rng.random() < 0.05:
+            frames.append(_message(rng.choice(PLANT_IDS), rng.randbytes(8), extended=True))
+        if rng.random() < 0.02:
+            frames.append(_message(rng.choice(PLANT_IDS), rng.randbytes(12)))
+        if rng.random() < 0.05:
+            frames.append(_message(*_beyond_range(rng, traffic)))
+        how = "ok" if k == 0 else rng.choice("o" * 16 + "bsm")
+        if how != "m":
+            tick = bytearray(CODECS[TICK_ID].pack(tick_counter, 0xFFFFFFFE if k == 0 else k))
+            if how == "b":
+                tick[rng.randrange(len(tick))] ^= 1 << rng.randrange(8)
+            if how != "s":
+                tick_counter = (tick_counter + 1) % 15
+            frames.append(_message(TICK_ID, bytes(tick)))
+        out.append(frames)
+    return out

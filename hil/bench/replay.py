@@ -22,7 +22,7 @@ from firmware_model.wire_layout import MESSAGES
 from firmware_model.wire_rx import WireReceiver
 from hil.bench.buslog import FORMATS
 from hil.bench.clock import END, START
-from hil.bench.vcu_node import PLANT_IDS, VcuLogic
+from hil.bench.vcu_node import PLANT_IDS, logic_for
 
 OUTPUT_IDS = (*COMMAND_IDS, STATUS_ID)
 
@@ -102,7 +102,14 @@ def recorded_strategy(frames: list[can.Message]) -> int | None:
 
 
 def replay(frames: list[can.Message], vcu, limit: int = 20) -> ReplayReport:
-    logic = VcuLogic(vcu)
+    logic = logic_for(vcu)
+    try:
+        return _replay(frames, logic, limit)
+    finally:
+        logic.close()
+
+
+def _replay(frames: list[can.Message], logic, limit: int) -> ReplayReport:
     recorded: list[tuple[int, bytes]] = []
     replayed: list[tuple[int, int, bytes]] = []  # tick, id, data
     ticks, ended = 0, False

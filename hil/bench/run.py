@@ -112,15 +112,18 @@ def run_in_process(
     log = BusLog(log_path) if log_path is not None else None
     plant_bus, vcu_bus = bus.open(), bus.open()
     plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
-    vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s)
     lockstep = clock == "lockstep"
+    vcu_node: VcuNode | None = None
     try:
+        vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s)
         node = PlantNode(
             plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
             None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now,
         )  # fmt: skip
         outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
     finally:
+        if vcu_node is not None:
+            vcu_node.close()
         if log is not None:
             log.close()
         plant_bus.shutdown()
@@ -218,10 +221,13 @@ def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float 
     _check_clock(clock)
     bus = bus.resolved()
     can_bus = bus.open()
+    node: VcuNode | None = None
     try:
         node = VcuNode(can_bus, vcu, peer_timeout_s)
         with realtime_interpreter(clock == "realtime"):
             node.run_lockstep() if clock == "lockstep" else node.run_realtime()
     finally:
+        if node is not None:
+            node.close()
         can_bus.shutdown()
     return node

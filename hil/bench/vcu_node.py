@@ -1,9 +1,11 @@
 """The VCU as a bus node: frames in through the firmware's receive path, a step per tick, frames out.
 
-The VCU is the Python firmware model or the compiled C (`hil.ecu.host_c.CVcu`),
-anything with `step(Inputs) -> Outputs`.  Under the lockstep clock it steps on
-HIL_TICK and answers HIL_TICK_ACK after its commands; under the real-time clock
-it steps every 10 ms of the monotonic clock on whatever has arrived.
+The VCU is the Python firmware model, anything with `step(Inputs) -> Outputs`
+whose frames `VcuLogic` handles in Python, or a firmware that brings its own
+frame handling through `node_logic()` (the C application, `hil.ecu.host_c`; the
+Cortex-M4 firmware in QEMU, `hil.ecu.pil`).  Under the lockstep clock it steps
+on HIL_TICK and answers HIL_TICK_ACK after its commands; under the real-time
+clock it steps every 10 ms of the monotonic clock on whatever has arrived.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ PLANT_IDS = (DRIVER_DEMAND.frame_id, BMS_STATUS.frame_id, BMS_LIMITS.frame_id, *
 
 class VcuLogic:
     """The VCU node without its bus: frames in, the frames to send out (also what `replay` drives)."""
+
+    lockstep = True  # the node's clock; a logic that answers HIL_TICK itself (the PIL's) reads it
 
     def __init__(self, vcu) -> None:
         self.vcu = vcu
@@ -54,12 +58,21 @@ class VcuLogic:
             return []
         return [*self.step(), self.ack.frame([tick])]
 
+    def close(self) -> None:
+        """Nothing to release (a logic with a process behind it stops it here)."""
+
+
+def logic_for(vcu) -> VcuLogic:
+    """The node logic of a firmware VCU: its own (`node_logic()`), else the Python frame handling around it."""
+    make = getattr(vcu, "node_logic", None)
+    return make() if make is not None else VcuLogic(vcu)
+
 
 class VcuNode:
     def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S) -> None:
         self.bus = bus
         self.hears = accept_only(bus, PLANT_IDS)  # the plant's messages and the lockstep tick
-        self.logic = VcuLogic(vcu)
+        self.logic = logic_for(vcu)
         self.peer_timeout_s = peer_timeout_s
         self.foreign = 0  # frames of IDs the node does not hear that reached it (socketcan: 0, filtered in the kernel)
 
@@ -92,8 +105,12 @@ class VcuNode:
                 return True
         return True
 
+    def close(self) -> None:
+        self.logic.close()
+
     def step_now(self) -> bool:
         """Real time in one thread: file what has arrived, take one step, send its frames; False after END."""
+        self.logic.lockstep = False
         while (tick := self._receive(0.0)) is not None:
             if tick == END:
                 return False
@@ -111,6 +128,7 @@ class VcuNode:
                 self._send(self.logic.on_tick(tick))
 
     def run_realtime(self, period_s: float = 0.01, start: float | None = None) -> None:
+        self.logic.lockstep = False
         clock = Periodic(period_s, start)
         heard = time.monotonic()
         while True:

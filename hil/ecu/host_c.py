@@ -1,6 +1,10 @@
-"""The C VCU (`firmware_model/c/vcu.c` + generated tables) built with gcc and driven through ctypes.
+"""The ECU's C (`firmware_model/c`: vcu.c, ecu.c, e2e_p01.c; generated tables and wire code) built with gcc
+for this machine and driven through ctypes.
 
-`CVcu` has the interface of `firmware_model.vcu.Vcu`: `step(Inputs) -> Outputs`.
+`CVcu` has the interface of `firmware_model.vcu.Vcu`: `step(Inputs) -> Outputs`
+(the offline loop files raw values itself); on the bus its `node_logic()` is
+`CEcuLogic`, the whole C application (receive path, mailbox, step, transmit)
+behind the interface of `hil.bench.vcu_node.VcuLogic`.
 """
 
 from __future__ import annotations
@@ -11,19 +15,24 @@ from dataclasses import fields
 from importlib import resources
 from pathlib import Path
 
-from dbc.cbuild import compile_shared
+import can
+
+from dbc.cbuild import WIRE_SOURCES, compile_shared
+from dbc.codegen import write_c
 from firmware_model.calib import Calibration
 from firmware_model.calibration import CALIBRATION
 from firmware_model.cint import INT32_MAX, INT32_MIN, sat
 from firmware_model.io import Inputs, Outputs
 from firmware_model.render import c_config, c_tables
 
-HAND_WRITTEN = ("vcu.c", "vcu.h")
+HAND_WRITTEN = ("vcu.c", "vcu.h", "ecu.c", "ecu.h", "can_frame.h")
 VCU_SOURCES = ("vcu.c", "gamma_tables.c")
+ECU_SOURCES = (*VCU_SOURCES, "ecu.c", *WIRE_SOURCES)
 
 
 def write_sources(out_dir: Path, cal: Calibration = CALIBRATION) -> list[Path]:
-    """The ECU's controller C into out_dir: vcu.c/.h, gamma_tables.h/.c, vcu_config.h. Returns the .c files."""
+    """The controller C into out_dir: vcu.c/.h, gamma_tables.h/.c, vcu_config.h (and ecu.c/.h, can_frame.h,
+    which need the wire C of `write_ecu_sources`). Returns the controller's .c files."""
     out_dir.mkdir(parents=True, exist_ok=True)
     header, source = c_tables(cal)
     (out_dir / "gamma_tables.h").write_text(header)
@@ -32,12 +41,20 @@ def write_sources(out_dir: Path, cal: Calibration = CALIBRATION) -> list[Path]:
     for name in HAND_WRITTEN:
         with resources.as_file(c_dir / name) as path:
             shutil.copyfile(path, out_dir / name)
-    (out_dir / "vcu_config.h").write_text(c_config((out_dir / "vcu.c").read_text()))
+    used = (out_dir / "vcu.c").read_text() + (out_dir / "ecu.c").read_text()
+    (out_dir / "vcu_config.h").write_text(c_config(used))
     return [out_dir / name for name in VCU_SOURCES]
 
 
+def write_ecu_sources(out_dir: Path, cal: Calibration = CALIBRATION) -> list[Path]:
+    """The whole ECU application's C into out_dir (controller, receive/transmit, wire); returns its .c files."""
+    write_sources(out_dir, cal)
+    write_c(out_dir)
+    return [out_dir / name for name in ECU_SOURCES]
+
+
 def build_library(out_dir: Path, cal: Calibration = CALIBRATION, extra_flags: tuple[str, ...] = ()) -> Path:
-    return compile_shared(write_sources(out_dir, cal), out_dir / "libvcu.so", extra_flags)
+    return compile_shared(write_ecu_sources(out_dir, cal), out_dir / "libvcu.so", extra_flags)
 
 
 def _struct(name: str, cls: type) -> type[ctypes.Structure]:
@@ -52,6 +69,44 @@ COutputs = _struct("COutputs", Outputs)
 
 
 STATE_BYTES = 4096  # room for vcu_state_t (a test compiles sizeof against it)
+ECU_STATE_BYTES = 8192  # room for ecu_t (the same test)
+REJECTIONS = 6  # ecu_counts_t.rejected: the reasons of firmware_model.wire_rx.Rejection
+TICK_FRAMES = 6  # ECU_TICK_FRAMES
+
+
+class CFrame(ctypes.Structure):
+    """can_frame_t (firmware_model/c/can_frame.h)."""
+
+    _fields_ = [
+        ("id", ctypes.c_uint32),
+        ("dlc", ctypes.c_uint8),
+        ("flags", ctypes.c_uint8),
+        ("reserved", ctypes.c_uint8 * 2),
+        ("data", ctypes.c_uint8 * 8),
+    ]
+
+
+class CCounts(ctypes.Structure):
+    """ecu_counts_t, the first member of ecu_t."""
+
+    _fields_ = [("accepted", ctypes.c_uint32), ("rejected", ctypes.c_uint32 * REJECTIONS), ("steps", ctypes.c_uint32)]
+
+
+FRAME_IDE = 0x01  # CAN_FRAME_IDE
+
+
+def to_c_frame(msg: can.Message, frame: CFrame) -> None:
+    """A python-can frame into can_frame_t: a payload beyond 8 bytes (CAN FD) keeps its length, which no
+    message has, and its first 8 bytes."""
+    data = msg.data
+    n = len(data)
+    frame.id, frame.dlc, frame.flags = msg.arbitration_id, min(n, 255), FRAME_IDE if msg.is_extended_id else 0
+    ctypes.memmove(frame.data, bytes(data[:8]), min(n, 8))
+
+
+def from_c_frame(frame: CFrame) -> can.Message:
+    # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
+    return can.Message(0.0, frame.id, False, False, False, None, frame.dlc, bytes(frame.data[: frame.dlc]))
 
 
 class CVcu:
@@ -61,6 +116,7 @@ class CVcu:
         self.lib = ctypes.CDLL(str(library))
         self.lib.vcu_step.restype = None
         self.lib.vcu_init.restype = None
+        self.strategy = strategy
         self._state = ctypes.create_string_buffer(STATE_BYTES)
         self.lib.vcu_init(self._state, ctypes.c_int32(strategy))
         self._in = CInputs()
@@ -82,3 +138,46 @@ class CVcu:
         return Outputs(
             list(o.setpoint), o.enable, o.cmd_mode, o.vcu_mode, o.strategy, o.gamma, o.fault_flags, o.vdc_used
         )
+
+    def node_logic(self) -> CEcuLogic:
+        """The whole C application on the bus (its own state, from the same library)."""
+        return CEcuLogic(self.lib, self.strategy)
+
+
+class CEcuLogic:
+    """ecu.c through ctypes, with the interface of `hil.bench.vcu_node.VcuLogic`."""
+
+    lockstep = True  # unused: the node calls on_tick only in lockstep
+
+    def __init__(self, lib: ctypes.CDLL, strategy: int) -> None:
+        self.lib = lib
+        lib.ecu_receive.restype = ctypes.c_bool
+        lib.ecu_step.restype = ctypes.c_uint32
+        lib.ecu_on_tick.restype = ctypes.c_uint32
+        self._state = ctypes.create_string_buffer(ECU_STATE_BYTES)
+        lib.ecu_init(self._state, ctypes.c_int32(strategy))
+        self.counts = CCounts.from_buffer(self._state)
+        self._frame = CFrame()
+        self._tick = ctypes.c_uint32()
+        self._out = (CFrame * TICK_FRAMES)()
+
+    @property
+    def steps(self) -> int:
+        return self.counts.steps
+
+    def receive(self, msg: can.Message) -> int:
+        to_c_frame(msg, self._frame)
+        if self.lib.ecu_receive(self._state, ctypes.byref(self._frame), ctypes.byref(self._tick)):
+            return self._tick.value
+        return -1
+
+    def step(self) -> list[can.Message]:
+        n = self.lib.ecu_step(self._state, self._out)
+        return [from_c_frame(self._out[i]) for i in range(n)]
+
+    def on_tick(self, tick: int) -> list[can.Message]:
+        n = self.lib.ecu_on_tick(self._state, ctypes.c_uint32(tick), self._out)
+        return [from_c_frame(self._out[i]) for i in range(n)]
+
+    def close(self) -> None:
+        """Nothing to release: the state is this object's buffer."""

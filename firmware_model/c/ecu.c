@@ -1,0 +1,152 @@
+/* The ECU application; see ecu.h.  Integer only; no heap, no library call but memset. */
+#include "ecu.h"
+
+#include <string.h>
+
+#include "shuttle_wire.h"
+#include "vcu_config.h"
+
+#define INV_FIRST_ID (SHUTTLE_WIRE_INV_FL_STATUS_FRAME_ID)
+#define INV_LAST_ID (SHUTTLE_WIRE_INV_RR_STATUS_FRAME_ID)
+#define CMD_FIRST_ID (SHUTTLE_WIRE_VCU_TRQ_CMD_FL_FRAME_ID)
+
+static void reject(ecu_t *ecu, ecu_rejection_t why, int32_t rx_error)
+{
+    ecu->counts.rejected[why]++;
+    ecu->inputs.rx_errors |= rx_error;
+}
+
+static int32_t fresh_bit(int32_t message)
+{
+    return (int32_t)(1U << (uint32_t)message);
+}
+
+/* rx_map.Mailbox.put: the raw signals of an accepted frame into the coming step's inputs. */
+static void file(vcu_inputs_t *in, uint32_t frame_id, const int64_t *raw)
+{
+    if ((frame_id >= INV_FIRST_ID) && (frame_id <= INV_LAST_ID)) {
+        const uint32_t w = frame_id - INV_FIRST_ID;
+        in->inv_state[w] = (int32_t)raw[2];
+        in->inv_derate[w] = (int32_t)raw[3];
+        in->inv_speed[w] = (int32_t)raw[4];
+        in->inv_torque[w] = (int32_t)raw[5];
+        in->inv_current[w] = (int32_t)raw[6];
+        in->rx_fresh |= fresh_bit(VCU_RX_INV0 + (int32_t)w);
+    } else if (frame_id == SHUTTLE_WIRE_DRIVER_DEMAND_FRAME_ID) {
+        in->drv_mode = (int32_t)raw[2];
+        in->drv_ready = (int32_t)raw[3];
+        in->drv_torque = (int32_t)raw[4];
+        in->drv_brake = (int32_t)raw[5];
+        in->rx_fresh |= fresh_bit(VCU_RX_DRIVER);
+    } else if (frame_id == SHUTTLE_WIRE_BMS_STATUS_FRAME_ID) {
+        in->bms_faults = (int32_t)(raw[2] + (raw[3] * 2) + (raw[4] * 4) + (raw[5] * 8)); /* one bit each */
+        in->bms_voltage = (int32_t)raw[6];
+        in->bms_current = (int32_t)raw[7];
+        in->bms_soc = (int32_t)raw[8];
+        in->rx_fresh |= fresh_bit(VCU_RX_BMS);
+    } else if (frame_id == SHUTTLE_WIRE_BMS_LIMITS_FRAME_ID) {
+        in->lim_discharge_power = (int32_t)raw[2];
+        in->lim_charge_power = (int32_t)raw[3];
+        in->lim_discharge_current = (int32_t)raw[4];
+        in->lim_charge_current = (int32_t)raw[5];
+        in->rx_fresh |= fresh_bit(VCU_RX_LIMITS);
+    } else {
+        /* HIL_TICK and the VCU's own messages: accepted, nothing to file */
+    }
+}
+
+void ecu_init(ecu_t *ecu, int32_t strategy)
+{
+    uint32_t i;
+    (void)memset(ecu, 0, sizeof(*ecu));
+    vcu_init(&ecu->vcu, strategy);
+    for (i = 0U; i < WIRE_MESSAGES; i++) {
+        e2e_p01_receiver_init(&ecu->rx[i], wire_messages[i].data_id, (uint8_t)E2E_P01_MAX_DELTA_COUNTER);
+    }
+}
+
+/* wire_rx.WireReceiver.receive: identifier, length, E2E (CRC, then alive counter), then the DBC ranges. */
+bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick)
+{
+    bool is_tick = false;
+    const int32_t index = ((frame->flags & CAN_FRAME_IDE) != 0U) ? -1 : wire_index(frame->id);
+    if (index < 0) {
+        reject(ecu, ECU_REJECT_UNKNOWN_ID, 0);
+    } else if (frame->dlc != wire_messages[index].dlc) {
+        reject(ecu, ECU_REJECT_WRONG_DLC, 0);
+    } else {
+        const e2e_p01_status_t status = e2e_p01_check(&ecu->rx[index], frame->data, frame->dlc);
+        int64_t raw[WIRE_MAX_SIGNALS];
+        if (status == E2E_P01_WRONG_CRC) {
+            reject(ecu, ECU_REJECT_BAD_CRC, VCU_RXERR_CRC);
+        } else if (status == E2E_P01_REPEATED) {
+            reject(ecu, ECU_REJECT_COUNTER_REPEAT, VCU_RXERR_COUNTER);
+        } else if (status == E2E_P01_WRONG_SEQUENCE) {
+            reject(ecu, ECU_REJECT_COUNTER_JUMP, VCU_RXERR_COUNTER);
+        } else if ((wire_unpack(frame->id, frame->data, frame->dlc, raw) != 0) || !wire_in_range(frame->id, raw)) {
+            reject(ecu, ECU_REJECT_OUT_OF_RANGE, 0);
+        } else {
+            ecu->counts.accepted++;
+            file(&ecu->inputs, frame->id, raw);
+            if (frame->id == SHUTTLE_WIRE_HIL_TICK_FRAME_ID) {
+                *tick = (uint32_t)raw[2];
+                is_tick = true;
+            }
+        }
+    }
+    return is_tick;
+}
+
+/* frames.Transmitter.frame: the raw payload (after CRC and counter) packed, with the next alive counter and
+ * the CRC. */
+static void transmit(ecu_t *ecu, uint32_t frame_id, const int64_t *payload, uint32_t n, can_frame_t *out)
+{
+    const int32_t index = wire_index(frame_id);
+    const uint8_t counter = ecu->tx_counter[index];
+    int64_t raw[WIRE_MAX_SIGNALS];
+    uint32_t i;
+    raw[0] = 0;
+    raw[1] = (int64_t)counter;
+    for (i = 0U; i < n; i++) {
+        raw[i + 2U] = payload[i];
+    }
+    (void)memset(out, 0, sizeof(*out));
+    out->id = frame_id;
+    out->dlc = wire_messages[index].dlc;
+    (void)wire_pack(frame_id, raw, out->data, out->dlc);
+    e2e_p01_protect(out->data, out->dlc, wire_messages[index].data_id, counter);
+    ecu->tx_counter[index] = e2e_p01_next_counter(counter);
+}
+
+uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
+{
+    vcu_outputs_t o;
+    uint32_t w;
+    vcu_step(&ecu->vcu, &ecu->inputs, &o);
+    ecu->inputs.rx_fresh = 0; /* values are held; the next step starts with no fresh bit and no error */
+    ecu->inputs.rx_errors = 0;
+    for (w = 0U; w < VCU_WHEELS; w++) { /* tx_map.command_payload */
+        const int64_t command[3] = {o.enable, o.cmd_mode, o.setpoint[w]};
+        transmit(ecu, CMD_FIRST_ID + w, command, 3U, &out[w]);
+    }
+    {
+        const int64_t status[5] = {o.vcu_mode, o.strategy, o.gamma, o.fault_flags, o.vdc_used};
+        transmit(ecu, SHUTTLE_WIRE_VCU_STATUS_FRAME_ID, status, 5U, &out[VCU_WHEELS]);
+    }
+    ecu->counts.steps++;
+    return ECU_STEP_FRAMES;
+}
+
+uint32_t ecu_on_tick(ecu_t *ecu, uint32_t tick, can_frame_t *out)
+{
+    uint32_t n = 0U;
+    if (tick != ECU_TICK_END) {
+        const int64_t ack[1] = {(int64_t)tick};
+        if (tick != ECU_TICK_START) {
+            n = ecu_step(ecu, out);
+        }
+        transmit(ecu, SHUTTLE_WIRE_HIL_TICK_ACK_FRAME_ID, ack, 1U, &out[n]);
+        n++;
+    }
+    return n;
+}

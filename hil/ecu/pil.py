@@ -1,0 +1,240 @@
+"""Processor in the loop: the ECU as Cortex-M4 firmware (`hil.ecu.target_build`) in QEMU, a node on the bus.
+
+`PilVcu` is a firmware VCU for the bench: its `node_logic()` starts
+`qemu-system-arm -machine mps2-an386` on the ELF and bridges python-can frames
+to it through two FIFOs the firmware reaches by semihosting.  The node's frames
+are held until HIL_TICK's, then sent in one request; the firmware judges them,
+files them, and on an accepted tick steps and answers (`firmware_model/c/target/main.c`).
+QEMU runs with `-icount shift=0`: one instruction is one nanosecond of virtual
+time, so SysTick on the 25 MHz processor clock counts one per 40 instructions,
+whatever the host does; each reply carries the counts of the request's work.
+A firmware that faults (its HardFault handler reports the PC and exits 3) or
+stops answering raises `FirmwareError`, a `PeerLostError` (exit 3).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import select
+import shutil
+import signal
+import struct
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import can
+
+from hil.bench.clock import PEER_TIMEOUT_S, TICK, PeerLostError
+from hil.ecu.target_build import PROTOCOL, Firmware, tool, words
+
+QEMU_PACKAGE = "qemu-system-arm"
+QEMU_FLAGS = ("-machine", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none", "-serial", "none",
+              "-semihosting-config", "enable=on,target=native", "-icount", "shift=0")  # fmt: skip
+SYSTICK_HZ = 25_000_000  # mps2-an386's processor clock, which SysTick counts
+INSTRUCTIONS_PER_COUNT = 1_000_000_000 // SYSTICK_HZ  # -icount shift=0: 1 ns per instruction
+COMMANDS = {name: i for i, name in enumerate(PROTOCOL.commands, start=1)}
+REQUEST = struct.Struct(f"<{words(PROTOCOL.request)}I")
+REPLY = struct.Struct(f"<{words(PROTOCOL.reply)}I")
+STATS = struct.Struct(f"<{words(PROTOCOL.stats)}I")
+FRAME = struct.Struct("<IBBxx8s")  # can_frame_t: id, dlc, flags, reserved, data
+IDE = 0x01  # CAN_FRAME_IDE
+START_TIMEOUT_S = 30.0  # QEMU up and the firmware's FIFOs open
+
+
+class FirmwareError(PeerLostError):
+    """The firmware faulted, exited or stopped answering; the message says which (and the PC of a fault)."""
+
+
+def _encode(msg: can.Message) -> bytes:
+    data = bytes(msg.data)
+    return FRAME.pack(msg.arbitration_id, min(len(data), 255), IDE if msg.is_extended_id else 0, data[:8])
+
+
+def _decode(raw: bytes) -> can.Message:
+    fid, dlc, _, data = FRAME.unpack(raw)
+    # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
+    return can.Message(0.0, fid, False, False, False, None, dlc, data[:dlc])
+
+
+class QemuEcu:
+    """One QEMU running the firmware, and the two FIFOs to it; `close` stops it and removes its directory."""
+
+    def __init__(self, elf: Path, timeout_s: float = PEER_TIMEOUT_S) -> None:
+        qemu = tool("qemu-system-arm", QEMU_PACKAGE)
+        self.timeout_s = timeout_s
+        self.dir = Path(tempfile.mkdtemp(prefix="shuttle-hil-qemu-"))
+        self._rx = self._tx = -1
+        try:
+            os.mkfifo(self.dir / "to_ecu")
+            os.mkfifo(self.dir / "from_ecu")
+            self._rx = os.open(self.dir / "from_ecu", os.O_RDONLY | os.O_NONBLOCK)
+            self._console = open(self.dir / "console.txt", "wb")
+            self.proc = subprocess.Popen(
+                [qemu, *QEMU_FLAGS, "-kernel", str(elf)], cwd=self.dir, stdin=subprocess.DEVNULL,
+                stdout=self._console, stderr=subprocess.STDOUT, start_new_session=True,
+            )  # fmt: skip
+            self._tx = self._open_writer(self.dir / "to_ecu")
+        except BaseException:
+            self.close()
+            raise
+
+    def _open_writer(self, path: Path) -> int:
+        """The FIFO's write end, once the firmware has opened its read end (ENXIO until then)."""
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+                os.set_blocking(fd, True)
+                return fd
+            except OSError as exc:
+                if exc.errno != 6:  # ENXIO: no reader yet
+                    raise
+            if self.proc.poll() is not None:
+                raise FirmwareError(f"QEMU ended before the firmware opened its CAN port: {self.console()}")
+            if time.monotonic() > deadline:
+                raise FirmwareError(f"the firmware did not open its CAN port within {START_TIMEOUT_S:.0f} s")
+            time.sleep(0.005)
+
+    def console(self) -> str:
+        """What the firmware and QEMU printed (a fault report), on one line."""
+        text = (self.dir / "console.txt").read_text(errors="replace") if (self.dir / "console.txt").exists() else ""
+        return " ".join(text.split()) or "(nothing printed)"
+
+    def _lost(self, why: str) -> FirmwareError:
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.proc.wait(1.0)
+        code = self.proc.poll()
+        said = self.console()
+        if (m := re.search(r"HardFault at PC (0x[0-9a-f]{8})", said)) is not None:
+            return FirmwareError(f"PIL firmware: HardFault at PC {m.group(1)} (QEMU exit status {code})")
+        if code is not None:
+            return FirmwareError(f"PIL firmware: QEMU exited with status {code} ({why}): {said}")
+        return FirmwareError(f"PIL firmware: {why}")
+
+    def write(self, data: bytes) -> None:
+        try:
+            os.write(self._tx, data)
+        except BrokenPipeError:
+            raise self._lost("it closed its CAN port") from None
+
+    def read(self, n: int) -> bytes:
+        chunks, left = [], n
+        while left > 0:
+            ready, _, _ = select.select([self._rx], [], [], self.timeout_s)
+            if not ready:
+                raise self._lost(f"no answer for {self.timeout_s:.1f} s (the firmware stopped answering)")
+            chunk = os.read(self._rx, left)
+            if not chunk:
+                raise self._lost("it closed its CAN port")
+            chunks.append(chunk)
+            left -= len(chunk)
+        return b"".join(chunks)
+
+    def close(self) -> None:
+        proc = getattr(self, "proc", None)
+        if proc is not None and proc.poll() is None:
+            with contextlib.suppress(OSError):
+                os.write(self._tx, REQUEST.pack(COMMANDS["QUIT"], 0, 0))
+            try:
+                proc.wait(2.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        for fd in (self._rx, self._tx):
+            if fd >= 0:
+                os.close(fd)
+        self._rx = self._tx = -1
+        if getattr(self, "_console", None) is not None:
+            self._console.close()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+class PilLogic:
+    """The VCU node's logic in the firmware (`hil.bench.vcu_node.VcuLogic`'s interface); `counts` holds the
+    SysTick counts of every request that stepped, in order."""
+
+    lockstep = True  # set by the node: under the real-time clock a tick is filed, not answered
+
+    def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S) -> None:
+        self.qemu = QemuEcu(firmware.elf, timeout_s)
+        self.pending: list[bytes] = []
+        self.answer: list[can.Message] = []
+        self.counts: list[int] = []
+        self.final: dict[str, int] | None = None  # `stats()` as the firmware stood when closed
+        try:
+            self._exchange("INIT", strategy)
+        except BaseException:
+            self.qemu.close()
+            raise
+
+    @property
+    def steps(self) -> int:
+        return len(self.counts)
+
+    def _exchange(self, command: str, argument: int = 0) -> tuple[int, list[can.Message]]:
+        """Send what is pending with this command; (the accepted tick or -1, the frames the firmware sent)."""
+        pending, self.pending = self.pending, []
+        limit = PROTOCOL.max_frames
+        while len(pending) > limit:  # a flood: filed in requests of their own first
+            self._request("FILE", pending[:limit], 0)
+            pending = pending[limit:]
+        return self._request(command, pending, argument)
+
+    def _request(self, command: str, frames: list[bytes], argument: int) -> tuple[int, list[can.Message]]:
+        self.qemu.write(REQUEST.pack(COMMANDS[command], len(frames), argument) + b"".join(frames))
+        count, has_tick, tick, systick = REPLY.unpack(self.qemu.read(REPLY.size))
+        raw = self.qemu.read(count * FRAME.size) if count else b""
+        out = [_decode(raw[i : i + FRAME.size]) for i in range(0, len(raw), FRAME.size)]
+        if len(out) >= 5:  # the request stepped: four commands and VCU_STATUS
+            self.counts.append(systick)
+        return (tick if has_tick else -1), out
+
+    def receive(self, msg: can.Message) -> int:
+        self.pending.append(_encode(msg))
+        if msg.arbitration_id != TICK.frame_id or msg.is_extended_id:
+            return -1
+        tick, self.answer = self._exchange("LOCKSTEP" if self.lockstep else "FILE")
+        return tick
+
+    def on_tick(self, tick: int) -> list[can.Message]:
+        """The answer the firmware gave to the tick `receive` returned."""
+        out, self.answer = self.answer, []
+        return out
+
+    def step(self) -> list[can.Message]:
+        return self._exchange("STEP")[1]
+
+    def stats(self) -> dict[str, int]:
+        """The firmware's counts: frames accepted and rejected by reason, steps, stack used and its size (bytes)."""
+        self._request("STATS", [], 0)  # a reply with no frames, then the record
+        values = STATS.unpack(self.qemu.read(STATS.size))
+        return {"accepted": values[0], "rejected": list(values[1:7]), "steps": values[7],
+                "stack_used_bytes": values[8], "stack_bytes": values[9]}  # fmt: skip
+
+    def close(self) -> None:
+        try:
+            if self.qemu.proc.poll() is None:
+                self.final = self.stats()
+        except FirmwareError:
+            pass  # already reported by the run that lost it
+        finally:
+            self.qemu.close()
+
+
+class PilVcu:
+    """A firmware VCU whose node logic is the Cortex-M4 build in QEMU (one QEMU per node)."""
+
+    def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S) -> None:
+        self.firmware = firmware
+        self.strategy = strategy
+        self.timeout_s = timeout_s
+        self.logics: list[PilLogic] = []  # what the runs of this VCU measured
+
+    def node_logic(self) -> PilLogic:
+        logic = PilLogic(self.firmware, self.strategy, self.timeout_s)
+        self.logics.append(logic)
+        return logic

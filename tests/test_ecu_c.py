@@ -1,0 +1,44 @@
+"""The ECU application in C (ecu.c: receive path, mailbox, step, transmit) against the Python model of the node
+(`firmware_model.wire_rx`, `rx_map`, `tx_map` and `hil.bench.vcu_node.VcuLogic`), frame for frame."""
+
+from __future__ import annotations
+
+import pytest
+
+from firmware_model.calibration import CALIBRATION
+from firmware_model.vcu import Vcu
+from firmware_model.wire_rx import Rejection
+from hil.bench.vcu_node import VcuLogic
+from hil.ecu.host_c import CVcu
+from tests.vcu_inputs import frame_steps
+
+
+def drive(logic, steps) -> list[list[tuple[int, bytes]]]:
+    """Each step's frames into the logic, answering every accepted tick as the lockstep node does; every 7th
+    step also takes a real-time step (`step()`) before its tick."""
+    answers = []
+    for k, frames in enumerate(steps):
+        out = []
+        for msg in frames:
+            tick = logic.receive(msg)
+            if tick >= 0:
+                out += logic.on_tick(tick)
+        if k % 7 == 3:
+            out += logic.step()
+        answers.append([(f.arbitration_id, bytes(f.data)) for f in out])
+    return answers
+
+
+@pytest.mark.parametrize("strategy", [0, 1, 2])
+def test_the_c_application_answers_seeded_bus_traffic_frame_for_frame_as_the_python_node(vcu_c, strategy):
+    steps = frame_steps(strategy + 100, 3000)
+    python = VcuLogic(Vcu(CALIBRATION, strategy))
+    c = CVcu(vcu_c, strategy).node_logic()
+    assert drive(c, steps) == drive(python, steps)
+    rejected = python.mailbox.receiver.rejected
+    assert list(c.counts.rejected) == rejected
+    assert c.counts.accepted == python.mailbox.receiver.accepted
+    assert c.steps == python.steps
+    # the traffic reaches every rejection and the accepted path, and the ticks are answered
+    assert all(rejected[why] > 0 for why in Rejection)
+    assert python.steps > 2000
