@@ -16,6 +16,18 @@ class BuildError(RuntimeError):
     """The compiler is missing or rejected the code; the message has its first lines of output."""
 
 
+class ToolMissingError(BuildError):
+    """A program the build or the bench needs is not installed; the message names its apt package."""
+
+
+def tool(name: str, package: str) -> str:
+    """The path of a program on PATH, else ToolMissingError naming the package that has it."""
+    path = shutil.which(name)
+    if path is None:
+        raise ToolMissingError(f"{name} is not installed (apt install {package})")
+    return path
+
+
 def compile_shared(sources: list[Path], output: Path, extra_flags: tuple[str, ...] = ()) -> Path:
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:

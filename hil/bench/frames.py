@@ -54,6 +54,30 @@ def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> frozenset[int]:
     return frozenset(frame_ids)
 
 
+class Frame(can.Message):
+    """A can.Message whose copy is cheap: python-can's virtual bus deep-copies every frame for every receiver
+    through the constructor and its conversions (about a fifth of a lockstep run); this copy sets the same
+    fields directly (the payload copied, the rest immutable)."""
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo: dict | None) -> Frame:
+        new = object.__new__(Frame)
+        for name in _SCALARS:
+            setattr(new, name, getattr(self, name))
+        new.data = bytearray(self.data)
+        return new
+
+
+_SCALARS = tuple(s for s in can.Message.__slots__ if s not in ("__weakref__", "data"))
+
+
+def frame(frame_id: int, data: bytes | bytearray, timestamp: float = 0.0) -> Frame:
+    """A classical 11-bit data frame."""
+    # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
+    return Frame(timestamp, frame_id, False, False, False, None, len(data), data)
+
+
 class Transmitter:
     """One message's sender: raw payload -> can.Message with the next alive counter and the CRC."""
 
@@ -68,4 +92,4 @@ class Transmitter:
         data = self.pack(self.counter, *payload)
         self.counter = e2e.NEXT_COUNTER[self.counter]
         # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
-        return can.Message(timestamp, self.frame_id, False, False, False, None, self.dlc, data)
+        return Frame(timestamp, self.frame_id, False, False, False, None, self.dlc, data)

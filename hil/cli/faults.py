@@ -21,15 +21,21 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, default=2, help="seeds per fault: each starts it at its own time (default 2)")
     p.add_argument("--faults", help="comma-separated fault kinds (default: the whole matrix)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: one per core)")
+    options.add_firmware(p)
     options.add_json(p)
     options.add_quiet(p)
 
 
 def run(args: argparse.Namespace) -> int:
+    import tempfile
+    from pathlib import Path
+
     from tqdm import tqdm
 
+    from hil.ecu.fixed_controller import build_vcu
     from hil.faults import campaign
     from hil.report import campaign_table
+    from plant.params import DEFAULT
 
     if args.faults is not None and not args.faults.strip(" ,"):
         raise UsageError(f"{PROG}: --faults names no fault (choose from {', '.join(campaign.MATRIX)})")
@@ -42,8 +48,12 @@ def run(args: argparse.Namespace) -> int:
     cycle = options.load_cycle(args)
     scenarios = campaign.matrix(cycle, args.seeds, kinds)
     quiet = args.quiet or args.json
-    with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
-        report = campaign.campaign(cycle, scenarios, args.workers, bar.update)
+    with (
+        tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
+        tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar,
+    ):
+        firmware = build_vcu(args.controller, "paper", DEFAULT, None, Path(build_dir))
+        report = campaign.campaign(cycle, scenarios, args.workers, bar.update, firmware)
     if args.json:
         options.print_json(report, "faults")
     else:

@@ -1,7 +1,7 @@
 """The `shuttle-hil` command.
 
 Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
-traceback); 2 bad input (flag, file, value, a bus that cannot be opened), with a one-line
+traceback); 2 bad input (flag, file, value, a bus that cannot be opened, a missing tool), with a one-line
 message; 3 the other node of a HIL run fell silent or died; 4 a replay did not
 reproduce the recorded frames; 5 the fault campaign saw a torque command beyond its
 limits; 6 the vcan guest did not boot or its command ran past --timeout (`vcan-guest`
@@ -86,6 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from dbc.cbuild import ToolMissingError
     from hil.bench.clock import PeerLostError
     from hil.bench.replay import ReplayError
     from hil.bench.run import BusOpenError
@@ -102,7 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PeerLostError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_PEER_LOST
-    except (UsageError, CycleError, ValueError, BusOpenError, ReplayError) as exc:
+    except (UsageError, CycleError, ValueError, BusOpenError, ReplayError, ToolMissingError) as exc:
         text = str(exc)
         print(text if text.startswith(PROG) else f"{PROG}: error: {text}", file=sys.stderr)
         return EXIT_BAD_INPUT

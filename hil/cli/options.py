@@ -141,7 +141,13 @@ def log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
 
 
 def add_firmware(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--controller", default="fixed", choices=("fixed", "c"), help="the Python firmware or the C VCU")
+    p.add_argument(
+        "--controller",
+        default="fixed",
+        choices=("fixed", "c", "pil"),
+        help="the VCU node: the Python firmware model (default), the C application built for this machine, or the "
+        "Cortex-M4 firmware in QEMU (processor in the loop)",
+    )
 
 
 def add_out(p: argparse.ArgumentParser) -> None:

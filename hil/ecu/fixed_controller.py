@@ -11,6 +11,7 @@ every step.  Offline, an inverter reports the last command as its torque and
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, NamedTuple
 
 from firmware_model import config
 from firmware_model.calib import Calibration
@@ -74,17 +75,52 @@ def calibration_for(params: Params, idle_loss: str, lm: LossMap | None) -> Calib
     return gamma_tables.build(lm if lm is not None else default_map(params), params, CALIBRATION.fmt, idle_loss)
 
 
-def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap | None, build_dir: Path):
-    """A firmware VCU (`step(Inputs) -> Outputs`): the Python model ("fixed") or the C built in build_dir ("c")."""
-    cal = calibration_for(params, idle_loss, lm)
-    index = config.STRATEGY_NAMES.index(strategy)
-    if kind == "fixed":
-        return Vcu(cal, index)
-    if kind == "c":
-        from hil.ecu.host_c import CVcu, build_library
+FIRMWARES = ("fixed", "c", "pil")  # what a bus node can run: Python model, C on this machine, Cortex-M4 in QEMU
 
-        return CVcu(build_library(build_dir, cal), index)
-    raise ValueError(f"unknown firmware controller '{kind}' (choose from fixed, c)")
+
+class VcuBuild(NamedTuple):
+    """A firmware built once, to make VCUs of any strategy from (picklable: a process pool's workers get it)."""
+
+    kind: str
+    cal: Calibration
+    artefact: Any = None  # the C library's path ("c"), the `hil.ecu.target_build.Firmware` ("pil")
+
+    def make(self, strategy: str):
+        index = config.STRATEGY_NAMES.index(strategy)
+        if self.kind == "fixed":
+            return Vcu(self.cal, index)
+        if self.kind == "c":
+            from hil.ecu.host_c import CVcu
+
+            return CVcu(self.artefact, index)
+        from hil.ecu.pil import PilVcu
+
+        return PilVcu(self.artefact, index)
+
+
+def build_vcu(kind: str, idle_loss: str, params: Params, lm: LossMap | None, build_dir: Path) -> VcuBuild:
+    """The firmware of this kind for these parameters: the C compiled in build_dir, the Cortex-M4 ELF from its
+    cache (`hil.ecu.target_build`)."""
+    if kind not in FIRMWARES:
+        raise ValueError(f"unknown firmware controller '{kind}' (choose from {', '.join(FIRMWARES)})")
+    cal = calibration_for(params, idle_loss, lm)
+    if kind == "c":
+        from hil.ecu.host_c import build_library
+
+        return VcuBuild(kind, cal, build_library(build_dir, cal))
+    if kind == "pil":
+        from hil.ecu.target_build import build_firmware
+
+        return VcuBuild(kind, cal, build_firmware(cal))
+    return VcuBuild(kind, cal)
+
+
+def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap | None, build_dir: Path):
+    """A firmware VCU: the Python model ("fixed", `step(Inputs) -> Outputs`), the C built in build_dir ("c"),
+    or the Cortex-M4 firmware in QEMU ("pil", a bus node only)."""
+    if kind not in FIRMWARES:
+        raise ValueError(f"unknown firmware controller '{kind}' (choose from {', '.join(FIRMWARES)})")
+    return build_vcu(kind, idle_loss, params, lm, build_dir).make(strategy)
 
 
 def make_controller(

@@ -24,6 +24,7 @@ from firmware_model.calibration import CALIBRATION
 from firmware_model.cint import INT32_MAX, INT32_MIN, sat
 from firmware_model.io import Inputs, Outputs
 from firmware_model.render import c_config, c_tables
+from hil.bench.frames import frame
 
 HAND_WRITTEN = ("vcu.c", "vcu.h", "ecu.c", "ecu.h", "can_frame.h")
 VCU_SOURCES = ("vcu.c", "gamma_tables.c")
@@ -104,9 +105,8 @@ def to_c_frame(msg: can.Message, frame: CFrame) -> None:
     ctypes.memmove(frame.data, bytes(data[:8]), min(n, 8))
 
 
-def from_c_frame(frame: CFrame) -> can.Message:
-    # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
-    return can.Message(0.0, frame.id, False, False, False, None, frame.dlc, bytes(frame.data[: frame.dlc]))
+def from_c_frame(c: CFrame) -> can.Message:
+    return frame(c.id, bytes(c.data[: c.dlc]))
 
 
 class CVcu:

@@ -28,8 +28,10 @@ from pathlib import Path
 
 import can
 
+from dbc.cbuild import tool
 from hil.bench.clock import PEER_TIMEOUT_S, TICK, PeerLostError
-from hil.ecu.target_build import PROTOCOL, Firmware, tool, words
+from hil.bench.frames import frame
+from hil.ecu.target_build import PROTOCOL, Firmware, words
 
 QEMU_PACKAGE = "qemu-system-arm"
 QEMU_FLAGS = ("-machine", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none", "-serial", "none",
@@ -56,8 +58,7 @@ def _encode(msg: can.Message) -> bytes:
 
 def _decode(raw: bytes) -> can.Message:
     fid, dlc, _, data = FRAME.unpack(raw)
-    # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
-    return can.Message(0.0, fid, False, False, False, None, dlc, data[:dlc])
+    return frame(fid, data[:dlc])
 
 
 class QemuEcu:

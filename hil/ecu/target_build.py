@@ -21,7 +21,7 @@ from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
 
-from dbc.cbuild import STRICT_FLAGS, BuildError
+from dbc.cbuild import STRICT_FLAGS, BuildError, tool
 from firmware_model.calib import Calibration
 from firmware_model.calibration import CALIBRATION
 from hil.ecu.host_c import write_ecu_sources
@@ -70,13 +70,6 @@ def protocol_header(p: Protocol = PROTOCOL) -> str:
 def words(fields: tuple[str, ...]) -> int:
     """uint32 words of a struct of the protocol (an array field counts its length)."""
     return sum(int(m.group(1)) if (m := re.search(r"\[(\d+)\]", f)) else 1 for f in fields)
-
-
-def tool(name: str, package: str) -> str:
-    path = shutil.which(name)
-    if path is None:
-        raise BuildError(f"{name} is not installed (apt install {package})")
-    return path
 
 
 class Firmware(NamedTuple):
@@ -141,6 +134,11 @@ def build_firmware(
         if proc.returncode != 0:
             raise BuildError("the Cortex-M4 build failed:\n" + "\n".join(proc.stderr.splitlines()[:20]))
         home.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(out, elf)
-        check.write_text(hashlib.sha256(out.read_bytes()).hexdigest())
+        for path, write in (
+            (elf, lambda t: shutil.copyfile(out, t)),
+            (check, lambda t: t.write_text(hashlib.sha256(out.read_bytes()).hexdigest())),
+        ):
+            part = path.with_name(f"{path.name}.{os.getpid()}")  # then renamed: concurrent builds never mix
+            write(part)
+            os.replace(part, path)  # fmt: skip
     return _sizes(elf)

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import collections
 import re
-import shutil
 import subprocess
 from pathlib import Path
 from typing import NamedTuple
 
-from dbc.cbuild import STRICT_FLAGS, BuildError
+from dbc.cbuild import STRICT_FLAGS, BuildError, tool
 
 ARM_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-Os")
 
@@ -27,10 +26,7 @@ class ObjectSize(NamedTuple):
 
 
 def _tool(name: str) -> str:
-    path = shutil.which(name)
-    if path is None:
-        raise BuildError(f"{name} is not on PATH (apt install gcc-arm-none-eabi cppcheck)")
-    return path
+    return tool(name, "cppcheck" if name == "cppcheck" else "gcc-arm-none-eabi")
 
 
 def _run(cmd: list[str]) -> str:

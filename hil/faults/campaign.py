@@ -37,14 +37,13 @@ from firmware_model.config import (
     SPEED_TOLERANCE_RAW,
     TICK_MS,
     TIMEOUT_TICKS,
-    VDCLINK,
 )
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
-from firmware_model.vcu import Vcu
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import INV_FL_STATUS, VCU_TRQ_CMD_FL
 from hil.bench.frames import scale
 from hil.bench.run import run_in_process
+from hil.ecu.fixed_controller import VcuBuild
 from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle
 from plant.maps import LossMap, default_map
@@ -142,8 +141,12 @@ class Run:
     first_effect: int | None  # the first step at which the fault changed a frame (None: never, or no fault)
 
 
-def run_one(cycle: Cycle, fault: Fault | None, seed: int, lm: LossMap | None = None) -> Run:
+def run_one(
+    cycle: Cycle, fault: Fault | None, seed: int, lm: LossMap | None = None, firmware: VcuBuild | None = None
+) -> Run:
+    """One run of the vdclink VCU (the Python model unless `firmware` says otherwise) with this fault."""
     lm = lm or default_map(DEFAULT)
+    firmware = firmware or VcuBuild("fixed", CALIBRATION)
     steps = cycle.steps(DT_S)
     injector = Injector([fault] if fault else [], seed)
     recorder = Recorder(steps)
@@ -151,7 +154,7 @@ def run_one(cycle: Cycle, fault: Fault | None, seed: int, lm: LossMap | None = N
     def wrap(bus, node: str):
         return RecordingBus(bus, injector, recorder) if node == "vcu" else FaultyBus(bus, injector, node)
 
-    hil = run_in_process(cycle, "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, lm, wrap=wrap)
+    hil = run_in_process(cycle, "vdclink", firmware.make("vdclink"), firmware.kind, DEFAULT, lm, wrap=wrap)
     trace = hil.result.trace
     speed_rpm = trace.speed_kmh / 3.6 * DEFAULT.motor_rpm_per_ms
     limits = lm.torque_limits_nm(speed_rpm[:steps], trace.v_dc[:steps])
@@ -209,17 +212,21 @@ def violations(run: Run) -> int:
     return int(over.sum() + under.sum() + out_of_range.sum())
 
 
-def _worker(args: tuple[Cycle, Scenario, Run]) -> dict[str, Any]:
-    cycle, scenario, baseline = args
-    return judge(scenario, run_one(cycle, scenario.fault, scenario.seed), baseline)
+def _worker(args: tuple[Cycle, Scenario, Run, VcuBuild | None]) -> dict[str, Any]:
+    cycle, scenario, baseline, firmware = args
+    return judge(scenario, run_one(cycle, scenario.fault, scenario.seed, firmware=firmware), baseline)
 
 
 def campaign(
-    cycle: Cycle, scenarios: list[Scenario], workers: int, progress: Callable[[], None] | None = None
+    cycle: Cycle,
+    scenarios: list[Scenario],
+    workers: int,
+    progress: Callable[[], None] | None = None,
+    firmware: VcuBuild | None = None,
 ) -> dict[str, Any]:
     """The fault-free run first, then every scenario, in a pool of `workers` processes (1: in this one)."""
-    baseline = run_one(cycle, None, 0)
-    jobs = [(cycle, s, baseline) for s in scenarios]
+    baseline = run_one(cycle, None, 0, firmware=firmware)
+    jobs = [(cycle, s, baseline, firmware) for s in scenarios]
     results = []
     if workers <= 1:
         for job in jobs:
@@ -234,6 +241,7 @@ def campaign(
                     progress()
     return {
         "cycle": cycle.name,
+        "controller": (firmware or VcuBuild("fixed", CALIBRATION)).kind,
         "baseline": {"energy_kj": baseline.energy_kj, "limit_violations": violations(baseline)},
         "results": results,
     }
