@@ -210,11 +210,17 @@ def test_tables_writes_c_and_python_from_one_builder_and_reports_flash(capsys, t
     reason="arm-none-eabi-gcc or cppcheck not installed (apt install gcc-arm-none-eabi cppcheck)",
 )
 def test_ecu_check_prints_cortex_m4_sizes_and_misra_findings(capsys, tmp_path):
-    code, out, _err = _run(capsys, "ecu-check", "--out", str(tmp_path), "--json")
+    from hil.ecu.target_check import CHECKED
+
+    code, out, _err = _run(capsys, "ecu-check", "--out", str(tmp_path), "--no-pil", "--json")
     assert code == 0
     doc = json.loads(out)
-    assert {s["name"] for s in doc["cortex_m4"]} == {"vcu.c", "gamma_tables.c"}
-    assert doc["misra"] == {}
+    assert {s["name"] for s in doc["cortex_m4"]} == set(CHECKED)
+    # the application C is clean; the PIL target's scheduler and port keep the deviations of register access
+    # through a cast address (11.4) and the port's byte view of the caller's buffer (11.5)
+    assert set(doc["misra"]) == {"misra-c2012-11.4", "misra-c2012-11.5"}
+    where = {w.split(":")[0] for ws in doc["misra"].values() for w in ws}
+    assert where == {"main.c", "can_port_semihost.c"}
 
 
 def _subcommands() -> list[str]:

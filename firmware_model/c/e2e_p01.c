@@ -1,17 +1,18 @@
 /* AUTOSAR E2E Profile 1 style protection; see e2e_p01.h. */
 #include "e2e_p01.h"
 
-#include "e2e_crc8_table.h" /* generated: static const uint8_t e2e_crc8_table[256] */
+#include "e2e_crc8_table.h" /* generated: E2E_CRC8_TABLE, the initialiser of the 256-entry table */
 
 #define CRC8_INIT (0xFFU)
 #define CRC8_XOR (0xFFU)
 
 uint8_t e2e_crc8(const uint8_t *data, size_t length, uint8_t start, bool first_call)
 {
+    static const uint8_t table[256] = E2E_CRC8_TABLE;
     uint8_t crc = first_call ? (uint8_t)CRC8_INIT : (uint8_t)(start ^ CRC8_XOR);
     size_t i;
     for (i = 0U; i < length; i++) {
-        crc = e2e_crc8_table[(uint8_t)(crc ^ data[i])];
+        crc = table[(uint8_t)(crc ^ data[i])];
     }
     return (uint8_t)(crc ^ CRC8_XOR);
 }

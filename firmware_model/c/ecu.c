@@ -18,7 +18,8 @@ static void reject(ecu_t *ecu, ecu_rejection_t why, int32_t rx_error)
 
 static int32_t fresh_bit(int32_t message)
 {
-    return (int32_t)(1U << (uint32_t)message);
+    const uint32_t bit = 1U << (uint32_t)message;
+    return (int32_t)bit;
 }
 
 /* rx_map.Mailbox.put: the raw signals of an accepted frame into the coming step's inputs. */
@@ -125,7 +126,7 @@ uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
     vcu_step(&ecu->vcu, &ecu->inputs, &o);
     ecu->inputs.rx_fresh = 0; /* values are held; the next step starts with no fresh bit and no error */
     ecu->inputs.rx_errors = 0;
-    for (w = 0U; w < VCU_WHEELS; w++) { /* tx_map.command_payload */
+    for (w = 0U; w < (uint32_t)VCU_WHEELS; w++) { /* tx_map.command_payload */
         const int64_t command[3] = {o.enable, o.cmd_mode, o.setpoint[w]};
         transmit(ecu, CMD_FIRST_ID + w, command, 3U, &out[w]);
     }

@@ -9,7 +9,7 @@ from hil.cli.main import EXIT_OK, PROG, UsageError
 
 
 def register(sub) -> None:
-    from plant.split import IDLE_LOSS
+    from plant.split import IDLE_LOSS, STRATEGIES
 
     p = options.command(
         sub,
@@ -27,10 +27,15 @@ def register(sub) -> None:
         sub,
         "ecu-check",
         run_ecu_check,
-        "cross-compile the controller for Cortex-M4 (sizes) and run cppcheck's MISRA addon on it",
-        "ecu-check --out out/ecu",
+        "the ECU on its target: Cortex-M4 sizes and MISRA findings of its C, then the firmware in QEMU over the "
+        "cycle (instructions per step, stack, flash, RAM)",
+        "ecu-check --out out/ecu --duration 120",
     )
     options.add_out(p)
+    options.add_cycle_args(p)
+    p.add_argument("--strategy", default="vdclink", choices=STRATEGIES, help="the VCU's strategy (default vdclink)")
+    p.add_argument("--soc0", type=options.finite("--soc0"), default=0.20, help="initial SOC, 0..1 (default 0.20)")
+    p.add_argument("--no-pil", action="store_true", help="sizes and MISRA only: do not run the firmware in QEMU")
     options.add_json(p)
 
 
@@ -77,16 +82,25 @@ def _lookup_cost(lm, idle_loss: str, quiet: bool) -> list[dict]:
 
 def run_ecu_check(args: argparse.Namespace) -> int:
     from hil.ecu import target_check
-    from hil.ecu.host_c import write_sources
+    from hil.ecu.target_build import write_target_sources
 
-    sources = options.writing("ecu-check", args.out, lambda: write_sources(args.out))
+    cycle = None if args.no_pil else options.load_cycle(args)
+    if not 0.0 <= args.soc0 <= 1.0:
+        raise UsageError(f"{PROG} ecu-check: --soc0 must be within 0..1, got {args.soc0}")
+    sources = options.writing("ecu-check", args.out, lambda: write_target_sources(args.out))
+    checked = [s for s in sources if s.name in target_check.CHECKED]
     try:
-        sizes = target_check.arm_sizes(sources)
-        findings = target_check.misra_findings(sources)
+        sizes = target_check.arm_sizes(checked)
+        findings = target_check.misra_findings(checked)
+    except target_check.ToolMissingError:
+        raise
     except target_check.BuildError as exc:
-        raise UsageError(f"{PROG} ecu-check: {exc}") from None
+        raise UsageError(f"{PROG} ecu-check: {' '.join(str(exc).split())[:300]}") from None
+    report = {"cortex_m4": [s._asdict() for s in sizes], "misra": findings}
+    if cycle is not None:
+        report["pil"] = _pil_figures(args, cycle)
     if args.json:
-        options.print_json({"cortex_m4": [s._asdict() for s in sizes], "misra": findings}, "ecu-check")
+        options.print_json(report, "ecu-check")
         return EXIT_OK
     print(f"Cortex-M4 ({' '.join(target_check.ARM_FLAGS)}):")
     for s in sizes:
@@ -94,4 +108,41 @@ def run_ecu_check(args: argparse.Namespace) -> int:
     print("cppcheck --addon=misra: " + ("no finding" if not findings else ""))
     for rule, where in sorted(findings.items()):
         print(f"  {rule}: {len(where)} ({', '.join(where[:5])})")
+    if cycle is not None:
+        print(_pil_text(report["pil"]))
     return EXIT_OK
+
+
+def _pil_figures(args: argparse.Namespace, cycle) -> dict:
+    import tempfile
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from hil.ecu import target_figures
+    from plant.maps import default_map
+    from plant.params import DEFAULT, DT_S
+
+    lm = default_map(DEFAULT)
+    with (
+        tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
+        tqdm(
+            total=cycle.steps(DT_S), desc="PIL", unit="step", unit_scale=True, disable=True if args.json else None
+        ) as bar,
+    ):
+        return target_figures.measure(cycle, args.strategy, DEFAULT, lm, args.soc0, Path(build_dir), bar.update)
+
+
+def _pil_text(pil: dict) -> str:
+    i = pil["instructions_per_step"]
+    return "\n".join([
+        f"PIL: the firmware in QEMU (mps2-an386, Cortex-M4) as the VCU over '{pil['cycle']}', strategy "
+        f"'{pil['strategy']}': {i['steps']} steps, {pil['energy_kj']:.1f} kJ",
+        f"  flash {pil['flash_bytes']} B, RAM {pil['ram_bytes']} B (stack region {pil['stack_region_bytes']} B, "
+        f"{pil['stack_used_bytes']} B used)",
+        f"  instructions per step (to {i['resolution_instructions']}): mean {i['mean']:.0f}, p99 {i['p99']:.0f}, "
+        f"max {i['max']} at step {i['worst_step']}",
+        f"  worst step at {i['clock_hz'] / 1e6:.0f} MHz, CPI {i['assumed_cpi']}: {i['worst_step_us']:.1f} us, "
+        f"{i['worst_step_pct_of_period']:.2f} % of the 10 ms period (budget 1 %: "
+        f"{'met' if i['within_budget'] else 'exceeded'})",
+    ])  # fmt: skip

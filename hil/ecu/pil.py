@@ -44,6 +44,7 @@ REPLY = struct.Struct(f"<{words(PROTOCOL.reply)}I")
 STATS = struct.Struct(f"<{words(PROTOCOL.stats)}I")
 FRAME = struct.Struct("<IBBxx8s")  # can_frame_t: id, dlc, flags, reserved, data
 IDE = 0x01  # CAN_FRAME_IDE
+ROOM = PROTOCOL.max_frames * FRAME.size
 START_TIMEOUT_S = 30.0  # QEMU up and the firmware's FIFOs open
 
 
@@ -139,7 +140,7 @@ class QemuEcu:
         proc = getattr(self, "proc", None)
         if proc is not None and proc.poll() is None:
             with contextlib.suppress(OSError):
-                os.write(self._tx, REQUEST.pack(COMMANDS["QUIT"], 0, 0))
+                os.write(self._tx, REQUEST.pack(COMMANDS["QUIT"], 0, 0) + bytes(ROOM))
             try:
                 proc.wait(2.0)
             except subprocess.TimeoutExpired:
@@ -186,7 +187,8 @@ class PilLogic:
         return self._request(command, pending, argument)
 
     def _request(self, command: str, frames: list[bytes], argument: int) -> tuple[int, list[can.Message]]:
-        self.qemu.write(REQUEST.pack(COMMANDS[command], len(frames), argument) + b"".join(frames))
+        body = b"".join(frames)  # in room for PIL_MAX_FRAMES: the firmware reads a request in one call
+        self.qemu.write(REQUEST.pack(COMMANDS[command], len(frames), argument) + body + bytes(ROOM - len(body)))
         count, has_tick, tick, systick = REPLY.unpack(self.qemu.read(REPLY.size))
         raw = self.qemu.read(count * FRAME.size) if count else b""
         out = [_decode(raw[i : i + FRAME.size]) for i in range(0, len(raw), FRAME.size)]

@@ -1,6 +1,6 @@
 """Cortex-M4 cross-build sizes and the MISRA C:2012 findings of the controller C.
 
-`arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -Os` on vcu.c and gamma_tables.c,
+`arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -Os` on the ECU's C (controller, tables, application, E2E),
 sizes by `arm-none-eabi-size`; `cppcheck --addon=misra` (the rules its addon
 implements) with the findings counted by rule.
 """
@@ -16,6 +16,10 @@ from typing import NamedTuple
 from dbc.cbuild import STRICT_FLAGS, BuildError, tool
 
 ARM_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-Os")
+# the application (controller, tables, receive/transmit, E2E) and the PIL target's scheduler and CAN port; not
+# cantools' generated code, nor the reset code and semihosting calls, which are register and ABI level by nature
+CHECKED = ("vcu.c", "gamma_tables.c", "ecu.c", "e2e_p01.c", "main.c", "can_port_semihost.c")
+GENERATED_API = "shuttle_wire.h"  # cantools' header: its macros are an API, most unused (rule 2.5 not applied)
 
 
 class ObjectSize(NamedTuple):
@@ -53,7 +57,8 @@ def misra_findings(sources: list[Path]) -> dict[str, list[str]]:
     cppcheck = _tool("cppcheck")
     report = _run(
         [cppcheck, "--addon=misra", "--std=c99", "--enable=warning,style,portability", "-q",
-         "--error-exitcode=0", "--template={file}:{line}:{id}", *map(str, sources)]
+         "--error-exitcode=0", "--template={file}:{line}:{id}", f"--suppress=misra-c2012-2.5:*/{GENERATED_API}",
+         *map(str, sources)]
     )  # fmt: skip
     found = collections.defaultdict(list)
     for file, line, rule in re.findall(r"^(\S+?):(\d+):(\S+)$", report, flags=re.MULTILINE):

@@ -1,7 +1,8 @@
 /* The PIL firmware's scheduler: requests from the bench (frames, then a tick or a step) in, frames out.
  *
- * Each request is a pil_request_t and its frames; the answer a pil_reply_t and its frames (pil_protocol.h,
- * generated with the host's side of the bridge).  The ECU's work on a request (the frames' receive path and the
+ * Each request is a pil_request_t and room for PIL_MAX_FRAMES frames, of which its count are used, read in one
+ * semihosting call; the answer a pil_reply_t and its frames, written in one (pil_protocol.h, generated with the
+ * host's side of the bridge).  The ECU's work on a request (the frames' receive path and the
  * step) is timed with SysTick on the processor clock; the semihosting calls around it are not. */
 #include <stddef.h>
 #include <stdint.h>
@@ -17,26 +18,41 @@
 #define SYST_ENABLE_PROCESSOR_CLOCK (0x5U)
 #define SYST_MASK (0xFFFFFFU)
 
-static ecu_t ecu;
-static can_frame_t rx[PIL_MAX_FRAMES];
-static can_frame_t tx[ECU_TICK_FRAMES];
+typedef struct {
+    pil_request_t head;
+    can_frame_t frames[PIL_MAX_FRAMES];
+} request_t;
 
-static uint32_t serve(const pil_request_t *request, pil_reply_t *reply)
+typedef struct {
+    pil_reply_t head;
+    can_frame_t frames[ECU_TICK_FRAMES];
+} reply_t;
+
+typedef struct {
+    pil_reply_t head;
+    pil_stats_t stats;
+} stats_reply_t;
+
+static ecu_t ecu;
+static request_t request;
+static reply_t reply;
+
+static uint32_t serve(void)
 {
     uint32_t n_out = 0U;
     uint32_t i;
-    for (i = 0U; i < request->count; i++) {
+    for (i = 0U; i < request.head.count; i++) {
         uint32_t tick = 0U;
-        if (ecu_receive(&ecu, &rx[i], &tick)) {
-            reply->has_tick = 1U;
-            reply->tick = tick;
-            if (request->command == PIL_LOCKSTEP) {
-                n_out = ecu_on_tick(&ecu, tick, tx);
+        if (ecu_receive(&ecu, &request.frames[i], &tick)) {
+            reply.head.has_tick = 1U;
+            reply.head.tick = tick;
+            if (request.head.command == PIL_LOCKSTEP) {
+                n_out = ecu_on_tick(&ecu, tick, reply.frames);
             }
         }
     }
-    if (request->command == PIL_STEP) {
-        n_out = ecu_step(&ecu, tx);
+    if (request.head.command == PIL_STEP) {
+        n_out = ecu_step(&ecu, reply.frames);
     }
 #ifdef PIL_TEST_FAULT_AT_STEP /* test builds only: the bench's report of a fault, checked by tests/test_pil.py */
     if (ecu.counts.steps == (uint32_t)PIL_TEST_FAULT_AT_STEP) {
@@ -50,7 +66,7 @@ static uint32_t serve(const pil_request_t *request, pil_reply_t *reply)
     return n_out;
 }
 
-static void stats(pil_stats_t *s)
+static void fill_stats(pil_stats_t *s)
 {
     uint32_t i;
     s->accepted = ecu.counts.accepted;
@@ -64,31 +80,32 @@ static void stats(pil_stats_t *s)
 
 int main(void)
 {
-    pil_request_t request;
     bool running = can_port_open();
     SYST_RVR = SYST_MASK;
     SYST_CVR = 0U;
     SYST_CSR = SYST_ENABLE_PROCESSOR_CLOCK;
     while (running && can_port_read(&request, (uint32_t)sizeof(request))) {
-        pil_reply_t reply = {0U, 0U, 0U, 0U};
-        if ((request.count > PIL_MAX_FRAMES) ||
-            !can_port_read(rx, request.count * (uint32_t)sizeof(can_frame_t))) {
+        const uint32_t command = request.head.command;
+        reply.head.count = 0U;
+        reply.head.has_tick = 0U;
+        reply.head.tick = 0U;
+        reply.head.systick = 0U;
+        if ((request.head.count > PIL_MAX_FRAMES) || (command == PIL_QUIT)) {
             running = false;
-        } else if (request.command == PIL_INIT) {
-            ecu_init(&ecu, (int32_t)request.argument);
-            running = can_port_write(&reply, (uint32_t)sizeof(reply));
-        } else if (request.command == PIL_STATS) {
-            pil_stats_t s;
-            stats(&s);
-            running = can_port_write(&reply, (uint32_t)sizeof(reply)) && can_port_write(&s, (uint32_t)sizeof(s));
-        } else if (request.command == PIL_QUIT) {
-            running = false;
+        } else if (command == PIL_INIT) {
+            ecu_init(&ecu, (int32_t)request.head.argument);
+            running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
+        } else if (command == PIL_STATS) {
+            stats_reply_t s = {{0U, 0U, 0U, 0U}, {0U, {0U, 0U, 0U, 0U, 0U, 0U}, 0U, 0U, 0U}};
+            fill_stats(&s.stats);
+            running = can_port_write(&s, (uint32_t)sizeof(s));
+        } else if ((command != PIL_LOCKSTEP) && (command != PIL_FILE) && (command != PIL_STEP)) {
+            running = false; /* a request this firmware does not know: the bench sees its port close */
         } else {
             const uint32_t start = SYST_CVR;
-            reply.count = serve(&request, &reply);
-            reply.systick = (start - SYST_CVR) & SYST_MASK; /* a down-counter */
-            running = can_port_write(&reply, (uint32_t)sizeof(reply)) &&
-                      ((reply.count == 0U) || can_port_write(tx, reply.count * (uint32_t)sizeof(can_frame_t)));
+            reply.head.count = serve();
+            reply.head.systick = (start - SYST_CVR) & SYST_MASK; /* a down-counter */
+            running = can_port_write(&reply, (uint32_t)(sizeof(reply.head) + (reply.head.count * sizeof(can_frame_t))));
         }
     }
     return 0;

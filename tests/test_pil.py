@@ -1,0 +1,193 @@
+"""Processor in the loop: the ECU as Cortex-M4 firmware in QEMU (mps2-an386), against the Python model of the
+node and the host C, frame for frame; its fault reports; its build cache."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+
+import pytest
+
+from firmware_model.calibration import CALIBRATION
+from firmware_model.config import STRATEGY_NAMES
+from firmware_model.io import Inputs
+from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
+from firmware_model.vcu import Vcu
+from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES
+from hil.bench.clock import START, TICK, TICK_ACK, PeerLostError
+from hil.bench.frames import Transmitter
+from hil.bench.run import run_in_process
+from hil.bench.vcu_node import VcuLogic
+from hil.cli.main import main
+from hil.ecu.host_c import CVcu
+from hil.ecu.pil import FirmwareError, PilVcu
+from hil.ecu.target_build import build_firmware
+from plant.params import DEFAULT
+from tests.test_ecu_c import drive
+from tests.vcu_inputs import frame_steps
+
+pytestmark = pytest.mark.skipif(
+    shutil.which("qemu-system-arm") is None or shutil.which("arm-none-eabi-gcc") is None,
+    reason="needs qemu-system-arm and gcc-arm-none-eabi (apt install qemu-system-arm gcc-arm-none-eabi "
+    "libnewlib-arm-none-eabi; .ci/run installs them)",
+)
+
+
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    return build_firmware(cache=tmp_path_factory.mktemp("pil_cache"))
+
+
+class PlantFrames:
+    """The frames a step's `Inputs` came from, as the plant's nodes send them: each fresh message packed from the
+    inputs' raw values with its own alive counter, then HIL_TICK."""
+
+    def __init__(self) -> None:
+        self.driver, self.bms = Transmitter(DRIVER_DEMAND), Transmitter(BMS_STATUS)
+        self.limits = Transmitter(BMS_LIMITS)
+        self.inverters = [Transmitter(INV_FL_STATUS._replace(frame_id=INV_FL_STATUS.frame_id + w)) for w in range(4)]
+        self.tick = Transmitter(TICK)
+
+    def step(self, k: int, inp: Inputs) -> list:
+        fresh, frames = inp.rx_fresh, []
+        if fresh & 1:
+            frames.append(self.driver.frame([inp.drv_mode, inp.drv_ready, inp.drv_torque, inp.drv_brake]))
+        if fresh & 2:
+            bits = [inp.bms_faults >> i & 1 for i in range(4)]
+            frames.append(self.bms.frame([*bits, inp.bms_voltage, inp.bms_current, inp.bms_soc]))
+        if fresh & 4:
+            frames.append(self.limits.frame([inp.lim_discharge_power, inp.lim_charge_power,
+                                             inp.lim_discharge_current, inp.lim_charge_current]))  # fmt: skip
+        for w, tx in enumerate(self.inverters):
+            if fresh & 1 << (3 + w):
+                frames.append(tx.frame([inp.inv_state[w], inp.inv_derate[w], inp.inv_speed[w], inp.inv_torque[w],
+                                        inp.inv_current[w]]))  # fmt: skip
+        return [*frames, self.tick.frame([k])]
+
+
+def lockstep(logic, steps: list[list]) -> list[list[tuple[int, bytes]]]:
+    """The node's answers, tick by tick, after HIL_TICK(START)."""
+    answers = []
+    for frames in steps:
+        out = []
+        for msg in frames:
+            tick = logic.receive(msg)
+            if tick >= 0:
+                out += logic.on_tick(tick)
+        answers.append([(f.arbitration_id, bytes(f.data)) for f in out])
+    return answers
+
+
+def python_answers(outputs: list) -> list[list[tuple[int, bytes]]]:
+    """The frames the Python node (`VcuLogic`: tx_map's payloads, one Transmitter per message) sends for the
+    Python model's outputs of each step, after HIL_TICK(START)'s acknowledgement."""
+    commands = [Transmitter(MESSAGES[fid]) for fid in COMMAND_IDS]
+    status, ack = Transmitter(MESSAGES[STATUS_ID]), Transmitter(TICK_ACK)
+    answers = [[ack.frame([START])]]
+    for k, out in enumerate(outputs):
+        frames = [tx.frame(command_payload(out, w)) for w, tx in enumerate(commands)]
+        answers.append([*frames, status.frame(status_payload(out)), ack.frame([k])])
+    return [[(f.arbitration_id, bytes(f.data)) for f in step] for step in answers]
+
+
+@pytest.mark.parametrize("strategy", STRATEGY_NAMES)
+def test_the_firmware_in_qemu_sends_the_python_models_and_the_host_cs_commands_over_the_whole_manhattan_cycle(
+    firmware, vcu_c, manhattan_fixed_runs, strategy
+):
+    """The inputs of the full offline Manhattan run with the Python model (108,900 steps), as the plant's frames,
+    through the firmware in QEMU and the host C: their frames are the Python model's at every step."""
+    _, recorders = manhattan_fixed_runs
+    plant = PlantFrames()
+    steps = [[plant.tick.frame([START])], *(plant.step(k, inp) for k, (inp, _) in enumerate(recorders[strategy].steps))]
+    assert len(steps) > 108_000
+    expected = python_answers([out for _, out in recorders[strategy].steps])
+    index = STRATEGY_NAMES.index(strategy)
+    pil = PilVcu(firmware, index).node_logic()
+    try:
+        got = lockstep(pil, steps)
+    finally:
+        pil.close()
+    assert [k for k, (a, b) in enumerate(zip(got, expected, strict=True)) if a != b] == []
+    assert lockstep(CVcu(vcu_c, index).node_logic(), steps) == expected
+    assert pil.final["steps"] == len(steps) - 1 and sum(pil.final["rejected"]) == 0
+
+
+@pytest.mark.parametrize("strategy", [0, 1, 2])
+def test_the_firmware_in_qemu_answers_seeded_wire_traffic_as_the_python_node(firmware, strategy):
+    """Flipped bits, wrong lengths, frozen counters, noise, foreign IDs and damaged ticks (tests.vcu_inputs)."""
+    steps = frame_steps(strategy + 100, 3000)
+    python = VcuLogic(Vcu(CALIBRATION, strategy))
+    pil = PilVcu(firmware, strategy).node_logic()
+    try:
+        got = drive(pil, steps)
+    finally:
+        pil.close()
+    assert got == drive(python, steps)
+    assert pil.final["rejected"] == python.mailbox.receiver.rejected
+    assert pil.final["accepted"] == python.mailbox.receiver.accepted
+    assert pil.final["steps"] == python.steps
+
+
+def test_hil_energy_with_the_firmware_in_qemu_equals_the_python_models(firmware, manhattan, loss_map, tmp_path):
+    segment = manhattan.truncated(60.0)
+    for index, strategy in enumerate(STRATEGY_NAMES):
+        fixed = run_in_process(segment, strategy, Vcu(CALIBRATION, index), "fixed", DEFAULT, loss_map)
+        pil = run_in_process(segment, strategy, PilVcu(firmware, index), "pil", DEFAULT, loss_map)
+        assert pil.result.energy_kj == fixed.result.energy_kj
+        assert pil.timing["vcu_steps"] == fixed.timing["vcu_steps"] > 5000
+
+
+def test_a_firmware_hardfault_is_reported_with_its_pc_and_the_log_is_kept(manhattan, loss_map, tmp_path):
+    faulty = build_firmware(defines=("PIL_TEST_FAULT_AT_STEP=200",), cache=tmp_path / "cache")
+    log = tmp_path / "run.log"
+    with pytest.raises(FirmwareError, match=r"HardFault at PC 0x[0-9a-f]{8}") as caught:
+        run_in_process(manhattan.truncated(10.0), "vdclink", PilVcu(faulty, 2), "pil", DEFAULT, loss_map,
+                       log_path=log)  # fmt: skip
+    assert isinstance(caught.value, PeerLostError)  # the CLI's exit 3
+    pc = int(str(caught.value).split("PC ")[1][:10], 16)
+    dump = subprocess.run(
+        ["arm-none-eabi-objdump", "-d", f"--start-address={pc:#x}", f"--stop-address={pc + 2:#x}", str(faulty.elf)],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    assert f"{pc:x}:" in dump and "udf" in dump  # the PC is the test build's undefined instruction
+    assert len(log.read_text().splitlines()) > 200 * 7  # the frames up to the fault
+
+
+def test_a_firmware_that_stops_answering_is_reported_and_its_qemu_stopped(manhattan, loss_map, tmp_path):
+    stuck = build_firmware(defines=("PIL_TEST_HANG_AT_STEP=100",), cache=tmp_path / "cache")
+    vcu = PilVcu(stuck, 2, timeout_s=1.0)
+    with pytest.raises(FirmwareError, match="stopped answering"):
+        run_in_process(manhattan.truncated(10.0), "vdclink", vcu, "pil", DEFAULT, loss_map, peer_timeout_s=3.0)
+    qemu = vcu.logics[0].qemu
+    assert qemu.proc.poll() is not None and not qemu.dir.exists()
+
+
+def test_a_corrupt_cached_firmware_is_rebuilt(tmp_path):
+    first = build_firmware(cache=tmp_path)
+    good = first.elf.read_bytes()
+    first.elf.write_bytes(good[: len(good) // 2])
+    again = build_firmware(cache=tmp_path)
+    assert again.elf == first.elf and again.elf.read_bytes() == good
+    assert (first.elf.parent / "ecu.elf.sha256").read_text() == hashlib.sha256(good).hexdigest()
+
+
+def test_without_qemu_the_pil_controller_is_a_one_line_error_naming_the_package(tmp_path, capsys, monkeypatch):
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    for name in ("arm-none-eabi-gcc", "arm-none-eabi-size"):
+        os.symlink(shutil.which(name), bin_dir / name)
+    monkeypatch.setenv("PATH", str(bin_dir))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    assert main(["compare", "--controller", "pil", "--strategy", "vdclink", "--duration", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "shuttle-hil: error: qemu-system-arm is not installed (apt install qemu-system-arm)"
+
+
+def test_without_the_cross_compiler_the_pil_controller_is_a_one_line_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert main(["compare", "--controller", "pil", "--strategy", "vdclink", "--duration", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("arm-none-eabi-gcc is not installed (apt install gcc-arm-none-eabi libnewlib-arm-none-eabi)")
+    assert "\n" not in err
