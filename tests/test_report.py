@@ -17,7 +17,7 @@ def test_report_writes_a_page_whose_every_picture_is_a_png_beside_it(tmp_path, c
     faults.write_text(capsys.readouterr().out)
     out = tmp_path / "report"
     assert main(["report", "--out", str(out), "--duration", "30", "--realtime", "2", "--faults-json", str(faults),
-                 "--quiet"]) == EXIT_OK  # fmt: skip
+                 "--pil", "5", "--quiet"]) == EXIT_OK  # fmt: skip
     page = (out / "index.html").read_text()
     pictures = re.findall(r'<img src="([^"]+)"', page)
     assert len(pictures) == 5
@@ -25,7 +25,9 @@ def test_report_writes_a_page_whose_every_picture_is_a_png_beside_it(tmp_path, c
         assert (out / name).read_bytes()[:8] == PNG
     assert "http" not in page  # self-contained: nothing from the network
     assert "Table 6" in page and "vdclink" in page
-    assert page.count("<tr>") == 1 + len(json.loads(faults.read_text())["results"])  # the campaign's rows
+    pil_rows = 5 if "instructions per step" in page else 0  # with QEMU and the cross compiler installed
+    assert pil_rows or "Not measured: qemu-system-arm is not installed" in page or "arm-none-eabi-gcc" in page
+    assert page.count("<tr>") == 1 + len(json.loads(faults.read_text())["results"]) + pil_rows
 
 
 def test_report_refuses_a_campaign_file_that_is_not_one(tmp_path, capsys):

@@ -31,6 +31,10 @@ def register(sub) -> None:
         help="s of the cycle the campaign runs",
     )  # fmt: skip
     p.add_argument("--fault-seeds", type=int, default=1, help="seeds per fault (default 1)")
+    p.add_argument(
+        "--pil", type=options.finite("--pil"), default=60.0,
+        help="s of the cycle the Cortex-M4 firmware runs in QEMU for its target figures (0: none; default 60)",
+    )  # fmt: skip
     options.add_quiet(p, "no progress bar, no list of files")
 
 
@@ -48,8 +52,9 @@ def run(args: argparse.Namespace) -> int:
     realtime = _realtime_samples(args, cycle, params, lm) if args.realtime > 0 else None
     if faults is None and args.fault_duration > 0:
         faults = _campaign(args, cycle)
+    pil = _pil(args, cycle, params, lm) if args.pil > 0 else None
     traces = f"the HIL runs, VCU '{args.controller}'"
-    inputs = page.ReportInputs(hil, offline, traces, realtime, faults)
+    inputs = page.ReportInputs(hil, offline, traces, realtime, faults, pil)
     paths = options.writing(
         "report", args.out, lambda: page.write(args.out, inputs, params, lm, args.idle_loss == "paper")
     )
@@ -84,6 +89,31 @@ def _realtime_samples(args: argparse.Namespace, cycle, params, lm):
             args.soc0, args.aux_w, clock="realtime",
         )  # fmt: skip
     return rt.samples
+
+
+def _pil(args: argparse.Namespace, cycle, params, lm) -> dict | str:
+    """The firmware's target figures over the first --pil seconds; without QEMU or the cross compiler, why not
+    (the report says so, and so does stderr)."""
+    import sys
+    import tempfile
+
+    from tqdm import tqdm
+
+    from dbc.cbuild import ToolMissingError
+    from hil.ecu import target_figures
+    from plant.params import DT_S
+
+    short = cycle.truncated(args.pil)
+    try:
+        with (
+            tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
+            tqdm(total=short.steps(DT_S), desc="PIL", unit="step", unit_scale=True,
+                 disable=True if args.quiet else None) as bar,
+        ):  # fmt: skip
+            return target_figures.measure(short, "vdclink", params, lm, args.soc0, Path(build_dir), bar.update)
+    except ToolMissingError as exc:
+        print(f"{PROG} report: warning: no PIL figures: {exc}", file=sys.stderr)
+        return str(exc)
 
 
 def _campaign(args: argparse.Namespace, cycle) -> dict:

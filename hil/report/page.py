@@ -37,6 +37,7 @@ class ReportInputs:
     traces_from: str  # what the Fig. 15/16 traces are: the HIL runs, or offline runs of the same firmware
     realtime: Timing | None  # a short real-time run's measurements (None: not run)
     faults: dict[str, Any] | None  # the campaign's report (`hil.faults.campaign.campaign`)
+    pil: dict[str, Any] | str | None = None  # `hil.ecu.target_figures.measure`, or why it was not measured
 
 
 def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_paper: bool) -> list[Path]:
@@ -102,6 +103,31 @@ def _faults_table(report: dict[str, Any]) -> str:
     return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
 
 
+def _pil_section(pil: dict[str, Any] | str) -> str:
+    if isinstance(pil, str):
+        return f"<p class='note'>Not measured: {html.escape(pil)}.</p>"
+    i = pil["instructions_per_step"]
+    rows = [
+        ("run", f"{pil['cycle']}, {pil['strategy']}, {i['steps']} steps, {pil['energy_kj']:.1f} kJ "
+                "(the same as the Python model's over the same bus)"),
+        ("flash, RAM", f"{pil['flash_bytes']} B, {pil['ram_bytes']} B (of which stack region "
+                       f"{pil['stack_region_bytes']} B)"),
+        ("stack used (painted)", f"{pil['stack_used_bytes']} B"),
+        ("instructions per step", f"mean {i['mean']:.0f}, p99 {i['p99']:.0f}, max {i['max']} (step "
+                                  f"{i['worst_step']}), to {i['resolution_instructions']}"),
+        ("worst step on silicon", f"{i['worst_step_us']:.1f} us at {i['clock_hz'] / 1e6:.0f} MHz with CPI "
+                                  f"{i['assumed_cpi']}: {i['worst_step_pct_of_period']:.2f} % of the 10 ms period "
+                                  f"(budget 1 %, {i['budget_cycles']} cycles: "
+                                  f"{'met' if i['within_budget'] else 'exceeded'})"),
+    ]  # fmt: skip
+    body = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
+    return (
+        "<p class='note'>The VCU as Cortex-M4 firmware (arm-none-eabi-gcc -O2) in QEMU's mps2-an386, a node on "
+        "the bus; -icount shift=0 makes SysTick count one per 40 instructions.</p>"
+        f"<table>{body}</table>"
+    )
+
+
 def _html(inputs: ReportInputs) -> str:
     first = next(iter(inputs.hil.values()))
     r0 = first.result
@@ -132,6 +158,8 @@ def _html(inputs: ReportInputs) -> str:
             + (" Real time: cycle times of a plant and a VCU message." if inputs.realtime is not None else ""),
         ),
     ]
+    if inputs.pil is not None:
+        parts += ["<h2>The ECU on its target (processor in the loop)</h2>", _pil_section(inputs.pil)]
     if inputs.faults is not None:
         parts += [
             "<h2>Fault campaign</h2>",
