@@ -96,7 +96,8 @@ int main(void)
             ecu_init(&ecu, (int32_t)request.head.argument);
             running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
         } else if (command == PIL_STATS) {
-            stats_reply_t s = {{0U, 0U, 0U, 0U}, {0U, {0U, 0U, 0U, 0U, 0U, 0U}, 0U, 0U, 0U}};
+            stats_reply_t s;
+            s.head = reply.head; /* no frames, no tick */
             fill_stats(&s.stats);
             running = can_port_write(&s, (uint32_t)sizeof(s));
         } else if ((command != PIL_LOCKSTEP) && (command != PIL_FILE) && (command != PIL_STEP)) {
