@@ -113,9 +113,12 @@ class PlantNode:
                     time.sleep(max(deadline - period_s + VCU_PHASE_S - time.monotonic(), 0.0))
                     self.peer_poll()
                 last_command = None
-                while (remaining := deadline - time.monotonic()) > 0.0:
-                    msg = port.bus.recv(remaining)
+                while True:  # to the deadline; a late node still takes what is waiting (else it never hears)
+                    remaining = deadline - time.monotonic()
+                    msg = port.bus.recv(max(remaining, 0.0))
                     if msg is None:
+                        if remaining <= 0.0:
+                            break
                         continue
                     heard = time.monotonic()
                     port.t_s = heard - clock.start

@@ -133,12 +133,15 @@ class VcuNode:
         heard = time.monotonic()
         while True:
             deadline = clock.next_deadline()
-            while (remaining := deadline - time.monotonic()) > 0.0:
-                tick = self._receive(remaining)
+            while True:  # to the deadline; a late node still takes what is waiting (else it never hears)
+                remaining = deadline - time.monotonic()
+                tick = self._receive(max(remaining, 0.0))
                 if tick == END:
                     return
                 if tick is not None:
                     heard = time.monotonic()
+                elif remaining <= 0.0:
+                    break
             if time.monotonic() - heard > self.peer_timeout_s:
                 raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
             self._send(self.logic.step())
