@@ -118,8 +118,6 @@ def build_vcu(kind: str, idle_loss: str, params: Params, lm: LossMap | None, bui
 def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap | None, build_dir: Path):
     """A firmware VCU: the Python model ("fixed", `step(Inputs) -> Outputs`), the C built in build_dir ("c"),
     or the Cortex-M4 firmware in QEMU ("pil", a bus node only)."""
-    if kind not in FIRMWARES:
-        raise ValueError(f"unknown firmware controller '{kind}' (choose from {', '.join(FIRMWARES)})")
     return build_vcu(kind, idle_loss, params, lm, build_dir).make(strategy)
 
 
