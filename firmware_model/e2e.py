@@ -16,6 +16,7 @@ CRC8_INIT = 0xFF
 CRC8_XOR = 0xFF
 COUNTER_MODULO = 15  # Profile 1 counters run 0..14
 MAX_DELTA_COUNTER = 2  # one lost frame is tolerated, two are not
+HEADER_BYTES = 2  # CRC, counter: a shorter frame cannot be verified (WRONG_CRC) nor protected (left as it is)
 
 
 def _crc8_table() -> tuple[int, ...]:
@@ -61,7 +62,10 @@ def p01_crc(frame: bytes, data_id: int) -> int:
 
 
 def protect(frame: bytearray, data_id: int, counter: int) -> None:
-    """Write the counter into byte 1's low nibble and the CRC into byte 0."""
+    """Write the counter into byte 1's low nibble and the CRC into byte 0 (a frame without room for them is left
+    as it is)."""
+    if len(frame) < HEADER_BYTES:
+        return
     frame[1] = (frame[1] & 0xF0) | (counter & 0x0F)
     frame[0] = p01_crc(frame, data_id)
 
@@ -83,7 +87,7 @@ class Receiver:
         self.last_counter = -1  # none yet
 
     def check(self, frame: bytes) -> Status:
-        if frame[0] != p01_crc(frame, self.data_id):
+        if len(frame) < HEADER_BYTES or frame[0] != p01_crc(frame, self.data_id):
             return Status.WRONG_CRC
         return self.sequence(frame[1] & 0x0F)
 

@@ -62,9 +62,12 @@ from firmware_model.config import (
     SAFE,
     SAFE_RAMP_PER_TICK,
     SPEED_TOLERANCE_RAW,
+    STRATEGY_NAMES,
     TIMEOUT_TICKS,
     UNIFORM,
     VDC_FALLBACK_RAW,
+    VDCLINK,
+    VNORM,
 )
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs, Outputs
 
@@ -95,8 +98,15 @@ def _median_speed(speeds: list[int]) -> int:
     return div(i32(low_max + high_min), 2)
 
 
+def unknown_strategy(strategy: int) -> str:
+    return f"unknown strategy {strategy!r} (choose from {', '.join(f'{i} {n}' for i, n in enumerate(STRATEGY_NAMES))})"
+
+
 class Vcu:
     def __init__(self, calibration: Calibration, strategy: int) -> None:
+        integer = hasattr(strategy, "__index__") and not isinstance(strategy, bool)
+        if not integer or strategy not in (UNIFORM, VNORM, VDCLINK):
+            raise ValueError(unknown_strategy(strategy))  # C's vcu_init refuses it too
         self.cal = calibration
         self.strategy = strategy
         self.store = Inputs()  # the last valid value of every input

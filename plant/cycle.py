@@ -17,7 +17,7 @@ from plant.params import DT_S
 HEADER = ["time_s", "speed_kmh"]
 SHIPPED = {"manhattan": "manhattan_bus_cycle.csv"}
 # Bounds on what a cycle may ask, so that a typo cannot run for days or overflow the wire's integers:
-MAX_DURATION_S = 36_000.0  # 10 h, a long shift; a run keeps about 480 B of trace per 10 ms step (1.7 GB here)
+MAX_DURATION_S = 36_000.0  # 10 h, a long shift; a run keeping its traces holds 72 B a 10 ms step (260 MB)
 MAX_SPEED_KMH = 1000.0  # far above any road cycle (the bus cannot pass 48.7 km/h; faster is run and warned)
 NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.IGNORECASE)
 

@@ -7,9 +7,6 @@ from collections.abc import Generator
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-import numpy as np
-from numpy.typing import NDArray
-
 from plant import vehicle as veh
 from plant.allocation import Allocation, Controller, FloatController
 from plant.battery import BatteryModel, BatteryState
@@ -18,10 +15,9 @@ from plant.driver import SpeedFollower
 from plant.maps import LossMap, MapSlice, default_map, inverter_dc_power_w
 from plant.params import DEFAULT, DT_S, Params
 from plant.split import make_strategy
+from plant.trace import Trace, TraceFigures, TraceRecorder
 
 TRACKING_WARN_KMH = 2.0  # a speed error above this means the cycle was not followed
-
-F64 = NDArray[np.float64]
 
 
 @dataclass
@@ -57,20 +53,6 @@ class Energy:
 
 
 @dataclass
-class Trace:
-    time_s: F64
-    speed_ref_kmh: F64
-    speed_kmh: F64
-    demand_nm: F64  # total wheel torque demand T_d
-    gamma: F64
-    front_nm: F64  # per front motor, shaft
-    rear_nm: F64
-    v_dc: F64
-    soc: F64
-    battery_power_w: F64
-
-
-@dataclass
 class SimResult:
     cycle: str
     strategy: str
@@ -80,7 +62,8 @@ class SimResult:
     soc0: float
     distance_km: float
     energy: Energy
-    trace: Trace
+    trace: Trace | None  # None when the run streamed its steps (`keep_trace=False`)
+    figures: TraceFigures
     limited_steps: int
     params_chain_efficiency: float  # inverter x gear efficiency of this run
     warnings: list[str] = field(default_factory=list)
@@ -96,16 +79,16 @@ class SimResult:
 
     @property
     def max_speed_error_kmh(self) -> float:
-        return float(np.max(np.abs(self.trace.speed_ref_kmh - self.trace.speed_kmh)))
+        return self.figures.max_speed_error_kmh
 
     def summary(self) -> dict[str, float]:
-        t = self.trace
+        f = self.figures
         return {
             "energy_kj": self.energy_kj,
             "km_per_kwh": self.km_per_kwh,
-            "soc_end": float(t.soc[-1]),
-            "vdc_start_v": float(t.v_dc[0]),
-            "vdc_min_v": float(np.min(t.v_dc)),
+            "soc_end": f.soc_end,
+            "vdc_start_v": f.vdc_start_v,
+            "vdc_min_v": f.vdc_min_v,
             "wheel_traction_kj": self.energy.wheel_traction / 1e3,
             "wheel_braking_kj": self.energy.wheel_braking / 1e3,
             "friction_brake_kj": self.energy.friction_brake / 1e3,
@@ -127,8 +110,8 @@ class StepRequest(NamedTuple):
 
 class PlantOutcome(NamedTuple):
     energy: Energy
-    trace: Trace
-    distance_km: float
+    trace: Trace | None  # None when streamed
+    figures: TraceFigures
     limited_steps: int
     empty_at_s: float | None = None  # when the pack first ran empty (it then gives nothing)
     full_at_s: float | None = None  # when it was first full (it then takes nothing)
@@ -152,9 +135,12 @@ def checked_aux_w(params: Params, soc0: float, aux_w: float | None) -> float:
     return aux_w
 
 
-def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params: Params, lm: LossMap) -> PlantLoop:
+def plant_loop(
+    cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params: Params, lm: LossMap, keep_trace: bool = True
+) -> PlantLoop:
     """The plant, one 10 ms step per request: it yields a `StepRequest` and takes the controller's `Allocation`
-    (anything at rest; nothing is applied there) back through `send`, until the cycle ends.
+    (anything at rest; nothing is applied there) back through `send`, until the cycle ends. Without
+    `keep_trace` the steps are streamed into the run's figures and not kept (`plant.trace`).
 
     The same physics serves the offline loop (`simulate`) and the HIL's plant node.
     """
@@ -170,7 +156,8 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
 
     v_ref = cycle.resampled_ms(DT_S).tolist()
     n = len(v_ref) - 1
-    rows: list[tuple[float, ...]] = []
+    recorder = TraceRecorder(keep_trace)
+    record = recorder.add
     state = battery.initial(soc0, aux_w)
     speed = 0.0
     limited_steps = 0
@@ -194,7 +181,7 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
             if state.soc <= 0.0:  # an empty pack feeds no auxiliary load either (the same rule as when moving)
                 aux_now = 0.0
                 empty_at_s = k * DT_S if empty_at_s is None else empty_at_s
-            rows.append((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_now))
+            record((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_now))
             state = battery.step(state, aux_now, DT_S)
             e_batt += aux_now * DT_S
             e_aux += aux_now * DT_S
@@ -247,7 +234,7 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         e_roll += roll_n * v_mid * DT_S
         p_batt = p_dc + aux_now
         e_aux += aux_now * DT_S
-        rows.append((ref, speed, demand, alloc.gamma, front_nm, rear_nm, state.v_dc, state.soc, p_batt))
+        record((ref, speed, demand, alloc.gamma, front_nm, rear_nm, state.v_dc, state.soc, p_batt))
         state = battery.step(state, p_batt, DT_S)
         e_batt += p_batt * DT_S
         e_internal += state.current_a * state.current_a * r_i * DT_S
@@ -270,27 +257,7 @@ def plant_loop(cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params
         rolling=e_roll,
     )
     e.kinetic_end = 0.5 * mass * speed * speed
-    trace = _trace(rows, n)
-    distance_km = float(np.sum(trace.speed_kmh) / 3.6 * DT_S / 1e3)
-    return PlantOutcome(e, trace, distance_km, limited_steps, empty_at_s, full_at_s)
-
-
-def _trace(rows: list[tuple[float, ...]], n: int) -> Trace:
-    """The loop's per-step rows (reference and actual speed in m/s, demand, gamma, front and rear shaft torque,
-    V_dc, SOC, battery power) as a `Trace` of n steps."""
-    cols = np.array(rows).T if rows else np.zeros((9, 0))
-    return Trace(
-        time_s=np.arange(n) * DT_S,
-        speed_ref_kmh=cols[0] * 3.6,
-        speed_kmh=cols[1] * 3.6,
-        demand_nm=cols[2],
-        gamma=cols[3],
-        front_nm=cols[4],
-        rear_nm=cols[5],
-        v_dc=cols[6],
-        soc=cols[7],
-        battery_power_w=cols[8],
-    )
+    return PlantOutcome(e, recorder.trace(), recorder.figures(), limited_steps, empty_at_s, full_at_s)
 
 
 def make_result(
@@ -299,19 +266,19 @@ def make_result(
 ) -> SimResult:  # fmt: skip
     """A finished plant run as a `SimResult`, with the tracking warning if the cycle was not followed."""
     chain = params.driveline.inverter_efficiency * params.driveline.gear_efficiency
-    e, trace, distance_km, limited_steps, empty_at_s, full_at_s = outcome
+    e, trace, figures, limited_steps, empty_at_s, full_at_s = outcome
+    distance_km = figures.distance_km
     result = SimResult(
-        cycle.name, strategy, idle_loss, controller, aux_w, soc0, distance_km, e, trace, limited_steps, chain
+        cycle.name, strategy, idle_loss, controller, aux_w, soc0, distance_km, e, trace, figures, limited_steps, chain
     )
     if empty_at_s is not None:
         result.warnings.append(f"pack empty at t = {empty_at_s:.1f} s: no traction or auxiliary load while empty")
     if full_at_s is not None:
         result.warnings.append(f"pack full at t = {full_at_s:.1f} s: no regeneration while full (friction brakes)")
-    if result.max_speed_error_kmh > TRACKING_WARN_KMH:
-        worst = int(np.argmax(np.abs(trace.speed_ref_kmh - trace.speed_kmh)))
+    if figures.max_speed_error_kmh > TRACKING_WARN_KMH:
         result.warnings.append(
-            f"the vehicle could not follow the cycle: speed error up to {result.max_speed_error_kmh:.1f} km/h "
-            f"(at t = {trace.time_s[worst]:.1f} s); distance driven {distance_km:.3f} km "
+            f"the vehicle could not follow the cycle: speed error up to {figures.max_speed_error_kmh:.1f} km/h "
+            f"(at t = {figures.max_speed_error_at_s:.1f} s); distance driven {distance_km:.3f} km "
             f"of the cycle's {cycle.distance_km:.3f} km"
         )
     return result
@@ -326,13 +293,15 @@ def simulate(
     params: Params = DEFAULT,
     loss_map: LossMap | None = None,
     controller: Controller | None = None,
+    keep_trace: bool = True,
 ) -> SimResult:
-    """The offline closed loop; `controller` defaults to the float reference for `strategy`."""
+    """The offline closed loop; `controller` defaults to the float reference for `strategy`; without
+    `keep_trace` the result has its figures and no traces."""
     aux_w = checked_aux_w(params, soc0, aux_w)
     lm = loss_map or default_map(params)
     idle_paper = idle_loss == "paper"
     ctrl = controller or FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
-    loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
+    loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm, keep_trace)
     step, idle = ctrl.step, ctrl.idle
     try:
         request = next(loop)

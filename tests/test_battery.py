@@ -115,3 +115,24 @@ def test_an_empty_pack_gives_nothing_more_and_the_run_warns_once(manhattan, loss
     assert run.energy.battery_terminal == pytest.approx(run.energy.aux, rel=0.01)
     charge_j = 0.001 * P.capacity_as * B.ocv_v(0.0)
     assert run.energy.battery_terminal == pytest.approx(charge_j, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("soc", "r_ohm", "discharge_w", "charge_w"),
+    [  # worked by hand from params.py's pack: OCV table, 70-112 V, 800 A out, 500 A in, derating over 5 % SOC
+        # 50 %: OCV 88.9 V; out min(800, (88.9-70)/0.01) = 800 A at 88.9 - 8.0 V; in min(500, 2310) = 500 A at 93.9 V
+        (0.50, 0.010, 800 * 80.9, 500 * 93.9),
+        # 90 %: OCV 101.8 V; in min(500, (112-101.8)/0.01 = 1020) = 500 A at 106.8 V
+        (0.90, 0.010, 800 * 93.8, 500 * 106.8),
+        # 92.5 %: OCV 103.35 V; in derated by (95-92.5)/5 = 0.5: 250 A at 103.35 + 2.5 V
+        (0.925, 0.010, 800 * 95.35, 250 * 105.85),
+        # 7.5 %: OCV 78.25 V; out derated by (7.5-5)/5 = 0.5: 400 A at 78.25 - 4.0 V
+        (0.075, 0.010, 400 * 74.25, 500 * 83.25),
+        # 20 %, 20 mOhm: OCV 82.05 V; out held by the 70 V floor: (82.05-70)/0.02 = 602.5 A at exactly 70 V
+        (0.20, 0.020, 602.5 * 70.0, 500 * 92.05),
+    ],
+)  # fmt: skip
+def test_the_packs_power_limits_are_the_hand_worked_figures(soc, r_ohm, discharge_w, charge_w):
+    pack = BatteryModel(dataclasses.replace(P, internal_resistance_ohm=r_ohm))
+    assert pack.discharge_limit_w(soc) == pytest.approx(discharge_w, rel=1e-9)
+    assert pack.charge_limit_w(soc) == pytest.approx(charge_w, rel=1e-9)

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+from pathlib import Path
+
 import e2e as oracle
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dbc.codegen import write_c
 from firmware_model import e2e
 from firmware_model.wire_layout import MESSAGES
 
@@ -96,3 +101,67 @@ def test_c_receiver_gives_the_same_verdicts_as_the_python(wire_c, counters, flip
 @pytest.mark.parametrize("layout", MESSAGES.values(), ids=lambda m: m.name)
 def test_every_message_has_its_own_data_id(layout):
     assert sum(1 for m in MESSAGES.values() if m.data_id == layout.data_id) == 1
+
+
+# E2E Profile 1's receiver (AUTOSAR SWS E2E Library, E2E_P01Check), written out by hand: the status of a frame
+# with a good CRC whose counter is `step` on from the last one (mod 15); Profile 1's OKSOMELOST (a step within
+# MaxDeltaCounter = 2) is accepted as OK here. autosar-e2e has no receiver state machine, so this table is the oracle.
+SPEC_STATUS_BY_STEP = {0: "REPEATED", 1: "OK", 2: "OK"} | {step: "WRONG_SEQUENCE" for step in range(3, 15)}
+
+
+def _protected(counter: int, data_id: int, dlc: int = 5) -> bytes:
+    frame = bytearray(dlc)
+    frame[1] = counter & 0x0F
+    oracle.p01.e2e_p01_protect(frame, data_id, increment_counter=False)  # the CRC by autosar-e2e
+    return bytes(frame)
+
+
+@pytest.mark.parametrize("step", range(16))
+@pytest.mark.parametrize("last", range(15))
+def test_every_counter_step_gets_the_profile1_status_in_python_and_c(wire_c, last, step):
+    data_id = 0x10A0
+    received = (last + step) % 15  # a step of 15 comes back to the same counter
+    want = SPEC_STATUS_BY_STEP[step % 15]
+    py_rx, c_rx = e2e.Receiver(data_id), wire_c.receiver(data_id, e2e.MAX_DELTA_COUNTER)
+    for frame, status in ((_protected(last, data_id), "INITIAL"), (_protected(received, data_id), want)):
+        assert py_rx.check(frame).name == status
+        assert e2e.Status(wire_c.check(c_rx, frame)).name == status
+
+
+@pytest.mark.parametrize("last", range(15))
+def test_counter_15_is_never_a_step_and_a_jump_resynchronises_on_the_jumped_counter(wire_c, last):
+    data_id = 0x0123
+    py_rx, c_rx = e2e.Receiver(data_id), wire_c.receiver(data_id, e2e.MAX_DELTA_COUNTER)
+    jumped = (last + 5) % 15
+    sequence = [(last, "INITIAL"), (15, "WRONG_SEQUENCE"), (jumped, "WRONG_SEQUENCE"), ((jumped + 1) % 15, "OK")]
+    for counter, status in sequence:
+        frame = _protected(counter, data_id)
+        assert py_rx.check(frame).name == status
+        assert e2e.Status(wire_c.check(c_rx, frame)).name == status
+
+
+@pytest.mark.parametrize("dlc", [0, 1])
+def test_a_frame_too_short_for_the_header_is_wrong_crc_and_left_unprotected_in_python(dlc):
+    frame = bytearray(b"\x5a"[:dlc])
+    e2e.protect(frame, 0x10A0, 3)
+    assert frame == bytearray(b"\x5a"[:dlc])
+    assert e2e.Receiver(0x10A0).check(bytes(frame)) == e2e.Status.WRONG_CRC
+
+
+def test_the_c_reads_and_writes_nothing_past_a_frame_too_short_for_the_header(tmp_path):
+    """Each frame in a heap block of exactly its size under AddressSanitizer (an overread aborts the program)."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc is not installed")
+    write_c(tmp_path)
+    harness = Path(__file__).parent / "c" / "e2e_short_frames.c"
+    exe = tmp_path / "e2e_short_frames"
+    subprocess.run(
+        [gcc, "-std=c99", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", f"-I{tmp_path}",
+         "-o", str(exe), str(harness), str(tmp_path / "e2e_p01.c")],
+        check=True,
+    )  # fmt: skip
+    run = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr[-2000:]
+    status = {line.split()[0]: int(line.split()[1]) for line in run.stdout.splitlines()}
+    assert status == {"0": e2e.Status.WRONG_CRC, "1": e2e.Status.WRONG_CRC}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -46,3 +47,47 @@ def test_cell_lookup_costs_less_energy_than_interpolating_gamma(manhattan_runs, 
 def test_unknown_lookup_is_refused(manhattan_runs, loss_map):
     with pytest.raises(ValueError, match="unknown lookup"):
         table_cost.measure(manhattan_runs[("vdclink", "paper")], loss_map, CALIBRATION.fmt, "cubic")
+
+
+def _is_optimal(loss_map, speed_raw: int, vdc_v: float, demand_raw: int, gamma_raw: int) -> bool:
+    """The table's gamma against the plant's optimiser (Eq. 24) at raw wire inputs: speed 0.25 rpm, wheel demand
+    0.25 Nm (the DBC's scales) taken to the four shafts through the gear, gamma in the wire's 1/200. Where the
+    optimiser picks another gamma, the table's must cost the same loss (a tie, within 1e-9: the loss is flat
+    over gamma at low speed and a last-bit change of the demand moves the argmin)."""
+    from plant.params import DEFAULT
+    from plant.split import optimal_gamma, split_loss_w
+
+    dl = DEFAULT.driveline
+    shaft_nm = demand_raw * 0.25 / (dl.gear_ratio * dl.gear_efficiency)
+    sl, paper = loss_map.at(speed_raw * 0.25, vdc_v), CALIBRATION.idle_loss == "paper"
+    best, _ = optimal_gamma(sl, shaft_nm, paper)
+    if round(best * 200) == gamma_raw:
+        return True
+    return split_loss_w(sl, shaft_nm, gamma_raw / 200, paper) <= split_loss_w(sl, shaft_nm, best, paper) * (1 + 1e-9)
+
+
+def _cell_centres(vdc_cells: int):
+    """Every cell's centre as raw wire values (speed, V_dc, demand)."""
+    f = CALIBRATION.fmt
+    for i, j, k in itertools.product(range(f.speed_cells), range(vdc_cells), range(f.demand_cells)):
+        yield (
+            (i << f.speed_shift) + (1 << (f.speed_shift - 1)),
+            f.vdc_origin_raw + (j << f.vdc_shift) + (1 << (f.vdc_shift - 1)),
+            (k << f.demand_shift) + (1 << (f.demand_shift - 1)),
+        )
+
+
+def test_every_vdclink_cell_holds_the_optimisers_gamma_at_its_centre(loss_map):
+    from firmware_model.config import VDCLINK
+
+    for speed_raw, vdc_raw, demand_raw in _cell_centres(CALIBRATION.fmt.vdc_cells):
+        got = lookup.gamma_raw(CALIBRATION, VDCLINK, speed_raw, vdc_raw, demand_raw)
+        assert _is_optimal(loss_map, speed_raw, vdc_raw / 100, demand_raw, got), (speed_raw, vdc_raw, demand_raw)
+
+
+def test_every_vnorm_cell_holds_the_optimisers_gamma_at_90_v_whatever_the_link(loss_map):
+    from firmware_model.config import VNORM
+
+    for speed_raw, vdc_raw, demand_raw in _cell_centres(2):  # two V_dc cells: the link must not matter
+        got = lookup.gamma_raw(CALIBRATION, VNORM, speed_raw, vdc_raw, demand_raw)
+        assert _is_optimal(loss_map, speed_raw, 90.0, demand_raw, got), (speed_raw, vdc_raw, demand_raw)  # V_norm

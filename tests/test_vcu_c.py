@@ -18,17 +18,27 @@ from firmware_model.vcu import Vcu
 from hil.ecu import target_check
 from hil.ecu.host_c import CVcu, write_sources
 from plant.gamma_tables import flash_bytes
-from tests.vcu_inputs import SEQUENCES, random_sequence, wire_sequence
+from tests.vcu_inputs import SEEDED_SEQUENCES, SEQUENCES, random_sequence, wire_sequence
 
 SANITIZE = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
 
 
-@settings(max_examples=2000, deadline=None)
-@given(SEQUENCES, st.sampled_from([0, 1, 2]))
-def test_c_and_python_vcu_give_the_same_outputs_on_any_input_sequence(vcu_c, sequence, strategy):
+def _same_outputs(vcu_c, sequence, strategy: int) -> None:
     python, c = Vcu(CALIBRATION, strategy), CVcu(vcu_c, strategy)
     for inp in sequence:
         assert c.step(inp) == python.step(inp)
+
+
+@settings(max_examples=200, deadline=None)
+@given(SEQUENCES, st.sampled_from([0, 1, 2]))
+def test_c_and_python_vcu_give_the_same_outputs_on_any_drawn_input_sequence(vcu_c, sequence, strategy):
+    _same_outputs(vcu_c, sequence, strategy)
+
+
+@settings(max_examples=1000, deadline=None)
+@given(SEEDED_SEQUENCES, st.sampled_from([0, 1, 2]))
+def test_c_and_python_vcu_give_the_same_outputs_on_seeded_input_sequences(vcu_c, sequence, strategy):
+    _same_outputs(vcu_c, sequence, strategy)
 
 
 def test_c_and_python_vcu_agree_on_the_whole_manhattan_input_trace(vcu_c, manhattan_fixed_runs):

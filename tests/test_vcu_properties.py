@@ -10,7 +10,7 @@ from firmware_model.calibration import CALIBRATION as CAL
 from firmware_model.config import NORMAL, VDCLINK
 from firmware_model.vcu import Vcu
 from tests import float_mirror
-from tests.vcu_inputs import SEQUENCES, normal_driving
+from tests.vcu_inputs import SEEDED_SEQUENCES, SEQUENCES, normal_driving
 
 SPEED = st.integers(0, 18000)  # 0.25 rpm: 0 .. 4500 rpm
 VDC = st.integers(6600, 11600)
@@ -72,10 +72,7 @@ def test_the_four_setpoints_sum_to_the_demand_unless_a_limit_binds(demand, speed
         assert abs(2 * (split.front + split.rear)) <= abs(total) + 1
 
 
-@settings(max_examples=2000, deadline=None)
-@given(SEQUENCES, st.sampled_from([0, 1, 2]))
-def test_any_input_sequence_keeps_setpoints_within_limits_and_gamma_in_range(sequence, strategy):
-    """Also: no intermediate leaves int32 (the model raises Int32OverflowError where C would overflow)."""
+def _within_limits(sequence, strategy: int) -> None:
     vcu = Vcu(CAL, strategy)
     peak_motoring, peak_generating = max(CAL.motoring_limit), max(CAL.generating_limit)
     for inp in sequence:
@@ -83,6 +80,19 @@ def test_any_input_sequence_keeps_setpoints_within_limits_and_gamma_in_range(seq
         assert 0 <= out.gamma <= 100
         assert out.vcu_mode in (0, 1, 2)
         assert all(-peak_generating <= v <= peak_motoring for v in out.setpoint)
+
+
+@settings(max_examples=200, deadline=None)
+@given(SEQUENCES, st.sampled_from([0, 1, 2]))
+def test_any_drawn_input_sequence_keeps_setpoints_within_limits_and_gamma_in_range(sequence, strategy):
+    """Also: no intermediate leaves int32 (the model raises Int32OverflowError where C would overflow)."""
+    _within_limits(sequence, strategy)
+
+
+@settings(max_examples=1000, deadline=None)
+@given(SEEDED_SEQUENCES, st.sampled_from([0, 1, 2]))
+def test_seeded_input_sequences_keep_setpoints_within_limits_and_gamma_in_range(sequence, strategy):
+    _within_limits(sequence, strategy)
 
 
 @settings(max_examples=2000, deadline=None)

@@ -70,7 +70,35 @@ def random_sequence(seed: int, length: int, wild: bool = True) -> list[Inputs]:
     return out
 
 
-SEQUENCES = st.builds(random_sequence, st.integers(0, (1 << 32) - 1), st.integers(1, 40))
+INT32_EXTREMES = (-(1 << 31), (1 << 31) - 1)
+
+
+def _field(lo: int, hi: int, wild: bool) -> st.SearchStrategy[int]:
+    """A raw field: anywhere in range, at its edges, and (wild) just outside or at int32's extremes."""
+    edges = st.sampled_from([lo, hi, 0] if lo <= 0 <= hi else [lo, hi])
+    choices = [st.integers(lo, hi), edges]
+    if wild:
+        choices.append(st.sampled_from([lo - 1, hi + 1, *INT32_EXTREMES]))
+    return st.one_of(*choices)
+
+
+@st.composite
+def drawn_inputs(draw, wild: bool = True) -> Inputs:
+    """One step's inputs drawn field by field, so that a failure shrinks to the field and value that matter."""
+    inp = Inputs()
+    for group in SOURCES:
+        for name, (lo, hi) in group:
+            setattr(inp, name, draw(_field(lo, hi, wild)))
+    for name, (lo, hi) in INVERTER_SOURCES:
+        setattr(inp, name, [draw(_field(lo, hi, wild)) for _ in range(4)])
+    inp.rx_fresh = draw(st.one_of(st.just((1 << N_RX) - 1), st.integers(0, (1 << N_RX) - 1)))
+    inp.rx_errors = draw(st.integers(0, 3))
+    return inp
+
+
+# Input sequences hypothesis can search and shrink; the seeded ones (`random_sequence`) are an extra source.
+SEQUENCES = st.lists(drawn_inputs(), min_size=1, max_size=12)
+SEEDED_SEQUENCES = st.builds(random_sequence, st.integers(0, (1 << 32) - 1), st.integers(1, 40))
 
 
 PLANT_IDS = sorted(fid for fid, m in MESSAGES.items() if m.sender in ("DRIVER", "BMS") or m.sender.startswith("INV"))

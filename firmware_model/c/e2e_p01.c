@@ -23,14 +23,18 @@ uint8_t e2e_p01_crc(const uint8_t *frame, size_t dlc, uint16_t data_id)
     const uint8_t id_high = (uint8_t)(data_id >> 8U);
     uint8_t crc = e2e_crc8(&id_low, 1U, (uint8_t)CRC8_INIT, false);
     crc = e2e_crc8(&id_high, 1U, crc, false);
-    crc = e2e_crc8(&frame[1], dlc - 1U, crc, false);
+    if (dlc > 1U) { /* the bytes after the CRC; a frame of 0 or 1 byte has none */
+        crc = e2e_crc8(&frame[1], dlc - 1U, crc, false);
+    }
     return (uint8_t)(crc ^ CRC8_XOR);
 }
 
 void e2e_p01_protect(uint8_t *frame, size_t dlc, uint16_t data_id, uint8_t counter)
 {
-    frame[1] = (uint8_t)((frame[1] & 0xF0U) | (counter & 0x0FU));
-    frame[0] = e2e_p01_crc(frame, dlc, data_id);
+    if (dlc >= E2E_P01_HEADER_BYTES) {
+        frame[1] = (uint8_t)((frame[1] & 0xF0U) | (counter & 0x0FU));
+        frame[0] = e2e_p01_crc(frame, dlc, data_id);
+    }
 }
 
 void e2e_p01_receiver_init(e2e_p01_receiver_t *rx, uint16_t data_id, uint8_t max_delta)
@@ -44,23 +48,28 @@ void e2e_p01_receiver_init(e2e_p01_receiver_t *rx, uint16_t data_id, uint8_t max
 e2e_p01_status_t e2e_p01_check(e2e_p01_receiver_t *rx, const uint8_t *frame, size_t dlc)
 {
     e2e_p01_status_t status;
-    const uint8_t counter = (uint8_t)(frame[1] & 0x0FU);
-    if (frame[0] != e2e_p01_crc(frame, dlc, rx->data_id)) {
+    if (dlc < E2E_P01_HEADER_BYTES) { /* no room for the CRC and the counter: nothing can be verified */
         status = E2E_P01_WRONG_CRC;
-    } else if (counter >= E2E_P01_COUNTER_MODULO) {
-        status = E2E_P01_WRONG_SEQUENCE;
-    } else if (!rx->has_last) {
-        rx->last_counter = counter;
-        rx->has_last = true;
-        status = E2E_P01_INITIAL;
+    } else if (frame[0] != e2e_p01_crc(frame, dlc, rx->data_id)) {
+        status = E2E_P01_WRONG_CRC;
     } else {
-        /* (counter - last) mod 15 without a negative intermediate */
-        const uint8_t delta = (uint8_t)((counter + E2E_P01_COUNTER_MODULO - rx->last_counter) % E2E_P01_COUNTER_MODULO);
-        if (delta == 0U) {
-            status = E2E_P01_REPEATED;
+        const uint8_t counter = (uint8_t)(frame[1] & 0x0FU);
+        if (counter >= E2E_P01_COUNTER_MODULO) {
+            status = E2E_P01_WRONG_SEQUENCE;
+        } else if (!rx->has_last) {
+            rx->last_counter = counter;
+            rx->has_last = true;
+            status = E2E_P01_INITIAL;
         } else {
-            rx->last_counter = counter; /* resynchronise on a jump; the jumped frame is still rejected */
-            status = (delta <= rx->max_delta) ? E2E_P01_OK : E2E_P01_WRONG_SEQUENCE;
+            /* (counter - last) mod 15 without a negative intermediate */
+            const uint8_t delta =
+                (uint8_t)((counter + E2E_P01_COUNTER_MODULO - rx->last_counter) % E2E_P01_COUNTER_MODULO);
+            if (delta == 0U) {
+                status = E2E_P01_REPEATED;
+            } else {
+                rx->last_counter = counter; /* resynchronise on a jump; the jumped frame is still rejected */
+                status = (delta <= rx->max_delta) ? E2E_P01_OK : E2E_P01_WRONG_SEQUENCE;
+            }
         }
     }
     return status;

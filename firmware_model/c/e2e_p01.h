@@ -10,6 +10,7 @@
 
 #define E2E_P01_COUNTER_MODULO (15U)
 #define E2E_P01_MAX_DELTA_COUNTER (2U)
+#define E2E_P01_HEADER_BYTES (2U) /* CRC, counter: a shorter frame is checked as WRONG_CRC, protected not at all */
 
 typedef enum {
     E2E_P01_OK = 0,

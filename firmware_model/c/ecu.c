@@ -56,14 +56,16 @@ static void file(vcu_inputs_t *in, uint32_t frame_id, const int64_t *raw)
     }
 }
 
-void ecu_init(ecu_t *ecu, int32_t strategy)
+bool ecu_init(ecu_t *ecu, int32_t strategy)
 {
     uint32_t i;
+    bool known;
     (void)memset(ecu, 0, sizeof(*ecu));
-    vcu_init(&ecu->vcu, strategy);
+    known = vcu_init(&ecu->vcu, strategy);
     for (i = 0U; i < WIRE_MESSAGES; i++) {
         e2e_p01_receiver_init(&ecu->rx[i], wire_messages[i].data_id, (uint8_t)E2E_P01_MAX_DELTA_COUNTER);
     }
+    return known;
 }
 
 /* wire_rx.WireReceiver.receive: identifier, length, E2E (CRC, then alive counter), then the DBC ranges. */

@@ -42,7 +42,7 @@ typedef struct {
     uint8_t tx_counter[WIRE_MESSAGES];
 } ecu_t;
 
-void ecu_init(ecu_t *ecu, int32_t strategy);
+bool ecu_init(ecu_t *ecu, int32_t strategy); /* false: an unknown strategy (see vcu_init) */
 /* Judge one frame and file an accepted one in the mailbox; true when it was an accepted HIL_TICK (its value in
  * *tick). */
 bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick);

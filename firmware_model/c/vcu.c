@@ -184,12 +184,13 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
 
 /* ---- the step (firmware_model/vcu.py) ---- */
 
-void vcu_init(vcu_state_t *state, int32_t strategy)
+bool vcu_init(vcu_state_t *state, int32_t strategy)
 {
     const vcu_inputs_t zero = {0};
+    const bool known = (strategy == VCU_UNIFORM) || (strategy == VCU_VNORM) || (strategy == VCU_VDCLINK);
     int32_t m;
     int32_t w;
-    state->strategy = strategy;
+    state->strategy = known ? strategy : VCU_UNIFORM;
     state->store = zero;
     for (m = 0; m < VCU_RX_MESSAGES; m++) {
         state->age[m] = timeout_ticks[m] + 1;
@@ -199,6 +200,7 @@ void vcu_init(vcu_state_t *state, int32_t strategy)
     for (w = 0; w < VCU_WHEELS; w++) {
         state->setpoint[w] = 0;
     }
+    return known;
 }
 
 static int32_t in_range(int32_t v, int32_t lo, int32_t hi)

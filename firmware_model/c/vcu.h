@@ -3,6 +3,7 @@
 #ifndef VCU_H
 #define VCU_H
 
+#include <stdbool.h>
 #include <stdint.h>
 
 #define VCU_WHEELS 4
@@ -50,7 +51,9 @@ typedef struct {
     int32_t setpoint[VCU_WHEELS];
 } vcu_state_t;
 
-void vcu_init(vcu_state_t *state, int32_t strategy);
+/* false for a strategy that is not UNIFORM, VNORM or VDCLINK: the state is then initialised for UNIFORM and the
+ * caller must not run it (ecu_init passes the answer on; the Python model refuses such a strategy) */
+bool vcu_init(vcu_state_t *state, int32_t strategy);
 void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out);
 
 #endif

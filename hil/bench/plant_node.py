@@ -39,10 +39,11 @@ class PlantNode:
         log: BusLog | None = None,
         peer_timeout_s: float = PEER_TIMEOUT_S,
         peer_poll: Callable[[], object] | None = None,
+        keep_trace: bool = True,
     ) -> None:
         self.port = PlantPort(bus, params, log)
         self.peer_poll = peer_poll  # both nodes in this thread: let the VCU node answer (lockstep) or step (real time)
-        self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm)
+        self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm, keep_trace)
         self.peer_timeout_s = peer_timeout_s
 
     def _handshake(self) -> None:

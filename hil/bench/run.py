@@ -92,6 +92,7 @@ def run_in_process(
     peer_timeout_s: float = PEER_TIMEOUT_S,
     vcu_thread: bool = False,
     wrap: Callable[[can.BusABC, str], Any] | None = None,
+    keep_trace: bool = True,
 ) -> HilResult:
     """Both nodes in this process, each on its own python-can Bus; the plant's result and the bench's timing.
 
@@ -105,6 +106,7 @@ def run_in_process(
     a step in lockstep; in real time, wake-ups that wait for the GIL), but a VCU
     that hangs then hangs the run (in a thread it is reported).  `wrap(bus, node)`
     puts something between a node ("plant", "vcu") and its bus (`hil.faults.inject.FaultyBus`).
+    Without `keep_trace` the plant streams its steps into the run's figures (`plant.trace`).
     """
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)
@@ -118,7 +120,7 @@ def run_in_process(
         vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s)
         node = PlantNode(
             plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
-            None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now,
+            None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now, keep_trace,
         )  # fmt: skip
         outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
     finally:
@@ -196,6 +198,7 @@ def run_plant(
     log_path: Path | None = None,
     progress: Callable[[], None] | None = None,
     peer_timeout_s: float = PEER_TIMEOUT_S,
+    keep_trace: bool = True,
 ) -> HilResult:
     """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
     _check_clock(clock)
@@ -204,7 +207,9 @@ def run_plant(
     log = BusLog(log_path) if log_path is not None else None
     can_bus = bus.open()
     try:
-        node = PlantNode(can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s)
+        node = PlantNode(
+            can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s, keep_trace=keep_trace
+        )
         with realtime_interpreter(clock == "realtime"):
             outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
     finally:

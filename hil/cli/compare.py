@@ -56,10 +56,14 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def compare_runs(args: argparse.Namespace, cycle, params, lm, names: tuple[str, ...], quiet: bool, bus, clock, logs):
+def compare_runs(
+    args: argparse.Namespace, cycle, params, lm, names: tuple[str, ...], quiet: bool, bus, clock, logs,
+    keep_trace: bool = False,
+):  # fmt: skip
     """The HIL run and the offline float run of each strategy: ({name: HilResult}, {name: SimResult}).
 
-    `logs(strategy)` is the bus log's path for that run, or None."""
+    `logs(strategy)` is the bus log's path for that run, or None; the HIL runs keep their traces with
+    `keep_trace` (the offline runs never do: only their figures are compared)."""
     import tempfile
 
     from tqdm import tqdm
@@ -81,7 +85,7 @@ def compare_runs(args: argparse.Namespace, cycle, params, lm, names: tuple[str, 
             vcu = make_vcu(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
             hil[name] = run_in_process(
                 cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
-                bus, clock, logs(name), bar.update,
+                bus, clock, logs(name), bar.update, keep_trace=keep_trace,
             )  # fmt: skip
-            offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm)
+            offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, keep_trace=False)
     return hil, offline

@@ -65,7 +65,7 @@ def run_plant(args: argparse.Namespace) -> int:
         with _hint_for_the_virtual_bus(bus):
             hil = run_plant(
                 cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, bus, args.clock,
-                args.log, bar.update, args.peer_timeout,
+                args.log, bar.update, args.peer_timeout, keep_trace=False,
             )  # fmt: skip
     doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
     if args.json:

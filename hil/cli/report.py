@@ -48,7 +48,9 @@ def run(args: argparse.Namespace) -> int:
     cycle = options.load_cycle(args)
     params = options.params(args)
     lm = default_map(params)
-    hil, offline = compare_runs(args, cycle, params, lm, STRATEGIES, args.quiet, None, "lockstep", lambda _: None)
+    hil, offline = compare_runs(
+        args, cycle, params, lm, STRATEGIES, args.quiet, None, "lockstep", lambda _: None, keep_trace=True
+    )
     realtime = _realtime_samples(args, cycle, params, lm) if args.realtime > 0 else None
     if faults is None and args.fault_duration > 0:
         faults = _campaign(args, cycle)
@@ -86,7 +88,7 @@ def _realtime_samples(args: argparse.Namespace, cycle, params, lm):
         vcu = make_vcu(args.controller, "vdclink", args.idle_loss, params, lm, Path(build_dir))
         rt = run_in_process(
             cycle.truncated(args.realtime), "vdclink", vcu, args.controller, params, lm, args.idle_loss,
-            args.soc0, args.aux_w, clock="realtime",
+            args.soc0, args.aux_w, clock="realtime", keep_trace=False,
         )  # fmt: skip
     return rt.samples
 

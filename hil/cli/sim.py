@@ -51,7 +51,9 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir:
         for name in tqdm(names, desc="sim", unit="strategy", disable=True if args.quiet or args.json else None):
             ctrl = make_controller(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
-            results[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, ctrl)
+            results[name] = simulate(
+                cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, ctrl, keep_trace=False
+            )
     if args.json:
         options.print_json(sim_table.as_json(results), "sim")
     else:

@@ -24,6 +24,7 @@ from firmware_model.calibration import CALIBRATION
 from firmware_model.cint import INT32_MAX, INT32_MIN, sat
 from firmware_model.io import Inputs, Outputs
 from firmware_model.render import c_config, c_tables
+from firmware_model.vcu import unknown_strategy
 from hil.bench.frames import frame
 
 HAND_WRITTEN = ("vcu.c", "vcu.h", "ecu.c", "ecu.h", "can_frame.h")
@@ -115,10 +116,11 @@ class CVcu:
     def __init__(self, library: Path, strategy: int) -> None:
         self.lib = ctypes.CDLL(str(library))
         self.lib.vcu_step.restype = None
-        self.lib.vcu_init.restype = None
+        self.lib.vcu_init.restype = ctypes.c_bool
         self.strategy = strategy
         self._state = ctypes.create_string_buffer(STATE_BYTES)
-        self.lib.vcu_init(self._state, ctypes.c_int32(strategy))
+        if not self.lib.vcu_init(self._state, ctypes.c_int32(strategy)):
+            raise ValueError(unknown_strategy(strategy))
         self._in = CInputs()
         self._out = COutputs()
 
@@ -155,7 +157,9 @@ class CEcuLogic:
         lib.ecu_step.restype = ctypes.c_uint32
         lib.ecu_on_tick.restype = ctypes.c_uint32
         self._state = ctypes.create_string_buffer(ECU_STATE_BYTES)
-        lib.ecu_init(self._state, ctypes.c_int32(strategy))
+        lib.ecu_init.restype = ctypes.c_bool
+        if not lib.ecu_init(self._state, ctypes.c_int32(strategy)):
+            raise ValueError(unknown_strategy(strategy))
         self.counts = CCounts.from_buffer(self._state)
         self._frame = CFrame()
         self._tick = ctypes.c_uint32()

@@ -93,8 +93,11 @@ int main(void)
         if ((request.head.count > PIL_MAX_FRAMES) || (command == PIL_QUIT)) {
             running = false;
         } else if (command == PIL_INIT) {
-            ecu_init(&ecu, (int32_t)request.head.argument);
-            running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
+            /* an unknown strategy: the firmware refuses to run and the bench sees its port close */
+            running = ecu_init(&ecu, (int32_t)request.head.argument);
+            if (running) {
+                running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
+            }
         } else if (command == PIL_STATS) {
             stats_reply_t s;
             s.head = reply.head; /* no frames, no tick */

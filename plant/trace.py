@@ -1,0 +1,107 @@
+"""A run's per-step record: the figures every run reports, summed as it goes, and the time traces if kept.
+
+A long run that needs only its figures (a comparison, a sweep, a node on the bench) streams its steps through
+`TraceRecorder(keep=False)`: its memory then does not grow with the cycle beyond the cycle itself. Kept, the
+traces cost 72 B a step (nine float64), 260 MB for the longest cycle a run may take (`plant.cycle`).
+"""
+
+from __future__ import annotations
+
+import math
+from array import array
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plant.params import DT_S
+
+F64 = NDArray[np.float64]
+COLUMNS = 9  # reference and actual speed (m/s), demand, gamma, front and rear shaft torque, V_dc, SOC, battery power
+
+
+@dataclass
+class Trace:
+    time_s: F64
+    speed_ref_kmh: F64
+    speed_kmh: F64
+    demand_nm: F64  # total wheel torque demand T_d
+    gamma: F64
+    front_nm: F64  # per front motor, shaft
+    rear_nm: F64
+    v_dc: F64
+    soc: F64
+    battery_power_w: F64
+
+
+@dataclass(frozen=True)
+class TraceFigures:
+    """What a run reports of its steps, whether or not their traces were kept."""
+
+    steps: int
+    distance_km: float  # the actual speed summed over the steps
+    soc_end: float  # at the start of the last step (as the trace's last sample)
+    vdc_start_v: float
+    vdc_min_v: float
+    max_speed_error_kmh: float  # |reference - actual|
+    max_speed_error_at_s: float  # its first step
+
+
+class TraceRecorder:
+    """Takes one row per step (`add`); `figures()` and, if kept, `trace()` at the end."""
+
+    def __init__(self, keep: bool = True) -> None:
+        self.rows = array("d") if keep else None  # the rows one after the other
+        self.steps = 0
+        self.speed_sum_ms = 0.0
+        self.soc_end = math.nan
+        self.vdc_start_v = math.nan
+        self.vdc_min_v = math.inf
+        self.max_error_ms = 0.0
+        self.max_error_step = 0
+
+    def add(self, row: tuple[float, ...]) -> None:
+        """One step's row, in `COLUMNS` order."""
+        ref, speed, v_dc = row[0], row[1], row[6]
+        if self.steps == 0:
+            self.vdc_start_v = v_dc
+        error = abs(ref - speed)
+        if error > self.max_error_ms:
+            self.max_error_ms, self.max_error_step = error, self.steps
+        if v_dc < self.vdc_min_v:
+            self.vdc_min_v = v_dc
+        self.speed_sum_ms += speed
+        self.soc_end = row[7]
+        self.steps += 1
+        if self.rows is not None:
+            self.rows.extend(row)
+
+    def figures(self) -> TraceFigures:
+        return TraceFigures(
+            steps=self.steps,
+            distance_km=self.speed_sum_ms * DT_S / 1e3,
+            soc_end=self.soc_end,
+            vdc_start_v=self.vdc_start_v,
+            vdc_min_v=self.vdc_min_v if self.steps else math.nan,
+            max_speed_error_kmh=self.max_error_ms * 3.6,
+            max_speed_error_at_s=self.max_error_step * DT_S,
+        )
+
+    def trace(self) -> Trace | None:
+        """The kept traces (None when streamed)."""
+        if self.rows is None:
+            return None
+        # a view of the rows, not a copy (the recorder takes no row after this)
+        c = np.frombuffer(self.rows, dtype=np.float64).reshape(self.steps, COLUMNS).T
+        return Trace(
+            time_s=np.arange(self.steps) * DT_S,
+            speed_ref_kmh=c[0] * 3.6,
+            speed_kmh=c[1] * 3.6,
+            demand_nm=c[2],
+            gamma=c[3],
+            front_nm=c[4],
+            rear_nm=c[5],
+            v_dc=c[6],
+            soc=c[7],
+            battery_power_w=c[8],
+        )

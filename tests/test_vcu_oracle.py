@@ -1,0 +1,152 @@
+"""The VCU's mode machine, ramps and derating against the design, written out as tables of cases.
+
+The expected sequences are not computed by a second model: they are the design's rules (firmware_model/vcu.py's
+docstring, the README's VCU section) spelled out by hand with the design's figures as literals: a worse mode at
+once, a better one after 20 steps in a row that ask for it (200 ms); setpoints move 25 Nm a step (2500 raw) in
+NORMAL and DEGRADED, 5 Nm (500 raw) in SAFE; DEGRADED and SAFE halve the torque limits.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from firmware_model import config as c
+from firmware_model.calibration import CALIBRATION
+from firmware_model.io import Inputs
+from firmware_model.vcu import Vcu
+
+RECOVERY = 20  # healthy steps in a row before a better mode (200 ms)
+RAMP = 2500  # 25 Nm a step, NORMAL and DEGRADED
+SAFE_RAMP = 500  # 5 Nm a step, SAFE
+N, D, S = "N", "D", "S"
+
+HEALTHY = Inputs(
+    drv_torque=8000,  # 2000 Nm at the wheels
+    drv_mode=1,  # DRIVE
+    drv_ready=1,
+    bms_voltage=8200,
+    bms_soc=2000,
+    lim_discharge_power=5900,
+    lim_charge_power=4300,
+    inv_state=[2] * 4,
+    inv_speed=[4000] * 4,  # 1000 rpm
+    rx_fresh=(1 << 7) - 1,
+)
+
+
+def _with(**changes) -> Inputs:
+    inp = copy.deepcopy(HEALTHY)
+    for name, value in changes.items():
+        setattr(inp, name, value)
+    return inp
+
+
+KINDS = {
+    "H": HEALTHY,  # asks NORMAL
+    "F1": _with(inv_state=[2, 2, 2, 3]),  # one inverter reports FAULT: asks DEGRADED
+    "F2": _with(inv_state=[2, 2, 3, 3]),  # two: asks SAFE
+    "I": _with(inv_speed=[4000, 4000, 4000, 5000]),  # a wheel 250 rpm off the median: asks DEGRADED
+}
+
+
+def _expand(runs: list[tuple[str, int]]) -> list[str]:
+    return [item for item, count in runs for _ in range(count)]
+
+
+def _normal(strategy: int = c.VDCLINK) -> Vcu:
+    vcu = Vcu(CALIBRATION, strategy)
+    for _ in range(RECOVERY + 5):
+        vcu.step(HEALTHY)
+    assert vcu.mode == c.NORMAL
+    return vcu
+
+
+MODE_CASES = {
+    # name: (start in NORMAL?, inputs, expected mode after each step)
+    "start-up": (False, [("H", 20)], [(S, 19), (N, 1)]),
+    "degraded then 20 healthy": (True, [("F1", 1), ("H", 20)], [(D, 20), (N, 1)]),
+    "recovery interrupted half-way restarts": (True, [("F1", 1), ("H", 10), ("I", 1), ("H", 20)], [(D, 31), (N, 1)]),
+    "recovery interrupted at step 19 restarts": (True, [("F1", 1), ("H", 19), ("F1", 1), ("H", 20)], [(D, 40), (N, 1)]),
+    "safe then 20 healthy": (True, [("F2", 1), ("H", 20)], [(S, 20), (N, 1)]),
+    "safe interrupted restarts": (True, [("F2", 1), ("H", 12), ("F2", 1), ("H", 20)], [(S, 33), (N, 1)]),
+    "safe to degraded after 20 asking for it": (True, [("F2", 1), ("F1", 21)], [(S, 20), (D, 2)]),
+    "worse at once from degraded": (True, [("F1", 1), ("F2", 1)], [(D, 1), (S, 1)]),
+    "normal to safe at once": (True, [("F2", 1)], [(S, 1)]),
+    "a degraded step in normal degrades at once": (True, [("H", 3), ("I", 1), ("H", 1)], [(N, 3), (D, 2)]),
+}
+
+
+@pytest.mark.parametrize("name", MODE_CASES)
+def test_the_mode_follows_the_designs_table_of_cases(name):
+    start_normal, inputs, expected = MODE_CASES[name]
+    vcu = _normal() if start_normal else Vcu(CALIBRATION, c.VDCLINK)
+    letter = {c.NORMAL: N, c.DEGRADED: D, c.SAFE: S}
+    modes = [letter[vcu.step(KINDS[kind]).vcu_mode] for kind in _expand(inputs)]
+    assert modes == _expand(expected)
+
+
+def _front_left(vcu: Vcu, inp: Inputs, steps: int) -> list[int]:
+    return [vcu.step(inp).setpoint[0] for _ in range(steps)]
+
+
+def _ramped(start: int, step: int, settle: int, steps: int) -> list[int]:
+    """From `start` towards `settle`, at most `step` a step (the design's rate limit)."""
+    out, value = [], start
+    for _ in range(steps):
+        value = min(value + step, settle) if settle > value else max(value - step, settle)
+        out.append(value)
+    return out
+
+
+@pytest.mark.parametrize(("mode_kind", "mode"), [("H", c.NORMAL), ("F1", c.DEGRADED)])
+def test_a_demand_step_ramps_up_25_nm_a_step_in_normal_and_degraded(mode_kind, mode):
+    vcu = _normal(c.UNIFORM)  # both axles alike (vdclink puts a light load on one axle)
+    idle = copy.deepcopy(KINDS[mode_kind])
+    idle.drv_torque = 0
+    assert _front_left(vcu, idle, 5)[-1] == 0 and vcu.mode == mode
+    demand = copy.deepcopy(KINDS[mode_kind])
+    demand.drv_torque = 20000  # 5000 Nm at the wheels: far above what the motors give
+    got = _front_left(vcu, demand, 30)
+    assert got[-1] == got[-2] > 2 * RAMP  # settled at the limit, steps away
+    assert got == _ramped(0, RAMP, got[-1], 30)
+
+
+@pytest.mark.parametrize(("fault_kind", "step"), [("F2", SAFE_RAMP), ("F1", RAMP)])
+def test_a_fault_ramps_the_torque_down_5_nm_a_step_in_safe_and_25_in_degraded(fault_kind, step):
+    vcu = _normal(c.UNIFORM)
+    cruise = _with(drv_torque=9400)  # 2350 Nm at the wheels: 55 Nm a motor, inside the halved limits (58 Nm)
+    held = _front_left(vcu, cruise, 20)[-1]
+    assert held > 2 * RAMP
+    fault = copy.deepcopy(KINDS[fault_kind])
+    fault.drv_torque = 0 if fault_kind == "F1" else cruise.drv_torque  # SAFE asks zero by itself
+    assert _front_left(vcu, fault, 14) == _ramped(held, step, 0, 14)
+
+
+def test_degraded_halves_the_torque_limit_the_setpoint_settles_at():
+    flat_out = {"drv_torque": 32000, "lim_discharge_power": 20000}  # far above what the motors give
+    normal = _normal(c.UNIFORM)
+    at_limit = _front_left(normal, _with(**flat_out), 40)[-1]
+    degraded = _normal(c.UNIFORM)
+    halved = _front_left(degraded, _with(inv_state=[2, 2, 2, 3], **flat_out), 40)[-1]
+    assert degraded.mode == c.DEGRADED
+    assert halved == at_limit * 8192 // 16384  # Q14 0.5, truncated
+
+
+@pytest.mark.parametrize("strategy", [-1, 3, 255, True, 1.0, None])
+def test_an_unknown_strategy_is_refused(strategy):
+    with pytest.raises(ValueError, match="unknown strategy"):
+        Vcu(CALIBRATION, strategy)
+
+
+@pytest.mark.parametrize("strategy", [-1, 3, 1 << 20])
+def test_the_c_refuses_an_unknown_strategy_too(vcu_c, strategy):
+    import ctypes
+
+    from hil.ecu.host_c import CEcuLogic, CVcu
+
+    with pytest.raises(ValueError, match="unknown strategy"):
+        CVcu(vcu_c, strategy)  # vcu_init
+    with pytest.raises(ValueError, match="unknown strategy"):
+        CEcuLogic(ctypes.CDLL(str(vcu_c)), strategy)  # ecu_init
