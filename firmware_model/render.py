@@ -82,6 +82,10 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         "GT_AUX_POWER_W": cal.aux_power_w,
         "GT_IR_DROP_Q16": cal.ir_drop_q16,
         "GT_OCV_NODES": len(cal.ocv_soc_raw),
+        # the tables' largest entries, for vcu.c's compile-time headroom checks
+        "GT_MOTORING_LIMIT_MAX": max(cal.motoring_limit),
+        "GT_GENERATING_LIMIT_MAX": max(cal.generating_limit),
+        "GT_OCV_V_MAX": max(cal.ocv_v_raw),
     }
     nodes = (f.speed_cells + 1) * (f.vdc_cells + 1)
     h = [

@@ -122,3 +122,20 @@ def test_the_c_state_fits_the_buffer_python_gives_it(tmp_path):
     subprocess.run(["gcc", f"-I{out}", "-o", str(exe), str(probe)], check=True, capture_output=True)
     size = int(subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout)
     assert 0 < size <= STATE_BYTES
+
+
+@pytest.mark.parametrize(
+    ("change", "names"),
+    [
+        ({"drive_to_shaft_q14": 70_000}, "GT_DRIVE_TO_SHAFT_Q14"),  # 32000 x 70000 > 2^31
+        ({"generating_power_k": 20_000}, "GT_GENERATING_POWER_K"),
+        ({"motoring_limit": (30_000,) * 360}, "a torque limit"),  # 4 x 30000^2 > 2^31
+    ],
+)
+def test_a_calibration_whose_products_would_overflow_int32_does_not_compile(tmp_path, change, names):
+    from dbc.cbuild import BuildError
+    from hil.ecu.host_c import build_library
+
+    grown = CALIBRATION._replace(**change)
+    with pytest.raises(BuildError, match=f"headroom: .*{names}"):
+        build_library(tmp_path, grown)

@@ -5,6 +5,43 @@
 #include "gamma_tables.h"
 #include "vcu_config.h"
 
+/* Headroom: the largest value each multiplication below can take, from the DBC's input ranges (vcu_config.h)
+ * and the calibration (gamma_tables.h), fits int32_t. The preprocessor computes in intmax_t, so a range or a
+ * calibration that grows stops the build here instead of overflowing at run time. A torque is at most
+ * VCU_LIMIT_MAX (every setpoint is clamped to a limit; a demand to four of them). */
+#define VCU_LIMIT_MAX ((GT_MOTORING_LIMIT_MAX > GT_GENERATING_LIMIT_MAX) ? GT_MOTORING_LIMIT_MAX : GT_GENERATING_LIMIT_MAX)
+#if (VCU_DRV_TORQUE_MAX * GT_DRIVE_TO_SHAFT_Q14) > INT32_MAX
+#error "headroom: Drv_TorqueDemand's maximum x GT_DRIVE_TO_SHAFT_Q14 overflows int32 (traction)"
+#endif
+#if ((-VCU_DRV_TORQUE_MIN) * GT_BRAKE_TO_SHAFT_Q14) > INT32_MAX
+#error "headroom: Drv_TorqueDemand's minimum x GT_BRAKE_TO_SHAFT_Q14 overflows int32 (braking)"
+#endif
+#if ((-VCU_DRV_TORQUE_MIN) * GT_BRAKE_SHARE_SLOPE_Q28) > INT32_MAX
+#error "headroom: Drv_TorqueDemand's minimum x GT_BRAKE_SHARE_SLOPE_Q28 overflows int32 (brake share)"
+#endif
+#if (((-VCU_DRV_TORQUE_MIN) * GT_BRAKE_TO_SHAFT_Q14 / VCU_Q14_ONE) * VCU_Q14_ONE) > INT32_MAX
+#error "headroom: the braking demand x its Q14 front share overflows int32"
+#endif
+#if (VCU_LIM_DISCHARGE_POWER_MAX * VCU_POWER_LSB_W * GT_MOTORING_POWER_K) > INT32_MAX
+#error "headroom: BmsLim_DischargePower's maximum in W x GT_MOTORING_POWER_K overflows int32 (power cap)"
+#endif
+#if (((VCU_LIM_CHARGE_POWER_MAX * VCU_POWER_LSB_W) + GT_AUX_POWER_W) * GT_GENERATING_POWER_K) > INT32_MAX
+#error "headroom: BmsLim_ChargePower's maximum in W x GT_GENERATING_POWER_K overflows int32 (power cap)"
+#endif
+#if ((4 * VCU_LIMIT_MAX * VCU_LIMIT_MAX) > INT32_MAX) || ((4 * VCU_LIMIT_MAX * 200) > INT32_MAX)
+#error "headroom: a torque limit x a power cap or a share of 200 overflows int32 (split scaling)"
+#endif
+#if ((VCU_LIMIT_MAX * VCU_DERATE_Q14) > INT32_MAX) || ((VCU_LIMIT_MAX * GT_SPEED_STEP) > INT32_MAX) || \
+    ((VCU_LIMIT_MAX * GT_VDC_STEP) > INT32_MAX)
+#error "headroom: a torque limit x the Q14 derate or a cell fraction overflows int32 (limits)"
+#endif
+#if (GT_OCV_V_MAX * VCU_BMS_SOC_MAX) > INT32_MAX
+#error "headroom: the OCV table's largest voltage x Bms_Soc's maximum overflows int32 (OCV interpolation)"
+#endif
+#if (((-VCU_BMS_CURRENT_MIN) * GT_IR_DROP_Q16) > INT32_MAX) || ((VCU_BMS_CURRENT_MAX * GT_IR_DROP_Q16) > INT32_MAX)
+#error "headroom: Bms_PackCurrent's range x GT_IR_DROP_Q16 overflows int32 (V_dc plausibility)"
+#endif
+
 static const int32_t timeout_ticks[VCU_RX_MESSAGES] = VCU_TIMEOUT_TICKS_INIT;
 
 static int32_t min_i32(int32_t a, int32_t b)
