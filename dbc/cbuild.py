@@ -32,7 +32,8 @@ def compile_shared(sources: list[Path], output: Path, extra_flags: tuple[str, ..
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         raise BuildError("no C compiler (gcc or cc) on PATH")
-    cmd = [cc, *STRICT_FLAGS, *extra_flags, "-O2", "-shared", "-fPIC", "-o", str(output), *map(str, sources)]
+    # the extra flags last, so that they can override (`-O0 --coverage` for gcov)
+    cmd = [cc, *STRICT_FLAGS, "-O2", *extra_flags, "-shared", "-fPIC", "-o", str(output), *map(str, sources)]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         head = "\n".join(proc.stderr.splitlines()[:20])

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import os
+from pathlib import Path
 
 import pytest
 
@@ -35,21 +37,36 @@ def manhattan_runs(manhattan, loss_map) -> dict[tuple[str, str], SimResult]:
     return runs
 
 
+# gcov: with SHUTTLE_HIL_C_COVERAGE=DIR the C libraries of the tests are built there with --coverage, and the
+# counts are written when pytest exits (`python -m bench.c_coverage DIR` reports them; .ci/run holds the floor)
+C_COVERAGE = os.environ.get("SHUTTLE_HIL_C_COVERAGE")
+COVERAGE_FLAGS = ("-O0", "--coverage")
+
+
+def _c_build_dir(tmp_path_factory, name: str) -> tuple[Path, tuple[str, ...]]:
+    if not C_COVERAGE:
+        return tmp_path_factory.mktemp(name), ()
+    out = Path(C_COVERAGE).resolve() / name
+    out.mkdir(parents=True, exist_ok=True)
+    return out, COVERAGE_FLAGS
+
+
 @pytest.fixture(scope="session")
 def wire_c(tmp_path_factory):
     """The generated wire C, compiled with -std=c99 -Wall -Wextra -Werror -pedantic."""
     from dbc.cbuild import build_wire_library
     from tests.wire_c import WireC
 
-    return WireC(build_wire_library(tmp_path_factory.mktemp("wire_c")))
+    return WireC(build_wire_library(*_c_build_dir(tmp_path_factory, "wire_c")))
 
 
 @pytest.fixture(scope="session")
 def vcu_c(tmp_path_factory):
-    """The C VCU with the committed calibration, compiled with the strict flags."""
+    """The C VCU (the whole ECU application) with the committed calibration, compiled with the strict flags."""
     from hil.ecu.host_c import build_library
 
-    return build_library(tmp_path_factory.mktemp("vcu_c"))
+    out, flags = _c_build_dir(tmp_path_factory, "vcu_c")
+    return build_library(out, extra_flags=flags)
 
 
 class RecordingVcu:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import shutil
 import subprocess
 from pathlib import Path
@@ -146,6 +147,26 @@ def test_a_frame_too_short_for_the_header_is_wrong_crc_and_left_unprotected_in_p
     e2e.protect(frame, 0x10A0, 3)
     assert frame == bytearray(b"\x5a"[:dlc])
     assert e2e.Receiver(0x10A0).check(bytes(frame)) == e2e.Status.WRONG_CRC
+
+
+@pytest.mark.parametrize("dlc", [0, 1])
+def test_a_frame_too_short_for_the_header_is_wrong_crc_and_left_unprotected_in_c(wire_c, dlc):
+    layout = next(iter(MESSAGES.values()))._replace(dlc=dlc)
+    frame = b"\x5a"[:dlc]
+    assert wire_c.protect(layout, frame, 3) == frame
+    assert wire_c.check(wire_c.receiver(layout.data_id, e2e.MAX_DELTA_COUNTER), frame) == e2e.Status.WRONG_CRC
+
+
+@pytest.mark.parametrize("dlc", [0, 1])
+def test_the_crc_of_a_frame_without_data_bytes_covers_the_data_id_alone(wire_c, dlc):
+    """Crc_CalculateCRC8 (autosar-e2e) chained over the data ID's low and high byte, then the final XOR."""
+    data_id = 0x10A0
+    crc = oracle.crc.calculate_crc8(bytes([data_id & 0xFF]), 0xFF, False)
+    want = oracle.crc.calculate_crc8(bytes([data_id >> 8]), crc, False) ^ 0xFF
+    frame = b"\x5a"[:dlc]
+    assert e2e.p01_crc(frame, data_id) == want
+    buf = (ctypes.c_uint8 * 1).from_buffer_copy(b"\x5a")
+    assert wire_c.lib.e2e_p01_crc(buf, dlc, data_id) == want
 
 
 def test_the_c_reads_and_writes_nothing_past_a_frame_too_short_for_the_header(tmp_path):

@@ -42,3 +42,13 @@ def test_the_c_application_answers_seeded_bus_traffic_frame_for_frame_as_the_pyt
     # the traffic reaches every rejection and the accepted path, and the ticks are answered
     assert all(rejected[why] > 0 for why in Rejection)
     assert python.steps > 2000
+
+
+def test_the_c_application_answers_hil_tick_end_with_nothing_and_start_with_its_ack_alone(vcu_c):
+    from hil.bench.clock import END, START
+
+    c, python = CVcu(vcu_c, 2).node_logic(), VcuLogic(Vcu(CALIBRATION, 2))
+    for logic in (c, python):
+        assert logic.on_tick(END) == []
+        assert len(logic.on_tick(START)) == 1 and logic.steps == 0  # the acknowledgement, no step
+    assert [bytes(f.data) for f in c.on_tick(START)] == [bytes(f.data) for f in python.on_tick(START)]

@@ -18,7 +18,7 @@ from firmware_model.vcu import Vcu
 from hil.ecu import target_check
 from hil.ecu.host_c import CVcu, write_sources
 from plant.gamma_tables import flash_bytes
-from tests.vcu_inputs import SEEDED_SEQUENCES, SEQUENCES, random_sequence, wire_sequence
+from tests.vcu_inputs import SEEDED_SEQUENCES, SEQUENCES, normal_driving, random_sequence, wire_sequence
 
 SANITIZE = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
 
@@ -139,3 +139,40 @@ def test_a_calibration_whose_products_would_overflow_int32_does_not_compile(tmp_
     grown = CALIBRATION._replace(**change)
     with pytest.raises(BuildError, match=f"headroom: .*{names}"):
         build_library(tmp_path, grown)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    normal_driving(st.integers(-32000, 32000), st.integers(0, 18000)), st.sampled_from([0, 1, 2]),
+    st.sampled_from([0, 1]),
+)  # fmt: skip
+def test_c_and_python_vcu_agree_in_normal_driving_up_to_every_limit(vcu_c, inp, strategy, drv_mode):
+    """Into NORMAL, then any demand, speed, V_dc and power limits (at 0 the BMS gives nothing), in DRIVE or
+    NEUTRAL: the allocation's limits and power caps, which the random sequences seldom reach in NORMAL."""
+    inp.drv_mode = drv_mode
+    python, c = Vcu(CALIBRATION, strategy), CVcu(vcu_c, strategy)
+    for _ in range(25):
+        assert c.step(inp) == python.step(inp)
+
+
+@pytest.mark.parametrize(
+    ("speed", "demand", "strategy", "power", "inverters", "mode"),
+    [
+        (4000, 17600, 1, 20000, [2] * 4, 0),  # 1000 rpm, 4400 Nm: vnorm's gamma puts the rear above its limit
+        (1, -32000, 2, 20000, [2] * 4, 0),  # 0.25 rpm, full braking: both axles at the generating limit
+        (4000, 1, 2, 0, [2] * 4, 0),  # a demand below one shaft count while the BMS gives nothing
+        (4000, 17600, 2, 20000, [2, 2, 2, 3], 1),  # an inverter faulted: DEGRADED's uniform split
+    ],
+)  # fmt: skip
+def test_c_and_python_vcu_agree_at_the_allocations_edges(vcu_c, speed, demand, strategy, power, inverters, mode):
+    """The pack at 0 % SOC and 700 A: V_dc 66 V, plausible, so the limits are the lowest of the map."""
+    inp = Inputs(
+        drv_torque=demand, drv_mode=1, drv_ready=1, bms_voltage=6600, bms_current=7000, bms_soc=0,
+        lim_discharge_power=power, lim_charge_power=20000, inv_state=inverters, inv_speed=[speed] * 4,
+        rx_fresh=(1 << 7) - 1,
+    )  # fmt: skip
+    python, c = Vcu(CALIBRATION, strategy), CVcu(vcu_c, strategy)
+    for _ in range(25):
+        out = python.step(inp)
+        assert c.step(inp) == out
+    assert out.vcu_mode == mode and out.vdc_used == 6600
