@@ -159,7 +159,8 @@ def test_c_and_python_vcu_agree_in_normal_driving_up_to_every_limit(vcu_c, inp, 
     ("speed", "demand", "strategy", "power", "inverters", "mode"),
     [
         (4000, 17600, 1, 20000, [2] * 4, 0),  # 1000 rpm, 4400 Nm: vnorm's gamma puts the rear above its limit
-        (1, -32000, 2, 20000, [2] * 4, 0),  # 0.25 rpm, full braking: both axles at the generating limit
+        (1, -32000, 2, 20000, [2] * 4, 0),  # 0.25 rpm, full braking: the front at the generating limit
+        (4300, -32000, 2, 20000, [2] * 4, 0),  # 1075 rpm, full braking: the rear at it too
         (4000, 1, 2, 0, [2] * 4, 0),  # a demand below one shaft count while the BMS gives nothing
         (4000, 17600, 2, 20000, [2, 2, 2, 3], 1),  # an inverter faulted: DEGRADED's uniform split
     ],
