@@ -10,19 +10,7 @@ from firmware_model import lookup
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
-
-HEALTHY = Inputs(
-    drv_torque=8000,  # 2000 Nm wheel
-    drv_mode=c.DRV_MODE_DRIVE,
-    drv_ready=1,
-    bms_voltage=8200,
-    bms_soc=2000,
-    lim_discharge_power=5900,
-    lim_charge_power=4300,
-    inv_state=[2] * 4,
-    inv_speed=[4000] * 4,  # 1000 rpm
-    rx_fresh=(1 << c.N_RX) - 1,
-)
+from tests.vcu_inputs import HEALTHY
 
 
 def running(strategy: int = c.VDCLINK) -> Vcu:

@@ -16,24 +16,12 @@ from firmware_model import config as c
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
+from tests.vcu_inputs import HEALTHY
 
 RECOVERY = 20  # healthy steps in a row before a better mode (200 ms)
 RAMP = 2500  # 25 Nm a step, NORMAL and DEGRADED
 SAFE_RAMP = 500  # 5 Nm a step, SAFE
 N, D, S = "N", "D", "S"
-
-HEALTHY = Inputs(
-    drv_torque=8000,  # 2000 Nm at the wheels
-    drv_mode=1,  # DRIVE
-    drv_ready=1,
-    bms_voltage=8200,
-    bms_soc=2000,
-    lim_discharge_power=5900,
-    lim_charge_power=4300,
-    inv_state=[2] * 4,
-    inv_speed=[4000] * 4,  # 1000 rpm
-    rx_fresh=(1 << 7) - 1,
-)
 
 
 def _with(**changes) -> Inputs:

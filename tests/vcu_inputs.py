@@ -17,6 +17,20 @@ from firmware_model.rx_map import Mailbox
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import MESSAGES
 
+# Every message fresh, the driver in DRIVE asking 2000 Nm at the wheels, 82 V at 20 % SOC, 1000 rpm: NORMAL.
+HEALTHY = Inputs(
+    drv_torque=8000,
+    drv_mode=1,
+    drv_ready=1,
+    bms_voltage=8200,
+    bms_soc=2000,
+    lim_discharge_power=5900,
+    lim_charge_power=4300,
+    inv_state=[2] * 4,
+    inv_speed=[4000] * 4,
+    rx_fresh=(1 << N_RX) - 1,
+)
+
 
 def normal_driving(demand: st.SearchStrategy[int], speed: st.SearchStrategy[int]) -> st.SearchStrategy[Inputs]:
     """Every message fresh and healthy, the driver in DRIVE: only demand, speed, V_dc and limits vary."""
