@@ -177,3 +177,55 @@ def test_c_and_python_vcu_agree_at_the_allocations_edges(vcu_c, speed, demand, s
         out = python.step(inp)
         assert c.step(inp) == out
     assert out.vcu_mode == mode and out.vdc_used == 6600
+
+
+def _healthy_at(speed_raw: int, vdc_raw: int, demand_raw: int, power_raw: int = 20000) -> Inputs:
+    """Every message fresh and in range, the BMS's voltage plausible for its SOC and current (Eq. 25)."""
+    from firmware_model import lookup
+
+    soc = min(range(0, 10001, 25), key=lambda s: abs(lookup.ocv_raw(CALIBRATION, s) - vdc_raw))
+    current = (lookup.ocv_raw(CALIBRATION, soc) - vdc_raw) * (1 << 16) // CALIBRATION.ir_drop_q16
+    return Inputs(
+        drv_torque=demand_raw, drv_mode=1, drv_ready=1, bms_voltage=vdc_raw, bms_current=current, bms_soc=soc,
+        lim_discharge_power=power_raw, lim_charge_power=power_raw, inv_state=[2] * 4, inv_speed=[speed_raw] * 4,
+        rx_fresh=(1 << 7) - 1,
+    )  # fmt: skip
+
+
+def _same_steps(vcu_c, strategy: int, inputs: list[Inputs]) -> list:
+    python, c = Vcu(CALIBRATION, strategy), CVcu(vcu_c, strategy)
+    for _ in range(25):  # into NORMAL
+        python.step(inputs[0]), c.step(inputs[0])
+    outs = []
+    for inp in inputs:
+        out = python.step(inp)
+        assert c.step(inp) == out, inp
+        outs.append(out)
+    assert {o.vcu_mode for o in outs} == {0}
+    return outs
+
+
+@pytest.mark.parametrize(("strategy", "vdc_cells"), [(1, 2), (2, CALIBRATION.fmt.vdc_cells)])
+def test_c_and_python_vcu_report_the_same_gamma_in_every_table_cell(vcu_c, strategy, vdc_cells):
+    """A step at the centre of the gamma cells in NORMAL (every speed and V_dc cell, every other demand cell): the
+    reported gamma is the split of that step's targets, so a C lookup that reads another cell differs at once."""
+    f = CALIBRATION.fmt
+    cells = [
+        ((i << f.speed_shift) + 256, f.vdc_origin_raw + (j << f.vdc_shift) + 256, (k << f.demand_shift) + 256)
+        for i in range(f.speed_cells - 1) for j in range(vdc_cells) for k in range(1, f.demand_cells, 2)
+    ]  # fmt: skip
+    _same_steps(vcu_c, strategy, [_healthy_at(s, v, d, 20000) for s, v, d in cells])
+
+
+def test_c_and_python_vcu_settle_at_the_same_torque_limits_over_the_whole_map(vcu_c):
+    """Full demand and a large power limit at the nodes and mid-cells of the limit tables in speed and V_dc: the
+    setpoints settle on the interpolated motoring limit (and the generating one when braking)."""
+    f = CALIBRATION.fmt
+    points = [
+        (s, v)
+        for s in range(64, (f.speed_cells << f.speed_shift), 1 << (f.speed_shift - 1))
+        for v in range(f.vdc_origin_raw, f.vdc_origin_raw + (f.vdc_cells << f.vdc_shift), 1 << (f.vdc_shift - 1))
+    ]
+    for demand in (32000, -32000):
+        steps = [_healthy_at(s, v, demand) for s, v in points for _ in range(3)]  # three steps each: settled
+        _same_steps(vcu_c, 2, steps)
