@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+import copy
+
 import pytest
 
 from firmware_model.calibration import CALIBRATION
+from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
 from firmware_model.wire_rx import Rejection
 from hil.bench.vcu_node import VcuLogic
@@ -52,3 +55,23 @@ def test_the_c_application_answers_hil_tick_end_with_nothing_and_start_with_its_
         assert logic.on_tick(END) == []
         assert len(logic.on_tick(START)) == 1 and logic.steps == 0  # the acknowledgement, no step
     assert [bytes(f.data) for f in c.on_tick(START)] == [bytes(f.data) for f in python.on_tick(START)]
+
+
+def test_the_c_application_brakes_within_the_bms_charge_power_limit_as_the_python_node(vcu_c):
+    """Through frames: into NORMAL, driving, then braking at 2000 rpm with a 3 kW charge limit (every BMS_LIMITS
+    field distinct, so that a C that files one field for another answers differently)."""
+    from tests.vcu_inputs import HEALTHY, PlantFrames, lockstep
+
+    def inputs(demand: int) -> Inputs:
+        inp = copy.deepcopy(HEALTHY)
+        inp.drv_torque, inp.inv_speed = demand, [8000] * 4
+        inp.lim_discharge_power, inp.lim_charge_power, inp.lim_discharge_current, inp.lim_charge_current = (
+            5900, 300, 200, 250,
+        )  # fmt: skip
+        return inp
+
+    plant = PlantFrames()
+    steps = [plant.step(k, inputs(8000 if k < 40 else -20000)) for k in range(80)]
+    c, python = CVcu(vcu_c, 2).node_logic(), VcuLogic(Vcu(CALIBRATION, 2))
+    assert lockstep(c, steps) == lockstep(python, steps)
+    assert python.mailbox.receiver.accepted == 80 * 8  # seven inputs and HIL_TICK a step, every one accepted

@@ -12,11 +12,10 @@ import pytest
 
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import STRATEGY_NAMES
-from firmware_model.io import Inputs
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
 from firmware_model.vcu import Vcu
-from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES
-from hil.bench.clock import START, TICK, TICK_ACK, PeerLostError
+from firmware_model.wire_layout import MESSAGES
+from hil.bench.clock import START, TICK_ACK, PeerLostError
 from hil.bench.frames import Transmitter
 from hil.bench.run import run_in_process
 from hil.bench.vcu_node import VcuLogic
@@ -26,7 +25,7 @@ from hil.ecu.pil import FirmwareError, PilVcu
 from hil.ecu.target_build import build_firmware
 from plant.params import DEFAULT
 from tests.test_ecu_c import drive
-from tests.vcu_inputs import frame_steps
+from tests.vcu_inputs import PlantFrames, frame_steps, lockstep
 
 pytestmark = pytest.mark.skipif(
     shutil.which("qemu-system-arm") is None or shutil.which("arm-none-eabi-gcc") is None,
@@ -38,46 +37,6 @@ pytestmark = pytest.mark.skipif(
 @pytest.fixture(scope="module")
 def firmware(tmp_path_factory):
     return build_firmware(cache=tmp_path_factory.mktemp("pil_cache"))
-
-
-class PlantFrames:
-    """The frames a step's `Inputs` came from, as the plant's nodes send them: each fresh message packed from the
-    inputs' raw values with its own alive counter, then HIL_TICK."""
-
-    def __init__(self) -> None:
-        self.driver, self.bms = Transmitter(DRIVER_DEMAND), Transmitter(BMS_STATUS)
-        self.limits = Transmitter(BMS_LIMITS)
-        self.inverters = [Transmitter(INV_FL_STATUS._replace(frame_id=INV_FL_STATUS.frame_id + w)) for w in range(4)]
-        self.tick = Transmitter(TICK)
-
-    def step(self, k: int, inp: Inputs) -> list:
-        fresh, frames = inp.rx_fresh, []
-        if fresh & 1:
-            frames.append(self.driver.frame([inp.drv_mode, inp.drv_ready, inp.drv_torque, inp.drv_brake]))
-        if fresh & 2:
-            bits = [inp.bms_faults >> i & 1 for i in range(4)]
-            frames.append(self.bms.frame([*bits, inp.bms_voltage, inp.bms_current, inp.bms_soc]))
-        if fresh & 4:
-            frames.append(self.limits.frame([inp.lim_discharge_power, inp.lim_charge_power,
-                                             inp.lim_discharge_current, inp.lim_charge_current]))  # fmt: skip
-        for w, tx in enumerate(self.inverters):
-            if fresh & 1 << (3 + w):
-                frames.append(tx.frame([inp.inv_state[w], inp.inv_derate[w], inp.inv_speed[w], inp.inv_torque[w],
-                                        inp.inv_current[w]]))  # fmt: skip
-        return [*frames, self.tick.frame([k])]
-
-
-def lockstep(logic, steps: list[list]) -> list[list[tuple[int, bytes]]]:
-    """The node's answers, tick by tick, after HIL_TICK(START)."""
-    answers = []
-    for frames in steps:
-        out = []
-        for msg in frames:
-            tick = logic.receive(msg)
-            if tick >= 0:
-                out += logic.on_tick(tick)
-        answers.append([(f.arbitration_id, bytes(f.data)) for f in out])
-    return answers
 
 
 def python_answers(outputs: list) -> list[list[tuple[int, bytes]]]:

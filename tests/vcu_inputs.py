@@ -15,7 +15,9 @@ from firmware_model.config import N_RX, VDC_PLAUSIBILITY_RAW
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs
 from firmware_model.rx_map import Mailbox
 from firmware_model.wire_codec import CODECS
-from firmware_model.wire_layout import MESSAGES
+from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES
+from hil.bench.clock import TICK
+from hil.bench.frames import Transmitter
 
 # Every message fresh, the driver in DRIVE asking 2000 Nm at the wheels, 82 V at 20 % SOC, 1000 rpm: NORMAL.
 HEALTHY = Inputs(
@@ -215,3 +217,43 @@ def frame_steps(seed: int, steps: int) -> list[list[can.Message]]:
             frames.append(_message(TICK_ID, bytes(tick)))
         out.append(frames)
     return out
+
+
+class PlantFrames:
+    """The frames a step's `Inputs` came from, as the plant's nodes send them: each fresh message packed from the
+    inputs' raw values with its own alive counter, then HIL_TICK."""
+
+    def __init__(self) -> None:
+        self.driver, self.bms = Transmitter(DRIVER_DEMAND), Transmitter(BMS_STATUS)
+        self.limits = Transmitter(BMS_LIMITS)
+        self.inverters = [Transmitter(INV_FL_STATUS._replace(frame_id=INV_FL_STATUS.frame_id + w)) for w in range(4)]
+        self.tick = Transmitter(TICK)
+
+    def step(self, k: int, inp: Inputs) -> list:
+        fresh, frames = inp.rx_fresh, []
+        if fresh & 1:
+            frames.append(self.driver.frame([inp.drv_mode, inp.drv_ready, inp.drv_torque, inp.drv_brake]))
+        if fresh & 2:
+            bits = [inp.bms_faults >> i & 1 for i in range(4)]
+            frames.append(self.bms.frame([*bits, inp.bms_voltage, inp.bms_current, inp.bms_soc]))
+        if fresh & 4:
+            frames.append(self.limits.frame([inp.lim_discharge_power, inp.lim_charge_power,
+                                             inp.lim_discharge_current, inp.lim_charge_current]))  # fmt: skip
+        for w, tx in enumerate(self.inverters):
+            if fresh & 1 << (3 + w):
+                frames.append(tx.frame([inp.inv_state[w], inp.inv_derate[w], inp.inv_speed[w], inp.inv_torque[w],
+                                        inp.inv_current[w]]))  # fmt: skip
+        return [*frames, self.tick.frame([k])]
+
+
+def lockstep(logic, steps: list[list]) -> list[list[tuple[int, bytes]]]:
+    """The node's answers, tick by tick, after HIL_TICK(START)."""
+    answers = []
+    for frames in steps:
+        out = []
+        for msg in frames:
+            tick = logic.receive(msg)
+            if tick >= 0:
+                out += logic.on_tick(tick)
+        answers.append([(f.arbitration_id, bytes(f.data)) for f in out])
+    return answers
