@@ -36,6 +36,10 @@ KINDS = {
     "F1": _with(inv_state=[2, 2, 2, 3]),  # one inverter reports FAULT: asks DEGRADED
     "F2": _with(inv_state=[2, 2, 3, 3]),  # two: asks SAFE
     "I": _with(inv_speed=[4000, 4000, 4000, 5000]),  # a wheel 250 rpm off the median: asks DEGRADED
+    "slow 200": _with(inv_speed=[4000, 4000, 4000, 3200]),  # the median is 4000 (the middle two)
+    "slow 200.25": _with(inv_speed=[4000, 4000, 4000, 3199]),
+    "fast 200": _with(inv_speed=[4000, 4000, 4000, 4800]),
+    "fast 200.25": _with(inv_speed=[4000, 4000, 4000, 4801]),
 }
 
 
@@ -43,11 +47,22 @@ def _expand(runs: list[tuple[str, int]]) -> list[str]:
     return [item for item, count in runs for _ in range(count)]
 
 
-def _normal(strategy: int = c.VDCLINK) -> Vcu:
-    vcu = Vcu(CALIBRATION, strategy)
+@pytest.fixture(params=["python", "c"])
+def make(request):
+    """The VCU under test: the Python model, or the C through ctypes (each held to the table on its own)."""
+    if request.param == "python":
+        return lambda strategy: Vcu(CALIBRATION, strategy)
+    from hil.ecu.host_c import CVcu
+
+    lib = request.getfixturevalue("vcu_c")
+    return lambda strategy: CVcu(lib, strategy)
+
+
+def _normal(make, strategy: int = c.VDCLINK):
+    vcu = make(strategy)
     for _ in range(RECOVERY + 5):
-        vcu.step(HEALTHY)
-    assert vcu.mode == c.NORMAL
+        out = vcu.step(HEALTHY)
+    assert out.vcu_mode == c.NORMAL
     return vcu
 
 
@@ -63,19 +78,24 @@ MODE_CASES = {
     "worse at once from degraded": (True, [("F1", 1), ("F2", 1)], [(D, 1), (S, 1)]),
     "normal to safe at once": (True, [("F2", 1)], [(S, 1)]),
     "a degraded step in normal degrades at once": (True, [("H", 3), ("I", 1), ("H", 1)], [(N, 3), (D, 2)]),
+    # the plausibility band is 200 rpm (800 raw) either side of the median, inclusive
+    "a wheel 200 rpm slow is plausible": (True, [("slow 200", 3)], [(N, 3)]),
+    "a wheel 200.25 rpm slow is not": (True, [("slow 200.25", 1)], [(D, 1)]),
+    "a wheel 200 rpm fast is plausible": (True, [("fast 200", 3)], [(N, 3)]),
+    "a wheel 200.25 rpm fast is not": (True, [("fast 200.25", 1)], [(D, 1)]),
 }
 
 
 @pytest.mark.parametrize("name", MODE_CASES)
-def test_the_mode_follows_the_designs_table_of_cases(name):
+def test_the_mode_follows_the_designs_table_of_cases(make, name):
     start_normal, inputs, expected = MODE_CASES[name]
-    vcu = _normal() if start_normal else Vcu(CALIBRATION, c.VDCLINK)
+    vcu = _normal(make) if start_normal else make(c.VDCLINK)
     letter = {c.NORMAL: N, c.DEGRADED: D, c.SAFE: S}
     modes = [letter[vcu.step(KINDS[kind]).vcu_mode] for kind in _expand(inputs)]
     assert modes == _expand(expected)
 
 
-def _front_left(vcu: Vcu, inp: Inputs, steps: int) -> list[int]:
+def _front_left(vcu, inp: Inputs, steps: int) -> list[int]:
     return [vcu.step(inp).setpoint[0] for _ in range(steps)]
 
 
@@ -89,11 +109,11 @@ def _ramped(start: int, step: int, settle: int, steps: int) -> list[int]:
 
 
 @pytest.mark.parametrize(("mode_kind", "mode"), [("H", c.NORMAL), ("F1", c.DEGRADED)])
-def test_a_demand_step_ramps_up_25_nm_a_step_in_normal_and_degraded(mode_kind, mode):
-    vcu = _normal(c.UNIFORM)  # both axles alike (vdclink puts a light load on one axle)
+def test_a_demand_step_ramps_up_25_nm_a_step_in_normal_and_degraded(make, mode_kind, mode):
+    vcu = _normal(make, c.UNIFORM)  # both axles alike (vdclink puts a light load on one axle)
     idle = copy.deepcopy(KINDS[mode_kind])
     idle.drv_torque = 0
-    assert _front_left(vcu, idle, 5)[-1] == 0 and vcu.mode == mode
+    assert [vcu.step(idle).vcu_mode for _ in range(5)][-1] == mode and vcu.step(idle).setpoint[0] == 0
     demand = copy.deepcopy(KINDS[mode_kind])
     demand.drv_torque = 20000  # 5000 Nm at the wheels: far above what the motors give
     got = _front_left(vcu, demand, 30)
@@ -102,8 +122,8 @@ def test_a_demand_step_ramps_up_25_nm_a_step_in_normal_and_degraded(mode_kind, m
 
 
 @pytest.mark.parametrize(("fault_kind", "step"), [("F2", SAFE_RAMP), ("F1", RAMP)])
-def test_a_fault_ramps_the_torque_down_5_nm_a_step_in_safe_and_25_in_degraded(fault_kind, step):
-    vcu = _normal(c.UNIFORM)
+def test_a_fault_ramps_the_torque_down_5_nm_a_step_in_safe_and_25_in_degraded(make, fault_kind, step):
+    vcu = _normal(make, c.UNIFORM)
     cruise = _with(drv_torque=9400)  # 2350 Nm at the wheels: 55 Nm a motor, inside the halved limits (58 Nm)
     held = _front_left(vcu, cruise, 20)[-1]
     assert held > 2 * RAMP
@@ -112,13 +132,13 @@ def test_a_fault_ramps_the_torque_down_5_nm_a_step_in_safe_and_25_in_degraded(fa
     assert _front_left(vcu, fault, 14) == _ramped(held, step, 0, 14)
 
 
-def test_degraded_halves_the_torque_limit_the_setpoint_settles_at():
+def test_degraded_halves_the_torque_limit_the_setpoint_settles_at(make):
     flat_out = {"drv_torque": 32000, "lim_discharge_power": 20000}  # far above what the motors give
-    normal = _normal(c.UNIFORM)
+    normal = _normal(make, c.UNIFORM)
     at_limit = _front_left(normal, _with(**flat_out), 40)[-1]
-    degraded = _normal(c.UNIFORM)
+    degraded = _normal(make, c.UNIFORM)
     halved = _front_left(degraded, _with(inv_state=[2, 2, 2, 3], **flat_out), 40)[-1]
-    assert degraded.mode == c.DEGRADED
+    assert degraded.step(_with(inv_state=[2, 2, 2, 3], **flat_out)).vcu_mode == c.DEGRADED
     assert halved == at_limit * 8192 // 16384  # Q14 0.5, truncated
 
 

@@ -134,12 +134,11 @@ static int32_t bilinear(const uint16_t *table, int32_t speed_raw, int32_t vdc_ra
     return low + (((high - low) * fv) / GT_VDC_STEP);
 }
 
-/* ---- allocation (firmware_model/allocation.py) ---- */
+/* ---- allocation (firmware_model/allocation.py; its Split.limited, which only the property tests read, is left out) ---- */
 
 typedef struct {
     int32_t front;
     int32_t rear;
-    int32_t limited;
 } split_t;
 
 static int32_t power_torque(int32_t power_w, int32_t k, int32_t speed_raw)
@@ -158,10 +157,8 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
 {
     split_t s;
     int32_t demand = (demand_raw * GT_DRIVE_TO_SHAFT_Q14) / VCU_Q14_ONE;
-    s.limited = 0;
     if (demand > (4 * motoring)) {
         demand = 4 * motoring;
-        s.limited = 1;
     }
     s.rear = (demand * (200 - gamma)) / 400;
     if (s.rear > motoring) {
@@ -170,16 +167,12 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
     s.front = (demand / 2) - s.rear;
     const int32_t available_w = (discharge_raw * VCU_POWER_LSB_W) - GT_AUX_POWER_W;
     if (available_w <= 0) { /* the BMS gives nothing beyond the auxiliary load: no traction, at any speed */
-        if ((s.front + s.rear) > 0) {
-            s.front = 0;
-            s.rear = 0;
-            s.limited = 1;
-        }
+        s.front = 0;
+        s.rear = 0;
     } else if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
         const int32_t cap = power_torque(available_w, GT_MOTORING_POWER_K, speed_raw);
         if ((2 * (s.front + s.rear)) > cap) {
             scale_split(&s, cap);
-            s.limited = 1;
         }
     } else {
         /* below VCU_MIN_POWER_SPEED_RAW the power cap is not computed (torque x speed ~ 0) */
@@ -199,21 +192,17 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
     const int32_t demand = (demand_raw * GT_BRAKE_TO_SHAFT_Q14) / VCU_Q14_ONE;
     s.front = (demand * brake_share_q14(demand_raw)) / (2 * VCU_Q14_ONE);
     s.rear = (demand / 2) - s.front;
-    s.limited = 0;
     if (s.front < -generating) {
         s.front = -generating;
-        s.limited = 1;
     }
     if (s.rear < -generating) {
         s.rear = -generating;
-        s.limited = 1;
     }
     if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
         const int32_t accepted_w = (charge_raw * VCU_POWER_LSB_W) + GT_AUX_POWER_W;
         const int32_t cap = power_torque(accepted_w, GT_GENERATING_POWER_K, speed_raw);
         if ((-2 * (s.front + s.rear)) > cap) {
             scale_split(&s, -cap);
-            s.limited = 1;
         }
     }
     return s;
@@ -451,7 +440,7 @@ static int32_t targets_for(const vcu_state_t *state, int32_t speed, int32_t vdc,
     int32_t demand = (driving(s) != 0) ? s->drv_torque : 0;
     int32_t override = 0;
     int32_t w;
-    split_t split = {0, 0, 0};
+    split_t split = {0, 0};
     *gamma_out = 100;
     if ((demand > 0) && (s->drv_brake > VCU_BRAKE_OVERRIDE_RAW)) {
         demand = 0;
