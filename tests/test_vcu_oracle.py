@@ -11,6 +11,8 @@ from __future__ import annotations
 import copy
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from firmware_model import config as c
 from firmware_model.calibration import CALIBRATION
@@ -158,3 +160,20 @@ def test_the_c_refuses_an_unknown_strategy_too(vcu_c, strategy):
         CVcu(vcu_c, strategy)  # vcu_init
     with pytest.raises(ValueError, match="unknown strategy"):
         CEcuLogic(ctypes.CDLL(str(vcu_c)), strategy)  # ecu_init
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    st.integers(0, 40), st.integers(0, 18000), st.integers(6600, 11600), st.integers(1, 32000),
+    st.integers(0, 100),
+)  # fmt: skip
+def test_no_traction_at_any_speed_when_the_bms_gives_no_more_than_the_auxiliary_load(
+    discharge_raw, speed, vdc, demand, gamma
+):
+    """The design's rule (README, Bad input): BmsLim_DischargePower of at most 400 W (40 counts of 10 W, the
+    auxiliary load) leaves nothing for traction, at a standstill too (where the power cap is not computed)."""
+    from firmware_model import allocation, lookup
+
+    motoring, _ = lookup.torque_limits(CALIBRATION, speed, vdc)
+    split = allocation.traction(CALIBRATION, demand, gamma, motoring, discharge_raw, speed)
+    assert (split.front, split.rear) == (0, 0)
