@@ -28,7 +28,7 @@ C_DIR = Path("firmware_model/c")
 FILES = ("vcu.c", "e2e_p01.c", "ecu.c")
 # the quickest killers first (with -x the first failure ends the run); not the builds of other targets, nor the
 # whole-cycle trace (its two-minute fixture would dominate every mutant's time; the seeded traffic covers the step)
-TESTS = ("tests/test_e2e.py", "tests/test_ecu_c.py", "tests/test_vcu_c.py")
+TESTS = ("tests/test_e2e.py", "tests/test_vcu_oracle.py", "tests/test_ecu_c.py", "tests/test_vcu_c.py")
 DESELECT = (
     "not sanitizer and not cross_compiles and not misra and not fits_the_buffer and not overflow"
     " and not whole_manhattan"
