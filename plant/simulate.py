@@ -60,13 +60,16 @@ class SimResult:
     controller: str
     aux_w: float
     soc0: float
-    distance_km: float
     energy: Energy
     trace: Trace | None  # None when the run streamed its steps (`keep_trace=False`)
     figures: TraceFigures
     limited_steps: int
     params_chain_efficiency: float  # inverter x gear efficiency of this run
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def distance_km(self) -> float:
+        return self.figures.distance_km
 
     @property
     def energy_kj(self) -> float:
@@ -269,7 +272,7 @@ def make_result(
     e, trace, figures, limited_steps, empty_at_s, full_at_s = outcome
     distance_km = figures.distance_km
     result = SimResult(
-        cycle.name, strategy, idle_loss, controller, aux_w, soc0, distance_km, e, trace, figures, limited_steps, chain
+        cycle.name, strategy, idle_loss, controller, aux_w, soc0, e, trace, figures, limited_steps, chain
     )
     if empty_at_s is not None:
         result.warnings.append(f"pack empty at t = {empty_at_s:.1f} s: no traction or auxiliary load while empty")
