@@ -1,4 +1,4 @@
-"""Shared fixtures: the loss map and full-cycle runs are built once per session."""
+"""Shared fixtures: the loss map and full-cycle runs are built once per session (once per run under xdist)."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT
 from plant.simulate import SimResult, simulate
+from tests.once import computed_once
 
 
 @pytest.fixture(scope="session")
@@ -25,16 +26,20 @@ def manhattan():
 
 
 @pytest.fixture(scope="session")
-def manhattan_runs(manhattan, loss_map) -> dict[tuple[str, str], SimResult]:
+def manhattan_runs(manhattan, loss_map, tmp_path_factory) -> dict[tuple[str, str], SimResult]:
     """Full Manhattan runs at SOC 20 %: (strategy, idle_loss) -> result."""
-    runs = {}
-    for idle in ("paper", "physical"):
-        for strategy in ("uniform", "vnorm", "vdclink"):
-            if idle == "physical" and strategy == "uniform":
-                runs[(strategy, idle)] = runs[(strategy, "paper")]  # no motor idles under uniform
-                continue
-            runs[(strategy, idle)] = simulate(manhattan, strategy, idle, 0.20, loss_map=loss_map)
-    return runs
+
+    def compute() -> dict[tuple[str, str], SimResult]:
+        runs = {}
+        for idle in ("paper", "physical"):
+            for strategy in ("uniform", "vnorm", "vdclink"):
+                if idle == "physical" and strategy == "uniform":
+                    runs[(strategy, idle)] = runs[(strategy, "paper")]  # no motor idles under uniform
+                    continue
+                runs[(strategy, idle)] = simulate(manhattan, strategy, idle, 0.20, loss_map=loss_map)
+        return runs
+
+    return computed_once(tmp_path_factory, "manhattan_runs", compute)
 
 
 # gcov: with SHUTTLE_HIL_C_COVERAGE=DIR the C libraries of the tests are built there with --coverage, and the
@@ -46,7 +51,7 @@ COVERAGE_FLAGS = ("-O0", "--coverage")
 def _c_build_dir(tmp_path_factory, name: str) -> tuple[Path, tuple[str, ...]]:
     if not C_COVERAGE:
         return tmp_path_factory.mktemp(name), ()
-    out = Path(C_COVERAGE).resolve() / name
+    out = Path(C_COVERAGE).resolve() / os.environ.get("PYTEST_XDIST_WORKER", "main") / name  # one build a worker
     out.mkdir(parents=True, exist_ok=True)
     return out, COVERAGE_FLAGS
 
@@ -83,19 +88,22 @@ class RecordingVcu:
 
 
 @pytest.fixture(scope="session")
-def manhattan_fixed_runs(manhattan, loss_map):
-    """Full Manhattan runs with the Python firmware; the vdclink run records its steps."""
+def manhattan_fixed_runs(manhattan, loss_map, tmp_path_factory):
+    """Full Manhattan runs with the Python firmware, each recording its steps: (runs, recorders) by strategy."""
     from firmware_model.calibration import CALIBRATION
     from firmware_model.config import STRATEGY_NAMES
     from firmware_model.vcu import Vcu
     from hil.ecu.fixed_controller import FixedController
 
-    runs, recorders = {}, {}
-    for strategy in STRATEGY_NAMES:
-        recorders[strategy] = RecordingVcu(Vcu(CALIBRATION, STRATEGY_NAMES.index(strategy)))
-        ctrl = FixedController(recorders[strategy], DEFAULT)
-        runs[strategy] = simulate(manhattan, strategy, "paper", 0.20, loss_map=loss_map, controller=ctrl)
-    return runs, recorders
+    def compute() -> tuple[dict[str, SimResult], dict[str, RecordingVcu]]:
+        runs, recorders = {}, {}
+        for strategy in STRATEGY_NAMES:
+            recorders[strategy] = RecordingVcu(Vcu(CALIBRATION, STRATEGY_NAMES.index(strategy)))
+            ctrl = FixedController(recorders[strategy], DEFAULT)
+            runs[strategy] = simulate(manhattan, strategy, "paper", 0.20, loss_map=loss_map, controller=ctrl)
+        return runs, recorders
+
+    return computed_once(tmp_path_factory, "manhattan_fixed_runs", compute)
 
 
 def _netns_unavailable() -> str | None:

@@ -15,6 +15,7 @@ from hil.bench.frames import Transmitter, scale
 from hil.cli.main import EXIT_BAD_INPUT, main
 from hil.faults import campaign
 from hil.faults.inject import BUS_OFF_RECOVERY_STEPS, Fault, FaultyBus, Injector, _arbitration_winners
+from tests.once import computed_once
 
 
 def _frames(layout, payload, n):
@@ -118,10 +119,11 @@ def test_a_malformed_fault_is_refused_with_its_reason(bad):
 
 
 @pytest.fixture(scope="module")
-def short_campaign(manhattan):
+def short_campaign(manhattan, tmp_path_factory):
     cycle = manhattan.truncated(45)
     kinds = ("loss_burst", "bit_flip", "stale", "babbling", "bus_off", "delay", "speed_drift", "vdc_high")
-    return campaign.campaign(cycle, campaign.matrix(cycle, 1, kinds), workers=2)
+    matrix = campaign.matrix(cycle, 1, kinds)
+    return computed_once(tmp_path_factory, "short_campaign", lambda: campaign.campaign(cycle, matrix, workers=2))
 
 
 def test_the_campaign_detects_each_detectable_fault_within_its_ftti_and_recovers(short_campaign):

@@ -27,6 +27,9 @@ def _guest_unavailable() -> str | None:
 
 
 needs_guest = pytest.mark.skipif(_guest_unavailable() is not None, reason=str(_guest_unavailable()))
+# under pytest-xdist these tests share one worker: each checks that no guest is left running, which another
+# worker's guest would break
+pytestmark = pytest.mark.xdist_group("vcan-guest")
 
 
 def _guests_running() -> list[int]:
@@ -71,20 +74,21 @@ def test_missing_mkinitramfs_is_one_line_naming_its_apt_package(capsys, monkeypa
 
 
 @needs_guest
-def test_the_guest_has_vcan0_and_vcan1_streams_both_outputs_and_passes_the_exit_status(capsys):
-    code, out, err = _run(capsys, "--", "sh", "-c", "ip -br link show type vcan; echo to-stderr >&2; exit 7")
-    assert code == 7
-    assert [line.split()[0] for line in out.splitlines()] == ["vcan0", "vcan1"]
-    assert "UP" in out and err.strip() == "to-stderr"
-    assert not _guests_running()
-
-
-@needs_guest
-def test_the_command_runs_in_the_callers_directory_with_its_environment(capsys, tmp_path, monkeypatch):
+def test_the_guest_has_vcan0_and_vcan1_runs_in_the_callers_directory_streams_both_outputs_and_passes_the_status(
+    capsys, tmp_path, monkeypatch
+):
+    """One boot for what one command can show (each boot is half a minute)."""
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("SHUTTLE_HIL_PROBE", "it's here")
-    code, out, _err = _run(capsys, "--", "sh", "-c", 'pwd; echo "$SHUTTLE_HIL_PROBE $SHUTTLE_HIL_GUEST"')
-    assert code == 0 and out.splitlines() == [str(tmp_path.resolve()), "it's here 1"]
+    command = 'ip -br link show type vcan; pwd; echo "$SHUTTLE_HIL_PROBE $SHUTTLE_HIL_GUEST"; echo to-stderr >&2'
+    command += "; exit 7"
+    code, out, err = _run(capsys, "--", "sh", "-c", command)
+    assert code == 7
+    links, rest = out.splitlines()[:2], out.splitlines()[2:]
+    assert [line.split()[0] for line in links] == ["vcan0", "vcan1"] and all("UP" in line for line in links)
+    assert rest == [str(tmp_path.resolve()), "it's here 1"]
+    assert err.strip() == "to-stderr"
+    assert not _guests_running()
 
 
 @needs_guest

@@ -72,3 +72,33 @@ def test_generated_unpack_refuses_exactly_the_frames_with_a_signal_outside_its_d
             assert got == [decoded[s.name] for s in layout.signals]
 
     check()
+
+
+def _dbc_raw_bounds(signal) -> tuple[int, int]:
+    """A signal's range in raw counts from cantools' physical minimum and maximum (raw = (phys - offset) / scale),
+    or its bit width's when the DBC gives none."""
+    half = 1 << (signal.length - 1)
+    width = (-half, half - 1) if signal.is_signed else (0, 2 * half - 1)
+    lo = width[0] if signal.minimum is None else round((signal.minimum - signal.offset) / signal.scale)
+    hi = width[1] if signal.maximum is None else round((signal.maximum - signal.offset) / signal.scale)
+    return lo, hi
+
+
+@pytest.mark.parametrize("layout", MESSAGES.values(), ids=lambda m: m.name)
+def test_c_and_python_accept_each_signal_exactly_within_the_dbcs_minimum_and_maximum(wire_c, layout):
+    """Each payload signal at its DBC bounds and one count past them (where its bits can hold it), the others
+    inside: the C range check and the Python receive path accept exactly the values cantools' range allows."""
+    signals = Codec().db.get_message_by_frame_id(layout.frame_id).signals
+    bounds = [_dbc_raw_bounds(s) for s in signals]
+    inside = [0, 0, *(lo for lo, _ in bounds[2:])]
+    for i in range(2, len(signals)):
+        lo, hi = bounds[i]
+        width = 1 << signals[i].length
+        wire_lo, wire_hi = (-width // 2, width // 2 - 1) if signals[i].is_signed else (0, width - 1)
+        for value in sorted(v for v in {lo - 1, lo, hi, hi + 1} if wire_lo <= v <= wire_hi):
+            raw = inside.copy()
+            raw[i] = value
+            expected = lo <= value <= hi
+            assert wire_c.in_range(layout, raw) == expected, (signals[i].name, value)
+            received = CODECS[layout.frame_id].unpack(wire_c.pack(layout, raw))
+            assert (received is not None) == expected, (signals[i].name, value)

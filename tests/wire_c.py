@@ -24,6 +24,8 @@ class WireC:
         u8p, i64p = ctypes.POINTER(ctypes.c_uint8), ctypes.POINTER(ctypes.c_int64)
         lib.wire_pack.argtypes = [ctypes.c_uint32, i64p, u8p, ctypes.c_size_t]
         lib.wire_unpack.argtypes = [ctypes.c_uint32, u8p, ctypes.c_size_t, i64p]
+        lib.wire_in_range.argtypes = [ctypes.c_uint32, i64p]
+        lib.wire_in_range.restype = ctypes.c_bool
         lib.e2e_crc8.argtypes = [u8p, ctypes.c_size_t, ctypes.c_uint8, ctypes.c_bool]
         lib.e2e_crc8.restype = ctypes.c_uint8
         lib.e2e_p01_crc.argtypes = [u8p, ctypes.c_size_t, ctypes.c_uint16]
@@ -47,6 +49,9 @@ class WireC:
         n = self.lib.wire_unpack(layout.frame_id, buf, len(data), values)
         assert n == 0, f"wire_unpack returned {n}"
         return list(values)
+
+    def in_range(self, layout: MessageLayout, raw: Sequence[int]) -> bool:
+        return self.lib.wire_in_range(layout.frame_id, (ctypes.c_int64 * len(raw))(*raw))
 
     def protect(self, layout: MessageLayout, data: bytes, counter: int) -> bytes:
         buf = (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
