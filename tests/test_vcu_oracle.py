@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from firmware_model import config as c
@@ -177,3 +177,90 @@ def test_no_traction_at_any_speed_when_the_bms_gives_no_more_than_the_auxiliary_
     motoring, _ = lookup.torque_limits(CALIBRATION, speed, vdc)
     split = allocation.traction(CALIBRATION, demand, gamma, motoring, discharge_raw, speed)
     assert (split.front, split.rear) == (0, 0)
+
+
+def _plausible(vdc_raw: int, soc_raw: int = 10000) -> Inputs:
+    """HEALTHY at this V_dc, with the BMS current that makes it plausible (OCV(SOC) - R I, Eq. 25-26)."""
+    from firmware_model import lookup
+
+    current = (lookup.ocv_raw(CALIBRATION, soc_raw) - vdc_raw) * (1 << 16) // CALIBRATION.ir_drop_q16
+    assert lookup.vdc_plausible(CALIBRATION, vdc_raw, current, soc_raw)
+    return _with(bms_voltage=vdc_raw, bms_current=current, bms_soc=soc_raw)
+
+
+def _settled(vcu, inp: Inputs):
+    for _ in range(RECOVERY + 15):  # into NORMAL, then the setpoints ramped to where they settle
+        out = vcu.step(inp)
+    assert out.vcu_mode == c.NORMAL
+    return out.as_tuple()[:-1]  # all but the V_dc reported
+
+
+_FMT = CALIBRATION.fmt
+VDC_TOP_RAW = _FMT.vdc_origin_raw + (_FMT.vdc_cells << _FMT.vdc_shift)  # the tables' last V_dc node (114.08 V)
+DEMAND_TOP_RAW = _FMT.demand_cells << _FMT.demand_shift  # where the γ tables' demand cells end (5504 Nm)
+SPEED_TOP_RAW = _FMT.speed_cells << _FMT.speed_shift  # where the limit tables' speed nodes end (4480 rpm)
+MAX_SPEED_RAW = CALIBRATION.max_speed_raw  # no traction from here (4400 rpm)
+STRATEGIES = st.sampled_from([c.VNORM, c.VDCLINK])
+DEMANDS = st.integers(-32000, 32000).filter(bool)
+# `make` is a factory, the same for every example: each example makes its own VCUs
+ABOVE = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+def _same_above_the_top(make, strategy: int, at_top: Inputs, beyond: Inputs) -> None:
+    """The design holds a table's last cell or node above its range: nothing is read beyond the table, and
+    the outputs equal those at its top (but the V_dc reported)."""
+    assert _settled(make(strategy), beyond) == _settled(make(strategy), at_top)
+
+
+@ABOVE
+@given(strategy=STRATEGIES, speed=st.integers(0, MAX_SPEED_RAW - 1), demand=DEMANDS,
+       above=st.integers(1, 800))  # fmt: skip
+def test_a_vdc_above_the_tables_gives_what_their_last_node_gives(make, strategy, speed, demand, above):
+    """A full pack and a charging current make a V_dc above 114 V plausible (Eq. 25-26)."""
+    top = _plausible(VDC_TOP_RAW)
+    beyond = _plausible(VDC_TOP_RAW + above)
+    for inp in (top, beyond):
+        inp.drv_torque, inp.inv_speed, inp.lim_charge_power = demand, [speed] * 4, 20000
+    _same_above_the_top(make, strategy, top, beyond)
+
+
+@pytest.mark.parametrize("strategy", [c.VNORM, c.VDCLINK], ids=["vnorm", "vdclink"])
+def test_in_every_gamma_cell_a_vdc_above_the_tables_gets_the_gamma_of_their_last_cell(make, strategy):
+    """Every speed cell and every other demand cell, one step each (the reported γ is that step's split): at the
+    tables' last V_dc node and 2.56 V above it, the γ of the last V_dc cell (0.01 V below that node)."""
+    cells = [((i << _FMT.speed_shift) + 256, (k << _FMT.demand_shift) + 256)
+             for i in range(_FMT.speed_cells - 1) for k in range(1, _FMT.demand_cells, 2)]  # fmt: skip
+    gammas = []
+    for vdc in (VDC_TOP_RAW - 1, VDC_TOP_RAW, VDC_TOP_RAW + 256):
+        vcu, inputs = make(strategy), []
+        for speed, demand in cells:
+            inp = _plausible(vdc)
+            inp.inv_speed, inp.drv_torque, inp.lim_discharge_power = [speed] * 4, demand, 20000
+            inputs.append(inp)
+        _settled(vcu, inputs[0])
+        gammas.append([vcu.step(inp).gamma for inp in inputs])
+    assert gammas[1] == gammas[0] and gammas[2] == gammas[0]
+
+
+@ABOVE
+@given(strategy=STRATEGIES, speed=st.integers(0, MAX_SPEED_RAW - 1), soc=st.integers(0, 10000),
+       sag=st.integers(-1400, 1400), demand=st.integers(DEMAND_TOP_RAW, 32000))  # fmt: skip
+def test_a_demand_above_the_gamma_tables_gives_what_their_last_cell_gives(make, strategy, speed, soc, sag, demand):
+    """Past the last demand cell (5504 Nm at the wheels) the four motors are at their limits either way."""
+    from firmware_model import lookup
+
+    top, beyond = (_plausible(lookup.ocv_raw(CALIBRATION, soc) - sag, soc) for _ in range(2))
+    top.drv_torque, beyond.drv_torque = DEMAND_TOP_RAW - 1, demand
+    for inp in (top, beyond):
+        inp.inv_speed = [speed] * 4
+    _same_above_the_top(make, strategy, top, beyond)
+
+
+@ABOVE
+@given(strategy=STRATEGIES, braking=st.integers(-32000, -1), above=st.integers(1, 1024))
+def test_braking_above_the_limit_tables_speed_gives_what_their_last_node_gives(make, strategy, braking, above):
+    """Above 4480 rpm (no traction there) the generating limit is held at its last node; the BMS takes up to
+    200 kW, more than the motors give back there, so the power cap does not bind."""
+    top, beyond = (_with(drv_torque=braking, lim_charge_power=20000) for _ in range(2))
+    top.inv_speed, beyond.inv_speed = [SPEED_TOP_RAW] * 4, [SPEED_TOP_RAW + above] * 4
+    _same_above_the_top(make, strategy, top, beyond)
