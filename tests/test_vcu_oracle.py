@@ -9,9 +9,10 @@ NORMAL and DEGRADED, 5 Nm (500 raw) in SAFE; DEGRADED and SAFE halve the torque 
 from __future__ import annotations
 
 import copy
+import math
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from firmware_model import config as c
@@ -264,3 +265,53 @@ def test_braking_above_the_limit_tables_speed_gives_what_their_last_node_gives(m
     top, beyond = (_with(drv_torque=braking, lim_charge_power=20000) for _ in range(2))
     top.inv_speed, beyond.inv_speed = [SPEED_TOP_RAW] * 4, [SPEED_TOP_RAW + above] * 4
     _same_above_the_top(make, strategy, top, beyond)
+
+
+def _traction_at(speed: int, discharge_raw: int, demand: int) -> Inputs:
+    return _with(inv_speed=[speed] * 4, lim_discharge_power=discharge_raw, drv_torque=demand)
+
+
+@ABOVE
+@given(strategy=STRATEGIES, speed=st.integers(c.MIN_POWER_SPEED_RAW, MAX_SPEED_RAW - 1),
+       discharge=st.integers(41, 20000), more=st.integers(0, 32000))  # fmt: skip
+@example(strategy=c.VDCLINK, speed=4000, discharge=100, more=2000)  # 1000 rpm, the power cap binding
+def test_demands_beyond_the_four_motors_limits_give_the_same_setpoints(make, strategy, speed, discharge, more):
+    """Once the demand asks more than four motors at their limit (the tables' γ <= 0.5 then gives each motor
+    the limit), a larger demand changes nothing, with the BMS's power cap binding or not."""
+    from firmware_model import lookup
+
+    motoring, _ = lookup.torque_limits(CALIBRATION, speed, HEALTHY.bms_voltage)
+    saturating = -(-4 * motoring * c.Q14_ONE // CALIBRATION.drive_to_shaft_q14)  # shaft = wheel * ratio (Q14)
+    demands = [saturating, min(saturating + more, 32000)]
+    outs = [_settled(make(strategy), _traction_at(speed, discharge, d)) for d in demands]
+    assert outs[0] == outs[1]
+
+
+@ABOVE
+@given(strategy=STRATEGIES, discharge=st.sampled_from([0, 40]) | st.integers(0, 40),
+       speed=st.sampled_from([0, c.MIN_POWER_SPEED_RAW - 1, c.MIN_POWER_SPEED_RAW]) | st.integers(0, 100),
+       demand=st.integers(1, 32000))  # fmt: skip
+@example(strategy=c.VDCLINK, discharge=40, speed=0, demand=32000)
+def test_no_traction_from_the_vcu_when_the_bms_gives_no_more_than_the_auxiliary_load(
+    make, strategy, discharge, speed, demand
+):
+    """The allocation's rule (above) through the whole step, Python and C: at most 400 W from the BMS, no
+    motoring setpoint, at a standstill and at the speed where the power cap starts too."""
+    out = _settled(make(strategy), _traction_at(speed, discharge, demand))
+    assert out[:4] == (0, 0, 0, 0)
+
+
+@ABOVE
+@given(strategy=STRATEGIES, discharge=st.integers(41, 60) | st.integers(41, 20000), demand=st.integers(1, 32000),
+       speed=st.one_of(st.just(c.MIN_POWER_SPEED_RAW), st.integers(c.MIN_POWER_SPEED_RAW, MAX_SPEED_RAW - 1)),
+)  # fmt: skip
+@example(strategy=c.VDCLINK, discharge=41, demand=32000, speed=c.MIN_POWER_SPEED_RAW)  # 10 W at 1 rpm
+def test_motoring_power_stays_within_the_bms_discharge_limit_less_the_auxiliary_load(
+    make, strategy, discharge, demand, speed
+):
+    """From 1 rpm on (below it P = T w is ~0 and the cap is not computed): the shaft power of the four
+    setpoints, sum(T) w, is at most what the BMS gives beyond the 400 W auxiliary load (the motors' losses come
+    on top, so the electrical power is more, never less). A few watts left bind the cap even at 1 rpm."""
+    out = _settled(make(strategy), _traction_at(speed, discharge, demand))
+    shaft_w = sum(out[:4]) * 0.01 * speed * 0.25 * math.pi / 30.0  # 0.01 Nm, 0.25 rpm
+    assert shaft_w <= discharge * c.POWER_LSB_W - CALIBRATION.aux_power_w
