@@ -12,7 +12,8 @@ are equivalent (no input can tell them apart) are listed in the README with the 
 
 With --results, each verdict is appended to that file as one JSON line as it comes, keyed by the mutant and the
 hash of the source it was made from; a later run with the same file skips what is there (a long run resumes
-where it was stopped) and counts it in the score.
+where it was stopped) and counts it in the score; --retry-survivors runs the survivors again (new tests), and
+the last verdict of a mutant in the file is the one that counts.
 """
 
 from __future__ import annotations
@@ -187,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=15)
     ap.add_argument("--jobs", type=int, default=1, help="mutants run side by side, each in its own worktree")
     ap.add_argument("--results", type=Path, help="JSON lines of verdicts: appended to, and resumed from")
+    ap.add_argument("--retry-survivors", action="store_true",
+                    help="run again the survivors the results file holds (after new tests)")  # fmt: skip
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per mutant (a hang counts as killed)")
     ap.add_argument("--list", action="store_true", help="print the mutants and stop")
     args = ap.parse_args(argv)
@@ -196,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
     chosen = random.Random(args.seed).sample(every, args.sample) if 0 < args.sample < len(every) else every
     digests = {f: hashlib.sha256((ROOT / C_DIR / f).read_bytes()).hexdigest()[:12] for f in args.files}
     done = _done(args.results)
+    if args.retry_survivors:
+        done = {key: verdict for key, verdict in done.items() if verdict != "survived"}
     todo = [m for m in chosen if _key(m, digests) not in done]
     print(f"{len(every)} mutants in {', '.join(args.files)}; {len(chosen)} chosen, {len(chosen) - len(todo)} "
           f"already in {args.results}; running {len(todo)} on {args.jobs} job(s)")  # fmt: skip

@@ -315,3 +315,15 @@ def test_motoring_power_stays_within_the_bms_discharge_limit_less_the_auxiliary_
     out = _settled(make(strategy), _traction_at(speed, discharge, demand))
     shaft_w = sum(out[:4]) * 0.01 * speed * 0.25 * math.pi / 30.0  # 0.01 Nm, 0.25 rpm
     assert shaft_w <= discharge * c.POWER_LSB_W - CALIBRATION.aux_power_w
+
+
+@ABOVE
+@given(strategy=STRATEGIES, charge=st.integers(0, 60) | st.integers(0, 20000), braking=st.integers(-32000, -1),
+       speed=st.integers(c.MIN_POWER_SPEED_RAW, MAX_SPEED_RAW - 1))  # fmt: skip
+@example(strategy=c.VDCLINK, charge=0, braking=-34, speed=17000)  # 400 W at 4250 rpm: a cap of about 1 Nm
+def test_braking_never_asks_the_motors_for_more_than_the_demand(make, strategy, charge, braking, speed):
+    """The limits and the BMS's charge limit may take torque off a braking demand, never add to it: the four
+    setpoints together are within the demand at the shafts (the wheel demand times the gear, Q14)."""
+    out = _settled(make(strategy), _with(drv_torque=braking, lim_charge_power=charge, inv_speed=[speed] * 4))
+    shaft_demand = braking * CALIBRATION.brake_to_shaft_q14 // c.Q14_ONE  # 0.01 Nm, < 0
+    assert all(t <= 0 for t in out[:4]) and sum(out[:4]) >= shaft_demand
