@@ -43,6 +43,10 @@ KINDS = {
     "slow 200.25": _with(inv_speed=[4000, 4000, 4000, 3199]),
     "fast 200": _with(inv_speed=[4000, 4000, 4000, 4800]),
     "fast 200.25": _with(inv_speed=[4000, 4000, 4000, 4801]),
+    "RR silent": _with(rx_fresh=0b0111111),  # no frame from the RR inverter (bits: driver, BMS, limits, FL..RR)
+    "RL, RR silent": _with(rx_fresh=0b0011111),
+    "driver silent": _with(rx_fresh=0b1111110),
+    "BMS silent": _with(rx_fresh=0b1111101),
 }
 
 
@@ -86,6 +90,16 @@ MODE_CASES = {
     "a wheel 200.25 rpm slow is not": (True, [("slow 200.25", 1)], [(D, 1)]),
     "a wheel 200 rpm fast is plausible": (True, [("fast 200", 3)], [(N, 3)]),
     "a wheel 200.25 rpm fast is not": (True, [("fast 200.25", 1)], [(D, 1)]),
+    # a message is stale after more than 3 of its periods without a valid frame: the 4th silent step
+    "one inverter silent past its timeout degrades": (True, [("RR silent", 5)], [(N, 3), (D, 2)]),
+    "two inverters silent past their timeout: safe": (True, [("RL, RR silent", 5)], [(N, 3), (S, 2)]),
+    "the driver silent past its timeout: safe": (True, [("driver silent", 5)], [(N, 3), (S, 2)]),
+    "the BMS silent past its timeout degrades": (True, [("BMS silent", 5)], [(N, 3), (D, 2)]),
+    "a silent inverter that speaks again recovers after 20": (
+        True,
+        [("RR silent", 4), ("H", 20)],
+        [(N, 3), (D, 20), (N, 1)],
+    ),
 }
 
 
@@ -327,3 +341,17 @@ def test_braking_never_asks_the_motors_for_more_than_the_demand(make, strategy, 
     out = _settled(make(strategy), _with(drv_torque=braking, lim_charge_power=charge, inv_speed=[speed] * 4))
     shaft_demand = braking * CALIBRATION.brake_to_shaft_q14 // c.Q14_ONE  # 0.01 Nm, < 0
     assert all(t <= 0 for t in out[:4]) and sum(out[:4]) >= shaft_demand
+
+
+def test_the_vdc_plausibility_band_is_3_v_either_side_of_ocv_less_the_ir_drop(make):
+    """Eq. 25-26 written out: at a SOC on an OCV node, V_dc is plausible within 300 raw (3 V) of the node's
+    voltage less R I, R I = current * ir_drop_q16 / 2^16 truncated toward zero (C division), for currents
+    across BMS_STATUS's range; 301 raw off is not."""
+    soc, ocv = CALIBRATION.ocv_soc_raw[3], CALIBRATION.ocv_v_raw[3]
+    vcu = _normal(make)
+    for current in range(-15000, 15001, 149):
+        product = current * CALIBRATION.ir_drop_q16
+        drop = abs(product) // (1 << 16) * (1 if product >= 0 else -1)
+        for off, plausible in ((-300, True), (300, True), (-301, False), (301, False)):
+            out = vcu.step(_with(bms_voltage=ocv - drop + off, bms_current=current, bms_soc=soc))
+            assert bool(out.fault_flags & c.FLT_VDC_PLAUSIBILITY) != plausible, (current, off)
