@@ -82,6 +82,11 @@ MODE_CASES = {
     "safe then 20 healthy": (True, [("F2", 1), ("H", 20)], [(S, 20), (N, 1)]),
     "safe interrupted restarts": (True, [("F2", 1), ("H", 12), ("F2", 1), ("H", 20)], [(S, 33), (N, 1)]),
     "safe to degraded after 20 asking for it": (True, [("F2", 1), ("F1", 21)], [(S, 20), (D, 2)]),
+    "safe to degraded, then 20 healthy to normal": (
+        True,
+        [("F2", 1), ("F1", 20), ("H", 20)],
+        [(S, 20), (D, 20), (N, 1)],
+    ),
     "worse at once from degraded": (True, [("F1", 1), ("F2", 1)], [(D, 1), (S, 1)]),
     "normal to safe at once": (True, [("F2", 1)], [(S, 1)]),
     "a degraded step in normal degrades at once": (True, [("H", 3), ("I", 1), ("H", 1)], [(N, 3), (D, 2)]),
@@ -355,3 +360,32 @@ def test_the_vdc_plausibility_band_is_3_v_either_side_of_ocv_less_the_ir_drop(ma
         for off, plausible in ((-300, True), (300, True), (-301, False), (301, False)):
             out = vcu.step(_with(bms_voltage=ocv - drop + off, bms_current=current, bms_soc=soc))
             assert bool(out.fault_flags & c.FLT_VDC_PLAUSIBILITY) != plausible, (current, off)
+
+
+@pytest.mark.parametrize(("demand", "brake", "overridden"), [(1, 21, True), (8000, 21, True), (32000, 200, True),
+                                                            (8000, 20, False), (1, 20, False)])  # fmt: skip
+def test_the_brake_pedal_past_10_percent_overrides_any_positive_demand(make, demand, brake, overridden):
+    """Design: the pedal above 10 % (20 raw of 0.5 %) with a positive demand: the demand is ignored, the
+    setpoints go to zero and the override flag is set; at 10 % the demand stands."""
+    out = _settled(make(c.VDCLINK), _with(drv_torque=demand, drv_brake=brake))
+    assert (out[:4] == (0, 0, 0, 0)) == overridden
+    assert bool(out[9] & c.FLT_BRAKE_OVERRIDE) == overridden  # fault flags, the 10th output
+
+
+@ABOVE
+@given(strategy=STRATEGIES, demand=st.integers(1, 4000), speed=st.integers(0, 8000))
+@example(strategy=c.VDCLINK, demand=1, speed=4000)
+def test_below_every_limit_the_four_setpoints_add_up_to_the_demand_at_the_shafts(make, strategy, demand, speed):
+    """Up to 1000 Nm at the wheels and 2000 rpm (below the motors' and the BMS's limits): the four setpoints
+    add up to the wheel demand times the gear (Q14), less the count the halving per axle may truncate."""
+    out = _settled(make(strategy), _with(drv_torque=demand, inv_speed=[speed] * 4, lim_discharge_power=20000))
+    shaft = demand * CALIBRATION.drive_to_shaft_q14 // c.Q14_ONE
+    assert shaft - 1 <= sum(out[:4]) <= shaft
+
+
+@pytest.mark.parametrize(("speed", "traction"), [(MAX_SPEED_RAW - 1, True), (MAX_SPEED_RAW, False),
+                                                 (MAX_SPEED_RAW + 1, False)])  # fmt: skip
+def test_no_traction_from_the_motors_top_speed_on(make, speed, traction):
+    """4400 rpm is the motors' top speed: from it on, no motoring torque (braking stays)."""
+    out = _settled(make(c.VDCLINK), _with(inv_speed=[speed] * 4, lim_discharge_power=20000))
+    assert (sum(out[:4]) > 0) == traction
