@@ -141,6 +141,16 @@ def test_counter_15_is_never_a_step_and_a_jump_resynchronises_on_the_jumped_coun
         assert e2e.Status(wire_c.check(c_rx, frame)).name == status
 
 
+def test_a_frame_of_the_header_alone_is_checked_like_any_other_in_python_and_c(wire_c):
+    """Two bytes, CRC and counter, no data (the CRC by autosar-e2e): the receiver's table holds for it too."""
+    data_id = 0x10A0
+    py_rx, c_rx = e2e.Receiver(data_id), wire_c.receiver(data_id, e2e.MAX_DELTA_COUNTER)
+    for counter, status in ((4, "INITIAL"), (5, "OK"), (5, "REPEATED"), (7, "OK"), (11, "WRONG_SEQUENCE")):
+        frame = _protected(counter, data_id, dlc=2)
+        assert py_rx.check(frame).name == status
+        assert e2e.Status(wire_c.check(c_rx, frame)).name == status
+
+
 @pytest.mark.parametrize("dlc", [0, 1])
 def test_a_frame_too_short_for_the_header_is_wrong_crc_and_left_unprotected_in_python(dlc):
     frame = bytearray(b"\x5a"[:dlc])

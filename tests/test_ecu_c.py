@@ -75,3 +75,20 @@ def test_the_c_application_brakes_within_the_bms_charge_power_limit_as_the_pytho
     c, python = CVcu(vcu_c, 2).node_logic(), VcuLogic(Vcu(CALIBRATION, 2))
     assert lockstep(c, steps) == lockstep(python, steps)
     assert python.mailbox.receiver.accepted == 80 * 8  # seven inputs and HIL_TICK a step, every one accepted
+
+
+def test_a_valid_frame_of_every_dbc_message_is_accepted_by_the_c_and_the_python_node(vcu_c):
+    """Every message the DBC defines, the VCU's own and the bench's tick included (a node may hear any of them):
+    in range, with its Profile 1 CRC and a first counter, it is accepted, none rejected."""
+    from firmware_model.wire_codec import CODECS
+    from firmware_model.wire_layout import MESSAGES
+    from hil.bench.frames import frame
+
+    c, python = CVcu(vcu_c, 2).node_logic(), VcuLogic(Vcu(CALIBRATION, 2))
+    for logic in (c, python):
+        for layout in MESSAGES.values():
+            logic.receive(
+                frame(layout.frame_id, CODECS[layout.frame_id].pack(0, *(s.raw_min for s in layout.signals[2:])))
+            )
+    assert c.counts.accepted == python.mailbox.receiver.accepted == len(MESSAGES)
+    assert sum(c.counts.rejected) == sum(python.mailbox.receiver.rejected) == 0
