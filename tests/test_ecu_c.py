@@ -92,3 +92,43 @@ def test_a_valid_frame_of_every_dbc_message_is_accepted_by_the_c_and_the_python_
             )
     assert c.counts.accepted == python.mailbox.receiver.accepted == len(MESSAGES)
     assert sum(c.counts.rejected) == sum(python.mailbox.receiver.rejected) == 0
+
+
+def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan_and_ubsan(tmp_path):
+    """ASan + UBSan on the whole ECU (receive path, mailbox, step, transmit, tick) over seeded bus traffic:
+    damaged, repeated, foreign and CAN FD frames among the plant's; each answer equals the Python node's."""
+    import struct
+    import subprocess
+    from pathlib import Path
+
+    from dbc.cbuild import STRICT_FLAGS
+    from hil.ecu.host_c import write_ecu_sources
+
+    sources = write_ecu_sources(tmp_path)
+    exe = tmp_path / "ecu_driver"
+    driver = Path(__file__).with_name("c") / "ecu_driver.c"
+    flags = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
+    build = [*("gcc", *STRICT_FLAGS, *flags, f"-I{tmp_path}", "-o", str(exe), str(driver)), *map(str, sources)]
+    subprocess.run(build, check=True, capture_output=True)
+    for strategy in (0, 2):
+        frames = [msg for step in frame_steps(strategy + 200, 1500) for msg in step]
+        python, expected, records = VcuLogic(Vcu(CALIBRATION, strategy)), [], []
+        for msg in frames:
+            tick = python.receive(msg)
+            expected.append([(f.arbitration_id, bytes(f.data)) for f in (python.on_tick(tick) if tick >= 0 else [])])
+            data = bytes(msg.data)[:8]  # a CAN FD payload beyond 8 bytes: its length says what it was
+            flags_ide = 1 if msg.is_extended_id else 0
+            records.append(struct.pack("<IBBxx8s", msg.arbitration_id, len(msg.data), flags_ide, data))
+        proc = subprocess.run([str(exe), str(strategy)], input=b"".join(records), capture_output=True, check=False)
+        assert proc.returncode == 0, proc.stderr.decode()[-2000:]
+        got, at = [], 0
+        for _ in frames:
+            (n,) = struct.unpack_from("<I", proc.stdout, at)
+            at += 4
+            answer = []
+            for _ in range(n):
+                fid, dlc, _flags, data = struct.unpack_from("<IBBxx8s", proc.stdout, at)
+                answer.append((fid, data[:dlc]))
+                at += 16
+            got.append(answer)
+        assert at == len(proc.stdout) and got == expected
