@@ -96,7 +96,8 @@ def test_a_valid_frame_of_every_dbc_message_is_accepted_by_the_c_and_the_python_
 
 def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan_and_ubsan(tmp_path):
     """ASan + UBSan on the whole ECU (receive path, mailbox, step, transmit, tick) over seeded bus traffic:
-    damaged, repeated, foreign and CAN FD frames among the plant's; each answer equals the Python node's."""
+    damaged, repeated, foreign and CAN FD frames among the plant's; each answer equals the Python node's, and
+    its frames are classical 11-bit ones with nothing set past their length."""
     import struct
     import subprocess
     from pathlib import Path
@@ -127,7 +128,8 @@ def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan
             at += 4
             answer = []
             for _ in range(n):
-                fid, dlc, _flags, data = struct.unpack_from("<IBBxx8s", proc.stdout, at)
+                fid, dlc, flags, reserved, data = struct.unpack_from("<IBBH8s", proc.stdout, at)
+                assert (flags, reserved) == (0, 0) and not any(data[dlc:])  # classical 11-bit, nothing else set
                 answer.append((fid, data[:dlc]))
                 at += 16
             got.append(answer)
