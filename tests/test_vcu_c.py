@@ -229,3 +229,18 @@ def test_c_and_python_vcu_settle_at_the_same_torque_limits_over_the_whole_map(vc
     for demand in (32000, -32000):
         steps = [_healthy_at(s, v, demand) for s, v in points for _ in range(3)]  # three steps each: settled
         _same_steps(vcu_c, 2, steps)
+
+
+@pytest.mark.parametrize("fill", [0x55, 0xFF], ids=["0x55", "0xff"])
+def test_vcu_init_sets_the_whole_state_whatever_the_memory_held(vcu_c, fill):
+    """A state on the stack holds anything before vcu_init: after it, the steps equal those of a state that
+    was zero (a setpoint left unset would ramp from garbage)."""
+    import ctypes
+
+    from tests.vcu_inputs import HEALTHY
+
+    dirty, clean = CVcu(vcu_c, 2), CVcu(vcu_c, 2)
+    ctypes.memset(dirty._state, fill, len(dirty._state))
+    assert dirty.lib.vcu_init(dirty._state, ctypes.c_int32(2))
+    for _ in range(30):
+        assert dirty.step(HEALTHY) == clean.step(HEALTHY)
