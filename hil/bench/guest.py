@@ -146,6 +146,7 @@ echo "{UP}"
 echo $? > {shlex.quote(str(shared / "rc"))}
 sync
 echo "{DONE}"
+sleep 1  # the serial port drains what is queued: sysrq's header would be printed past it, amid the output
 echo o > /proc/sysrq-trigger
 sleep 60
 """
