@@ -141,10 +141,19 @@ def _key(m: Mutant, digests: dict[str, str]) -> str:
 
 
 def _done(results: Path | None) -> dict[str, str]:
-    """key -> verdict of the mutants a results file already holds."""
+    """key -> verdict of the mutants a results file already holds (the last verdict of each). A line that is not
+    a verdict (a run cut off as it wrote) is skipped with a warning: its mutant runs again."""
     if results is None or not results.exists():
         return {}
-    return {row["key"]: row["verdict"] for row in map(json.loads, results.read_text().splitlines()) if row}
+    done = {}
+    for n, line in enumerate(results.read_text().splitlines(), start=1):
+        try:
+            row = json.loads(line)
+            done[row["key"]] = row["verdict"]
+        except (ValueError, KeyError, TypeError):
+            if line.strip():
+                print(f"mutate_c: {results}:{n} is not a verdict; skipped", file=sys.stderr)
+    return done
 
 
 def _worktrees(n: int, tmp: Path) -> list[Path]:
@@ -195,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
+    if args.results is not None and args.results.exists() and not args.results.is_file():
+        ap.error(f"--results {args.results} is not a file")
     every = [m for f in args.files for m in mutants(f)]
     chosen = random.Random(args.seed).sample(every, args.sample) if 0 < args.sample < len(every) else every
     digests = {f: hashlib.sha256((ROOT / C_DIR / f).read_bytes()).hexdigest()[:12] for f in args.files}
