@@ -100,17 +100,11 @@ def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan
     its frames are classical 11-bit ones with nothing set past their length."""
     import struct
     import subprocess
-    from pathlib import Path
 
-    from dbc.cbuild import STRICT_FLAGS
     from hil.ecu.host_c import write_ecu_sources
+    from tests.sanitize import build_sanitized
 
-    sources = write_ecu_sources(tmp_path)
-    exe = tmp_path / "ecu_driver"
-    driver = Path(__file__).with_name("c") / "ecu_driver.c"
-    flags = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
-    build = [*("gcc", *STRICT_FLAGS, *flags, f"-I{tmp_path}", "-o", str(exe), str(driver)), *map(str, sources)]
-    subprocess.run(build, check=True, capture_output=True)
+    exe = build_sanitized("ecu_driver", tmp_path, write_ecu_sources(tmp_path))
     for strategy in (0, 2):
         frames = [msg for step in frame_steps(strategy + 200, 1500) for msg in step]
         python, expected, records = VcuLogic(Vcu(CALIBRATION, strategy)), [], []

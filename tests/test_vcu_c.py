@@ -11,16 +11,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dbc.cbuild import STRICT_FLAGS
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
 from hil.ecu import target_check
 from hil.ecu.host_c import CVcu, write_sources
 from plant.gamma_tables import flash_bytes
-from tests.vcu_inputs import SEEDED_SEQUENCES, SEQUENCES, normal_driving, random_sequence, wire_sequence
-
-SANITIZE = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1")
+from tests.sanitize import build_sanitized
+from tests.vcu_inputs import (
+    SEEDED_SEQUENCES,
+    SEQUENCES,
+    normal_driving,
+    plausible_current,
+    random_sequence,
+    wire_sequence,
+)
 
 
 def _same_outputs(vcu_c, sequence, strategy: int) -> None:
@@ -53,12 +58,7 @@ def test_c_and_python_vcu_agree_on_the_whole_manhattan_input_trace(vcu_c, manhat
 @pytest.fixture(scope="module")
 def sanitized_driver(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("vcu_asan")
-    sources = write_sources(out)
-    exe = out / "vcu_driver"
-    driver = Path(__file__).with_name("c") / "vcu_driver.c"
-    cmd = ["gcc", *STRICT_FLAGS, *SANITIZE, f"-I{out}", "-o", str(exe), str(driver), *map(str, sources)]
-    subprocess.run(cmd, check=True, capture_output=True)
-    return exe
+    return build_sanitized("vcu_driver", out, write_sources(out))
 
 
 def test_c_vcu_has_no_undefined_behaviour_or_memory_error_under_the_sanitizers(sanitized_driver, manhattan_fixed_runs):
@@ -184,7 +184,7 @@ def _healthy_at(speed_raw: int, vdc_raw: int, demand_raw: int, power_raw: int = 
     from firmware_model import lookup
 
     soc = min(range(0, 10001, 25), key=lambda s: abs(lookup.ocv_raw(CALIBRATION, s) - vdc_raw))
-    current = (lookup.ocv_raw(CALIBRATION, soc) - vdc_raw) * (1 << 16) // CALIBRATION.ir_drop_q16
+    current = plausible_current(vdc_raw, soc)
     return Inputs(
         drv_torque=demand_raw, drv_mode=1, drv_ready=1, bms_voltage=vdc_raw, bms_current=current, bms_soc=soc,
         lim_discharge_power=power_raw, lim_charge_power=power_raw, inv_state=[2] * 4, inv_speed=[speed_raw] * 4,

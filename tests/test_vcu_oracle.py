@@ -19,7 +19,7 @@ from firmware_model import config as c
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
-from tests.vcu_inputs import HEALTHY
+from tests.vcu_inputs import HEALTHY, plausible_current
 
 RECOVERY = 20  # healthy steps in a row before a better mode (200 ms)
 RAMP = 2500  # 25 Nm a step, NORMAL and DEGRADED
@@ -203,7 +203,7 @@ def _plausible(vdc_raw: int, soc_raw: int = 10000) -> Inputs:
     """HEALTHY at this V_dc, with the BMS current that makes it plausible (OCV(SOC) - R I, Eq. 25-26)."""
     from firmware_model import lookup
 
-    current = (lookup.ocv_raw(CALIBRATION, soc_raw) - vdc_raw) * (1 << 16) // CALIBRATION.ir_drop_q16
+    current = plausible_current(vdc_raw, soc_raw)
     assert lookup.vdc_plausible(CALIBRATION, vdc_raw, current, soc_raw)
     return _with(bms_voltage=vdc_raw, bms_current=current, bms_soc=soc_raw)
 

@@ -34,6 +34,11 @@ HEALTHY = Inputs(
 )
 
 
+def plausible_current(vdc_raw: int, soc_raw: int) -> int:
+    """The BMS current (0.1 A) that makes this V_dc the pack's terminal voltage at this SOC: OCV(SOC) - R I."""
+    return (lookup.ocv_raw(CALIBRATION, soc_raw) - vdc_raw) * (1 << 16) // CALIBRATION.ir_drop_q16
+
+
 def normal_driving(demand: st.SearchStrategy[int], speed: st.SearchStrategy[int]) -> st.SearchStrategy[Inputs]:
     """Every message fresh and healthy, the driver in DRIVE: only demand, speed, V_dc and limits vary."""
 
