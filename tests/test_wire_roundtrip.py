@@ -74,11 +74,16 @@ def test_generated_unpack_refuses_exactly_the_frames_with_a_signal_outside_its_d
     check()
 
 
+def _bit_range(signal) -> tuple[int, int]:
+    """The raw values a signal's bits can hold."""
+    half = 1 << (signal.length - 1)
+    return (-half, half - 1) if signal.is_signed else (0, 2 * half - 1)
+
+
 def _dbc_raw_bounds(signal) -> tuple[int, int]:
     """A signal's range in raw counts from cantools' physical minimum and maximum (raw = (phys - offset) / scale),
     or its bit width's when the DBC gives none."""
-    half = 1 << (signal.length - 1)
-    width = (-half, half - 1) if signal.is_signed else (0, 2 * half - 1)
+    width = _bit_range(signal)
     lo = width[0] if signal.minimum is None else round((signal.minimum - signal.offset) / signal.scale)
     hi = width[1] if signal.maximum is None else round((signal.maximum - signal.offset) / signal.scale)
     return lo, hi
@@ -93,8 +98,7 @@ def test_c_and_python_accept_each_signal_exactly_within_the_dbcs_minimum_and_max
     inside = [0, 0, *(lo for lo, _ in bounds[2:])]
     for i in range(2, len(signals)):
         lo, hi = bounds[i]
-        width = 1 << signals[i].length
-        wire_lo, wire_hi = (-width // 2, width // 2 - 1) if signals[i].is_signed else (0, width - 1)
+        wire_lo, wire_hi = _bit_range(signals[i])
         for value in sorted(v for v in {lo - 1, lo, hi, hi + 1} if wire_lo <= v <= wire_hi):
             raw = inside.copy()
             raw[i] = value
