@@ -34,6 +34,7 @@ from plant.split import V_NORM, optimal_gamma
 
 Q14 = 1 << 14
 LIMIT_MARGIN_NM = 0.02  # below the interpolated plant limit, beside the sampled overshoot
+TIE_REL = 1e-9  # gamma costs this close count as a tie (`optimal_gamma`): the same table on every CPU
 
 
 def _scale(message: str, signal: str) -> Fraction:
@@ -91,7 +92,7 @@ def _source_lines(params: Params) -> tuple[str, ...]:
 
 
 def _gamma_raw(sl: MapSlice, demand_shaft_nm: float, idle_paper: bool) -> int:
-    gamma, _ = optimal_gamma(sl, demand_shaft_nm, idle_paper)
+    gamma, _ = optimal_gamma(sl, demand_shaft_nm, idle_paper, TIE_REL)
     return round(gamma / GAMMA_LSB)
 
 

@@ -26,13 +26,16 @@ STRATEGIES = ("uniform", "vnorm", "vdclink")
 IDLE_LOSS = ("paper", "physical")
 
 
-def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool) -> tuple[float, float]:
+def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool, tie_rel: float = 0.0) -> tuple[float, float]:
     """Eq. 24: the gamma of least DC power for a total motor-torque demand.
 
     `demand_nm` is the traction torque summed over the four motor shafts (>= 0).
     Returns (gamma, DC power of the four motors at that gamma).  Splits that
     would ask a rear motor for more than its limit are excluded; a demand above
-    four times the limit is evaluated at the limit.
+    four times the limit is evaluated at the limit.  With `tie_rel` > 0 a cost
+    within that share of the least counts as a tie, won by the lowest gamma: where
+    the loss is flat over gamma, numpy's SIMD paths (which differ between CPUs in
+    the last bit) then cannot move the choice (the committed tables use it).
     """
     limit = sl.motoring_limit_nm
     demand = min(demand_nm, 4.0 * limit)
@@ -48,6 +51,8 @@ def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool) -> tuple[flo
     # the rear motors carry (1 - gamma) * demand / 2 <= limit
     first = max(0, math.ceil((1.0 - 2.0 * limit / demand) / GAMMA_STEP - 1e-9))
     best = first + int(np.argmin(cost[first:]))
+    if tie_rel > 0.0:
+        best = first + int(np.argmax(cost[first:] <= cost[best] * (1.0 + tie_rel)))
     mech_w = 0.5 * demand * sl.speed_rpm * (math.pi / 30.0)
     return float(GAMMAS[best]), 2.0 * (mech_w + float(cost[best])) / sl.inverter_efficiency
 

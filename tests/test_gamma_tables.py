@@ -23,6 +23,25 @@ def test_committed_calibration_is_up_to_date_with_the_plant(loss_map):
     )
 
 
+@pytest.mark.parametrize("seed", [1, 2])
+def test_gamma_tables_do_not_move_with_the_last_bits_of_the_losses(loss_map, monkeypatch, seed):
+    """numpy's SIMD paths differ between CPUs in the last bit of a loss (AVX-512 against AVX2): a table built
+    with every loss off by up to 4 ulp either way must be the committed one, byte for byte."""
+    from plant.maps import MapSlice
+
+    rng = np.random.default_rng(seed)
+    exact = MapSlice.traction_loss_w
+
+    def noisy(self, torque_nm):
+        loss = exact(self, torque_nm)
+        return loss * (1.0 + rng.integers(-4, 5, size=np.shape(loss)) * np.finfo(np.float64).eps)
+
+    monkeypatch.setattr(MapSlice, "traction_loss_w", noisy)
+    built = gamma_tables.build(loss_map)
+    assert built.gamma_vdclink == CALIBRATION.gamma_vdclink
+    assert built.gamma_vnorm == CALIBRATION.gamma_vnorm
+
+
 def test_interpolated_torque_limits_never_exceed_the_plants(loss_map):
     speeds = np.arange(0.0, 4400.0, 6.25)
     volts = np.arange(68.0, 112.0, 0.53)
