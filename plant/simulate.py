@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -120,7 +120,30 @@ class PlantOutcome(NamedTuple):
     full_at_s: float | None = None  # when it was first full (it then takes nothing)
 
 
-PlantLoop = Generator[StepRequest, Allocation | None, PlantOutcome]
+class PlantState(NamedTuple):
+    """Everything the plant carries into step k, its demand already asked of the driver: `plant_loop` started
+    from it runs on from step k as the loop it was taken from, bit for bit."""
+
+    k: int
+    demand_nm: float
+    driver_integral_m: float
+    speed_ms: float
+    battery: BatteryState
+    actual_nm: tuple[float, float]
+    dc_current_a: tuple[float, float]
+    limited_steps: int
+    energy_j: tuple[float, ...]  # the accounts summed so far, in `Energy`'s order (kinetic_end aside)
+    empty_at_s: float | None
+    full_at_s: float | None
+    recorder: TraceRecorder
+
+
+class _TakeState:
+    """Sent instead of an allocation: the loop answers with its `PlantState` and waits for the allocation."""
+
+
+TAKE_STATE = _TakeState()
+PlantLoop = Generator[StepRequest | PlantState, Allocation | _TakeState | None, PlantOutcome]
 
 
 def checked_aux_w(params: Params, soc0: float, aux_w: float | None) -> float:
@@ -139,11 +162,23 @@ def checked_aux_w(params: Params, soc0: float, aux_w: float | None) -> float:
 
 
 def plant_loop(
-    cycle: Cycle, idle_paper: bool, soc0: float, aux_w: float, params: Params, lm: LossMap, keep_trace: bool = True
+    cycle: Cycle,
+    idle_paper: bool,
+    soc0: float,
+    aux_w: float,
+    params: Params,
+    lm: LossMap,
+    keep_trace: bool = True,
+    start: PlantState | None = None,
+    until_step: int | None = None,
+    stop_when: Callable[[int, float], bool] | None = None,
 ) -> PlantLoop:
     """The plant, one 10 ms step per request: it yields a `StepRequest` and takes the controller's `Allocation`
-    (anything at rest; nothing is applied there) back through `send`, until the cycle ends. Without
-    `keep_trace` the steps are streamed into the run's figures and not kept (`plant.trace`).
+    (anything at rest; nothing is applied there) back through `send`, until the cycle ends (or before step
+    `until_step`). Without `keep_trace` the steps are streamed into the run's figures and not kept
+    (`plant.trace`). Sent `TAKE_STATE` instead of an allocation, it answers with its `PlantState` at that
+    request; started from one (`start`, with the `soc0` it was taken with) it runs on from there.
+    `stop_when(k, speed_ms)`, asked before each step, ends the run before step k when true.
 
     The same physics serves the offline loop (`simulate`) and the HIL's plant node.
     """
@@ -158,27 +193,50 @@ def plant_loop(
     r_i = params.battery.internal_resistance_ohm
 
     v_ref = cycle.resampled_ms(DT_S).tolist()
-    n = len(v_ref) - 1
-    recorder = TraceRecorder(keep_trace)
-    record = recorder.add
-    state = battery.initial(soc0, aux_w)
-    speed = 0.0
-    limited_steps = 0
-    actual, currents = (0.0, 0.0), (0.0, 0.0)
-    # energy accounts (J), summed as plain floats: this loop is the hot path
-    e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
-    e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = e_aux = 0.0
-    empty_at_s: float | None = None
-    full_at_s: float | None = None
+    n = len(v_ref) - 1 if until_step is None else min(len(v_ref) - 1, until_step)
     road = veh.LevelRoad(vp)
     roll_n = road.roll_n
+    # energy accounts (J), summed as plain floats: this loop is the hot path
+    if start is None:
+        k0, pending_demand = 0, None
+        recorder = TraceRecorder(keep_trace)
+        state = battery.initial(soc0, aux_w)
+        speed = 0.0
+        limited_steps = 0
+        actual, currents = (0.0, 0.0), (0.0, 0.0)
+        e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
+        e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = e_aux = 0.0
+        empty_at_s: float | None = None
+        full_at_s: float | None = None
+    else:
+        k0, pending_demand, driver.integral_m, speed, state, actual, currents, limited_steps = start[:8]
+        e_batt, e_internal, e_traction, e_braking, e_friction, e_gear, e_cu, e_fe, e_inv, e_aux, e_aero, e_roll = (
+            start.energy_j
+        )
+        empty_at_s, full_at_s = start.empty_at_s, start.full_at_s
+        recorder = start.recorder.copy(keep_trace)
+    record = recorder.add
     lm.at(0.0, state.v_dc)  # builds the map's lazy tables now, not at the first moving step (a stall in real time)
-    for k in range(n):
+    for k in range(k0, n):
+        if stop_when is not None and stop_when(k, speed):
+            break
         ref = v_ref[k]
-        demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
-        if speed == 0.0 and demand == 0.0:
+        if pending_demand is None:
+            demand = driver.torque_demand_nm(ref, v_ref[k + 1], speed)
+        else:  # the first step from a state: its demand was asked before it was taken
+            demand, pending_demand = pending_demand, None
+        resting = speed == 0.0 and demand == 0.0
+        live = None if resting else lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
+        alloc = yield StepRequest(k, demand, live, state, 0.0 if resting else live.speed_rpm, actual, currents)
+        while alloc is TAKE_STATE:
+            energy = (e_batt, e_internal, e_traction, e_braking, e_friction, e_gear, e_cu, e_fe, e_inv, e_aux,
+                      e_aero, e_roll)  # fmt: skip
+            alloc = yield PlantState(
+                k, demand, driver.integral_m, speed, state, actual, currents, limited_steps, energy,
+                empty_at_s, full_at_s, recorder.copy(),
+            )  # fmt: skip
+        if resting:
             # at rest with no demand: no current, no loss, nothing to split
-            yield StepRequest(k, 0.0, None, state, 0.0, actual, currents)
             actual, currents = (0.0, 0.0), (0.0, 0.0)
             aux_now = aux_w
             if state.soc <= 0.0:  # an empty pack feeds no auxiliary load either (the same rule as when moving)
@@ -190,8 +248,6 @@ def plant_loop(
             e_aux += aux_now * DT_S
             e_internal += state.current_a * state.current_a * r_i * DT_S
             continue
-        live = lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
-        alloc = yield StepRequest(k, demand, live, state, live.speed_rpm, actual, currents)
         limited_steps += alloc.limited
         # the inverter gives at most what the motor can (a command past the limit is clipped)
         front_nm, rear_nm = live.clip_nm(alloc.front_nm), live.clip_nm(alloc.rear_nm)

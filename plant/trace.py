@@ -7,6 +7,7 @@ traces cost 72 B a step (nine float64), 260 MB for the longest cycle a run may t
 
 from __future__ import annotations
 
+import copy
 import math
 from array import array
 from dataclasses import dataclass
@@ -48,10 +49,12 @@ class TraceFigures:
 
 
 class TraceRecorder:
-    """Takes one row per step (`add`); `figures()` and, if kept, `trace()` at the end."""
+    """Takes one row per step (`add`); `figures()` and, if kept, `trace()` at the end: the rows from step
+    `first_step` on (0, unless it was copied without the rows before, `copy`)."""
 
     def __init__(self, keep: bool = True) -> None:
         self.rows = array("d") if keep else None  # the rows one after the other
+        self.first_step = 0
         self.steps = 0
         self.speed_sum_ms = 0.0
         self.soc_end = math.nan
@@ -76,6 +79,18 @@ class TraceRecorder:
         if self.rows is not None:
             self.rows.extend(row)
 
+    def copy(self, keep: bool = True, rows_so_far: bool = True) -> TraceRecorder:
+        """The same figures so far; the rows so far too (`rows_so_far`) if it keeps rows (`keep`), else its rows
+        start at the next step."""
+        new = copy.copy(self)
+        if not keep:
+            new.rows = None
+        elif rows_so_far and self.rows is not None:
+            new.rows = array("d", self.rows)
+        else:
+            new.rows, new.first_step = array("d"), self.steps
+        return new
+
     def figures(self) -> TraceFigures:
         return TraceFigures(
             steps=self.steps,
@@ -92,9 +107,9 @@ class TraceRecorder:
         if self.rows is None:
             return None
         # a view of the rows, not a copy (the recorder takes no row after this)
-        c = np.frombuffer(self.rows, dtype=np.float64).reshape(self.steps, COLUMNS).T
+        c = np.frombuffer(self.rows, dtype=np.float64).reshape(-1, COLUMNS).T
         return Trace(
-            time_s=np.arange(self.steps) * DT_S,
+            time_s=np.arange(self.first_step, self.steps) * DT_S,
             speed_ref_kmh=c[0] * 3.6,
             speed_kmh=c[1] * 3.6,
             demand_nm=c[2],

@@ -118,12 +118,32 @@ def test_a_malformed_fault_is_refused_with_its_reason(bad):
         Fault(**spec)
 
 
+SHORT_KINDS = ("loss_burst", "bit_flip", "stale", "babbling", "bus_off", "delay", "speed_drift", "vdc_high")
+
+
 @pytest.fixture(scope="module")
 def short_campaign(manhattan, tmp_path_factory):
     cycle = manhattan.truncated(45)
-    kinds = ("loss_burst", "bit_flip", "stale", "babbling", "bus_off", "delay", "speed_drift", "vdc_high")
-    matrix = campaign.matrix(cycle, 1, kinds)
+    matrix = campaign.matrix(cycle, 1, SHORT_KINDS)
     return computed_once(tmp_path_factory, "short_campaign", lambda: campaign.campaign(cycle, matrix, workers=2))
+
+
+def test_scenarios_run_from_snapshots_give_the_verdicts_and_energies_of_whole_cycle_runs(manhattan, short_campaign):
+    """Each scenario of the campaign runs from the fault-free run's snapshot at its start until it is back on
+    the fault-free trajectory; the first campaign ran every scenario from t = 0 to the cycle's end."""
+    cycle = manhattan.truncated(45)
+    kinds = ("bit_flip", "stale", "bus_off", "delay")  # a CRC, a timeout to SAFE, a silent node, frames held back
+    whole = campaign.campaign(cycle, campaign.matrix(cycle, 1, kinds), workers=2, windowed=False)
+    windowed = {r["fault"]: r for r in short_campaign["results"]}
+    assert whole["baseline"] == short_campaign["baseline"]
+    for row in whole["results"]:
+        from_snapshot = windowed[row["fault"]]
+        assert {k: v for k, v in from_snapshot.items() if k != "energy_change_pct"} == {
+            k: v for k, v in row.items() if k != "energy_change_pct"
+        }
+        # the rest of the cycle, not run, costs what it costs without the fault: to 0.005 % of this cycle's
+        # energy (a fault changes it by up to 3 %; measured: 0.002 % at most)
+        assert from_snapshot["energy_change_pct"] == pytest.approx(row["energy_change_pct"], abs=0.005)
 
 
 def test_the_campaign_detects_each_detectable_fault_within_its_ftti_and_recovers(short_campaign):

@@ -21,7 +21,7 @@ from hil.bench.plant_port import PlantPort
 from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
-from plant.simulate import PlantOutcome, plant_loop
+from plant.simulate import PlantOutcome, PlantState, plant_loop
 
 
 class PlantNode:
@@ -40,11 +40,24 @@ class PlantNode:
         peer_timeout_s: float = PEER_TIMEOUT_S,
         peer_poll: Callable[[], object] | None = None,
         keep_trace: bool = True,
+        start: tuple[PlantState, PlantPort] | None = None,
+        until_step: int | None = None,
+        stop_when: Callable[[int, float], bool] | None = None,
     ) -> None:
-        self.port = PlantPort(bus, params, log)
+        """`start`: the plant's state and its port as a snapshot holds them (`hil.bench.snapshot`): the run goes
+        on from that step, without the start handshake (the VCU's node is restored beside it, mid-protocol)."""
+        if start is None:
+            self.port = PlantPort(bus, params, log)
+        else:
+            self.port = start[1]
+            self.port.attach(bus, log)
         self.peer_poll = peer_poll  # both nodes in this thread: let the VCU node answer (lockstep) or step (real time)
-        self.loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm, keep_trace)
+        self.loop = plant_loop(
+            cycle, idle_paper, soc0, aux_w, params, lm, keep_trace, start[0] if start else None, until_step, stop_when
+        )
+        self.resumed = start is not None
         self.peer_timeout_s = peer_timeout_s
+        self.before_step: Callable[[int], None] | None = None  # lockstep: called with k before step k's frames
 
     def _handshake(self) -> None:
         """Repeat HIL_TICK(START) until the VCU answers, so that it misses no frame of step 0."""
@@ -63,10 +76,14 @@ class PlantNode:
 
     def run_lockstep(self, progress: Callable[[], None] | None = None) -> PlantOutcome:
         loop, port = self.loop, self.port
-        self._handshake()
+        if not self.resumed:
+            self._handshake()
         request = next(loop)
+        before_step = self.before_step
         try:
             while True:
+                if before_step is not None:
+                    before_step(request.k)
                 port.t_s = request.k * TICK_MS * 1e-3
                 port.publish(request)
                 port.send(port.tick_tx.frame([request.k]))

@@ -81,6 +81,15 @@ class PlantPort:
         self.timing = Timing()
         self.t_s = 0.0  # time stamped on frames: simulated (lockstep) or monotonic since start (real time)
 
+    def __getstate__(self) -> dict:
+        """Everything but the bus and the log (a snapshot, `hil.bench.snapshot`; `attach` gives them back)."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("bus", "log")}
+
+    def attach(self, bus: can.BusABC, log: BusLog | None = None) -> None:
+        """A restored port on its bus (the acceptance filter set as a new port sets it) and log."""
+        self.bus, self.log = bus, log
+        self.hears = accept_only(bus, VCU_IDS)
+
     def send(self, msg: can.Message) -> None:
         self.bus.send(msg)
         self.timing.sent += 1

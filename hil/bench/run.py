@@ -12,7 +12,7 @@ from __future__ import annotations
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,12 +24,13 @@ from firmware_model.config import STRATEGY_NAMES
 from hil.bench.buslog import BusLog
 from hil.bench.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
 from hil.bench.plant_node import PlantNode
+from hil.bench.snapshot import Snapshot, SnapshotError, take
 from hil.bench.timing import Timing
 from hil.bench.vcu_node import VcuNode
 from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
-from plant.simulate import PlantOutcome, SimResult, checked_aux_w, make_result
+from plant.simulate import TAKE_STATE, PlantOutcome, SimResult, checked_aux_w, make_result
 
 
 @dataclass
@@ -93,6 +94,11 @@ def run_in_process(
     vcu_thread: bool = False,
     wrap: Callable[[can.BusABC, str], Any] | None = None,
     keep_trace: bool = True,
+    start: Snapshot | None = None,
+    until_step: int | None = None,
+    snapshot_steps: Collection[int] = (),
+    on_snapshot: Callable[[Snapshot], None] | None = None,
+    stop_when: Callable[[int, float], bool] | None = None,
 ) -> HilResult:
     """Both nodes in this process, each on its own python-can Bus; the plant's result and the bench's timing.
 
@@ -107,8 +113,15 @@ def run_in_process(
     that hangs then hangs the run (in a thread it is reported).  `wrap(bus, node)`
     puts something between a node ("plant", "vcu") and its bus (`hil.faults.inject.FaultyBus`).
     Without `keep_trace` the plant streams its steps into the run's figures (`plant.trace`).
+
+    Snapshots (`hil.bench.snapshot`; lockstep in one thread): `on_snapshot` gets one at the start of each
+    step of `snapshot_steps`; from `start` the run goes on from its step (its VCU and state: `vcu` is not
+    used), to the end of the cycle or before step `until_step`.  `stop_when(k, speed_ms)` ends any run
+    before step k (`plant.simulate.plant_loop`).
     """
     _check_clock(clock)
+    if (start is not None or snapshot_steps) and (clock != "lockstep" or vcu_thread):
+        raise SnapshotError("snapshots are taken and restored under the lockstep clock with both nodes in one thread")
     aux_w = checked_aux_w(params, soc0, aux_w)
     bus = _own_channel((bus or BusConfig()).resolved())
     log = BusLog(log_path) if log_path is not None else None
@@ -117,11 +130,15 @@ def run_in_process(
     lockstep = clock == "lockstep"
     vcu_node: VcuNode | None = None
     try:
-        vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s)
+        restored = start.restore() if start is not None else None
+        vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s, logic=restored[2] if restored else None)
         node = PlantNode(
             plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
             None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now, keep_trace,
+            restored[:2] if restored else None, until_step, stop_when,
         )  # fmt: skip
+        if snapshot_steps and on_snapshot is not None:
+            node.before_step = _snapshotter(node, vcu_node, frozenset(snapshot_steps), on_snapshot)
         outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
     finally:
         if vcu_node is not None:
@@ -136,6 +153,16 @@ def run_in_process(
         _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign},
         node.port.timing,
     )
+
+
+def _snapshotter(
+    node: PlantNode, vcu_node: VcuNode, steps: frozenset[int], on_snapshot: Callable[[Snapshot], None]
+) -> Callable[[int], None]:
+    def before_step(k: int) -> None:
+        if k in steps:
+            on_snapshot(take(node.loop.send(TAKE_STATE), node.port, vcu_node.logic))
+
+    return before_step
 
 
 def _own_channel(bus: BusConfig) -> BusConfig:

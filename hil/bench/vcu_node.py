@@ -48,7 +48,7 @@ class VcuLogic:
     def receive(self, msg: can.Message) -> int:
         """One frame into the mailbox; the tick number if it was HIL_TICK, else -1."""
         got = self.mailbox.frame(msg.arbitration_id, msg.data, msg.is_extended_id)
-        return got[1][2] if got is not None and got[0] is TICK else -1
+        return got[1][2] if got is not None and got[0].frame_id == TICK.frame_id else -1
 
     def on_tick(self, tick: int) -> list[can.Message]:
         """Lockstep: the answer to HIL_TICK(tick) (END: nothing)."""
@@ -69,10 +69,12 @@ def logic_for(vcu) -> VcuLogic:
 
 
 class VcuNode:
-    def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S) -> None:
+    """`vcu` on the bus through its logic (`logic_for`), or a logic given as it is (restored from a snapshot)."""
+
+    def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S, logic=None) -> None:
         self.bus = bus
         self.hears = accept_only(bus, PLANT_IDS)  # the plant's messages and the lockstep tick
-        self.logic = logic_for(vcu)
+        self.logic = logic if logic is not None else logic_for(vcu)
         self.peer_timeout_s = peer_timeout_s
         self.foreign = 0  # frames of IDs the node does not hear that reached it (socketcan: 0, filtered in the kernel)
 

@@ -110,6 +110,16 @@ def from_c_frame(c: CFrame) -> can.Message:
     return frame(c.id, bytes(c.data[: c.dlc]))
 
 
+def _c_state(lib: ctypes.CDLL, strategy: int, buffer: ctypes.Array) -> dict:
+    """A C instance as a snapshot keeps it (`hil.bench.snapshot`): its library, strategy and state's bytes (the
+    state holds no pointer, so its bytes are all of it)."""
+    return {"library": lib._name, "strategy": strategy, "state": buffer.raw}
+
+
+def _restore(buffer: ctypes.Array, state: dict) -> None:
+    ctypes.memmove(buffer, state["state"], len(state["state"]))
+
+
 class CVcu:
     """One C VCU instance (its state lives in a ctypes buffer)."""
 
@@ -123,6 +133,13 @@ class CVcu:
             raise ValueError(unknown_strategy(strategy))
         self._in = CInputs()
         self._out = COutputs()
+
+    def __getstate__(self) -> dict:
+        return _c_state(self.lib, self.strategy, self._state)
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["library"], state["strategy"])
+        _restore(self._state, state)
 
     def step(self, inp: Inputs) -> Outputs:
         """One step; an input beyond int32 (the C's type; ctypes would wrap it) is saturated to int32, which is
@@ -160,10 +177,18 @@ class CEcuLogic:
         lib.ecu_init.restype = ctypes.c_bool
         if not lib.ecu_init(self._state, ctypes.c_int32(strategy)):
             raise ValueError(unknown_strategy(strategy))
+        self.strategy = strategy
         self.counts = CCounts.from_buffer(self._state)
         self._frame = CFrame()
         self._tick = ctypes.c_uint32()
         self._out = (CFrame * TICK_FRAMES)()
+
+    def __getstate__(self) -> dict:
+        return _c_state(self.lib, self.strategy, self._state)
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(ctypes.CDLL(state["library"]), state["strategy"])
+        _restore(self._state, state)
 
     @property
     def steps(self) -> int:

@@ -1,15 +1,24 @@
 """The reliability campaign: the fault matrix times seeds over a cycle, lockstep, in a process pool.
 
 Each scenario is one HIL run (virtual bus, lockstep, Python firmware, vdclink)
-with one fault from `hil.faults.inject`, against the same cycle without a fault.  The
-VCU's frames are recorded as it sends them (before any fault), and judged:
+with one fault from `hil.faults.inject`, against the same cycle without a fault.
+The fault-free run goes first and takes a snapshot (`hil.bench.snapshot`) at
+every scenario's start; each scenario then runs from its snapshot over its
+window only: the fault's steps, `SETTLE_STEPS` after them, and on until the
+vehicle is back on the fault-free run's trajectory (its speed within
+`REJOIN_KMH` for `REJOIN_STEPS` in a row), from where the rest of the cycle
+costs what it costs without the fault.  `windowed=False` runs the whole cycle
+from t = 0, as the campaign first did (the same verdicts and energies,
+tests/test_faults.py).  The VCU's frames of the run are recorded as it sends
+them (before any fault), and judged:
 - detected, detection_ms: from the fault's onset (the first step at which it
   changed a frame) to the VCU_STATUS that reports a fault flag or a mode other
   than NORMAL (brake override is not a fault), the onset's own step counting 10 ms;
 - reaction: the worst mode it took, `none`, `degraded` or `safe`;
 - recovery_ms: from the fault's end to the step from which the VCU stays in
   NORMAL without a fault flag to the end of the run (None if it never does);
-- energy_change_pct: battery energy against the fault-free run;
+- energy_change_pct: battery energy from t = 0 to the run's end against the
+  fault-free run's over the same steps, as a share of the fault-free cycle's;
 - max_torque_error_nm: the largest difference, any wheel and step, between the
   torque commands and the fault-free run's;
 - limit_violations: commands above the motor's true motoring limit or below its
@@ -23,7 +32,7 @@ from __future__ import annotations
 
 import multiprocessing
 import random
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,6 +52,7 @@ from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import INV_FL_STATUS, VCU_TRQ_CMD_FL
 from hil.bench.frames import scale
 from hil.bench.run import run_in_process
+from hil.bench.snapshot import Snapshot
 from hil.ecu.fixed_controller import VcuBuild
 from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle
@@ -52,6 +62,8 @@ from plant.params import DEFAULT, DT_S
 MODES = ("none", "degraded", "safe")
 FAULT_DURATION_STEPS = 200  # 2 s
 SETTLE_STEPS = 300  # after the fault: time to recover before the run ends
+REJOIN_KMH = 0.001  # a window's run ends when its speed is this close to the fault-free run's ...
+REJOIN_STEPS = 100  # ... for this many steps in a row (1 s)
 SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
 LIMIT_TOLERANCE_NM = SETPOINT_NM  # one count of the setpoint: the wire's rounding
 _TIMEOUT_MS = (TIMEOUT_TICKS[0] + 1) * TICK_MS  # a 10 ms message missing: stale on the 4th step
@@ -82,14 +94,23 @@ class Scenario:
 
 
 class Recorder:
-    """The VCU's commands and status per step, as it sends them (before any fault)."""
+    """The VCU's commands and status per step of [first_step, first_step + steps), as it sends them (before any
+    fault)."""
 
-    def __init__(self, steps: int) -> None:
+    def __init__(self, steps: int, first_step: int = 0) -> None:
+        self.first_step = first_step
         self.setpoint = np.zeros((steps, 4), dtype=np.int64)
         self.mode = np.full(steps, SAFE, dtype=np.int64)
         self.flags = np.zeros(steps, dtype=np.int64)
 
+    def trimmed(self, steps: int) -> Recorder:
+        """Its first `steps` steps (a run that ended before the steps it was made for)."""
+        out = Recorder(0, self.first_step)
+        out.setpoint, out.mode, out.flags = self.setpoint[:steps], self.mode[:steps], self.flags[:steps]
+        return out
+
     def frame(self, step: int, frame_id: int, data: bytes) -> None:
+        step -= self.first_step
         if not 0 <= step < len(self.mode):
             return
         raw = CODECS[frame_id].unpack(data)
@@ -134,53 +155,101 @@ def matrix(cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX)) -> 
 
 @dataclass
 class Run:
-    energy_kj: float
+    energy_kj: float  # battery energy from t = 0 to the run's end
     speed_error_kmh: float
-    recorder: Recorder
-    limits_nm: tuple[np.ndarray, np.ndarray]  # the true (motoring, generating) limit per step
+    recorder: Recorder  # the run's steps: the whole cycle, or a window
+    limits_nm: tuple[np.ndarray, np.ndarray]  # the true (motoring, generating) limit per step of the recorder's
     first_effect: int | None  # the first step at which the fault changed a frame (None: never, or no fault)
+    energy_to_kj: np.ndarray | None = None  # the fault-free run: battery energy from t = 0 to the end of each step
+    speed_ms: np.ndarray | None = None  # the fault-free run: the speed at the start of each step
+
+
+def _rejoined(from_step: int, speed_ms: np.ndarray) -> Callable[[int, float], bool]:
+    """From step `from_step` on: true once the speed has been within REJOIN_KMH of the fault-free run's
+    (`speed_ms`, from that step on) for REJOIN_STEPS steps in a row."""
+    tolerance_ms = REJOIN_KMH / 3.6
+    close = 0
+
+    def stop(k: int, speed: float) -> bool:
+        nonlocal close
+        if k < from_step:
+            return False
+        close = close + 1 if abs(speed - speed_ms[k - from_step]) <= tolerance_ms else 0
+        return close >= REJOIN_STEPS
+
+    return stop
 
 
 def run_one(
-    cycle: Cycle, fault: Fault | None, seed: int, lm: LossMap | None = None, firmware: VcuBuild | None = None
+    cycle: Cycle,
+    fault: Fault | None,
+    seed: int,
+    lm: LossMap | None = None,
+    firmware: VcuBuild | None = None,
+    start: Snapshot | None = None,
+    rejoin: tuple[int, np.ndarray] | None = None,
+    snapshot_steps: Collection[int] = (),
+    on_snapshot: Callable[[Snapshot], None] | None = None,
 ) -> Run:
-    """One run of the vdclink VCU (the Python model unless `firmware` says otherwise) with this fault."""
+    """One run of the vdclink VCU (the Python model unless `firmware` says otherwise) with this fault: the
+    whole cycle, or from the snapshot `start` (whose VCU it runs) until, from step `rejoin[0]` on, it is back
+    on the fault-free speeds `rejoin[1]` (from that step on)."""
     lm = lm or default_map(DEFAULT)
     firmware = firmware or VcuBuild("fixed", CALIBRATION)
-    steps = cycle.steps(DT_S)
-    injector = Injector([fault] if fault else [], seed)
-    recorder = Recorder(steps)
+    first = start.step if start is not None else 0
+    steps = cycle.steps(DT_S) - first
+    injector = Injector([fault] if fault else [], seed, first)
+    recorder = Recorder(steps, first)
 
     def wrap(bus, node: str):
         return RecordingBus(bus, injector, recorder) if node == "vcu" else FaultyBus(bus, injector, node)
 
-    hil = run_in_process(cycle, "vdclink", firmware.make("vdclink"), firmware.kind, DEFAULT, lm, wrap=wrap)
+    vcu = None if start is not None else firmware.make("vdclink")
+    hil = run_in_process(
+        cycle, "vdclink", vcu, firmware.kind, DEFAULT, lm, wrap=wrap, start=start, snapshot_steps=snapshot_steps,
+        on_snapshot=on_snapshot, stop_when=_rejoined(*rejoin) if rejoin is not None else None,
+    )  # fmt: skip
     trace = hil.result.trace
-    speed_rpm = trace.speed_kmh / 3.6 * DEFAULT.motor_rpm_per_ms
-    limits = lm.torque_limits_nm(speed_rpm[:steps], trace.v_dc[:steps])
-    first = injector.first_effect.get(0)
-    return Run(hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder, limits, first)
+    speed_ms = trace.speed_kmh / 3.6
+    limits = lm.torque_limits_nm(speed_ms * DEFAULT.motor_rpm_per_ms, trace.v_dc)
+    fault_free = start is None and fault is None
+    return Run(
+        hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder.trimmed(len(speed_ms)), limits,
+        injector.first_effect.get(0), np.cumsum(trace.battery_power_w * DT_S) / 1e3 if fault_free else None,
+        speed_ms if fault_free else None,
+    )  # fmt: skip
+
+
+def window_end(cycle: Cycle, fault: Fault) -> int:
+    """The step from which a scenario's run may end: after the fault's steps and the settling time."""
+    return min(fault.end_step + SETTLE_STEPS, cycle.steps(DT_S))
 
 
 def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
+    """The scenario's verdict; `run` covers the whole cycle or a window of it, `baseline` the whole cycle."""
     f = scenario.fault
     rec = run.recorder
+    lo = rec.first_step
+    hi = lo + len(rec.mode)
     faulty = (rec.flags & ~FLT_BRAKE_OVERRIDE != 0) | (rec.mode != NORMAL)
     onset = run.first_effect if run.first_effect is not None else f.start_step
-    after = np.flatnonzero(faulty[onset:])
+    after = np.flatnonzero(faulty[onset - lo :])
     detected = after.size > 0
     detection_ms = float((after[0] + 1) * TICK_MS) if detected else None  # the onset's own step: 10 ms
-    reaction = MODES[int(rec.mode[f.start_step :].max())] if detected else "none"
-    still = np.flatnonzero(faulty[f.end_step :])
+    reaction = MODES[int(rec.mode[f.start_step - lo :].max())] if detected else "none"
+    still = np.flatnonzero(faulty[f.end_step - lo :])
     if not detected:
         recovery_ms = None
     elif still.size == 0:
         recovery_ms = 0.0
-    elif still[-1] + f.end_step == len(faulty) - 1:
+    elif still[-1] + f.end_step == hi - 1:
         recovery_ms = None  # faulty to the end
     else:
         recovery_ms = float((still[-1] + 1) * TICK_MS)
-    error = np.abs(rec.setpoint - baseline.recorder.setpoint) * SETPOINT_NM
+    error = np.abs(rec.setpoint - baseline.recorder.setpoint[lo:hi]) * SETPOINT_NM
+    base_kj = baseline.energy_kj if baseline.energy_to_kj is None or hi == len(baseline.energy_to_kj) else (
+        float(baseline.energy_to_kj[hi - 1])
+    )  # fmt: skip
     ftti_ms = MATRIX[f.kind][2]
     return {
         "fault": f.kind,
@@ -194,7 +263,7 @@ def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
         "within_ftti": None if ftti_ms is None or not detected else bool(detection_ms <= ftti_ms),
         "reaction": reaction,
         "recovery_ms": recovery_ms,
-        "energy_change_pct": 100.0 * (run.energy_kj - baseline.energy_kj) / baseline.energy_kj,
+        "energy_change_pct": 100.0 * (run.energy_kj - base_kj) / baseline.energy_kj,
         "speed_error_kmh": run.speed_error_kmh,
         "max_torque_error_nm": float(error.max()),
         "limit_violations": violations(run),
@@ -212,9 +281,9 @@ def violations(run: Run) -> int:
     return int(over.sum() + under.sum() + out_of_range.sum())
 
 
-def _worker(args: tuple[Cycle, Scenario, Run, VcuBuild | None]) -> dict[str, Any]:
-    cycle, scenario, baseline, firmware = args
-    return judge(scenario, run_one(cycle, scenario.fault, scenario.seed, firmware=firmware), baseline)
+def _worker(args: tuple[Cycle, Scenario, VcuBuild | None, Snapshot | None, tuple[int, np.ndarray] | None]) -> Run:
+    cycle, scenario, firmware, start, rejoin = args
+    return run_one(cycle, scenario.fault, scenario.seed, firmware=firmware, start=start, rejoin=rejoin)
 
 
 def campaign(
@@ -223,20 +292,34 @@ def campaign(
     workers: int,
     progress: Callable[[], None] | None = None,
     firmware: VcuBuild | None = None,
+    windowed: bool = True,
 ) -> dict[str, Any]:
-    """The fault-free run first, then every scenario, in a pool of `workers` processes (1: in this one)."""
-    baseline = run_one(cycle, None, 0, firmware=firmware)
-    jobs = [(cycle, s, baseline, firmware) for s in scenarios]
+    """The fault-free run first (with the scenarios' snapshots), then every scenario over its window (or, not
+    `windowed`, the whole cycle), in a pool of `workers` processes (1: in this one); judged here."""
+    snapshots: dict[int, Snapshot] = {}
+    starts = {s.fault.start_step for s in scenarios} if windowed else set()
+    baseline = run_one(
+        cycle, None, 0, firmware=firmware, snapshot_steps=starts,
+        on_snapshot=lambda snap: snapshots.setdefault(snap.step, snap.lean()),
+    )  # fmt: skip
+
+    def job(s: Scenario) -> tuple:
+        if not windowed:
+            return cycle, s, firmware, None, None
+        end = window_end(cycle, s.fault)
+        return cycle, s, firmware, snapshots[s.fault.start_step], (end, baseline.speed_ms[end:])
+
+    jobs = [job(s) for s in scenarios]
     results = []
     if workers <= 1:
-        for job in jobs:
-            results.append(_worker(job))
+        for scenario, job in zip(scenarios, jobs, strict=True):
+            results.append(judge(scenario, _worker(job), baseline))
             if progress is not None:
                 progress()
     else:
         with multiprocessing.get_context("spawn").Pool(min(workers, len(scenarios))) as pool:  # no idle worker
-            for row in pool.imap(_worker, jobs):
-                results.append(row)
+            for scenario, run in zip(scenarios, pool.imap(_worker, jobs), strict=True):
+                results.append(judge(scenario, run, baseline))
                 if progress is not None:
                     progress()
     return {

@@ -125,10 +125,11 @@ def _arbitration_winners(load: float) -> frozenset[int]:
 class Injector:
     """The fault schedule and its random source, shared by the wrappers of both nodes."""
 
-    def __init__(self, faults: list[Fault], seed: int) -> None:
+    def __init__(self, faults: list[Fault], seed: int, first_step: int = 0) -> None:
+        """`first_step`: the step the run starts with (a run restored from a snapshot, `hil.bench.snapshot`)."""
         self.faults = faults
         self.rng = random.Random(seed)
-        self.tick = -1  # the last HIL_TICK the plant sent (START: -1)
+        self.tick = first_step - 1  # the last HIL_TICK the plant sent (before the first: one step before it)
         self.held: list[tuple[int, can.Message]] = []  # (release step, frame) of delayed frames
         self.frozen: dict[tuple[int, int], int] = {}  # (fault, frame ID) -> the counter it froze at
         self.first_effect: dict[int, int] = {}  # fault index -> the first step at which it changed a frame
