@@ -10,6 +10,7 @@ import pytest
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
 from firmware_model.wire_rx import Rejection, WireReceiver
+from hil.batch.executor import Executor
 from hil.bench.clock import TICK, TICK_ACK
 from hil.bench.frames import Transmitter, scale
 from hil.cli.main import EXIT_BAD_INPUT, main
@@ -125,7 +126,7 @@ SHORT_KINDS = ("loss_burst", "bit_flip", "stale", "babbling", "bus_off", "delay"
 def short_campaign(manhattan, tmp_path_factory):
     cycle = manhattan.truncated(45)
     matrix = campaign.matrix(cycle, 1, SHORT_KINDS)
-    return computed_once(tmp_path_factory, "short_campaign", lambda: campaign.campaign(cycle, matrix, workers=2))
+    return computed_once(tmp_path_factory, "short_campaign", lambda: campaign.campaign(cycle, matrix, Executor(2)))
 
 
 def test_scenarios_run_from_snapshots_give_the_verdicts_and_energies_of_whole_cycle_runs(manhattan, short_campaign):
@@ -133,7 +134,7 @@ def test_scenarios_run_from_snapshots_give_the_verdicts_and_energies_of_whole_cy
     the fault-free trajectory; the first campaign ran every scenario from t = 0 to the cycle's end."""
     cycle = manhattan.truncated(45)
     kinds = ("bit_flip", "stale", "bus_off", "delay")  # a CRC, a timeout to SAFE, a silent node, frames held back
-    whole = campaign.campaign(cycle, campaign.matrix(cycle, 1, kinds), workers=2, windowed=False)
+    whole = campaign.campaign(cycle, campaign.matrix(cycle, 1, kinds), Executor(2), windowed=False)
     windowed = {r["fault"]: r for r in short_campaign["results"]}
     assert whole["baseline"] == short_campaign["baseline"]
     for row in whole["results"]:

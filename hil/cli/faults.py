@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 
 from hil.cli import options
 from hil.cli.main import EXIT_OK, EXIT_VIOLATION, PROG, UsageError
@@ -20,7 +19,7 @@ def register(sub) -> None:
     options.add_cycle_args(p)
     p.add_argument("--seeds", type=int, default=2, help="seeds per fault: each starts it at its own time (default 2)")
     p.add_argument("--faults", help="comma-separated fault kinds (default: the whole matrix)")
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: one per core)")
+    options.add_executor(p)
     options.add_firmware(p)
     options.add_json(p)
     options.add_quiet(p)
@@ -32,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
+    from hil.batch.executor import open_executor
     from hil.ecu.fixed_controller import build_vcu
     from hil.faults import campaign
     from hil.report import campaign_table
@@ -43,17 +43,21 @@ def run(args: argparse.Namespace) -> int:
     unknown = [k for k in kinds if k not in campaign.MATRIX]
     if unknown:
         raise UsageError(f"{PROG}: unknown fault '{unknown[0]}' (choose from {', '.join(campaign.MATRIX)})")
-    if args.seeds < 1 or args.workers < 1:
-        raise UsageError(f"{PROG}: --seeds and --workers must be at least 1")
+    if args.seeds < 1:
+        raise UsageError(f"{PROG}: --seeds must be at least 1")
     cycle = options.load_cycle(args)
     scenarios = campaign.matrix(cycle, args.seeds, kinds)
     quiet = args.quiet or args.json
-    with (
-        tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
-        tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar,
-    ):
-        firmware = build_vcu(args.controller, "paper", DEFAULT, None, Path(build_dir))
-        report = campaign.campaign(cycle, scenarios, args.workers, bar.update, firmware)
+    executor = open_executor(args.scheduler, args.workers)
+    try:
+        with (
+            tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
+            tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar,
+        ):
+            firmware = build_vcu(args.controller, "paper", DEFAULT, None, Path(build_dir))
+            report = campaign.campaign(cycle, scenarios, executor, bar.update, firmware, on_retry=options.retry_note)
+    finally:
+        executor.close()
     if args.json:
         options.print_json(report, "faults")
     else:

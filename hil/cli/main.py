@@ -87,6 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from dbc.cbuild import ToolMissingError
+    from hil.batch.executor import ClusterError, TaskFailedError
     from hil.bench.clock import PeerLostError
     from hil.bench.replay import ReplayError
     from hil.bench.run import BusOpenError
@@ -100,9 +101,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Terminated:
         print(f"{PROG}: terminated", file=sys.stderr)
         return EXIT_TERMINATED
-    except PeerLostError as exc:
+    except (PeerLostError, ClusterError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_PEER_LOST
+    except TaskFailedError as exc:  # a batch's task failed twice: named, the batch stopped
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_INTERNAL
     except (UsageError, CycleError, ValueError, BusOpenError, ReplayError, ToolMissingError) as exc:
         text = str(exc)
         print(text if text.startswith(PROG) else f"{PROG}: error: {text}", file=sys.stderr)

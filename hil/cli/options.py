@@ -196,3 +196,29 @@ def print_warnings(warnings: list[str], verb: str) -> None:
     """A run's warnings, one line each on stderr, whatever its output's form."""
     for warning in warnings:
         print(f"{PROG} {verb}: warning: {warning}", file=sys.stderr)
+
+
+def _scheduler(text: str) -> str:
+    host, sep, port = text.removeprefix("tcp://").removeprefix("tls://").rpartition(":")
+    if not (text.startswith(("tcp://", "tls://")) and sep and host and port.isdigit() and 0 < int(port) < 65536):
+        raise argparse.ArgumentTypeError(f"--scheduler must be tcp://HOST:PORT (a Dask scheduler), got '{text}'")
+    return text
+
+
+def add_executor(p: argparse.ArgumentParser) -> None:
+    """Where a batch runs (`hil.batch.executor`): a local pool of --workers processes, or a Dask cluster."""
+    import os
+
+    p.add_argument(
+        "--workers", type=positive_int("--workers"), default=os.cpu_count() or 1,
+        help="local processes (default: one per core; 1: this process)",
+    )  # fmt: skip
+    p.add_argument(
+        "--scheduler", type=_scheduler, metavar="tcp://HOST:PORT",
+        help="run the batch on this Dask scheduler's workers instead (they import this installation)",
+    )  # fmt: skip
+
+
+def retry_note(task, why: str) -> None:
+    """A batch's failed task, before it runs once more."""
+    print(f"{PROG}: warning: {task.label} failed ({why}); running it once more", file=sys.stderr)

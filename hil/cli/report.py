@@ -122,9 +122,10 @@ def _campaign(args: argparse.Namespace, cycle) -> dict:
     """The fault campaign over the first --fault-duration seconds, one process per core."""
     from tqdm import tqdm
 
+    from hil.batch.executor import Executor
     from hil.faults import campaign
 
     short = cycle.truncated(args.fault_duration)
     scenarios = campaign.matrix(short, args.fault_seeds)
     with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if args.quiet else None) as bar:
-        return campaign.campaign(short, scenarios, os.cpu_count() or 1, bar.update)
+        return campaign.campaign(short, scenarios, Executor(os.cpu_count() or 1), bar.update)

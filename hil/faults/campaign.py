@@ -2,7 +2,7 @@
 
 Each scenario is one HIL run (virtual bus, lockstep, Python firmware, vdclink)
 with one fault from `hil.faults.inject`, against the same cycle without a fault.
-The fault-free run goes first and takes a snapshot (`hil.bench.snapshot`) at
+The fault-free run goes first, in this process, and takes a snapshot (`hil.bench.snapshot`) at
 every scenario's start; each scenario then runs from its snapshot over its
 window only: the fault's steps, `SETTLE_STEPS` after them, and on until the
 vehicle is back on the fault-free run's trajectory (its speed within
@@ -30,7 +30,6 @@ them (before any fault), and judged:
 
 from __future__ import annotations
 
-import multiprocessing
 import random
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
@@ -50,6 +49,7 @@ from firmware_model.config import (
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import INV_FL_STATUS, VCU_TRQ_CMD_FL
+from hil.batch.executor import DaskExecutor, Executor, Task
 from hil.bench.frames import scale
 from hil.bench.run import run_in_process
 from hil.bench.snapshot import Snapshot
@@ -281,47 +281,48 @@ def violations(run: Run) -> int:
     return int(over.sum() + under.sum() + out_of_range.sum())
 
 
-def _worker(args: tuple[Cycle, Scenario, VcuBuild | None, Snapshot | None, tuple[int, np.ndarray] | None]) -> Run:
-    cycle, scenario, firmware, start, rejoin = args
-    return run_one(cycle, scenario.fault, scenario.seed, firmware=firmware, start=start, rejoin=rejoin)
+def _scenario(
+    shared: tuple[Cycle, VcuBuild | None, LossMap], scenario: Scenario, start: Snapshot | None,
+    rejoin: tuple[int, np.ndarray] | None,
+) -> Run:  # fmt: skip
+    """One scenario, as an executor's task (`hil.batch.executor`): the shared part is sent once per worker."""
+    cycle, firmware, lm = shared
+    return run_one(cycle, scenario.fault, scenario.seed, lm, firmware, start, rejoin)
 
 
 def campaign(
     cycle: Cycle,
     scenarios: list[Scenario],
-    workers: int,
+    executor: Executor | DaskExecutor | None = None,
     progress: Callable[[], None] | None = None,
     firmware: VcuBuild | None = None,
     windowed: bool = True,
+    on_retry: Callable[[Task, str], None] | None = None,
 ) -> dict[str, Any]:
-    """The fault-free run first (with the scenarios' snapshots), then every scenario over its window (or, not
-    `windowed`, the whole cycle), in a pool of `workers` processes (1: in this one); judged here."""
+    """The fault-free run first, here (with the scenarios' snapshots), then every scenario from its snapshot
+    (or, not `windowed`, over the whole cycle) on the executor (default: in this process); judged here, as
+    each comes back, and reported in the scenarios' order."""
+    lm = default_map(DEFAULT)
     snapshots: dict[int, Snapshot] = {}
     starts = {s.fault.start_step for s in scenarios} if windowed else set()
     baseline = run_one(
-        cycle, None, 0, firmware=firmware, snapshot_steps=starts,
+        cycle, None, 0, lm, firmware, snapshot_steps=starts,
         on_snapshot=lambda snap: snapshots.setdefault(snap.step, snap.lean()),
     )  # fmt: skip
 
-    def job(s: Scenario) -> tuple:
+    def task(s: Scenario) -> Task:
+        label = f"{s.fault.kind} seed {s.seed}"
         if not windowed:
-            return cycle, s, firmware, None, None
+            return Task(label, (s, None, None))
         end = window_end(cycle, s.fault)
-        return cycle, s, firmware, snapshots[s.fault.start_step], (end, baseline.speed_ms[end:])
+        return Task(label, (s, snapshots[s.fault.start_step], (end, baseline.speed_ms[end:])))
 
-    jobs = [job(s) for s in scenarios]
-    results = []
-    if workers <= 1:
-        for scenario, job in zip(scenarios, jobs, strict=True):
-            results.append(judge(scenario, _worker(job), baseline))
-            if progress is not None:
-                progress()
-    else:
-        with multiprocessing.get_context("spawn").Pool(min(workers, len(scenarios))) as pool:  # no idle worker
-            for scenario, run in zip(scenarios, pool.imap(_worker, jobs), strict=True):
-                results.append(judge(scenario, run, baseline))
-                if progress is not None:
-                    progress()
+    results: list[dict[str, Any] | None] = [None] * len(scenarios)
+    executor = executor or Executor(1)
+    for i, run in executor.run(_scenario, (cycle, firmware, lm), [task(s) for s in scenarios], on_retry):
+        results[i] = judge(scenarios[i], run, baseline)
+        if progress is not None:
+            progress()
     return {
         "cycle": cycle.name,
         "controller": (firmware or VcuBuild("fixed", CALIBRATION)).kind,

@@ -1,0 +1,229 @@
+"""One executor for batch work (the fault campaign, the sweep): this process, a local process pool, or a Dask
+cluster (`--scheduler tcp://HOST:PORT`).
+
+A batch is one module-level function `fn(shared, *args)` over tasks, each with
+a label that names it in a report.  `shared` is what every task of the batch
+needs (the loss map, the firmware build, the cycle), built once by the caller
+and shipped once to each worker (the pool's initializer; Dask: scattered to
+every worker), not once per task.  `run` yields (index, result) as tasks
+finish.  A task that raises is reported (`on_retry`) and run once more; if it
+fails again the batch stops with `TaskFailedError`, which names the task.  An
+interruption (Ctrl-C, SIGTERM as `hil.cli.main.Terminated`) cancels what has
+not run: the pool's processes are stopped, the cluster's tasks cancelled.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import multiprocessing
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
+
+Fn = Callable[..., Any]
+
+
+@dataclass(frozen=True)
+class Task:
+    label: str  # what a report calls it ("bit_flip seed 3")
+    args: tuple
+
+
+class TaskFailedError(RuntimeError):
+    """A task failed twice; the message names it and its error."""
+
+
+class ClusterError(RuntimeError):
+    """The Dask scheduler cannot be reached or used; the message says which and why."""
+
+
+def _why(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}"
+
+
+class Executor:
+    """Runs a batch in this process (`workers` 1), or in a pool of `workers` processes."""
+
+    def __init__(self, workers: int = 1) -> None:
+        if workers < 1:
+            raise ValueError(f"workers must be at least 1, got {workers}")
+        self.workers = workers
+
+    @property
+    def where(self) -> str:
+        return "this process" if self.workers == 1 else f"{self.workers} local processes"
+
+    def close(self) -> None:
+        """Nothing held between batches (each batch's pool ends with it)."""
+
+    def run(
+        self, fn: Fn, shared: Any, tasks: Sequence[Task], on_retry: Callable[[Task, str], None] | None = None
+    ) -> Iterator[tuple[int, Any]]:
+        if self.workers == 1 or len(tasks) <= 1:
+            yield from self._here(fn, shared, tasks, on_retry)
+        else:
+            yield from self._pool(fn, shared, tasks, on_retry)
+
+    @staticmethod
+    def _here(fn: Fn, shared: Any, tasks: Sequence[Task], on_retry) -> Iterator[tuple[int, Any]]:
+        for i, task in enumerate(tasks):
+            try:
+                result = fn(shared, *task.args)
+            except Exception as exc:
+                _report(on_retry, task, exc)
+                try:
+                    result = fn(shared, *task.args)
+                except Exception as again:
+                    raise TaskFailedError(f"{task.label} failed twice: {_why(again)}") from None
+            yield i, result
+
+    def _pool(self, fn: Fn, shared: Any, tasks: Sequence[Task], on_retry) -> Iterator[tuple[int, Any]]:
+        pool = ProcessPoolExecutor(
+            min(self.workers, len(tasks)), multiprocessing.get_context("spawn"), _init_worker, (fn, shared)
+        )  # no idle worker
+        running: dict[Future, tuple[int, bool]] = {}
+        try:
+            with _signals_deferred():
+                for i, task in enumerate(tasks):
+                    running[pool.submit(_call, *task.args)] = (i, False)
+            while running:
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    i, retried = running.pop(future)
+                    exc = future.exception()
+                    if exc is None:
+                        yield i, future.result()
+                    elif retried:
+                        raise TaskFailedError(f"{tasks[i].label} failed twice: {_why(exc)}")
+                    else:
+                        _report(on_retry, tasks[i], exc)
+                        with _signals_deferred():
+                            running[pool.submit(_call, *tasks[i].args)] = (i, True)
+        except BaseException:
+            for future in running:
+                future.cancel()
+            for process in list(getattr(pool, "_processes", {}).values()):  # stop what is running now
+                process.kill()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Ctrl-C and SIGTERM held while the pool starts its processes, then delivered to this process's own
+    handlers: a process half started is never left behind.  The processes start with both blocked (a
+    thread's mask is inherited), so the terminal's Ctrl-C, sent to the whole process group, reaches only this
+    process, which stops them; `_init_worker` unblocks SIGTERM."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    handlers = {sig: signal.signal(sig, lambda signum, frame: caught.append(signum)) for sig in _STOP_SIGNALS}
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(caught):
+            signal.raise_signal(sig)
+
+
+def _report(on_retry, task: Task, exc: BaseException) -> None:
+    if on_retry is not None:
+        on_retry(task, _why(exc))
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_WORKER: tuple[Fn, Any] | None = None  # a pool worker's batch function and shared data
+
+
+def _init_worker(fn: Fn, shared: Any) -> None:
+    """A pool process: Ctrl-C is the parent's to handle; SIGTERM (the parent's `terminate`) ends it; on Linux
+    it also ends when the parent does, however the parent ends."""
+    global _WORKER
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+    if sys.platform == "linux":
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    _WORKER = (fn, shared)
+
+
+def _call(*args: Any) -> Any:
+    fn, shared = _WORKER  # type: ignore[misc]
+    return fn(shared, *args)
+
+
+class DaskExecutor:
+    """Runs a batch on a Dask cluster; its workers import this project (the same installation)."""
+
+    def __init__(self, scheduler: str, connect_timeout_s: float = 10.0) -> None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ClusterError("--scheduler needs dask.distributed: pip install 'shuttle-hil[cluster]'") from None
+        try:
+            self.client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ClusterError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+        self.scheduler = scheduler
+
+    @property
+    def where(self) -> str:
+        workers = len(self.client.scheduler_info().get("workers", {}))
+        return f"Dask at {self.scheduler} ({workers} workers)"
+
+    def close(self) -> None:
+        self.client.close()
+
+    def run(
+        self, fn: Fn, shared: Any, tasks: Sequence[Task], on_retry: Callable[[Task, str], None] | None = None
+    ) -> Iterator[tuple[int, Any]]:
+        from distributed import as_completed
+
+        client = self.client
+        [shared_future] = client.scatter([shared], broadcast=True, hash=False)  # once to every worker
+        index: dict[str, tuple[int, bool]] = {}
+
+        def submit(i: int, retried: bool):
+            future = client.submit(fn, shared_future, *tasks[i].args, pure=False)
+            index[future.key] = (i, retried)
+            return future
+
+        futures = [submit(i, False) for i in range(len(tasks))]
+        pending = as_completed(futures, loop=client.loop)
+        try:
+            for future in pending:
+                i, retried = index.pop(future.key)
+                if future.status == "finished":
+                    yield i, future.result()
+                    futures.remove(future)
+                    continue
+                exc = future.exception()
+                if retried:
+                    raise TaskFailedError(f"{tasks[i].label} failed twice: {_why(exc)}")
+                _report(on_retry, tasks[i], exc)
+                futures.remove(future)
+                again = submit(i, True)
+                futures.append(again)
+                pending.add(again)
+        except BaseException:
+            client.cancel(futures)
+            raise
+        finally:
+            client.cancel([shared_future])
+
+
+def open_executor(scheduler: str | None, workers: int) -> Executor | DaskExecutor:
+    """The Dask cluster at `scheduler`, else a local pool of `workers` processes (1: this process)."""
+    return DaskExecutor(scheduler) if scheduler else Executor(workers)
