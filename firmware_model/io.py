@@ -76,6 +76,8 @@ def _range(layout, signal: str) -> tuple[int, int]:
     return sig.raw_min, sig.raw_max
 
 
+BMS_CURRENT_RANGE = _range(BMS_STATUS, "Bms_PackCurrent")
+
 # field -> (raw min, raw max), per input message: a fresh message with a value outside is rejected
 SOURCES: tuple[tuple[tuple[str, tuple[int, int]], ...], ...] = (
     (
@@ -86,7 +88,7 @@ SOURCES: tuple[tuple[tuple[str, tuple[int, int]], ...], ...] = (
     ),
     (
         ("bms_voltage", _range(BMS_STATUS, "Bms_PackVoltage")),
-        ("bms_current", _range(BMS_STATUS, "Bms_PackCurrent")),
+        ("bms_current", BMS_CURRENT_RANGE),
         ("bms_soc", _range(BMS_STATUS, "Bms_Soc")),
         ("bms_faults", (0, 15)),
     ),

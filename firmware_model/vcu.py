@@ -216,9 +216,13 @@ class Vcu:
         speed = speed if speed > 0 else 0
         flags, wanted = self._faults(speed)
         self._next_mode(wanted)
-        # V_dc only from this step's BMS_STATUS, and only if plausible: an older one may be above the sagging
-        # link (limits too high)
-        vdc = s.bms_voltage if self.age[RX_BMS] == 0 and not flags & FLT_VDC_PLAUSIBILITY else VDC_FALLBACK_RAW
+        # V_dc only from this step's BMS_STATUS, only if plausible, and lowered by the current's rise since
+        # its reading (one that came late in sequence): an older one may be above the sagging link (limits too
+        # high)
+        if self.age[RX_BMS] == 0 and not flags & FLT_VDC_PLAUSIBILITY:
+            vdc = lookup.vdc_now_raw(self.cal, s.bms_voltage, s.bms_current, s.inv_current)
+        else:
+            vdc = VDC_FALLBACK_RAW
         motoring, generating = lookup.torque_limits(self.cal, speed, vdc)
         if self.mode != NORMAL:
             motoring = div(mul(motoring, DERATE_Q14), Q14_ONE)

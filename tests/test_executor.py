@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -16,10 +15,10 @@ from pathlib import Path
 import pytest
 
 from hil.batch.executor import DaskExecutor, Executor, Task, TaskFailedError
+from hil.batch.local_dask import free_port, local_cluster
 from hil.cli.main import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_PEER_LOST, main
 
 distributed = pytest.importorskip("distributed")
-ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
 
@@ -95,12 +94,6 @@ def test_a_pool_batch_stopped_midway_leaves_no_worker_process():
     assert multiprocessing.active_children() == []
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _session_processes(sid: int) -> list[int]:
     """The processes of a session (a command started with start_new_session and what it started)."""
     out = []
@@ -118,30 +111,8 @@ def _session_processes(sid: int) -> list[int]:
 @pytest.fixture(scope="module")
 def dask_cluster():
     """A real `dask scheduler` and two `dask worker` processes on 127.0.0.1, stopped afterwards."""
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    common = {"env": env, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
-    procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], **common)]  # fmt: skip
-    try:
-        for _ in range(2):
-            procs.append(subprocess.Popen([BIN / "dask", "worker", address, "--nthreads", "1", "--nworkers", "1",
-                                           "--no-dashboard", "--host", "127.0.0.1"], **common))  # fmt: skip
-        from distributed import Client
-
-        with Client(address, timeout=60) as client:
-            client.wait_for_workers(2, timeout=120)
+    with local_cluster(2) as address:
         yield address
-    finally:
-        for p in reversed(procs):
-            os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
 
 
 def test_the_campaign_on_a_real_scheduler_and_two_workers_equals_the_local_run(dask_cluster, capsys):
@@ -156,7 +127,7 @@ def test_the_campaign_on_a_real_scheduler_and_two_workers_equals_the_local_run(d
 def test_a_scheduler_that_is_not_an_address_or_not_there_is_one_line(capsys):
     assert main(["faults", "--scheduler", "localhost:8786"]) == EXIT_BAD_INPUT
     assert "--scheduler must be tcp://HOST:PORT" in capsys.readouterr().err
-    port = _free_port()  # nothing listens there
+    port = free_port()  # nothing listens there
     code = main(["faults", "--duration", "40", "--seeds", "1", "--scheduler", f"tcp://127.0.0.1:{port}"])
     err = capsys.readouterr().err
     assert code == EXIT_PEER_LOST and err.count("\n") == 1

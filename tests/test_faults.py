@@ -69,6 +69,20 @@ def test_a_delayed_frame_is_released_after_newer_ones_and_rejected():
     steps.append([*inj.outgoing(frames[3], 3), *inj.release(3, vcu=False)])
     assert [len(s) for s in steps] == [1, 0, 1, 2]
     assert _verdicts(steps) == ["ok", "ok", "ok", "COUNTER_JUMP"]  # counter 1 after 3: out of sequence
+    assert inj.first_effect == {0: 3}  # the fault's effect starts when its frame arrives out of order
+
+
+def test_frames_all_held_back_arrive_late_in_order_which_no_receiver_can_see():
+    """Every frame of steps 0-3 held 2 steps: they arrive 2 steps late, in sequence, and are accepted as fresh
+    (E2E Profile 1 has a counter, no time); the fault has no effect a receiver can see until one is
+    overtaken (the VCU corrects a late V_dc for the current's rise instead, tests/test_vcu_oracle.py)."""
+    inj = Injector([Fault("delay", 0, 4, "INV_FL_STATUS", rate=1.0, delay_steps=2)], seed=1)
+    frames = _frames(INV_FL_STATUS, INV_PAYLOAD, 4)
+    steps = [[*inj.outgoing(frames[k], k), *inj.release(k, vcu=False)] for k in range(4)]
+    steps += [inj.release(k, vcu=False) for k in (4, 5)]
+    assert [len(s) for s in steps] == [0, 0, 1, 1, 1, 1]
+    assert _verdicts(steps) == ["ok"] * 4
+    assert inj.first_effect == {}
 
 
 def test_a_node_in_bus_off_is_silent_for_its_recovery_too_and_other_nodes_are_not():

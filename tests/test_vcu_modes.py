@@ -74,10 +74,10 @@ def test_a_bms_status_missing_for_one_step_puts_the_limits_at_the_fallback_volta
 
 def test_a_bms_voltage_off_its_own_soc_and_current_degrades_to_the_fallback_voltage_and_recovers():
     vcu = running()
-    ocv = lookup.ocv_raw(CALIBRATION, HEALTHY.bms_soc)
-    near = vcu.step(without(99, bms_voltage=ocv + c.VDC_PLAUSIBILITY_RAW))
-    assert near.vcu_mode == c.NORMAL and near.vdc_used == ocv + c.VDC_PLAUSIBILITY_RAW
-    high = vcu.step(without(99, bms_voltage=ocv + c.VDC_PLAUSIBILITY_RAW + 1))
+    expected = lookup.expected_vdc_raw(CALIBRATION, HEALTHY.bms_current, HEALTHY.bms_soc)  # OCV(SOC) - R I
+    near = vcu.step(without(99, bms_voltage=expected + c.VDC_PLAUSIBILITY_RAW))
+    assert near.vcu_mode == c.NORMAL and near.vdc_used == expected + c.VDC_PLAUSIBILITY_RAW
+    high = vcu.step(without(99, bms_voltage=expected + c.VDC_PLAUSIBILITY_RAW + 1))
     assert high.fault_flags & c.FLT_VDC_PLAUSIBILITY and high.vcu_mode == c.DEGRADED
     assert high.vdc_used == c.VDC_FALLBACK_RAW
     # discharging 200 A through the pack's resistance lowers the plausible voltage with it (Eq. 25)

@@ -20,11 +20,13 @@ from hil.bench.clock import TICK
 from hil.bench.frames import Transmitter
 
 # Every message fresh, the driver in DRIVE asking 2000 Nm at the wheels, 82 V at 20 % SOC, 1000 rpm: NORMAL.
+# The pack gives the auxiliary load's 4.9 A (400 W at 82 V), the inverters nothing yet.
 HEALTHY = Inputs(
     drv_torque=8000,
     drv_mode=1,
     drv_ready=1,
     bms_voltage=8200,
+    bms_current=49,
     bms_soc=2000,
     lim_discharge_power=5900,
     lim_charge_power=4300,

@@ -41,6 +41,9 @@
 #if (((-VCU_BMS_CURRENT_MIN) * GT_IR_DROP_Q16) > INT32_MAX) || ((VCU_BMS_CURRENT_MAX * GT_IR_DROP_Q16) > INT32_MAX)
 #error "headroom: Bms_PackCurrent's range x GT_IR_DROP_Q16 overflows int32 (V_dc plausibility)"
 #endif
+#if (GT_AUX_POWER_W * 10000) > INT32_MAX
+#error "headroom: GT_AUX_POWER_W x 10000 overflows int32 (the auxiliary current of the V_dc now)"
+#endif
 
 static const int32_t timeout_ticks[VCU_RX_MESSAGES] = VCU_TIMEOUT_TICKS_INIT;
 
@@ -365,6 +368,23 @@ static int32_t vdc_plausible(int32_t vdc, int32_t current, int32_t soc)
     return ((deviation >= -VCU_VDC_PLAUSIBILITY_RAW) && (deviation <= VCU_VDC_PLAUSIBILITY_RAW)) ? 1 : 0;
 }
 
+/* V_dc as the link stands now: BMS_STATUS's reading lowered by R times the rise of the current since it was
+ * taken (Eq. 25): the four inverters' DC currents (0.01 A) and the auxiliary load at the 70 V floor against
+ * BMS_STATUS's current (0.1 A). A frame late in sequence is as old as its reading. Never raised; the rise is
+ * held to Bms_PackCurrent's range (the headroom above). */
+static int32_t vdc_now(const vcu_inputs_t *s)
+{
+    const int32_t aux_ca = (GT_AUX_POWER_W * 10000) / VCU_VDC_FALLBACK_RAW;
+    const int32_t now_ca = s->inv_current[0] + s->inv_current[1] + s->inv_current[2] + s->inv_current[3];
+    int32_t rise_da = ((now_ca + aux_ca) - (s->bms_current * 10)) / 10;
+    int32_t result = s->bms_voltage;
+    if (rise_da > 0) {
+        rise_da = min_i32(rise_da, VCU_BMS_CURRENT_MAX);
+        result = s->bms_voltage - ((rise_da * GT_IR_DROP_Q16) / 65536);
+    }
+    return result;
+}
+
 static int32_t is_stale(const vcu_state_t *state, int32_t m)
 {
     return (state->age[m] > timeout_ticks[m]) ? 1 : 0;
@@ -484,9 +504,9 @@ void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
     speed = (speed > 0) ? speed : 0;
     flags = faults(state, speed, &wanted);
     next_mode(state, wanted);
-    /* V_dc only from this step's BMS_STATUS, and only if plausible: an older one may be above the sagging
-     * link (limits too high) */
-    vdc = ((state->age[VCU_RX_BMS] == 0) && ((flags & VCU_FLT_VDC_PLAUSIBILITY) == 0)) ? s->bms_voltage
+    /* V_dc only from this step's BMS_STATUS, only if plausible, and lowered by the current's rise since its
+     * reading (one that came late in sequence): an older one may be above the sagging link (limits too high) */
+    vdc = ((state->age[VCU_RX_BMS] == 0) && ((flags & VCU_FLT_VDC_PLAUSIBILITY) == 0)) ? vdc_now(s)
                                                                                         : VCU_VDC_FALLBACK_RAW;
     motoring = (speed >= GT_MAX_SPEED_RAW) ? 0 : bilinear(gt_motoring_limit, speed, vdc);
     generating = bilinear(gt_generating_limit, speed, vdc);

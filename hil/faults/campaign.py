@@ -74,8 +74,9 @@ SPEED_TOLERANCE_RPM = SPEED_TOLERANCE_RAW * scale(INV_FL_STATUS, "Inv_MotorSpeed
 MATRIX: dict[str, tuple[str, dict[str, float], float | None]] = {
     "loss": ("INV_FL_STATUS", {"rate": 0.5}, None),  # random: a timeout needs 3 losses in a row
     "loss_burst": ("all", {}, _TIMEOUT_MS),  # stale: no valid frame for more than 3 periods
-    # half the frames late by 2 steps: each overtaken one arrives with an old counter, rejected in its step
-    "delay": ("BMS_STATUS", {"rate": 0.5, "delay_steps": 2}, 3 * TICK_MS),
+    # half the frames late by 2 steps: an overtaken one arrives with an old counter, rejected in its step (the
+    # effect's start: late frames in order cannot be told from fresh ones, `hil.faults.inject`)
+    "delay": ("BMS_STATUS", {"rate": 0.5, "delay_steps": 2}, TICK_MS),
     "duplicate": ("DRIVER_DEMAND", {}, TICK_MS),  # the copy repeats its counter
     "bit_flip": ("INV_RR_STATUS", {"rate": 1.0}, TICK_MS),  # the CRC catches it at once
     "stale": ("DRIVER_DEMAND", {}, TICK_MS),  # a repeated counter at once, then a timeout
@@ -300,9 +301,10 @@ def campaign(
     on_retry: Callable[[Task, str], None] | None = None,
 ) -> dict[str, Any]:
     """The fault-free run first, here (with the scenarios' snapshots), then every scenario from its snapshot
-    (or, not `windowed`, over the whole cycle) on the executor (default: in this process); judged here, as
-    each comes back, and reported in the scenarios' order."""
+    (or, not `windowed` or on the Cortex-M4 in QEMU, over the whole cycle) on the executor (default: in this
+    process); judged here, as each comes back, and reported in the scenarios' order."""
     lm = default_map(DEFAULT)
+    windowed = windowed and (firmware is None or firmware.kind != "pil")  # QEMU's state has no snapshot
     snapshots: dict[int, Snapshot] = {}
     starts = {s.fault.start_step for s in scenarios} if windowed else set()
     baseline = run_one(

@@ -11,6 +11,8 @@ The faults (`KINDS`), each on one message ID, one node or all:
 - `loss`: each frame lost with probability `rate`; `loss_burst`: all lost;
 - `delay`: a frame held back `delay_steps` with probability `rate`, released
   after the newer frames of its step (so the receiver sees them out of order);
+  its effect starts when a held frame is overtaken by a newer one of its ID
+  (frames all held in a row arrive late but in order, which E2E cannot see);
 - `duplicate`: every frame sent twice;
 - `bit_flip`: one random bit of a frame flipped with probability `rate`;
 - `stale`: the alive counter frozen at its value when the fault starts, the CRC
@@ -122,6 +124,16 @@ def _arbitration_winners(load: float) -> frozenset[int]:
     return frozenset(winners)
 
 
+@dataclass
+class Held:
+    """A delayed frame: when it goes out, and whether a newer frame of its ID went out before it."""
+
+    release_step: int
+    msg: can.Message
+    fault: int  # the index of the fault that holds it
+    overtaken: bool = False
+
+
 class Injector:
     """The fault schedule and its random source, shared by the wrappers of both nodes."""
 
@@ -130,7 +142,7 @@ class Injector:
         self.faults = faults
         self.rng = random.Random(seed)
         self.tick = first_step - 1  # the last HIL_TICK the plant sent (before the first: one step before it)
-        self.held: list[tuple[int, can.Message]] = []  # (release step, frame) of delayed frames
+        self.held: list[Held] = []  # delayed frames, in the order they were held
         self.frozen: dict[tuple[int, int], int] = {}  # (fault, frame ID) -> the counter it froze at
         self.first_effect: dict[int, int] = {}  # fault index -> the first step at which it changed a frame
         self._winners = {f.load: _arbitration_winners(f.load) for f in faults if f.kind == "babbling"}
@@ -148,8 +160,10 @@ class Injector:
                 continue
             before = out
             out = [m for frame in before for m in self._apply(index, fault, frame, step)]
-            if _changed(before, out):
+            if fault.kind != "delay" and _changed(before, out):  # a delay's effect: when one is overtaken
                 self.first_effect.setdefault(index, step)
+        for held in self.held:  # what goes out now goes out before the older frames of its ID held back
+            held.overtaken = held.overtaken or any(m.arbitration_id == held.msg.arbitration_id for m in out)
         return out
 
     def _apply(self, index: int, fault: Fault, msg: can.Message, step: int) -> list[can.Message]:
@@ -162,7 +176,7 @@ class Injector:
             return [msg] if msg.arbitration_id in self._winners[fault.load] else []
         if kind == "delay":
             if rng.random() < fault.rate:
-                self.held.append((step + fault.delay_steps, msg))
+                self.held.append(Held(step + fault.delay_steps, msg, index))
                 return []
             return [msg]
         if kind == "duplicate":
@@ -197,12 +211,14 @@ class Injector:
     def release(self, step: int, vcu: bool) -> list[can.Message]:
         """The VCU's (or the plant's) delayed frames due by `step`, in the order they were held."""
         due: list[can.Message] = []
-        keep: list[tuple[int, can.Message]] = []
-        for at, m in self.held:
-            if at <= step and (MESSAGES[m.arbitration_id].sender == "VCU") == vcu:
-                due.append(m)
+        keep: list[Held] = []
+        for held in self.held:
+            if held.release_step <= step and (MESSAGES[held.msg.arbitration_id].sender == "VCU") == vcu:
+                due.append(held.msg)
+                if held.overtaken:  # it arrives after a newer frame of its ID: out of order
+                    self.first_effect.setdefault(held.fault, step)
             else:
-                keep.append((at, m))
+                keep.append(held)
         self.held = keep
         return due
 
