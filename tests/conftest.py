@@ -185,3 +185,17 @@ def can_utils() -> None:
     missing = [tool for tool in ("candump", "canplayer", "cangen") if shutil.which(tool) is None]
     if missing:
         _unavailable(f"{', '.join(missing)} not installed (apt install can-utils)")
+
+
+@pytest.fixture(params=["python", "c"])
+def make(request):
+    """The VCU under test: the Python model, or the C through ctypes (each held to the table on its own)."""
+    if request.param == "python":
+        from firmware_model.calibration import CALIBRATION
+        from firmware_model.vcu import Vcu
+
+        return lambda strategy: Vcu(CALIBRATION, strategy)
+    from hil.ecu.host_c import CVcu
+
+    lib = request.getfixturevalue("vcu_c")
+    return lambda strategy: CVcu(lib, strategy)

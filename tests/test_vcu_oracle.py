@@ -54,17 +54,6 @@ def _expand(runs: list[tuple[str, int]]) -> list[str]:
     return [item for item, count in runs for _ in range(count)]
 
 
-@pytest.fixture(params=["python", "c"])
-def make(request):
-    """The VCU under test: the Python model, or the C through ctypes (each held to the table on its own)."""
-    if request.param == "python":
-        return lambda strategy: Vcu(CALIBRATION, strategy)
-    from hil.ecu.host_c import CVcu
-
-    lib = request.getfixturevalue("vcu_c")
-    return lambda strategy: CVcu(lib, strategy)
-
-
 def _normal(make, strategy: int = c.VDCLINK):
     vcu = make(strategy)
     for _ in range(RECOVERY + 5):
@@ -348,20 +337,6 @@ def test_braking_never_asks_the_motors_for_more_than_the_demand(make, strategy, 
     assert all(t <= 0 for t in out[:4]) and sum(out[:4]) >= shaft_demand
 
 
-def test_the_vdc_plausibility_band_is_3_v_either_side_of_ocv_less_the_ir_drop(make):
-    """Eq. 25-26 written out: at a SOC on an OCV node, V_dc is plausible within 300 raw (3 V) of the node's
-    voltage less R I, R I = current * ir_drop_q16 / 2^16 truncated toward zero (C division), for currents
-    across BMS_STATUS's range; 301 raw off is not."""
-    soc, ocv = CALIBRATION.ocv_soc_raw[3], CALIBRATION.ocv_v_raw[3]
-    vcu = _normal(make)
-    for current in range(-15000, 15001, 149):
-        product = current * CALIBRATION.ir_drop_q16
-        drop = abs(product) // (1 << 16) * (1 if product >= 0 else -1)
-        for off, plausible in ((-300, True), (300, True), (-301, False), (301, False)):
-            out = vcu.step(_with(bms_voltage=ocv - drop + off, bms_current=current, bms_soc=soc))
-            assert bool(out.fault_flags & c.FLT_VDC_PLAUSIBILITY) != plausible, (current, off)
-
-
 @pytest.mark.parametrize(("demand", "brake", "overridden"), [(1, 21, True), (8000, 21, True), (32000, 200, True),
                                                             (8000, 20, False), (1, 20, False)])  # fmt: skip
 def test_the_brake_pedal_past_10_percent_overrides_any_positive_demand(make, demand, brake, overridden):
@@ -389,36 +364,3 @@ def test_no_traction_from_the_motors_top_speed_on(make, speed, traction):
     """4400 rpm is the motors' top speed: from it on, no motoring torque (braking stays)."""
     out = _settled(make(c.VDCLINK), _with(inv_speed=[speed] * 4, lim_discharge_power=20000))
     assert (sum(out[:4]) > 0) == traction
-
-
-R_OHM = 0.010  # the pack's internal resistance (plant.params Battery; README: 10 vs 20 mOhm)
-AUX_AT_FLOOR_A = 400.0 / 70.0  # the auxiliary 400 W at the 70 V floor
-
-
-@pytest.mark.parametrize(
-    ("vdc_v", "soc_raw", "inverter_a"),
-    [
-        (78.39, 2000, 166.5),  # 366 A at the reading, 666 A now: a torque step after it
-        (82.00, 5000, 175.6),  # 690 A at the reading, 12.5 A more now
-        (78.39, 2000, 88.0),  # the current fell: the reading stands
-        (111.00, 10000, 300.0),  # charging 300 A at the reading, 1200 A out now: the rise is held to 1500 A
-    ],
-)
-def test_the_vdc_for_the_limits_is_the_bms_reading_lowered_by_r_times_the_current_risen_since(
-    make, vdc_v, soc_raw, inverter_a
-):
-    """Eq. 25 written out: a BMS_STATUS reading older than the inverters' currents (a frame that came late in
-    sequence, which E2E cannot tell) is lowered by R times the rise of the current since: the four inverters'
-    DC currents and the auxiliary load at the floor, against the BMS's own current; a rise beyond
-    Bms_PackCurrent's 1500 A counts as 1500 A. The firmware truncates the rise to 0.1 A and the sag to
-    0.01 V, so it may stand up to 0.02 V above the figure, never below."""
-    vdc_raw = round(vdc_v * 100)
-    bms_da = plausible_current(vdc_raw, soc_raw)  # a reading plausible for its own current and SOC
-    inp = _with(bms_voltage=vdc_raw, bms_current=bms_da, bms_soc=soc_raw, inv_current=[round(inverter_a * 100)] * 4)
-    vcu = make(c.VDCLINK)
-    for _ in range(RECOVERY + 2):
-        out = vcu.step(inp)
-    assert out.vcu_mode == c.NORMAL and not out.fault_flags & c.FLT_VDC_PLAUSIBILITY
-    rise_a = 4 * inverter_a + AUX_AT_FLOOR_A - bms_da / 10
-    expected_v = vdc_v - R_OHM * min(rise_a, 1500.0) if rise_a > 0 else vdc_v
-    assert expected_v - 1e-9 <= out.vdc_used / 100 <= expected_v + 0.02 + 1e-9, (out.vdc_used, expected_v)

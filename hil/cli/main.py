@@ -35,6 +35,7 @@ VERB_MODULES = (
     "nodes",
     "replay",
     "faults",
+    "sweep",
     "report",
     "design",
     "wire",

@@ -1,0 +1,120 @@
+"""Parameter sweeps of the offline loop: the product of cycles, initial SOC, auxiliary load, pack resistance,
+idle-loss convention, strategy and controller, one `plant.simulate.simulate` run a row, on one executor.
+
+The loss map (motor and driveline only) is built once; the firmware's calibration once per pack resistance
+and idle-loss convention (`hil.ecu.fixed_controller.calibration_for`); both reach the workers once, as the
+executor's shared data.  Each row has the axes' values and the fields of `shuttle-hil sim --json` for its
+strategy; `benefit_pct` is against the uniform split of the same cycle, SOC, load, resistance, convention
+and controller (None when the sweep has no uniform run for it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from firmware_model.calib import Calibration
+from hil.batch.executor import DaskExecutor, Executor, Task
+from plant.cycle import Cycle
+from plant.maps import LossMap, default_map
+from plant.params import DEFAULT, Params
+
+AXES = ("cycle", "soc0", "aux_w", "battery_r_mohm", "idle_loss", "controller", "strategy")
+CONTROLLERS = ("float", "fixed")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of the sweep: a value of every axis."""
+
+    cycle: str
+    soc0: float
+    aux_w: float
+    battery_r_mohm: float
+    idle_loss: str
+    controller: str
+    strategy: str
+
+    @property
+    def group(self) -> tuple:
+        """Every axis but the strategy: the runs a benefit compares."""
+        return dataclasses.astuple(self)[:-1]
+
+
+@dataclass(frozen=True)
+class Grid:
+    cycles: dict[str, Cycle]
+    soc0: Sequence[float]
+    aux_w: Sequence[float]
+    battery_r_mohm: Sequence[float]
+    idle_loss: Sequence[str]
+    controller: Sequence[str]
+    strategy: Sequence[str]
+
+    def points(self) -> list[Point]:
+        axes = (self.cycles, self.soc0, self.aux_w, self.battery_r_mohm, self.idle_loss, self.controller,
+                self.strategy)  # fmt: skip
+        return [Point(*values) for values in itertools.product(*axes)]
+
+
+def params_for(r_mohm: float) -> Params:
+    battery = dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=r_mohm / 1e3)
+    return dataclasses.replace(DEFAULT, battery=battery)
+
+
+@dataclass(frozen=True)
+class Shared:
+    """What every run needs, built once and sent once to each worker."""
+
+    cycles: dict[str, Cycle]
+    lm: LossMap
+    calibrations: dict[tuple[float, str], Calibration]  # (resistance, idle loss) -> the firmware's tables
+
+
+def _run(shared: Shared, point: Point) -> dict[str, Any]:
+    """One row: the axes and what `sim --json` reports of its strategy."""
+    from hil.ecu.fixed_controller import FixedController, VcuBuild
+    from plant.simulate import simulate
+
+    params = params_for(point.battery_r_mohm)
+    controller = None
+    if point.controller == "fixed":
+        vcu = VcuBuild("fixed", shared.calibrations[(point.battery_r_mohm, point.idle_loss)]).make(point.strategy)
+        controller = FixedController(vcu, params, "fixed")
+    r = simulate(
+        shared.cycles[point.cycle], point.strategy, point.idle_loss, point.soc0, point.aux_w, params, shared.lm,
+        controller, keep_trace=False,
+    )  # fmt: skip
+    return {**dataclasses.asdict(point), **r.summary(), "distance_km": r.distance_km, "warnings": r.warnings}
+
+
+def run(
+    grid: Grid,
+    executor: Executor | DaskExecutor,
+    progress: Callable[[], None] | None = None,
+    on_retry: Callable[[Task, str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Every point of the grid, in the grid's order, with `benefit_pct`."""
+    from hil.ecu.fixed_controller import calibration_for
+
+    lm = default_map(DEFAULT)
+    cals = {}
+    if "fixed" in grid.controller:
+        for r_mohm, idle in itertools.product(grid.battery_r_mohm, grid.idle_loss):
+            cals[(r_mohm, idle)] = calibration_for(params_for(r_mohm), idle, lm)
+    points = grid.points()
+    tasks = [Task(f"{p.cycle} SOC {p.soc0:g} {p.strategy} {p.controller}", (p,)) for p in points]
+    rows: list[dict[str, Any] | None] = [None] * len(points)
+    for i, row in executor.run(_run, Shared(grid.cycles, lm, cals), tasks, on_retry):
+        rows[i] = row
+        if progress is not None:
+            progress()
+    uniform = {p.group: rows[i] for i, p in enumerate(points) if p.strategy == "uniform"}
+    for p, row in zip(points, rows, strict=True):
+        ref = uniform.get(p.group)
+        ok = ref is not None and ref["km_per_kwh"] > 0.0
+        row["benefit_pct"] = 100.0 * (row["km_per_kwh"] / ref["km_per_kwh"] - 1.0) if ok else None
+    return rows  # type: ignore[return-value]

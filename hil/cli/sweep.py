@@ -1,0 +1,126 @@
+"""`shuttle-hil sweep`: the offline loop over the product of cycles, SOC, loads, resistances, conventions,
+strategies and controllers; a tidy table (CSV or Parquet) and the benefit against SOC."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from hil.cli import options
+from hil.cli.main import EXIT_OK, PROG, UsageError
+
+MAX_POINTS = 100_000
+
+
+def register(sub) -> None:
+    p = options.command(
+        sub,
+        "sweep",
+        run,
+        "the offline strategy comparison over a grid of cycles, SOC, loads and pack resistances, on one executor",
+        "sweep --soc0 0.1:0.9:0.1 --idle-loss paper,physical --out sweep.csv --figure benefit.png",
+    )
+    p.add_argument("--cycle", default="manhattan", help="shipped cycle names, comma-separated (default manhattan)")
+    p.add_argument("--cycle-file", type=Path, action="append", default=[], help="a CSV cycle (time_s,speed_kmh); "
+                   "may be given several times, beside --cycle's")  # fmt: skip
+    p.add_argument("--duration", type=options.finite("--duration"), help="run only the first S seconds of each")
+    p.add_argument("--soc0", default="0.20", help="initial SOCs: A,B,... or START:STOP:STEP, STOP included")
+    p.add_argument("--aux-w", default="400", help="auxiliary loads in W (list or range; default 400)")
+    p.add_argument("--battery-r-mohm", default="10", help="pack resistances in mOhm (list or range; default 10)")
+    p.add_argument("--idle-loss", default="paper", help="conventions: paper, physical or both, comma-separated")
+    p.add_argument("--strategy", default="uniform,vnorm,vdclink", help="strategies, comma-separated (default all)")
+    p.add_argument("--controller", default="float", help="float, fixed or both, comma-separated (default float)")
+    p.add_argument("--out", type=Path, help="the table: .csv or .parquet (default: a summary on stdout only)")
+    p.add_argument("--figure", type=Path, help="a PNG of the benefit against SOC, per cycle and convention")
+    options.add_executor(p)
+    options.add_quiet(p)
+
+
+def numbers(flag: str, text: str) -> list[float]:
+    """`A,B,...` or `START:STOP:STEP` (STOP included when the steps reach it); every value finite."""
+    try:
+        if ":" in text:
+            start, stop, step = (float(x) for x in text.split(":"))
+            if not (math.isfinite(start) and math.isfinite(stop) and step > 0 and stop >= start):
+                raise ValueError
+            n = math.floor((stop - start) / step + 1e-9) + 1
+            if n > MAX_POINTS:
+                raise UsageError(f"{PROG}: {flag} {text} has {n} values (at most {MAX_POINTS})")
+            return [round(start + i * step, 12) for i in range(n)]
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise UsageError(f"{PROG}: {flag} must be A,B,... or START:STOP:STEP with STEP > 0, got '{text}'") from None
+    if not all(math.isfinite(v) for v in values):
+        raise UsageError(f"{PROG}: {flag} must be finite, got '{text}'")
+    return values
+
+
+def names(flag: str, text: str, allowed: tuple[str, ...]) -> list[str]:
+    out = [x.strip() for x in text.split(",") if x.strip()]
+    bad = [x for x in out if x not in allowed]
+    if not out or bad:
+        raise UsageError(f"{PROG}: {flag} must name some of {', '.join(allowed)}, got '{text}'")
+    return list(dict.fromkeys(out))
+
+
+def _grid(args: argparse.Namespace):
+    from hil.batch import sweep
+    from plant import cycle
+    from plant.simulate import checked_aux_w
+    from plant.split import IDLE_LOSS, STRATEGIES
+
+    cycles = {}
+    for name in names("--cycle", args.cycle, tuple(cycle.SHIPPED)) if args.cycle else []:
+        cycles[name] = cycle.load_shipped(name).truncated(args.duration)
+    for path in args.cycle_file:
+        c = cycle.load_file(path).truncated(args.duration)
+        cycles[c.name] = c
+    soc0 = numbers("--soc0", args.soc0)
+    aux = numbers("--aux-w", args.aux_w)
+    resistances = numbers("--battery-r-mohm", args.battery_r_mohm)
+    for r_mohm in resistances:
+        if not 0 < r_mohm <= options.MAX_BATTERY_R_MOHM:
+            raise UsageError(
+                f"{PROG}: --battery-r-mohm must be within 0..{options.MAX_BATTERY_R_MOHM:g} mOhm, got {r_mohm:g}"
+            )
+    for s in soc0:  # every corner a run can start from (checked_aux_w's own one-line reasons)
+        for a in aux:
+            for r_mohm in resistances:
+                checked_aux_w(sweep.params_for(r_mohm), s, a)
+    grid = sweep.Grid(
+        cycles, soc0, aux, resistances, names("--idle-loss", args.idle_loss, IDLE_LOSS),
+        names("--controller", args.controller, sweep.CONTROLLERS), names("--strategy", args.strategy, STRATEGIES),
+    )  # fmt: skip
+    n = len(cycles) * len(soc0) * len(aux) * len(resistances) * len(grid.idle_loss) * len(grid.controller)
+    if n * len(grid.strategy) > MAX_POINTS:
+        raise UsageError(f"{PROG}: the sweep has {n * len(grid.strategy)} runs (at most {MAX_POINTS})")
+    return grid
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hil.batch import sweep
+    from hil.batch.executor import open_executor
+    from hil.report import sweep_table
+
+    if args.out is not None and args.out.suffix.lower() not in sweep_table.FORMATS:
+        raise UsageError(f"{PROG}: --out must end in {' or '.join(sweep_table.FORMATS)}, got '{args.out}'")
+    if args.figure is not None and args.figure.suffix.lower() != ".png":
+        raise UsageError(f"{PROG}: --figure must end in .png, got '{args.figure}'")
+    grid = _grid(args)
+    executor = open_executor(args.scheduler, args.workers)
+    try:
+        total = len(grid.points())
+        with tqdm(total=total, desc="sweep", unit="run", disable=True if args.quiet else None) as bar:
+            rows = sweep.run(grid, executor, bar.update, options.retry_note)
+    finally:
+        executor.close()
+    if args.out is not None:
+        options.writing("sweep", args.out.parent, lambda: sweep_table.write(rows, args.out))
+    if args.figure is not None:
+        options.writing("sweep", args.figure.parent, lambda: sweep_table.benefit_figure(rows, args.figure))
+    if not args.quiet:
+        print(sweep_table.summary(rows))
+    return EXIT_OK

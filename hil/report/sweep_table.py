@@ -1,0 +1,81 @@
+"""The sweep's output: the tidy table (one row a run; CSV or Parquet), a summary and the benefit-vs-SOC figure."""
+
+from __future__ import annotations
+
+import csv
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+FORMATS = (".csv", ".parquet")
+
+
+def _flat(row: dict[str, Any]) -> dict[str, Any]:
+    return {**row, "warnings": "; ".join(row["warnings"])}
+
+
+def write(rows: list[dict[str, Any]], path: Path) -> None:
+    """The table in the format the suffix names; Parquet through pyarrow (`pip install ".[sweep]"`)."""
+    flat = [_flat(r) for r in rows]
+    if path.suffix.lower() == ".parquet":
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise ValueError("--out .parquet needs pyarrow: pip install 'shuttle-hil[sweep]'") from None
+        pq.write_table(pa.Table.from_pylist(flat), path)
+        return
+    with path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(flat[0]))
+        writer.writeheader()
+        writer.writerows(flat)
+
+
+def _curves(rows: list[dict[str, Any]]) -> dict[tuple, list[tuple[float, float]]]:
+    """(cycle, idle loss, controller, aux, resistance, strategy) -> [(SOC, benefit %)], the optimised only."""
+    out: dict[tuple, list[tuple[float, float]]] = defaultdict(list)
+    for r in rows:
+        if r["strategy"] != "uniform" and r["benefit_pct"] is not None:
+            key = (r["cycle"], r["idle_loss"], r["controller"], r["aux_w"], r["battery_r_mohm"], r["strategy"])
+            out[key].append((r["soc0"], r["benefit_pct"]))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def summary(rows: list[dict[str, Any]]) -> str:
+    """One line a curve: its benefit at each SOC."""
+    lines = [f"{len(rows)} runs; km/kWh benefit over the uniform split at each initial SOC:"]
+    for (cycle, idle, ctrl, aux, r_mohm, strategy), points in _curves(rows).items():
+        where = f"{cycle}, {idle}, {ctrl}, {aux:g} W, {r_mohm:g} mOhm, {strategy}"
+        lines.append(f"  {where:52s} " + "  ".join(f"{soc:.2f}: {b:+.2f} %" for soc, b in points))
+    warnings = sorted({w for r in rows for w in r["warnings"]})
+    lines += [f"  warning: {w}" for w in warnings]
+    return "\n".join(lines)
+
+
+def benefit_figure(rows: list[dict[str, Any]], path: Path) -> None:
+    """The benefit over the uniform split against the initial SOC: a panel a cycle, a line a strategy and
+    convention (and controller, load, resistance when the sweep varies them)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves = _curves(rows)
+    cycles = list(dict.fromkeys(k[0] for k in curves))
+    varied = [i for i in (2, 3, 4) if len({k[i] for k in curves}) > 1]
+    fig, axes = plt.subplots(1, max(len(cycles), 1), figsize=(5.5 * max(len(cycles), 1), 4.0), squeeze=False,
+                             constrained_layout=True)  # fmt: skip
+    for ax, cycle in zip(axes[0], cycles, strict=False):
+        for key, points in curves.items():
+            if key[0] != cycle:
+                continue
+            label = ", ".join([key[5], key[1], *(f"{key[i]:g}" if i > 2 else str(key[i]) for i in varied)])
+            soc, benefit = zip(*points, strict=True)
+            ax.plot([100 * s for s in soc], benefit, marker="o", label=label)
+        ax.set_title(cycle)
+        ax.set_xlabel("initial SOC (%)")
+        ax.set_ylabel("km/kWh over uniform (%)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

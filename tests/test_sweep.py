@@ -1,0 +1,86 @@
+"""`shuttle-hil sweep` (`hil.batch.sweep`): each row is the run `sim` makes of its point, on any executor; the
+table in CSV and Parquet; the grid's flags refused with one line when wrong."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from hil.batch import sweep
+from hil.batch.executor import Executor
+from hil.cli.main import EXIT_BAD_INPUT, UsageError, main
+from hil.cli.sweep import numbers
+
+DURATION = "60"
+
+
+def _grid(manhattan, **changes) -> sweep.Grid:
+    axes = {"cycles": {"manhattan": manhattan.truncated(60.0)}, "soc0": [0.2, 0.8], "aux_w": [400.0],
+            "battery_r_mohm": [10.0], "idle_loss": ["paper"], "controller": ["float"],
+            "strategy": ["uniform", "vdclink"]} | changes  # fmt: skip
+    return sweep.Grid(**axes)
+
+
+@pytest.mark.parametrize("controller", ["float", "fixed"])
+def test_each_row_is_what_sim_reports_for_its_point(manhattan, controller, capsys):
+    rows = sweep.run(_grid(manhattan, controller=[controller], battery_r_mohm=[20.0]), Executor(1))
+    for soc in (0.2, 0.8):
+        args = ["sim", "--duration", DURATION, "--soc0", str(soc), "--battery-r-mohm", "20", "--json"]
+        assert main([*args, "--controller", controller]) == 0
+        sim = json.loads(capsys.readouterr().out)["strategies"]
+        for strategy in ("uniform", "vdclink"):
+            [row] = [r for r in rows if r["soc0"] == soc and r["strategy"] == strategy]
+            assert {k: row[k] for k in sim[strategy]} == sim[strategy], (soc, strategy)
+
+
+def test_a_pool_gives_the_rows_one_process_gives(manhattan):
+    grid = _grid(manhattan, idle_loss=["paper", "physical"])
+    assert sweep.run(grid, Executor(2)) == sweep.run(grid, Executor(1))
+
+
+def test_without_a_uniform_run_there_is_no_benefit_to_report(manhattan):
+    rows = sweep.run(_grid(manhattan, strategy=["vdclink"], soc0=[0.5]), Executor(1))
+    assert [r["benefit_pct"] for r in rows] == [None]
+
+
+def test_ranges_include_their_stop_and_lists_keep_their_order():
+    assert numbers("--soc0", "0.1:0.9:0.1") == [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
+    assert numbers("--aux-w", "400,0,1000") == [400.0, 0.0, 1000.0]
+    for bad in ("0.9:0.1:0.1", "0.1:0.9:0", "a,b", "1,nan", "0:1:1e-9"):
+        with pytest.raises(UsageError):
+            numbers("--soc0", bad)
+
+
+def test_the_table_is_one_row_a_run_in_csv_and_in_parquet_alike(tmp_path):
+    import pyarrow.parquet as pq
+
+    args = ["sweep", "--duration", DURATION, "--soc0", "0.2,0.5", "--workers", "1", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "s.csv"), "--figure", str(tmp_path / "b.png")]) == 0
+    assert main([*args, "--out", str(tmp_path / "s.parquet")]) == 0
+    with (tmp_path / "s.csv").open() as f:
+        from_csv = list(csv.DictReader(f))
+    from_parquet = pq.read_table(tmp_path / "s.parquet").to_pylist()
+    assert len(from_csv) == len(from_parquet) == 6  # two SOCs x three strategies
+    for a, b in zip(from_csv, from_parquet, strict=True):
+        assert a["strategy"] == b["strategy"] and float(a["energy_kj"]) == b["energy_kj"]
+    assert (tmp_path / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "says"),
+    [
+        ("--soc0", "0.1:1.5:0.5", "--soc0 must be within 0..1"),
+        ("--strategy", "uniform,best", "--strategy must name some of uniform, vnorm, vdclink"),
+        ("--controller", "c", "--controller must name some of float, fixed"),
+        ("--cycle", "paris", "--cycle must name some of manhattan"),
+        ("--battery-r-mohm", "0,10", "--battery-r-mohm must be within 0..1000 mOhm"),
+        ("--out", "table.xlsx", "--out must end in .csv or .parquet"),
+        ("--aux-w", "1:2", "--aux-w must be A,B,... or START:STOP:STEP"),
+    ],
+)
+def test_a_wrong_sweep_flag_is_one_line(flag, value, says, capsys):
+    assert main(["sweep", "--duration", DURATION, flag, value, "--quiet"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert says in err and err.count("\n") == 1, err
