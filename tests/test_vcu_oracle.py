@@ -19,7 +19,7 @@ from firmware_model import config as c
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
-from tests.vcu_inputs import HEALTHY, plausible_current
+from tests.vcu_inputs import HEALTHY, in_normal, plausible_current
 
 RECOVERY = 20  # healthy steps in a row before a better mode (200 ms)
 RAMP = 2500  # 25 Nm a step, NORMAL and DEGRADED
@@ -55,11 +55,7 @@ def _expand(runs: list[tuple[str, int]]) -> list[str]:
 
 
 def _normal(make, strategy: int = c.VDCLINK):
-    vcu = make(strategy)
-    for _ in range(RECOVERY + 5):
-        out = vcu.step(HEALTHY)
-    assert out.vcu_mode == c.NORMAL
-    return vcu
+    return in_normal(make, strategy)
 
 
 MODE_CASES = {

@@ -9,7 +9,7 @@ import pytest
 
 from firmware_model import config as c
 from firmware_model.calibration import CALIBRATION
-from tests.vcu_inputs import HEALTHY, plausible_current
+from tests.vcu_inputs import HEALTHY, in_normal, plausible_current
 
 RECOVERY = 20  # healthy steps in a row before a better mode (200 ms)
 
@@ -19,11 +19,7 @@ def _with(**changes):
 
 
 def _normal(make, strategy: int = c.VDCLINK):
-    vcu = make(strategy)
-    for _ in range(RECOVERY + 5):
-        out = vcu.step(HEALTHY)
-    assert out.vcu_mode == c.NORMAL
-    return vcu
+    return in_normal(make, strategy)
 
 
 def test_the_vdc_plausibility_band_is_3_v_either_side_of_ocv_less_the_ir_drop(make):

@@ -264,3 +264,14 @@ def lockstep(logic, steps: list[list]) -> list[list[tuple[int, bytes]]]:
                 out += logic.on_tick(tick)
         answers.append([(f.arbitration_id, bytes(f.data)) for f in out])
     return answers
+
+
+def in_normal(make, strategy: int):
+    """A VCU from `make(strategy)` stepped on HEALTHY into NORMAL (20 healthy steps in a row, and a margin)."""
+    from firmware_model.config import NORMAL, RECOVERY_TICKS
+
+    vcu = make(strategy)
+    for _ in range(RECOVERY_TICKS + 5):
+        out = vcu.step(HEALTHY)
+    assert out.vcu_mode == NORMAL
+    return vcu
