@@ -68,10 +68,35 @@ def wire_c(tmp_path_factory):
 @pytest.fixture(scope="session")
 def vcu_c(tmp_path_factory):
     """The C VCU (the whole ECU application) with the committed calibration, compiled with the strict flags."""
-    from hil.ecu.host_c import build_library
+    from dbc.cbuild import compile_shared
+    from hil.ecu.host_c import build_library, write_ecu_sources
 
     out, flags = _c_build_dir(tmp_path_factory, "vcu_c")
-    return build_library(out, extra_flags=flags)
+    if flags:  # gcov: a build of this run's own
+        return build_library(out, extra_flags=flags)
+    sources = write_ecu_sources(out)
+    return _built_once(out, lambda lib: compile_shared(sources, lib), "libvcu.so")
+
+
+def _built_once(sources_dir: Path, build, name: str) -> Path:
+    """A library built from the sources in sources_dir, shared by every test process on this machine that
+    builds the same sources (xdist workers, the mutation runs): kept under the temp directory by the sources'
+    hash, written under a name of its own, then renamed into place."""
+    import hashlib
+    import shutil
+    import tempfile
+
+    digest = hashlib.sha256()
+    for path in sorted(sources_dir.iterdir()):
+        if path.suffix in (".c", ".h"):
+            digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    cached = Path(tempfile.gettempdir()) / "shuttle-hil-c-cache" / digest.hexdigest()[:20] / name
+    if not cached.exists():
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        staged = cached.parent / f".{os.getpid()}.{name}"
+        shutil.copyfile(build(sources_dir / name), staged)
+        os.replace(staged, cached)  # atomic: a concurrent reader sees the whole library or none
+    return cached
 
 
 class RecordingVcu:

@@ -20,11 +20,12 @@ def test_report_writes_a_page_whose_every_picture_is_a_png_beside_it(tmp_path, c
                  "--pil", "5", "--quiet"]) == EXIT_OK  # fmt: skip
     page = (out / "index.html").read_text()
     pictures = re.findall(r'<img src="([^"]+)"', page)
-    assert len(pictures) == 5
+    assert len(pictures) == 6  # Figs. 5, 11, 15, 16, the timing and the benefit against SOC
     for name in pictures:
         assert (out / name).read_bytes()[:8] == PNG
     assert "http" not in page  # self-contained: nothing from the network
     assert "Table 6" in page and "vdclink" in page
+    assert "15 runs; km/kWh benefit over the uniform split" in page  # the SOC sweep: 5 SOCs x 3 strategies
     pil_rows = 5 if "instructions per step" in page else 0  # with QEMU and the cross compiler installed
     assert pil_rows or "Not measured: qemu-system-arm is not installed" in page or "arm-none-eabi-gcc" in page
     assert page.count("<tr>") == 1 + len(json.loads(faults.read_text())["results"]) + pil_rows

@@ -32,6 +32,10 @@ def register(sub) -> None:
     )  # fmt: skip
     p.add_argument("--fault-seeds", type=int, default=1, help="seeds per fault (default 1)")
     p.add_argument(
+        "--sweep-soc", default="0.1:0.9:0.2",
+        help="initial SOCs of the benefit-vs-SOC sweep (offline, float), A,B,... or START:STOP:STEP; 'none': no sweep",
+    )  # fmt: skip
+    p.add_argument(
         "--pil", type=options.finite("--pil"), default=60.0,
         help="s of the cycle the Cortex-M4 firmware runs in QEMU for its target figures (0: none; default 60)",
     )  # fmt: skip
@@ -55,14 +59,32 @@ def run(args: argparse.Namespace) -> int:
     if faults is None and args.fault_duration > 0:
         faults = _campaign(args, cycle)
     pil = _pil(args, cycle, params, lm) if args.pil > 0 else None
+    sweep_rows = _sweep(args, cycle, params) if args.sweep_soc != "none" else None
     traces = f"the HIL runs, VCU '{args.controller}'"
-    inputs = page.ReportInputs(hil, offline, traces, realtime, faults, pil)
+    inputs = page.ReportInputs(hil, offline, traces, realtime, faults, pil, sweep_rows)
     paths = options.writing(
         "report", args.out, lambda: page.write(args.out, inputs, params, lm, args.idle_loss == "paper")
     )
     if not args.quiet:
         print("\n".join(map(str, paths)))
     return EXIT_OK
+
+
+def _sweep(args: argparse.Namespace, cycle, params) -> list[dict]:
+    """The benefit against the initial SOC at this run's load, resistance and convention (`hil.batch.sweep`)."""
+    from tqdm import tqdm
+
+    from hil.batch import sweep
+    from hil.batch.executor import Executor
+    from hil.cli.sweep import numbers
+    from plant.split import STRATEGIES
+
+    aux_w = params.driveline.aux_power_w if args.aux_w is None else args.aux_w
+    r_mohm = params.battery.internal_resistance_ohm * 1e3
+    grid = sweep.Grid({cycle.name: cycle}, numbers("--sweep-soc", args.sweep_soc), [aux_w], [r_mohm],
+                      [args.idle_loss], ["float"], STRATEGIES)  # fmt: skip
+    with tqdm(total=len(grid.points()), desc="sweep", unit="run", disable=True if args.quiet else None) as bar:
+        return sweep.run(grid, Executor(os.cpu_count() or 1), bar.update)
 
 
 def _read_campaign(path: Path) -> dict:

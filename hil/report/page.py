@@ -13,7 +13,7 @@ from typing import Any
 
 from hil.bench.run import HilResult
 from hil.bench.timing import Timing
-from hil.report import campaign_table, run_figures
+from hil.report import campaign_table, run_figures, sweep_table
 from hil.report.compare_table import table as compare_table
 from hil.report.map_figures import efficiency_figure, gamma_figure
 from plant.efficiency_maps import GAMMA_V_DC, efficiency_maps, gamma_maps
@@ -30,6 +30,9 @@ th { background: #eee; } td.num { text-align: right; } .bad { background: #fdd; 
 """
 
 
+SWEEP_CAPTION = "km/kWh over the uniform split at each initial SOC (offline, float): the paper shows one, 20 %."
+
+
 @dataclass
 class ReportInputs:
     hil: dict[str, HilResult]  # the compare run, per strategy
@@ -38,6 +41,7 @@ class ReportInputs:
     realtime: Timing | None  # a short real-time run's measurements (None: not run)
     faults: dict[str, Any] | None  # the campaign's report (`hil.faults.campaign.campaign`)
     pil: dict[str, Any] | str | None = None  # `hil.ecu.target_figures.measure`, or why it was not measured
+    sweep: list[dict[str, Any]] | None = None  # `hil.batch.sweep.run`'s rows over the initial SOC (None: not run)
 
 
 def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_paper: bool) -> list[Path]:
@@ -56,6 +60,8 @@ def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_pap
             {name: h.samples for name, h in inputs.hil.items()}, inputs.realtime, p
         ),
     }
+    if inputs.sweep is not None:
+        written["benefit_vs_soc.png"] = lambda p: sweep_table.benefit_figure(inputs.sweep, p)
     paths = []
     for name, draw in written.items():
         draw(out / name)
@@ -158,6 +164,12 @@ def _html(inputs: ReportInputs) -> str:
             + (" Real time: cycle times of a plant and a VCU message." if inputs.realtime is not None else ""),
         ),
     ]
+    if inputs.sweep is not None:
+        parts += [
+            "<h2>The benefit against the initial SOC</h2>",
+            _figure("benefit_vs_soc.png", SWEEP_CAPTION),
+            f"<pre>{html.escape(sweep_table.summary(inputs.sweep))}</pre>",
+        ]
     if inputs.pil is not None:
         parts += ["<h2>The ECU on its target (processor in the loop)</h2>", _pil_section(inputs.pil)]
     if inputs.faults is not None:
