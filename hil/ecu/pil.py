@@ -161,9 +161,6 @@ class PilLogic:
 
     lockstep = True  # set by the node: under the real-time clock a tick is filed, not answered
 
-    def __getstate__(self) -> dict:
-        raise TypeError("the Cortex-M4 firmware in QEMU has no snapshot (its state is the emulator's)")
-
     def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S) -> None:
         self.qemu = QemuEcu(firmware.elf, timeout_s)
         self.pending: list[bytes] = []
@@ -175,6 +172,9 @@ class PilLogic:
         except BaseException:
             self.qemu.close()
             raise
+
+    def __getstate__(self) -> dict:
+        raise TypeError("the Cortex-M4 firmware in QEMU has no snapshot (its state is the emulator's)")
 
     @property
     def steps(self) -> int:
