@@ -51,7 +51,7 @@ TASKS = [Task(f"x={x}", (x,)) for x in range(7)]
 def in_process_cluster():
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0") as cluster:
         executor = DaskExecutor(cluster.scheduler_address)
         yield executor
         executor.close()
