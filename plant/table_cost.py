@@ -39,14 +39,22 @@ from plant.split import optimal_gamma, split_loss_w
 _FINE = {"speed_shift": 8, "speed_cells": 70, "demand_shift": 8, "demand_cells": 86}
 _COARSE = {"speed_shift": 10, "speed_cells": 18, "demand_shift": 10, "demand_cells": 22}
 _COARSE |= {"vdc_shift": 10, "vdc_cells": 5}
+# the table resolutions compared (also `shuttle-hil sweep --tables`): name -> format, the shipped first
+FORMATS = {
+    "shipped": DEFAULT_FORMAT,
+    "demand-64nm": DEFAULT_FORMAT._replace(demand_shift=8, demand_cells=86),
+    "speed-64rpm-demand-64nm": DEFAULT_FORMAT._replace(**_FINE),
+    "vdc-10.24v": DEFAULT_FORMAT._replace(vdc_shift=10, vdc_cells=5),
+    "coarse-x2": DEFAULT_FORMAT._replace(**_COARSE),
+}
 # (name, lookup, format): the shipped table first
 SWEEP = (
-    ("shipped", "cell", DEFAULT_FORMAT),
-    ("shipped, interpolated", "trilinear", DEFAULT_FORMAT),
-    ("demand 64 Nm", "cell", DEFAULT_FORMAT._replace(demand_shift=8, demand_cells=86)),
-    ("speed 64 rpm, demand 64 Nm", "cell", DEFAULT_FORMAT._replace(**_FINE)),
-    ("V_dc 10.24 V", "cell", DEFAULT_FORMAT._replace(vdc_shift=10, vdc_cells=5)),
-    ("all axes x2 coarser", "cell", DEFAULT_FORMAT._replace(**_COARSE)),
+    ("shipped", "cell", FORMATS["shipped"]),
+    ("shipped, interpolated", "trilinear", FORMATS["shipped"]),
+    ("demand 64 Nm", "cell", FORMATS["demand-64nm"]),
+    ("speed 64 rpm, demand 64 Nm", "cell", FORMATS["speed-64rpm-demand-64nm"]),
+    ("V_dc 10.24 V", "cell", FORMATS["vdc-10.24v"]),
+    ("all axes x2 coarser", "cell", FORMATS["coarse-x2"]),
 )
 
 

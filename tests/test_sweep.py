@@ -84,3 +84,15 @@ def test_a_wrong_sweep_flag_is_one_line(flag, value, says, capsys):
     assert main(["sweep", "--duration", DURATION, flag, value, "--quiet"]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert says in err and err.count("\n") == 1, err
+
+
+def test_the_fixed_controllers_table_resolution_is_an_axis_the_float_controller_does_not_have(manhattan):
+    grid = _grid(manhattan, soc0=[0.2], controller=["float", "fixed"], tables=["shipped", "coarse-x2"])
+    rows = sweep.run(grid, Executor(1))
+    assert [(r["controller"], r["tables"]) for r in rows] == [
+        ("float", "none"), ("float", "none"),
+        ("fixed", "shipped"), ("fixed", "shipped"), ("fixed", "coarse-x2"), ("fixed", "coarse-x2"),
+    ]  # fmt: skip
+    shipped, coarse = (next(r for r in rows if r["tables"] == t and r["strategy"] == "vdclink")
+                       for t in ("shipped", "coarse-x2"))  # fmt: skip
+    assert shipped["energy_kj"] != coarse["energy_kj"]  # a coarser table is another controller

@@ -1,11 +1,12 @@
 """Parameter sweeps of the offline loop: the product of cycles, initial SOC, auxiliary load, pack resistance,
-idle-loss convention, strategy and controller, one `plant.simulate.simulate` run a row, on one executor.
+idle-loss convention, controller, table resolution (the fixed controller's; `plant.table_cost.FORMATS`) and
+strategy, one `plant.simulate.simulate` run a row, on one executor.
 
-The loss map (motor and driveline only) is built once; the firmware's calibration once per pack resistance
-and idle-loss convention (`hil.ecu.fixed_controller.calibration_for`); both reach the workers once, as the
-executor's shared data.  Each row has the axes' values and the fields of `shuttle-hil sim --json` for its
-strategy; `benefit_pct` is against the uniform split of the same cycle, SOC, load, resistance, convention
-and controller (None when the sweep has no uniform run for it).
+The loss map (motor and driveline only) is built once; the firmware's calibration once per pack resistance,
+idle-loss convention and table format (`hil.ecu.fixed_controller.calibration_for`); both reach the workers
+once, as the executor's shared data.  The float controller has no tables: its rows say "none".  Each row
+has the axes' values and the fields of `shuttle-hil sim --json` for its strategy; `benefit_pct` is against
+the uniform split of the same point but its strategy (None when the sweep has no uniform run for it).
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ from plant.cycle import Cycle
 from plant.maps import LossMap, default_map
 from plant.params import DEFAULT, Params
 
-AXES = ("cycle", "soc0", "aux_w", "battery_r_mohm", "idle_loss", "controller", "strategy")
 CONTROLLERS = ("float", "fixed")
+NO_TABLES = "none"  # the float controller's table resolution
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class Point:
     battery_r_mohm: float
     idle_loss: str
     controller: str
+    tables: str
     strategy: str
 
     @property
@@ -53,11 +55,16 @@ class Grid:
     idle_loss: Sequence[str]
     controller: Sequence[str]
     strategy: Sequence[str]
+    tables: Sequence[str] = ("shipped",)  # for the fixed controller
 
     def points(self) -> list[Point]:
-        axes = (self.cycles, self.soc0, self.aux_w, self.battery_r_mohm, self.idle_loss, self.controller,
-                self.strategy)  # fmt: skip
-        return [Point(*values) for values in itertools.product(*axes)]
+        axes = (self.cycles, self.soc0, self.aux_w, self.battery_r_mohm, self.idle_loss)
+        out = []
+        for values in itertools.product(*axes):
+            for controller in self.controller:
+                tables = self.tables if controller == "fixed" else (NO_TABLES,)
+                out += [Point(*values, controller, t, s) for t in tables for s in self.strategy]
+        return out
 
 
 def params_for(r_mohm: float) -> Params:
@@ -71,7 +78,7 @@ class Shared:
 
     cycles: dict[str, Cycle]
     lm: LossMap
-    calibrations: dict[tuple[float, str], Calibration]  # (resistance, idle loss) -> the firmware's tables
+    calibrations: dict[tuple[float, str, str], Calibration]  # (resistance, idle loss, tables) -> the firmware's
 
 
 def _run(shared: Shared, point: Point) -> dict[str, Any]:
@@ -82,7 +89,8 @@ def _run(shared: Shared, point: Point) -> dict[str, Any]:
     params = params_for(point.battery_r_mohm)
     controller = None
     if point.controller == "fixed":
-        vcu = VcuBuild("fixed", shared.calibrations[(point.battery_r_mohm, point.idle_loss)]).make(point.strategy)
+        cal = shared.calibrations[(point.battery_r_mohm, point.idle_loss, point.tables)]
+        vcu = VcuBuild("fixed", cal).make(point.strategy)
         controller = FixedController(vcu, params, "fixed")
     r = simulate(
         shared.cycles[point.cycle], point.strategy, point.idle_loss, point.soc0, point.aux_w, params, shared.lm,
@@ -99,14 +107,15 @@ def run(
 ) -> list[dict[str, Any]]:
     """Every point of the grid, in the grid's order, with `benefit_pct`."""
     from hil.ecu.fixed_controller import calibration_for
+    from plant.table_cost import FORMATS
 
     lm = default_map(DEFAULT)
     cals = {}
     if "fixed" in grid.controller:
-        for r_mohm, idle in itertools.product(grid.battery_r_mohm, grid.idle_loss):
-            cals[(r_mohm, idle)] = calibration_for(params_for(r_mohm), idle, lm)
+        for r_mohm, idle, tables in itertools.product(grid.battery_r_mohm, grid.idle_loss, grid.tables):
+            cals[(r_mohm, idle, tables)] = calibration_for(params_for(r_mohm), idle, lm, FORMATS[tables])
     points = grid.points()
-    tasks = [Task(f"{p.cycle} SOC {p.soc0:g} {p.strategy} {p.controller}", (p,)) for p in points]
+    tasks = [Task(f"{p.cycle} SOC {p.soc0:g} {p.strategy} {p.controller} {p.tables}", (p,)) for p in points]
     rows: list[dict[str, Any] | None] = [None] * len(points)
     for i, row in executor.run(_run, Shared(grid.cycles, lm, cals), tasks, on_retry):
         rows[i] = row

@@ -31,6 +31,11 @@ def register(sub) -> None:
     p.add_argument("--idle-loss", default="paper", help="conventions: paper, physical or both, comma-separated")
     p.add_argument("--strategy", default="uniform,vnorm,vdclink", help="strategies, comma-separated (default all)")
     p.add_argument("--controller", default="float", help="float, fixed or both, comma-separated (default float)")
+    p.add_argument(
+        "--tables", default="shipped",
+        help="the fixed controller's table resolutions, comma-separated: shipped, demand-64nm, "
+        "speed-64rpm-demand-64nm, vdc-10.24v, coarse-x2 (default shipped)",
+    )  # fmt: skip
     p.add_argument("--out", type=Path, help="the table: .csv or .parquet (default: a summary on stdout only)")
     p.add_argument("--figure", type=Path, help="a PNG of the benefit against SOC, per cycle and convention")
     options.add_executor(p)
@@ -69,6 +74,7 @@ def _grid(args: argparse.Namespace):
     from plant import cycle
     from plant.simulate import checked_aux_w
     from plant.split import IDLE_LOSS, STRATEGIES
+    from plant.table_cost import FORMATS
 
     cycles = {}
     for name in names("--cycle", args.cycle, tuple(cycle.SHIPPED)) if args.cycle else []:
@@ -91,10 +97,11 @@ def _grid(args: argparse.Namespace):
     grid = sweep.Grid(
         cycles, soc0, aux, resistances, names("--idle-loss", args.idle_loss, IDLE_LOSS),
         names("--controller", args.controller, sweep.CONTROLLERS), names("--strategy", args.strategy, STRATEGIES),
+        names("--tables", args.tables, tuple(FORMATS)),
     )  # fmt: skip
     n = len(cycles) * len(soc0) * len(aux) * len(resistances) * len(grid.idle_loss) * len(grid.controller)
-    if n * len(grid.strategy) > MAX_POINTS:
-        raise UsageError(f"{PROG}: the sweep has {n * len(grid.strategy)} runs (at most {MAX_POINTS})")
+    if n * len(grid.strategy) * len(grid.tables) > MAX_POINTS:
+        raise UsageError(f"{PROG}: the sweep has more than {MAX_POINTS} runs")
     return grid
 
 

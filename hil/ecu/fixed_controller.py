@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from firmware_model import config
-from firmware_model.calib import Calibration
+from firmware_model.calib import Calibration, TableFormat
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Outputs
 from firmware_model.rx_map import Mailbox
@@ -67,12 +67,14 @@ class FixedController:
 CONTROLLERS = ("float", "fixed", "c")
 
 
-def calibration_for(params: Params, idle_loss: str, lm: LossMap | None) -> Calibration:
-    """The committed calibration when it was built from these parameters, else a fresh build (from `lm`, or
-    from the parameters' loss map, built only then)."""
-    if CALIBRATION.source_hash == gamma_tables.source_hash(params, CALIBRATION.fmt, idle_loss):
+def calibration_for(
+    params: Params, idle_loss: str, lm: LossMap | None, fmt: TableFormat = CALIBRATION.fmt
+) -> Calibration:
+    """The committed calibration when it was built from these parameters and table format, else a fresh build
+    (from `lm`, or from the parameters' loss map, built only then)."""
+    if CALIBRATION.source_hash == gamma_tables.source_hash(params, fmt, idle_loss):
         return CALIBRATION
-    return gamma_tables.build(lm if lm is not None else default_map(params), params, CALIBRATION.fmt, idle_loss)
+    return gamma_tables.build(lm if lm is not None else default_map(params), params, fmt, idle_loss)
 
 
 FIRMWARES = ("fixed", "c", "pil")  # what a bus node can run: Python model, C on this machine, Cortex-M4 in QEMU

@@ -32,11 +32,13 @@ def write(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 def _curves(rows: list[dict[str, Any]]) -> dict[tuple, list[tuple[float, float]]]:
-    """(cycle, idle loss, controller, aux, resistance, strategy) -> [(SOC, benefit %)], the optimised only."""
+    """(cycle, idle loss, controller, aux, resistance, strategy, tables) -> [(SOC, benefit %)], the optimised
+    only."""
     out: dict[tuple, list[tuple[float, float]]] = defaultdict(list)
     for r in rows:
         if r["strategy"] != "uniform" and r["benefit_pct"] is not None:
-            key = (r["cycle"], r["idle_loss"], r["controller"], r["aux_w"], r["battery_r_mohm"], r["strategy"])
+            key = (r["cycle"], r["idle_loss"], r["controller"], r["aux_w"], r["battery_r_mohm"], r["strategy"],
+                   r["tables"])  # fmt: skip
             out[key].append((r["soc0"], r["benefit_pct"]))
     return {k: sorted(v) for k, v in out.items()}
 
@@ -44,9 +46,10 @@ def _curves(rows: list[dict[str, Any]]) -> dict[tuple, list[tuple[float, float]]
 def summary(rows: list[dict[str, Any]]) -> str:
     """One line a curve: its benefit at each SOC."""
     lines = [f"{len(rows)} runs; km/kWh benefit over the uniform split at each initial SOC:"]
-    for (cycle, idle, ctrl, aux, r_mohm, strategy), points in _curves(rows).items():
-        where = f"{cycle}, {idle}, {ctrl}, {aux:g} W, {r_mohm:g} mOhm, {strategy}"
-        lines.append(f"  {where:52s} " + "  ".join(f"{soc:.2f}: {b:+.2f} %" for soc, b in points))
+    for (cycle, idle, ctrl, aux, r_mohm, strategy, tables), points in _curves(rows).items():
+        where = f"{cycle}, {idle}, {ctrl}" + (f" ({tables})" if tables != "none" else "")
+        where += f", {aux:g} W, {r_mohm:g} mOhm, {strategy}"
+        lines.append(f"  {where:60s} " + "  ".join(f"{soc:.2f}: {b:+.2f} %" for soc, b in points))
     warnings = sorted({w for r in rows for w in r["warnings"]})
     lines += [f"  warning: {w}" for w in warnings]
     return "\n".join(lines)
@@ -62,14 +65,14 @@ def benefit_figure(rows: list[dict[str, Any]], path: Path) -> None:
 
     curves = _curves(rows)
     cycles = list(dict.fromkeys(k[0] for k in curves))
-    varied = [i for i in (2, 3, 4) if len({k[i] for k in curves}) > 1]
+    varied = [i for i in (2, 3, 4, 6) if len({k[i] for k in curves}) > 1]
     fig, axes = plt.subplots(1, max(len(cycles), 1), figsize=(5.5 * max(len(cycles), 1), 4.0), squeeze=False,
                              constrained_layout=True)  # fmt: skip
     for ax, cycle in zip(axes[0], cycles, strict=False):
         for key, points in curves.items():
             if key[0] != cycle:
                 continue
-            label = ", ".join([key[5], key[1], *(f"{key[i]:g}" if i > 2 else str(key[i]) for i in varied)])
+            label = ", ".join([key[5], key[1], *(f"{key[i]:g}" if i in (3, 4) else str(key[i]) for i in varied)])
             soc, benefit = zip(*points, strict=True)
             ax.plot([100 * s for s in soc], benefit, marker="o", label=label)
         ax.set_title(cycle)
