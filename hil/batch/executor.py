@@ -54,10 +54,6 @@ class Executor:
             raise ValueError(f"workers must be at least 1, got {workers}")
         self.workers = workers
 
-    @property
-    def where(self) -> str:
-        return "this process" if self.workers == 1 else f"{self.workers} local processes"
-
     def close(self) -> None:
         """Nothing held between batches (each batch's pool ends with it)."""
 
@@ -177,11 +173,6 @@ class DaskExecutor:
         except (OSError, TimeoutError, ValueError) as exc:
             raise ClusterError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
         self.scheduler = scheduler
-
-    @property
-    def where(self) -> str:
-        workers = len(self.client.scheduler_info().get("workers", {}))
-        return f"Dask at {self.scheduler} ({workers} workers)"
 
     def close(self) -> None:
         self.client.close()
