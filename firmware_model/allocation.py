@@ -17,7 +17,6 @@ from firmware_model.config import MIN_POWER_SPEED_RAW, POWER_LSB_W, Q14_ONE
 class Split(NamedTuple):
     front: int
     rear: int
-    limited: int  # 1: a torque or power limit cut the demand
 
 
 def _power_torque(power_w: int, k: int, speed_raw: int) -> int:
@@ -34,9 +33,8 @@ def _scale(split_front: int, split_rear: int, total_max: int) -> tuple[int, int]
 def traction(cal: Calibration, demand_raw: int, gamma: int, motoring: int, discharge_raw: int, speed_raw: int) -> Split:
     """Eq. 21: front = gamma * T / 2 per motor, rear = (1 - gamma) * T / 2, within the limits."""
     demand = div(mul(demand_raw, cal.drive_to_shaft_q14), Q14_ONE)  # total shaft torque
-    limited = 0
     if demand > 4 * motoring:
-        demand, limited = 4 * motoring, 1
+        demand = 4 * motoring
     rear = div(mul(demand, 200 - gamma), 400)
     if rear > motoring:
         rear = motoring
@@ -44,13 +42,12 @@ def traction(cal: Calibration, demand_raw: int, gamma: int, motoring: int, disch
     available_w = mul(discharge_raw, POWER_LSB_W) - cal.aux_power_w
     if available_w <= 0:  # the BMS gives nothing beyond the auxiliary load: no traction, at any speed
         if front + rear > 0:
-            front, rear, limited = 0, 0, 1
+            front, rear = 0, 0
     elif speed_raw >= MIN_POWER_SPEED_RAW:  # below it the power cap is not computed (torque x speed ~ 0)
         cap = _power_torque(available_w, cal.motoring_power_k, speed_raw)
         if i32(2 * (front + rear)) > cap:
             front, rear = _scale(front, rear, cap)
-            limited = 1
-    return Split(front, rear, limited)
+    return Split(front, rear)
 
 
 def brake_share_q14(cal: Calibration, demand_raw: int) -> int:
@@ -64,15 +61,13 @@ def braking(cal: Calibration, demand_raw: int, generating: int, charge_raw: int,
     demand = div(mul(demand_raw, cal.brake_to_shaft_q14), Q14_ONE)  # total shaft torque, < 0
     front = div(mul(demand, brake_share_q14(cal, demand_raw)), 2 * Q14_ONE)
     rear = div(demand, 2) - front
-    limited = 0
     if front < -generating:
-        front, limited = -generating, 1
+        front = -generating
     if rear < -generating:
-        rear, limited = -generating, 1
+        rear = -generating
     if speed_raw >= MIN_POWER_SPEED_RAW:
         accepted_w = i32(mul(charge_raw, POWER_LSB_W) + cal.aux_power_w)  # the auxiliary load takes its share
         cap = _power_torque(accepted_w, cal.generating_power_k, speed_raw)
         if i32(-2 * (front + rear)) > cap:
             front, rear = _scale(front, rear, -cap)
-            limited = 1
-    return Split(front, rear, limited)
+    return Split(front, rear)

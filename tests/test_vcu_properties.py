@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -56,20 +58,28 @@ def test_braking_setpoints_are_within_the_derived_bound_of_the_float_controller(
 @settings(max_examples=2000, deadline=None)
 @given(st.integers(-32000, 32000), SPEED, VDC, POWER, st.sampled_from([0, 1, 2]))
 def test_the_four_setpoints_sum_to_the_demand_unless_a_limit_binds(demand, speed, vdc, power, strategy):
+    """Whether a limit binds is judged by the float mirror with every limit tightened by the derived bound (a
+    limit that holds with room to spare cannot bind in the fixed point): then the sum is the demand to one LSB."""
     motoring, generating = lookup.torque_limits(CAL, speed, vdc)
+    mot_f, gen_f = float_mirror.limits(CAL, speed, vdc)
+    room = 1.0 - 1e-3  # the power cap's relative bound (k within 1.6e-4, the truncations), with room
     if demand > 0:
         gamma = lookup.gamma_raw(CAL, strategy, speed, vdc, demand)
         split = allocation.traction(CAL, demand, gamma, motoring, power, speed)
         total = demand * CAL.drive_to_shaft_q14 // (1 << 14)
+        tight = float_mirror.traction(demand, gamma, mot_f - BOUND_LSB, int(power * room) - 1, speed)
+        free = float_mirror.traction(demand, gamma, math.inf, 10**9, speed)
     elif demand < 0:
         split = allocation.braking(CAL, demand, generating, power, speed)
         total = -(-demand * CAL.brake_to_shaft_q14 // (1 << 14))
+        tight = float_mirror.braking(demand, gen_f - BOUND_LSB, int(power * room) - 1, speed)
+        free = float_mirror.braking(demand, math.inf, 10**9, speed)
     else:
         return
-    if not split.limited:
+    unbound = abs(sum(tight) - sum(free)) <= 1e-9 * abs(sum(free))  # tightened, the float split still gives it all
+    assert abs(2 * (split.front + split.rear)) <= abs(total) + 1
+    if unbound:
         assert abs(2 * (split.front + split.rear) - total) <= 1  # one LSB: T/2 truncated
-    else:
-        assert abs(2 * (split.front + split.rear)) <= abs(total) + 1
 
 
 def _within_limits(sequence, strategy: int) -> None:

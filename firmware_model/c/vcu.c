@@ -137,7 +137,7 @@ static int32_t bilinear(const uint16_t *table, int32_t speed_raw, int32_t vdc_ra
     return low + (((high - low) * fv) / GT_VDC_STEP);
 }
 
-/* ---- allocation (firmware_model/allocation.py; its Split.limited, which only the property tests read, is left out) ---- */
+/* ---- allocation (firmware_model/allocation.py) ---- */
 
 typedef struct {
     int32_t front;

@@ -167,7 +167,7 @@ class Run:
 
 def _rejoined(from_step: int, speed_ms: np.ndarray) -> Callable[[int, float], bool]:
     """From step `from_step` on: true once the speed has been within REJOIN_KMH of the fault-free run's
-    (`speed_ms`, from that step on) for REJOIN_STEPS steps in a row."""
+    (`speed_ms`, one per step of the cycle) for REJOIN_STEPS steps in a row."""
     tolerance_ms = REJOIN_KMH / 3.6
     close = 0
 
@@ -175,7 +175,7 @@ def _rejoined(from_step: int, speed_ms: np.ndarray) -> Callable[[int, float], bo
         nonlocal close
         if k < from_step:
             return False
-        close = close + 1 if abs(speed - speed_ms[k - from_step]) <= tolerance_ms else 0
+        close = close + 1 if abs(speed - speed_ms[k]) <= tolerance_ms else 0
         return close >= REJOIN_STEPS
 
     return stop
@@ -194,7 +194,7 @@ def run_one(
 ) -> Run:
     """One run of the vdclink VCU (the Python model unless `firmware` says otherwise) with this fault: the
     whole cycle, or from the snapshot `start` (whose VCU it runs) until, from step `rejoin[0]` on, it is back
-    on the fault-free speeds `rejoin[1]` (from that step on)."""
+    on the fault-free speeds `rejoin[1]` (the whole cycle's)."""
     lm = lm or default_map(DEFAULT)
     firmware = firmware or VcuBuild("fixed", CALIBRATION)
     first = start.step if start is not None else 0
@@ -283,11 +283,13 @@ def violations(run: Run) -> int:
 
 
 def _scenario(
-    shared: tuple[Cycle, VcuBuild | None, LossMap], scenario: Scenario, start: Snapshot | None,
-    rejoin: tuple[int, np.ndarray] | None,
+    shared: tuple[Cycle, VcuBuild | None, LossMap, np.ndarray | None], scenario: Scenario,
+    start: Snapshot | None, rejoin_from: int | None,
 ) -> Run:  # fmt: skip
-    """One scenario, as an executor's task (`hil.batch.executor`): the shared part is sent once per worker."""
-    cycle, firmware, lm = shared
+    """One scenario, as an executor's task (`hil.batch.executor`): the shared part (with the fault-free run's
+    speeds) is sent once per worker, the task only names its scenario, snapshot and the step it may end from."""
+    cycle, firmware, lm, fault_free_speed_ms = shared
+    rejoin = None if rejoin_from is None else (rejoin_from, fault_free_speed_ms)
     return run_one(cycle, scenario.fault, scenario.seed, lm, firmware, start, rejoin)
 
 
@@ -316,12 +318,12 @@ def campaign(
         label = f"{s.fault.kind} seed {s.seed}"
         if not windowed:
             return Task(label, (s, None, None))
-        end = window_end(cycle, s.fault)
-        return Task(label, (s, snapshots[s.fault.start_step], (end, baseline.speed_ms[end:])))
+        return Task(label, (s, snapshots[s.fault.start_step], window_end(cycle, s.fault)))
 
     results: list[dict[str, Any] | None] = [None] * len(scenarios)
     executor = executor or Executor(1)
-    for i, run in executor.run(_scenario, (cycle, firmware, lm), [task(s) for s in scenarios], on_retry):
+    shared = (cycle, firmware, lm, baseline.speed_ms)
+    for i, run in executor.run(_scenario, shared, [task(s) for s in scenarios], on_retry):
         results[i] = judge(scenarios[i], run, baseline)
         if progress is not None:
             progress()
