@@ -15,7 +15,8 @@ import time
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
-from hil.bench.run import BusConfig, run_in_process
+from hil.bench.bus_config import BusConfig
+from hil.bench.run import run_in_process
 from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT, DT_S

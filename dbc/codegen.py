@@ -68,7 +68,7 @@ def python_layout(db: cantools.database.can.Database) -> str:
         names.append(m.name)
         lines.append(f"{m.name} = MessageLayout(")
         lines.append(
-            f'    "{m.name}", 0x{m.frame_id:03X}, {m.length}, {m.cycle_time}, '
+            f'    "{m.name}", 0x{m.frame_id:03X}, {m.length}, {m.cycle_time or 0}, '
             f'0x{m.dbc.attributes["E2EDataID"].value:04X}, "{m.senders[0]}",'
         )
         lines.append("    (")

@@ -20,8 +20,10 @@ def check(db: cantools.database.can.Database) -> None:
             raise ConventionError(f"{where}: only 11-bit identifiers are used")
         if not 1 <= m.length <= 8:
             raise ConventionError(f"{where}: classical CAN frames carry 1..8 bytes")
-        if m.cycle_time is None:
-            raise ConventionError(f"{where}: no GenMsgCycleTime")
+        if m.send_type == "OnEvent" and m.cycle_time is not None:
+            raise ConventionError(f"{where}: sent on an event, yet a GenMsgCycleTime of {m.cycle_time} ms")
+        if m.send_type != "OnEvent" and not m.cycle_time:
+            raise ConventionError(f"{where}: cyclic, but no GenMsgCycleTime")
         attrs = m.dbc.attributes if m.dbc else {}
         if "E2EDataID" not in attrs:
             raise ConventionError(f"{where}: no E2EDataID")

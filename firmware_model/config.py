@@ -29,7 +29,7 @@ TIMEOUT_TICKS = (3, 3, 30, 3, 3, 3, 3)
 # rx_errors bits, set by the receive path for the step
 RXERR_CRC, RXERR_COUNTER = 1, 2
 
-# Vcu_FaultFlags bits (the DBC's comment)
+# the VCU's fault word; on the wire, bit b is the b-th Vcu_Flt* signal of VCU_STATUS (the DBC)
 FLT_DRIVER_STALE = 1 << 0
 FLT_BMS_STALE = 1 << 1
 FLT_LIMITS_STALE = 1 << 2
@@ -42,6 +42,7 @@ FLT_BATTERY = 1 << 11
 FLT_INVERTER = 1 << 12
 FLT_BRAKE_OVERRIDE = 1 << 13
 FLT_VDC_PLAUSIBILITY = 1 << 14
+N_FAULT_FLAGS = 15
 
 # Driver
 DRV_MODE_DRIVE = 1  # Drv_Mode: NEUTRAL and REVERSE give no torque (reverse is outside this reference)

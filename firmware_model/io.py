@@ -55,7 +55,7 @@ class Outputs:
     vcu_mode: int = 0  # Vcu_Mode
     strategy: int = 0  # Vcu_Strategy
     gamma: int = 0  # Vcu_Gamma, 1/200
-    fault_flags: int = 0  # Vcu_FaultFlags
+    fault_flags: int = 0  # bit b: the b-th Vcu_Flt* signal of VCU_STATUS
     vdc_used: int = 0  # Vcu_VdcUsed, 0.01 V
 
     def as_tuple(self) -> tuple[int, ...]:

@@ -6,6 +6,7 @@ the message's generated packer (`firmware_model.wire_codec`) with its alive coun
 
 from __future__ import annotations
 
+from firmware_model.config import N_FAULT_FLAGS
 from firmware_model.io import Outputs
 from firmware_model.wire_layout import VCU_STATUS, VCU_TRQ_CMD_FL
 
@@ -19,5 +20,13 @@ def command_payload(out: Outputs, wheel: int) -> list[int]:
 
 
 def status_payload(out: Outputs) -> list[int]:
-    """Vcu_Mode, Vcu_Strategy, Vcu_Gamma, Vcu_FaultFlags, Vcu_VdcUsed."""
-    return [out.vcu_mode, out.strategy, out.gamma, out.fault_flags, out.vdc_used]
+    """Vcu_Mode, Vcu_Strategy, Vcu_Gamma, the fault word's bits one signal each (Vcu_FltDriverStale ...
+    Vcu_FltVdcImplausible), Vcu_VdcUsed."""
+    flags = [(out.fault_flags >> bit) & 1 for bit in range(N_FAULT_FLAGS)]
+    return [out.vcu_mode, out.strategy, out.gamma, *flags, out.vdc_used]
+
+
+def fault_word(status_raw: list[int]) -> int:
+    """The fault word of an unpacked VCU_STATUS (CRC, counter, then `status_payload`'s order): bit b from the
+    b-th Vcu_Flt* signal."""
+    return sum(bit << b for b, bit in enumerate(status_raw[5 : 5 + N_FAULT_FLAGS]))

@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 ce03b448c8e8683b) by dbc/codegen.py: do not edit."""
+"""GENERATED from dbc/shuttle.dbc (sha256 3c941f0cd42bbc65) by dbc/codegen.py: do not edit."""
 
 from firmware_model.layout import MessageLayout, SignalLayout
 
@@ -134,12 +134,26 @@ VCU_STATUS = MessageLayout(
         SignalLayout("Vcu_Mode", 12, 2, False, 0, 2, (1, 1), ""),
         SignalLayout("Vcu_Strategy", 14, 2, False, 0, 2, (1, 1), ""),
         SignalLayout("Vcu_Gamma", 16, 8, False, 0, 100, (1, 200), "1"),
-        SignalLayout("Vcu_FaultFlags", 24, 16, False, 0, 65535, (1, 1), ""),
+        SignalLayout("Vcu_FltDriverStale", 24, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltBmsStale", 25, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltBmsLimitsStale", 26, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltInvFlStale", 27, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltInvFrStale", 28, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltInvRlStale", 29, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltInvRrStale", 30, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltCrcError", 31, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltCounterError", 32, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltOutOfRange", 33, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltSpeedImplausible", 34, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltBatteryFault", 35, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltInverterFault", 36, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltBrakeOverride", 37, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltVdcImplausible", 38, 1, False, 0, 1, (1, 1), ""),
         SignalLayout("Vcu_VdcUsed", 40, 16, False, 0, 20000, (1, 100), "V"),
     ),
 )
 HIL_TICK = MessageLayout(
-    "HIL_TICK", 0x7F0, 6, 10, 0x17F0, "HIL",
+    "HIL_TICK", 0x7F0, 6, 0, 0x17F0, "HIL",
     (
         SignalLayout("Hil_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("Hil_Counter", 8, 4, False, 0, 14, (1, 1), ""),
@@ -147,7 +161,7 @@ HIL_TICK = MessageLayout(
     ),
 )
 HIL_TICK_ACK = MessageLayout(
-    "HIL_TICK_ACK", 0x7F1, 6, 10, 0x17F1, "VCU",
+    "HIL_TICK_ACK", 0x7F1, 6, 0, 0x17F1, "VCU",
     (
         SignalLayout("HilAck_CRC", 0, 8, False, 0, 255, (1, 1), ""),
         SignalLayout("HilAck_Counter", 8, 4, False, 0, 14, (1, 1), ""),

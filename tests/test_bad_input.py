@@ -181,7 +181,7 @@ def test_replay_of_a_file_with_an_unknown_suffix_names_the_formats(capsys, tmp_p
     path = tmp_path / "run.txt"
     path.write_text(short_log.read_text())
     code, _out, err = _run(capsys, "replay", str(path))
-    assert code == EXIT_BAD_INPUT and "the suffix must be one of .log, .asc, .blf" in err
+    assert code == EXIT_BAD_INPUT and "the suffix must be one of .asc, .blf, .csv, .db, .log, .mf4, .trc" in err
 
 
 def test_a_cycle_longer_than_the_bound_is_refused_when_it_is_made():  # D16: before any step is run

@@ -55,7 +55,7 @@ def test_bad_cycle_file_gives_one_line_error_and_exit_2(capsys, tmp_path, conten
         ["tables"],
         ["tables", "--out", "/proc/no/such/dir"],
         ["ecu-check", "--out", "/proc/no/such/dir"],
-        ["compare", "--log", "bus.txt", "--duration", "1"],
+        ["compare", "--log", "bus.xyz", "--duration", "1"],
         ["compare", "--log", "/proc/no/such/dir/bus.log", "--duration", "1", "--strategy", "uniform"],
         ["compare", "--controller", "float"],
         ["plant", "--clock", "bogus"],

@@ -40,12 +40,64 @@ def test_every_message_follows_the_e2e_and_layout_conventions():
 @pytest.mark.parametrize("message", [m.name for m in database().messages])
 def test_every_message_has_cycle_time_nodes_units_and_a_comment(message):
     m = database().get_message_by_name(message)
-    assert m.cycle_time in (10, 100)
+    # a cyclic message has its cycle time; one sent on an event (the lockstep ticks) has none to contradict it
+    assert m.cycle_time in (10, 100) if m.send_type == "Cyclic" else (m.send_type, m.cycle_time) == ("OnEvent", None)
     assert m.senders and all(s.receivers for s in m.signals)
     assert m.comment
     for s in m.signals[2:]:
         if s.scale != 1 and s.choices is None:
             assert s.unit, f"{s.name} has a scale but no unit"
+
+
+@pytest.mark.parametrize("message", [m.name for m in database().messages])
+def test_every_signal_has_a_comment_and_every_boolean_or_enum_a_value_table(message):
+    m = database().get_message_by_name(message)
+    for s in m.signals:
+        assert s.comment, f"{m.name}.{s.name}: no comment"
+        if s.length == 1:
+            assert s.choices is not None and set(s.choices) == {0, 1}, f"{m.name}.{s.name}: a boolean without VAL_"
+        if s.name.endswith(("_Mode", "_State", "_Strategy")):
+            assert s.choices is not None and set(s.choices) == set(range(int(s.maximum) + 1)), f"{m.name}.{s.name}"
+
+
+def test_the_lockstep_ticks_name_their_reserved_values():
+    from hil.bench.clock import END, START
+
+    db = database()
+    assert db.get_message_by_name("HIL_TICK").get_signal_by_name("Hil_Tick").choices == {START: "START", END: "END"}
+    assert dict(db.get_message_by_name("HIL_TICK_ACK").get_signal_by_name("HilAck_Tick").choices) == {START: "START"}
+
+
+def test_cantools_decodes_each_vcu_fault_flag_by_name_from_the_fault_word():
+    from firmware_model import config as c
+    from firmware_model.io import Outputs
+    from firmware_model.tx_map import fault_word, status_payload
+    from firmware_model.wire_codec import pack_vcu_status, unpack_vcu_status
+
+    word = c.FLT_BMS_STALE | c.FLT_CRC | c.FLT_VDC_PLAUSIBILITY
+    out = Outputs(vcu_mode=c.DEGRADED, strategy=2, gamma=30, fault_flags=word, vdc_used=8000)
+    data = bytes(pack_vcu_status(3, *status_payload(out)))
+    decoded = database().decode_message("VCU_STATUS", data, decode_choices=False)
+    flags = {k for k, v in decoded.items() if k.startswith("Vcu_Flt") and v}
+    assert flags == {"Vcu_FltBmsStale", "Vcu_FltCrcError", "Vcu_FltVdcImplausible"}
+    assert str(database().decode_message("VCU_STATUS", data)["Vcu_FltBmsStale"]) == "STALE"
+    assert fault_word(unpack_vcu_status(data)) == word  # and back, as the campaign reads it
+
+
+def test_each_vcu_fault_flag_sits_at_its_bit_of_the_fault_word():
+    from firmware_model import config as c
+
+    status = database().get_message_by_name("VCU_STATUS")
+    bits = {s.name: s.start - 24 for s in status.signals if s.name.startswith("Vcu_Flt")}
+    assert len(bits) == c.N_FAULT_FLAGS and sorted(bits.values()) == list(range(c.N_FAULT_FLAGS))
+    named = {"Vcu_FltDriverStale": c.FLT_DRIVER_STALE, "Vcu_FltBmsStale": c.FLT_BMS_STALE,
+             "Vcu_FltBmsLimitsStale": c.FLT_LIMITS_STALE, "Vcu_FltInvFlStale": c.FLT_INV_STALE0,
+             "Vcu_FltCrcError": c.FLT_CRC, "Vcu_FltCounterError": c.FLT_COUNTER, "Vcu_FltOutOfRange": c.FLT_RANGE,
+             "Vcu_FltSpeedImplausible": c.FLT_SPEED_PLAUSIBILITY, "Vcu_FltBatteryFault": c.FLT_BATTERY,
+             "Vcu_FltInverterFault": c.FLT_INVERTER, "Vcu_FltBrakeOverride": c.FLT_BRAKE_OVERRIDE,
+             "Vcu_FltVdcImplausible": c.FLT_VDC_PLAUSIBILITY}  # fmt: skip
+    for name, mask in named.items():
+        assert 1 << bits[name] == mask, name
 
 
 def test_control_loop_messages_run_every_10ms():

@@ -26,6 +26,12 @@ from plant.simulate import simulate
 SECONDS = 40.0  # past the first start and stop of the cycle
 
 
+@pytest.fixture(autouse=True)
+def _logs_from_one_epoch(monkeypatch):
+    """Every log of this module starts at 1970 (SOURCE_DATE_EPOCH=0): two runs' logs then compare line by line."""
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+
+
 @pytest.fixture(scope="module")
 def segment(manhattan):
     return manhattan.truncated(SECONDS)
@@ -93,15 +99,6 @@ def test_log_decodes_with_cantools_on_our_dbc(segment, loss_map, tmp_path):
     )
     assert "DRIVER_DEMAND(" in proc.stdout and "VCU_TRQ_CMD_RR(" in proc.stdout and "HIL_TICK_ACK(" in proc.stdout
     assert "Unknown" not in proc.stdout
-
-
-@pytest.mark.skipif(shutil.which("log2asc") is None, reason="can-utils not installed (apt install can-utils)")
-def test_log_converts_with_can_utils_log2asc(segment, loss_map, tmp_path):
-    log, asc = tmp_path / "bus.log", tmp_path / "bus.asc"
-    hil = _run(segment.truncated(5.0), loss_map, Vcu(CALIBRATION, VDCLINK), log)
-    subprocess.run(["log2asc", "-I", str(log), "-O", str(asc), "can0"], check=True)
-    frames = [line for line in asc.read_text().splitlines() if " Tx " in line or " Rx " in line]
-    assert len(frames) == hil.timing["frames_sent"] + hil.timing["frames_received"]
 
 
 class DyingVcu:

@@ -12,7 +12,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("plant", "dbc", "firmware_model", "hil")
 # what each part of hil/ may import from hil (cli -> report, faults -> bench, ecu), besides itself
-HIL_MAY_IMPORT = {"bench": set(), "ecu": {"bench"}, "faults": {"bench", "ecu"}, "report": {"bench", "ecu"}}
+HIL_MAY_IMPORT = {
+    "bench": set(), "ecu": {"bench"}, "faults": {"bench", "ecu"}, "report": {"bench", "ecu"},
+    "testing": {"bench", "ecu", "faults"},
+}  # fmt: skip
 MAX_LINES = 400
 
 
@@ -42,7 +45,7 @@ def test_hil_module_imports_only_its_own_part_and_the_parts_below_it(path):
     allowed = HIL_MAY_IMPORT[part] | {part}
     for name in _imported(path):
         bits = name.split(".")
-        if bits[0] == "hil" and len(bits) > 1 and bits[1] in {"bench", "ecu", "faults", "report", "cli"}:
+        if bits[0] == "hil" and len(bits) > 1 and bits[1] in {"bench", "ecu", "faults", "report", "cli", "testing"}:
             assert bits[1] in allowed, f"{_rel(path)} (hil/{part}) imports {name}"
 
 

@@ -2,33 +2,104 @@
 
 from __future__ import annotations
 
+import contextlib
+import html
+import io
 import json
 import re
+import shutil
+import subprocess
 
-from hil.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
+import pytest
+
+from hil.cli.main import EXIT_BAD_INPUT, EXIT_OK, main, version
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def test_report_writes_a_page_whose_every_picture_is_a_png_beside_it(tmp_path, capsys):
-    faults = tmp_path / "faults.json"
-    assert main(["faults", "--duration", "40", "--seeds", "1", "--faults", "bit_flip,stale", "--workers", "1",
-                 "--json", "--quiet"]) == EXIT_OK  # fmt: skip
-    faults.write_text(capsys.readouterr().out)
-    out = tmp_path / "report"
-    assert main(["report", "--out", str(out), "--duration", "30", "--realtime", "2", "--faults-json", str(faults),
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """A short report (with a campaign run apart and read back): (its directory, the campaign's JSON)."""
+    tmp = tmp_path_factory.mktemp("report")
+    faults = tmp / "faults.json"
+    with contextlib.redirect_stdout(io.StringIO()) as out:
+        assert main(["faults", "--duration", "40", "--seeds", "1", "--faults", "bit_flip,stale", "--workers", "1",
+                     "--json", "--quiet"]) == EXIT_OK  # fmt: skip
+    faults.write_text(out.getvalue())
+    page = tmp / "report"
+    assert main(["report", "--out", str(page), "--duration", "30", "--realtime", "2", "--faults-json", str(faults),
                  "--pil", "5", "--quiet"]) == EXIT_OK  # fmt: skip
+    return page, json.loads(faults.read_text())
+
+
+def test_report_writes_a_page_whose_every_picture_is_a_png_beside_it(report):
+    out, faults = report
     page = (out / "index.html").read_text()
     pictures = re.findall(r'<img src="([^"]+)"', page)
-    assert len(pictures) == 6  # Figs. 5, 11, 15, 16, the timing and the benefit against SOC
+    assert len(pictures) == 7  # Figs. 5, 11, 15, 16 and its zoom, the timing and the benefit against SOC
     for name in pictures:
         assert (out / name).read_bytes()[:8] == PNG
     assert "http" not in page  # self-contained: nothing from the network
     assert "Table 6" in page and "vdclink" in page
     assert "15 runs; km/kWh benefit over the uniform split" in page  # the SOC sweep: 5 SOCs x 3 strategies
-    pil_rows = 5 if "instructions per step" in page else 0  # with QEMU and the cross compiler installed
-    assert pil_rows or "Not measured: qemu-system-arm is not installed" in page or "arm-none-eabi-gcc" in page
-    assert page.count("<tr>") == 1 + len(json.loads(faults.read_text())["results"]) + pil_rows
+    pil = "instructions per step" in page  # with QEMU and the cross compiler installed
+    assert pil or "Not measured: qemu-system-arm is not installed" in page or "arm-none-eabi-gcc" in page
+    fault_rows = re.findall(r"<tr><td>(bit_flip|stale)</td>", page)
+    assert len(fault_rows) == len(faults["results"])
+
+
+def test_report_tables_are_for_people_two_decimals_yes_and_no_and_units(report):
+    page = (report[0] / "index.html").read_text()
+    table6 = page[page.index("Energy over the cycle") : page.index("contradicts itself")]
+    numbers = re.findall(r'<td class="num">([^<]+)</td>', table6)
+    assert numbers and all(re.fullmatch(r"-?\d+\.\d\d", n) for n in numbers)  # J, km/kWh, benefit: two decimals
+    assert "[kJ]" in table6 and "[%]" in table6
+    campaign = page[page.index("Fault campaign") :]
+    assert ">yes<" in campaign and "True" not in campaign and "False" not in campaign
+    assert "cycle jitter p99 &lt;= 0.000" not in page  # lockstep has no cycle times to judge
+
+
+def test_report_tells_the_whole_story(report):
+    page = (report[0] / "index.html").read_text()
+    assert "physical" in page and "the benefit vanishes" in page  # the idle-loss finding, with its figures
+    assert "Table 6 contradicts itself" in page and "2459.3" in page  # both readings of the paper
+    assert "A real-time run of the first 2 s" in page and "deadline misses" in page
+    assert "Scope: 2 scenarios over the first 40 s of manhattan" in page and "1 seed per fault" in page
+    assert "shuttle-hil report --out" in page and f"<td>{version()}</td>" in page  # provenance
+
+
+CHECK_SCRIPT = """<script>
+window.addEventListener("load", () => {
+  const images = [...document.images];
+  document.title = "CHECK " + JSON.stringify({
+    images: images.length, loaded: images.filter(i => i.complete && i.naturalWidth > 0).length,
+    headings: [...document.querySelectorAll("h2, h3")].map(h => h.textContent),
+    tables: document.querySelectorAll("table").length });
+});
+</script></body>"""
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (apt install chromium)")
+def test_report_renders_in_headless_chromium_with_every_figure_and_section(report):
+    out = report[0]
+    check = out / "check.html"  # the page, and a script that reports what the browser made of it
+    check.write_text((out / "index.html").read_text().replace("</body>", CHECK_SCRIPT))
+    done = subprocess.run(
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=10000", "--dump-dom",
+         check.as_uri()],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    found = re.search(r"<title>CHECK (.*?)</title>", done.stdout)
+    assert found, done.stdout[-2000:] + done.stderr[-2000:]
+    seen = json.loads(html.unescape(found.group(1)))
+    assert seen["images"] == seen["loaded"] == 7
+    for heading in ("Energy over the cycle (Table 6)", "The paper's Table 6 contradicts itself",
+                    "Idle motors: the paper's convention and the physical one", "Real time", "Fault campaign",
+                    "Provenance", "Time traces (Fig. 16)"):  # fmt: skip
+        assert heading in seen["headings"], heading
+    assert seen["tables"] >= 6
 
 
 def test_report_refuses_a_campaign_file_that_is_not_one(tmp_path, capsys):

@@ -21,6 +21,12 @@ CYCLE_S = 40.0  # standstill, a launch, driving and slowing to a stop: the start
 STEPS_AT = (0, 1, 1234, 2617, 3999)  # the first steps, launching, slowing down, the last
 
 
+@pytest.fixture(autouse=True)
+def _logs_from_one_epoch(monkeypatch):
+    """Every log of this module starts at 1970 (SOURCE_DATE_EPOCH=0): two runs' logs then compare line by line."""
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+
+
 @pytest.fixture(scope="module")
 def cycle(manhattan):
     return manhattan.truncated(CYCLE_S)

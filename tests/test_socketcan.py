@@ -27,9 +27,10 @@ from firmware_model import e2e
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
+from hil.bench.bus_config import BusConfig
 from hil.bench.clock import END, START, TICK, TICK_ACK
 from hil.bench.frames import Transmitter, accept_only
-from hil.bench.run import BusConfig, run_in_process
+from hil.bench.run import run_in_process
 from hil.bench.vcu_node import PLANT_IDS
 from plant.params import DEFAULT
 
@@ -99,20 +100,22 @@ def live_run(vcan0, can_utils, tmp_path_factory, manhattan, loss_map):
     """Plant and ECU as two processes over vcan0, recorded by candump, and the same run in one process on the
     virtual bus: (plant's JSON, plant's log, candump's log, reference energy, reference log)."""
     tmp = tmp_path_factory.mktemp("vcan")
-    with _Candump(tmp / "candump.log"):
-        ecu, plant = _two_processes(["--log", str(tmp / "plant.log"), "--peer-timeout", "120"])
-        try:
-            out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
-            _, ecu_err = ecu.communicate(timeout=120)
-        finally:
-            ecu.kill()
-            plant.kill()
-    assert plant.returncode == 0, err
-    assert ecu.returncode == 0, ecu_err
-    reference = run_in_process(
-        manhattan.truncated(SECONDS), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map,
-        log_path=tmp / "reference.log",
-    )  # fmt: skip
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SOURCE_DATE_EPOCH", "0")  # both logs (plant process, in-process reference) start at 1970
+        with _Candump(tmp / "candump.log"):
+            ecu, plant = _two_processes(["--log", str(tmp / "plant.log"), "--peer-timeout", "120"])
+            try:
+                out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
+                _, ecu_err = ecu.communicate(timeout=120)
+            finally:
+                ecu.kill()
+                plant.kill()
+        assert plant.returncode == 0, err
+        assert ecu.returncode == 0, ecu_err
+        reference = run_in_process(
+            manhattan.truncated(SECONDS), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map,
+            log_path=tmp / "reference.log",
+        )  # fmt: skip
     return json.loads(out), tmp / "plant.log", tmp / "candump.log", reference.result.energy_kj, tmp / "reference.log"
 
 

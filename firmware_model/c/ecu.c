@@ -9,6 +9,7 @@
 #define INV_FIRST_ID (SHUTTLE_WIRE_INV_FL_STATUS_FRAME_ID)
 #define INV_LAST_ID (SHUTTLE_WIRE_INV_RR_STATUS_FRAME_ID)
 #define CMD_FIRST_ID (SHUTTLE_WIRE_VCU_TRQ_CMD_FL_FRAME_ID)
+#define STATUS_SIGNALS (3U + (uint32_t)VCU_N_FAULT_FLAGS + 1U) /* VCU_STATUS after CRC and counter */
 
 static void reject(ecu_t *ecu, ecu_rejection_t why, int32_t rx_error)
 {
@@ -132,9 +133,18 @@ uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
         const int64_t command[3] = {o.enable, o.cmd_mode, o.setpoint[w]};
         transmit(ecu, CMD_FIRST_ID + w, command, 3U, &out[w]);
     }
-    {
-        const int64_t status[5] = {o.vcu_mode, o.strategy, o.gamma, o.fault_flags, o.vdc_used};
-        transmit(ecu, SHUTTLE_WIRE_VCU_STATUS_FRAME_ID, status, 5U, &out[VCU_WHEELS]);
+    { /* tx_map.status_payload: the fault word's bits one signal each */
+        int64_t status[STATUS_SIGNALS];
+        uint32_t b;
+        status[0] = o.vcu_mode;
+        status[1] = o.strategy;
+        status[2] = o.gamma;
+        for (b = 0U; b < (uint32_t)VCU_N_FAULT_FLAGS; b++) {
+            const uint32_t bit = ((uint32_t)o.fault_flags >> b) & 1U;
+            status[3U + b] = (int64_t)bit;
+        }
+        status[STATUS_SIGNALS - 1U] = o.vdc_used;
+        transmit(ecu, SHUTTLE_WIRE_VCU_STATUS_FRAME_ID, status, STATUS_SIGNALS, &out[VCU_WHEELS]);
     }
     ecu->counts.steps++;
     return ECU_STEP_FRAMES;

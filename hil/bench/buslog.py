@@ -1,40 +1,129 @@
-"""A bus log in the format its suffix names, as python-can's Logger chooses it (.log candump, .asc, .blf).
+"""A bus log in any format python-can writes, chosen by its suffix (`can.Logger`: .asc, .blf, .csv, .db,
+.log candump, .mf4, .trc, .txt; a further .gz compresses).
 
-Frames are written with the time the bench gives them (simulated under the
-lockstep clock, so that the same run gives the same log).  `close` is called
-however the run ends, so an interrupted run keeps its log up to that point.
+Time stamps are wall-clock times: the run's start (or `SOURCE_DATE_EPOCH`, when set, for logs that are the
+same from run to run) plus the bench's time of each frame: simulated time under the lockstep clock,
+monotonic time since the start in real time.  The ASC header says which.  `close` is called however the
+run ends, so an interrupted run keeps its log up to that point.
 """
 
 from __future__ import annotations
 
 import copy
+import gzip
+import os
+import time
+from collections.abc import Mapping, Sequence
+from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import can
+from can.io.logger import MESSAGE_WRITERS
 
-FORMATS = (".log", ".asc", ".blf")
+FORMATS = tuple(sorted(MESSAGE_WRITERS))
+COMPRESSED = ".gz"
+SQLITE_DRAIN_S = 120.0  # the most a .db log's close waits for its writer thread
+INVERT = "invert"  # a filter that matches when the masked identifiers differ (python-can's ID~MASK)
+_CLOCK_NOTE = {
+    "lockstep": "lockstep clock: time stamps are simulated time from the run's wall-clock start",
+    "realtime": "realtime clock: time stamps are wall-clock time",
+}
 
 
 class LogError(ValueError):
-    """The log file cannot be written (suffix or file system)."""
+    """The log file cannot be written (suffix, a missing library, or the file system)."""
+
+
+def log_suffix(path: Path) -> str:
+    """The format's suffix (before a .gz), lower case."""
+    suffixes = [s.lower() for s in path.suffixes]
+    return suffixes[-2] if suffixes[-1:] == [COMPRESSED] and len(suffixes) >= 2 else path.suffix.lower()
+
+
+def check_log_path(path: Path, flag: str = "--log") -> None:
+    if log_suffix(path) not in FORMATS:
+        raise LogError(f"{flag} {path}: the suffix must be one of {', '.join(FORMATS)} (python-can's), optionally .gz")
+
+
+def start_time_s() -> float:
+    """The wall-clock time a log starts at: now, or SOURCE_DATE_EPOCH (reproducible logs) when it is set."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if epoch is None:
+        return time.time()
+    try:
+        return float(int(epoch))
+    except ValueError:
+        raise LogError(f"SOURCE_DATE_EPOCH must be whole seconds since 1970, got '{epoch}'") from None
+
+
+def matches(frame_id: int, filters: Sequence[Mapping[str, int | bool]]) -> bool:
+    """python-can's acceptance rule: any filter matching (id & mask == can_id & mask; inverted with `invert`)."""
+    if not filters:
+        return True
+    for f in filters:
+        same = (frame_id & f["can_mask"]) == (f["can_id"] & f["can_mask"])
+        if same != bool(f.get(INVERT, False)):
+            return True
+    return False
+
+
+class _AscWriter(can.ASCWriter):
+    """python-can's ASC writer, with both header dates (`date`, `Begin Triggerblock`) the log's start and in
+    Vector's am/pm form, which can-utils' asc2log reads back (with the en_US locale) as python-can does."""
+
+    def __init__(self, file: Any, start_s: float) -> None:
+        self.start = datetime.fromtimestamp(start_s)
+        super().__init__(file)
+
+    def _format_header_datetime(self, dt: datetime) -> str:
+        start = self.start  # the writer's own clock (`dt`) is not the log's
+        noon = "pm" if start.hour >= 12 else "am"
+        return start.strftime(f"%a %b %d %I:%M:%S.{start.microsecond // 1000:03d} {noon} %Y")
+
+
+def _writer(path: Path, start_s: float) -> can.io.generic.MessageWriter:
+    if log_suffix(path) != ".asc":
+        return can.Logger(str(path))
+    if path.suffix.lower() == COMPRESSED:
+        return _AscWriter(gzip.open(path, "wt", encoding="utf-8"), start_s)
+    return _AscWriter(str(path), start_s)
 
 
 class BusLog:
-    def __init__(self, path: Path, channel: str = "can0") -> None:
-        if path.suffix.lower() not in FORMATS:
-            raise LogError(f"--log {path}: the suffix must be one of {', '.join(FORMATS)}")
+    def __init__(
+        self, path: Path, channel: str = "can0", filters: Sequence[Mapping[str, int | bool]] = (),
+        clock: str = "lockstep",
+    ) -> None:  # fmt: skip
+        check_log_path(path)
+        self.path = path
+        self.start_s = start_time_s()
         try:
-            self.writer = can.Logger(str(path))
+            self.writer = _writer(path, self.start_s)
         except OSError as exc:
             raise LogError(f"--log {path}: {exc.strerror}") from None
+        except ImportError as exc:  # .mf4 without asammdf
+            raise LogError(f"--log {path}: {exc} (pip install 'shuttle-hil[logs]')") from None
+        if isinstance(self.writer, can.ASCWriter):
+            self.writer.log_event(f"shuttle-hil {_CLOCK_NOTE.get(clock, clock)}", self.start_s)
         self.channel = channel
+        self.filters = tuple(filters)
         self.frames = 0
 
     def write(self, msg: can.Message, t_s: float, is_rx: bool) -> None:
+        """One frame at the bench's time `t_s` (s from the run's start), unless the filters leave it out."""
+        if not matches(msg.arbitration_id, self.filters):
+            return
         out = copy.copy(msg)
-        out.timestamp, out.is_rx, out.channel = t_s, is_rx, self.channel
+        out.timestamp, out.is_rx, out.channel = self.start_s + t_s, is_rx, self.channel
         self.writer.on_message_received(out)
         self.frames += 1
 
     def close(self) -> None:
+        if isinstance(self.writer, can.SqliteWriter):
+            # python-can 4.6's SQLite writer drops what is still queued when stopped in the middle of a batch:
+            # let its thread take every frame first
+            deadline = time.monotonic() + SQLITE_DRAIN_S
+            while not self.writer.buffer.empty() and time.monotonic() < deadline:
+                time.sleep(0.01)
         self.writer.stop()

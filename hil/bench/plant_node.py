@@ -17,6 +17,7 @@ from firmware_model.config import TICK_MS
 from firmware_model.tx_map import COMMAND_IDS
 from hil.bench.buslog import BusLog
 from hil.bench.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, VCU_PHASE_S, PeerLostError, Periodic
+from hil.bench.live import EVERY_S, LiveState
 from hil.bench.plant_port import PlantPort
 from plant.cycle import Cycle
 from plant.maps import LossMap
@@ -58,6 +59,10 @@ class PlantNode:
         self.resumed = start is not None
         self.peer_timeout_s = peer_timeout_s
         self.before_step: Callable[[int], None] | None = None  # lockstep: called with k before step k's frames
+        self.watch: Callable[[LiveState], None] | None = None  # given the plant's state at most every EVERY_S
+        self._watch_at = 0.0
+        self._to_kmh = 3.6 / params.motor_rpm_per_ms
+        self._v_ref_kmh = cycle.resampled_ms(TICK_MS * 1e-3) * 3.6
 
     def _handshake(self) -> None:
         """Repeat HIL_TICK(START) until the VCU answers, so that it misses no frame of step 0."""
@@ -92,12 +97,26 @@ class PlantNode:
                 port.timing.latency_s.append(time.perf_counter() - sent)
                 if progress is not None:
                     progress()
+                if self.watch is not None:
+                    self._watched(request)
                 request = loop.send(port.allocation(request))
         except StopIteration as done:
             port.send(port.tick_tx.frame([END]))
             if self.peer_poll is not None:
                 self.peer_poll()
             return done.value
+
+    def _watched(self, r) -> None:
+        """The watcher's sample of step r, if EVERY_S has passed since the last."""
+        now = time.monotonic()
+        if now < self._watch_at:
+            return
+        self._watch_at = now + EVERY_S
+        port = self.port
+        self.watch(LiveState(
+            r.k, r.k * TICK_MS * 1e-3, r.speed_rpm * self._to_kmh, float(self._v_ref_kmh[r.k]), r.battery.soc,
+            r.battery.v_dc, port.gamma, port.vcu_mode, port.timing.sent + port.timing.received, now,
+        ))  # fmt: skip
 
     def _await_ack(self, k: int) -> None:
         if self.peer_poll is not None:
@@ -149,6 +168,8 @@ class PlantNode:
                     raise PeerLostError(f"plant node: no frame from the VCU for {self.peer_timeout_s:.1f} s")
                 if progress is not None:
                     progress()
+                if self.watch is not None:
+                    self._watched(request)
                 request = loop.send(port.allocation(request))
                 clock.wait()
         except StopIteration as done:

@@ -78,6 +78,7 @@ class PlantPort:
         self.inverters = Inverters()
         self.gamma = 0.5
         self.strategy = -1  # Vcu_Strategy as last reported
+        self.vcu_mode = -1  # Vcu_Mode as last reported
         self.timing = Timing()
         self.t_s = 0.0  # time stamped on frames: simulated (lockstep) or monotonic since start (real time)
 
@@ -131,7 +132,7 @@ class PlantPort:
         if fid in COMMAND_IDS:
             self.inverters.command(fid - COMMAND_IDS[0], raw)
         elif fid == STATUS_ID:
-            self.strategy, self.gamma = raw[3], raw[4] * signals.GAMMA_PER_RAW
+            self.vcu_mode, self.strategy, self.gamma = raw[2], raw[3], raw[4] * signals.GAMMA_PER_RAW
         elif fid == TICK_ID:
             return raw[2]
         return None

@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import NamedTuple
 
 import can
+from can.io.player import MESSAGE_READERS
 
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import MESSAGES
 from firmware_model.wire_rx import WireReceiver
-from hil.bench.buslog import FORMATS
+from hil.bench.buslog import log_suffix
 from hil.bench.clock import END, START
 from hil.bench.vcu_node import PLANT_IDS, logic_for
 
@@ -50,6 +51,7 @@ def _text(fid: int, data: bytes) -> str:
     return f"{fid:03X}#{data.hex().upper()}"
 
 
+READ_FORMATS = tuple(sorted(MESSAGE_READERS))
 CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
 
 
@@ -59,8 +61,10 @@ def read_log(path: Path) -> list[can.Message]:
         raise ReplayError(f"{path}: no such file")
     if not path.is_file():
         raise ReplayError(f"{path}: not a file")
-    if path.suffix.lower() not in FORMATS:
-        raise ReplayError(f"{path}: the suffix must be one of {', '.join(FORMATS)} (the log's format)")
+    suffix = log_suffix(path)
+    if suffix not in READ_FORMATS:
+        formats = ", ".join(READ_FORMATS)
+        raise ReplayError(f"{path}: the suffix must be one of {formats} (python-can's readers), optionally .gz")
     if path.suffix.lower() == ".log":
         _check_candump_lines(path)
     try:
@@ -68,7 +72,7 @@ def read_log(path: Path) -> list[can.Message]:
     except Exception as exc:  # a third-party parser on untrusted bytes: anything it raises means a damaged file
         raise ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {exc}") from None
     if not frames:
-        raise ReplayError(f"{path}: holds no frames in the format its suffix names ({path.suffix})")
+        raise ReplayError(f"{path}: holds no frames in the format its suffix names ({suffix})")
     lengths = {fid: layout.dlc for fid, layout in MESSAGES.items()}
     for i, msg in enumerate(frames, start=1):
         want = lengths.get(msg.arbitration_id)

@@ -9,20 +9,21 @@ in a thread of its own;
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
-import uuid
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import can
 
-from dbc import BITRATE
 from firmware_model.config import STRATEGY_NAMES
+from hil.bench.bus_config import BusConfig
 from hil.bench.buslog import BusLog
 from hil.bench.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
+from hil.bench.live import LiveState
 from hil.bench.plant_node import PlantNode
 from hil.bench.snapshot import Snapshot, SnapshotError, take
 from hil.bench.timing import Timing
@@ -32,36 +33,7 @@ from plant.maps import LossMap
 from plant.params import Params
 from plant.simulate import TAKE_STATE, PlantOutcome, SimResult, checked_aux_w, make_result
 
-
-@dataclass
-class BusConfig:
-    """python-can's own conventions: interface, channel, bitrate given here win; python-can's config file
-    (~/can.conf ...) and environment (CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE, CAN_CONFIG) fill the rest;
-    with no interface anywhere, the in-process virtual bus."""
-
-    interface: str | None = None
-    channel: str | None = None
-    bitrate: int = BITRATE
-
-    def resolved(self) -> BusConfig:
-        if self.interface is not None:
-            return self
-        found = {**can.util.load_file_config(), **can.util.load_environment_config()}.get("interface")
-        return BusConfig(found or "virtual", self.channel, self.bitrate)
-
-    def open(self) -> can.BusABC:
-        kwargs: dict[str, Any] = {"bitrate": self.bitrate, "interface": self.interface}
-        if self.channel is not None:
-            kwargs["channel"] = self.channel
-        try:
-            return can.Bus(**kwargs)
-        except (can.CanError, OSError, ValueError, ImportError) as exc:
-            where = f"{self.interface}" + (f" channel {self.channel}" if self.channel else "")
-            raise BusOpenError(f"cannot open the CAN bus ({where}): {exc}") from None
-
-
-class BusOpenError(RuntimeError):
-    """The interface or channel cannot be opened; the message says which and why."""
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -92,6 +64,8 @@ def run_in_process(
     progress: Callable[[], None] | None = None,
     peer_timeout_s: float = PEER_TIMEOUT_S,
     vcu_thread: bool = False,
+    log_filters: Sequence[Mapping[str, Any]] = (),
+    watch: Callable[[LiveState], None] | None = None,
     wrap: Callable[[can.BusABC, str], Any] | None = None,
     keep_trace: bool = True,
     start: Snapshot | None = None,
@@ -123,8 +97,9 @@ def run_in_process(
     if (start is not None or snapshot_steps) and (clock != "lockstep" or vcu_thread):
         raise SnapshotError("snapshots are taken and restored under the lockstep clock with both nodes in one thread")
     aux_w = checked_aux_w(params, soc0, aux_w)
-    bus = _own_channel((bus or BusConfig()).resolved())
-    log = BusLog(log_path) if log_path is not None else None
+    bus = (bus or BusConfig()).resolved().own_channel()
+    logger.info("both nodes on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
+    log = BusLog(log_path, filters=log_filters, clock=clock) if log_path is not None else None
     plant_bus, vcu_bus = bus.open(), bus.open()
     plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
     lockstep = clock == "lockstep"
@@ -137,6 +112,7 @@ def run_in_process(
             None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now, keep_trace,
             restored[:2] if restored else None, until_step, stop_when,
         )  # fmt: skip
+        node.watch = watch
         if snapshot_steps and on_snapshot is not None:
             node.before_step = _snapshotter(node, vcu_node, frozenset(snapshot_steps), on_snapshot)
         outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
@@ -150,7 +126,7 @@ def run_in_process(
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
     return HilResult(
         result,
-        _timing(node, clock, bus) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign},
+        _timing(node, clock, bus, log) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign},
         node.port.timing,
     )
 
@@ -163,13 +139,6 @@ def _snapshotter(
             on_snapshot(take(node.loop.send(TAKE_STATE), node.port, vcu_node.logic))
 
     return before_step
-
-
-def _own_channel(bus: BusConfig) -> BusConfig:
-    """The virtual bus without a channel gets one of its own, so that concurrent runs do not hear each other."""
-    if bus.interface == "virtual" and bus.channel is None:
-        return BusConfig("virtual", f"shuttle-hil-{uuid.uuid4().hex[:8]}", bus.bitrate)
-    return bus
 
 
 def _run_both(
@@ -209,8 +178,15 @@ def _run_both(
     return outcome
 
 
-def _timing(node: PlantNode, clock: str, bus: BusConfig) -> dict[str, Any]:
-    return node.port.timing.summary() | {"clock": clock, "interface": bus.interface, "channel": bus.channel}
+def _timing(node: PlantNode, clock: str, bus: BusConfig, log: BusLog | None) -> dict[str, Any]:
+    """The timing summary, the bus, and the log written (its path, frames and wall-clock start), if any."""
+    written = None if log is None else {"path": str(log.path), "frames": log.frames, "start_unix_s": log.start_s}
+    if written:
+        logger.info("bus log %s: %d frames", log.path, log.frames)
+    return node.port.timing.summary() | {
+        "clock": clock, "interface": bus.interface, "channel": bus.channel, "bitrate": bus.bitrate,
+        "fd": bool(bus.fd), "log": written,
+    }  # fmt: skip
 
 
 def run_plant(
@@ -226,17 +202,21 @@ def run_plant(
     progress: Callable[[], None] | None = None,
     peer_timeout_s: float = PEER_TIMEOUT_S,
     keep_trace: bool = True,
+    log_filters: Sequence[Mapping[str, Any]] = (),
+    watch: Callable[[LiveState], None] | None = None,
 ) -> HilResult:
     """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)
     bus = bus.resolved()
-    log = BusLog(log_path) if log_path is not None else None
+    logger.info("plant node on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
+    log = BusLog(log_path, filters=log_filters, clock=clock) if log_path is not None else None
     can_bus = bus.open()
     try:
         node = PlantNode(
             can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s, keep_trace=keep_trace
         )
+        node.watch = watch
         with realtime_interpreter(clock == "realtime"):
             outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
     finally:
@@ -245,7 +225,7 @@ def run_plant(
         can_bus.shutdown()
     strategy = STRATEGY_NAMES[node.port.strategy] if 0 <= node.port.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
-    return HilResult(result, _timing(node, clock, bus), node.port.timing)
+    return HilResult(result, _timing(node, clock, bus, log), node.port.timing)
 
 
 def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S) -> VcuNode:

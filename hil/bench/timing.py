@@ -32,7 +32,7 @@ class Timing:
         messages = {}
         for fid, times in sorted(self.arrivals.items()):
             layout = MESSAGES.get(fid)
-            if layout is None or len(times) < 2:
+            if layout is None or not layout.cycle_ms or len(times) < 2:  # unknown, or sent on an event
                 continue
             nominal_ms = layout.cycle_ms
             cycle_ms = np.diff(np.asarray(times)) * 1e3

@@ -24,12 +24,12 @@ def register(sub) -> None:
     )
     options.add_cycle_args(p)
     options.add_run_args(p)
-    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
+    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"), help="the split strategy, or all three")
     options.add_firmware(p)
     options.add_bus_args(p)
     options.add_log(p)
     options.add_json(p)
-    options.add_quiet(p)
+    options.add_quiet(p, "no progress bar, no bus log lines")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
         options.print_json(doc, "compare")
     else:
         print(compare_table.table(hil, offline))
+    options.print_logs([h.timing for h in hil.values()], "compare", args.quiet)
     options.print_warnings(doc["warnings"], "compare")
     if args.clock == "realtime" and os.environ.get(GUEST_ENV):
         print(f"{PROG} compare: note: timed in an emulated (TCG) guest: the timing is not judged", file=sys.stderr)
@@ -68,12 +69,14 @@ def compare_runs(
 
     from tqdm import tqdm
 
+    from hil.bench.live import LiveView
     from hil.bench.run import run_in_process
     from hil.ecu.fixed_controller import make_vcu
     from plant.params import DT_S
     from plant.simulate import simulate
 
     steps = cycle.steps(DT_S)
+    filters = getattr(args, "log_filters", None) or ()  # the report's runs have no --filter
     hil, offline = {}, {}
     with (
         tempfile.TemporaryDirectory(prefix="shuttle-hil-vcu-") as build_dir,
@@ -85,7 +88,8 @@ def compare_runs(
             vcu = make_vcu(args.controller, name, args.idle_loss, params, lm, Path(build_dir) / name)
             hil[name] = run_in_process(
                 cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
-                bus, clock, logs(name), bar.update, keep_trace=keep_trace,
+                bus, clock, logs(name), bar.update, keep_trace=keep_trace, log_filters=filters,
+                watch=None if bar.disable else LiveView(bar),
             )  # fmt: skip
             offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, keep_trace=False)
     return hil, offline

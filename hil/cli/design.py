@@ -19,7 +19,7 @@ def register(sub) -> None:
         sub, "maps", run_maps, "efficiency (Fig. 5) and gamma_opt (Fig. 11) maps: npz and PNG", "maps --out out/maps"
     )
     options.add_out(p)
-    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS)
+    p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="the idle-motor convention of the maps")
 
 
 def run_sizing(args: argparse.Namespace) -> int:

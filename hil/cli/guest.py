@@ -23,7 +23,6 @@ def register(sub) -> None:
                    help="s the guest may take to boot (default 180)")  # fmt: skip
     p.add_argument("--memory-mb", type=int, default=4096, help="guest memory (default 4096)")
     p.add_argument("--cpus", type=options.positive_int("--cpus"), default=2, help="guest processors (default 2)")
-    p.add_argument("--verbose", action="store_true", help="say how long the boot took, on stderr")
     p.add_argument("cmd", nargs=argparse.REMAINDER, help="the command and its arguments (after --)")
 
 

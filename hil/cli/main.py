@@ -1,17 +1,17 @@
 """The `shuttle-hil` command.
 
-Exit codes: 0 success; 1 internal error (a bug; SHUTTLE_HIL_DEBUG=1 shows the
-traceback); 2 bad input (flag, file, value, a bus that cannot be opened, a missing tool), with a one-line
-message; 3 the other node of a HIL run fell silent or died; 4 a replay did not
-reproduce the recorded frames; 5 the fault campaign saw a torque command beyond its
-limits; 6 the vcan guest did not boot or its command ran past --timeout (`vcan-guest`
-else exits with its command's status); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
+Exit codes: 0 success; 1 internal error (a bug; --debug or SHUTTLE_HIL_DEBUG=1 shows the traceback); 2 bad
+input (flag, file, value, a bus that cannot be opened, a missing tool), with a one-line message; 3 the other
+node of a HIL run fell silent or died; 4 a replay did not reproduce the recorded frames; 5 the fault campaign
+saw a torque command beyond its limits; 6 the vcan guest did not boot or its command ran past --timeout
+(`vcan-guest` else exits with its command's status); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import signal
 import sys
@@ -71,6 +71,27 @@ def _terminated(signum, frame) -> None:
     raise Terminated
 
 
+def version() -> str:
+    """The installed distribution's version (the provenance the report and --version show)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as installed
+
+    try:
+        return installed("shuttle-hil")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return "unknown (not installed)"
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Every option's default in its help, unless the help says it already or there is none to say."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line on stderr."""
 
@@ -79,25 +100,54 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(prog=PROG, description=__doc__, formatter_class=HelpFormatter)
+    parser.add_argument("--version", action="version", version=f"{PROG} {version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in VERB_MODULES:  # imported here: each verb module imports this one for the exit codes
         importlib.import_module(f"hil.cli.{name}").register(sub)
     return parser
 
 
+def add_verbosity(p: argparse.ArgumentParser) -> None:
+    """Every verb's -v and --debug (after the verb, as python-can's tools take them)."""
+    p.add_argument("-v", "--verbose", action="count", default=0, help="log lines on stderr: -v info, -vv debug")
+    p.add_argument("--debug", action="store_true", help="debug log lines, and a bug's full traceback")
+
+
+LOGGERS = ("hil", "plant", "firmware_model", "dbc", "can")  # this program's packages, and python-can
+
+
+def _log_to_stderr(verbosity: int) -> logging.Handler | None:
+    """-v: info, -vv: debug, of this program and of python-can (whose own tools take -v the same way); the
+    handler, which `main` removes when it returns."""
+    if verbosity <= 0:
+        return None
+    level = logging.INFO if verbosity == 1 else logging.DEBUG
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{PROG}: %(levelname)s: %(name)s: %(message)s"))
+    for name in LOGGERS:
+        logging.getLogger(name).addHandler(handler)
+        logging.getLogger(name).setLevel(level)
+    return handler
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from dbc.cbuild import ToolMissingError
     from hil.batch.executor import ClusterError, TaskFailedError
+    from hil.bench.bus_config import BusOpenError
     from hil.bench.clock import PeerLostError
     from hil.bench.replay import ReplayError
-    from hil.bench.run import BusOpenError
     from plant.cycle import CycleError
 
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminated) if in_main_thread else None
+    debug = bool(os.environ.get("SHUTTLE_HIL_DEBUG"))
+    handler = None
     try:
         args = build_parser().parse_args(argv)
+        args.command_line = (PROG, *(sys.argv[1:] if argv is None else argv))  # the report's provenance
+        debug = debug or args.debug
+        handler = _log_to_stderr(2 if args.debug else args.verbose)
         return args.func(args)
     except Terminated:
         print(f"{PROG}: terminated", file=sys.stderr)
@@ -119,13 +169,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except Exception as exc:  # a bug: one line, unless the developer asks for the traceback
-        if os.environ.get("SHUTTLE_HIL_DEBUG"):
+        if debug:
             raise
         print(
-            f"{PROG}: internal error: {type(exc).__name__}: {exc} (set SHUTTLE_HIL_DEBUG=1 for the traceback)",
+            f"{PROG}: internal error: {type(exc).__name__}: {exc} (--debug or SHUTTLE_HIL_DEBUG=1: the traceback)",
             file=sys.stderr,
         )
         return EXIT_INTERNAL
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if handler is not None:
+            for name in LOGGERS:
+                logging.getLogger(name).removeHandler(handler)
+                logging.getLogger(name).setLevel(logging.NOTSET)

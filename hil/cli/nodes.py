@@ -38,7 +38,7 @@ def register(sub) -> None:
         "the VCU (Python firmware or compiled C) as a bus node, until the plant ends the run",
         "ecu --interface socketcan --channel vcan0 --strategy vdclink",
     )
-    p.add_argument("--strategy", default="vdclink", choices=STRATEGIES)
+    p.add_argument("--strategy", default="vdclink", choices=STRATEGIES, help="the VCU's split strategy")
     options.add_firmware(p)
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
     options.add_bus_args(p)
@@ -51,6 +51,7 @@ def register(sub) -> None:
 def run_plant(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from hil.bench.live import LiveView
     from hil.bench.run import run_plant
     from hil.report import sim_table
     from plant.maps import default_map
@@ -65,7 +66,8 @@ def run_plant(args: argparse.Namespace) -> int:
         with _hint_for_the_virtual_bus(bus):
             hil = run_plant(
                 cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, bus, args.clock,
-                args.log, bar.update, args.peer_timeout, keep_trace=False,
+                args.log, bar.update, args.peer_timeout, keep_trace=False, log_filters=args.log_filters or (),
+                watch=None if bar.disable else LiveView(bar),
             )  # fmt: skip
     doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
     if args.json:
@@ -77,6 +79,7 @@ def run_plant(args: argparse.Namespace) -> int:
             f"{r.km_per_kwh:.3f} km/kWh; {hil.timing['frames_sent']} frames sent, "
             f"{hil.timing['frames_received']} received"
         )
+    options.print_logs([hil.timing], "plant", args.quiet)
     options.print_warnings(doc["warnings"], "plant")
     return EXIT_OK
 

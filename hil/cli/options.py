@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import math
 import sys
@@ -10,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from hil.cli.main import PROG, UsageError
+from hil.cli.main import PROG, HelpFormatter, UsageError, add_verbosity
 
 T = TypeVar("T")
 MAX_BATTERY_R_MOHM = 1000.0  # 1 Ohm: at the pack's lowest OCV, 73 V, it gives 1.3 kW at most
@@ -18,8 +20,11 @@ MAX_BATTERY_R_MOHM = 1000.0  # 1 Ohm: at the pack's lowest OCV, 73 V, it gives 1
 
 def command(sub, name: str, func, help_text: str, example: str) -> argparse.ArgumentParser:
     """A verb's sub-parser: its help, an example in the epilog, and the function that runs it."""
-    p = sub.add_parser(name, help=help_text, description=help_text, epilog=f"example: {PROG} {example}")
+    p = sub.add_parser(
+        name, help=help_text, description=help_text, epilog=f"example: {PROG} {example}", formatter_class=HelpFormatter
+    )
     p.set_defaults(func=func)
+    add_verbosity(p)
     return p
 
 
@@ -103,41 +108,100 @@ def params(args: argparse.Namespace):
 
 
 def add_bus_args(p: argparse.ArgumentParser) -> None:
+    """python-can's bus flags, as its own tools spell them (`can.cli`), and the bench's clock."""
+    import can.cli
+
     from dbc import BITRATE
+    from hil.bench.bus_config import DEFAULT_INTERFACE
     from hil.bench.clock import CLOCKS
 
+    title = "bus (python-can's flags; its config file and CAN_* environment fill the rest)"
+    can.cli.add_bus_arguments(p, group_title=title)
+    defaults = {
+        "interface": f"python-can's configuration, else {DEFAULT_INTERFACE} (in-process)",
+        "channel": "python-can's configuration; the virtual bus: a fresh one per run",
+        "bitrate": f"python-can's configuration, else {BITRATE}, the DBC's",
+    }
+    for action in p._actions:
+        if action.dest in defaults:
+            action.help = f"{action.help} (default: {defaults[action.dest]})"
+        if action.dest in ("bitrate", "data_bitrate"):  # python-can takes any int; a rate is at least 1 bit/s
+            action.type = positive_int(action.option_strings[-1])
+        if action.dest == "timing":  # python-can's action prints what it parsed to stdout (it would corrupt --json)
+            action.__class__ = _silenced(type(action))
     p.add_argument(
-        "--interface",
-        help="python-can interface: virtual, socketcan, udp_multicast (default: python-can's config, else virtual)",
-    )
-    p.add_argument("--channel", help="python-can channel (virtual: a fresh one per run; socketcan: vcan0)")
-    p.add_argument(
-        "--bitrate", type=positive_int("--bitrate"), default=BITRATE, help=f"bit rate (default {BITRATE}, the DBC's)"
-    )
+        "--filter", dest="log_filters", nargs="+", type=_can_filter, metavar="ID:MASK|ID~MASK",
+        help="log only the frames that match (hex, as python-can's tools: 100:7FC matches 0x100-0x103, ~ inverts); "
+        "the nodes receive their frames whatever the filter (default: log every frame)",
+    )  # fmt: skip
     p.add_argument("--clock", default="lockstep", choices=CLOCKS, help="lockstep (simulated time) or realtime")
 
 
-def bus_config(args: argparse.Namespace):
-    from hil.bench.run import BusConfig
+def _silenced(action: type[argparse.Action]) -> type[argparse.Action]:
+    class Silenced(action):  # type: ignore[misc, valid-type]
+        def __call__(self, *args: Any, **kwargs: Any) -> None:
+            with contextlib.redirect_stdout(io.StringIO()):
+                super().__call__(*args, **kwargs)
 
-    return BusConfig(args.interface, args.channel, args.bitrate)
+    return Silenced
+
+
+def _can_filter(text: str) -> dict[str, int]:
+    """python-can's filter syntax: ID:MASK matches when id & mask == ID & mask, ID~MASK when it does not."""
+    sep = ":" if ":" in text else "~" if "~" in text else None
+    try:
+        if sep is None:
+            raise ValueError
+        can_id, can_mask = (int(part, 16) for part in text.split(sep))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--filter must be ID:MASK or ID~MASK in hex, got '{text}'") from None
+    if not (0 <= can_id < 1 << 29 and 0 <= can_mask < 1 << 29):
+        raise argparse.ArgumentTypeError(f"--filter ID and MASK must be CAN identifiers (29 bits), got '{text}'")
+    return {"can_id": can_id, "can_mask": can_mask, "invert": sep == "~"}
+
+
+def bus_config(args: argparse.Namespace):
+    """The bus the flags name (python-can's configuration fills what they leave out: `BusConfig.resolved`)."""
+    from hil.bench.bus_config import BusConfig
+
+    fields = ("interface", "channel", "bitrate", "fd", "data_bitrate", "timing")  # absent unless given (can.cli)
+    given = {k: getattr(args, k) for k in fields if k in args}
+    return BusConfig(**given, kwargs=getattr(args, "bus_kwargs", {}))
 
 
 def add_log(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--log", type=Path, help="log the bus to FILE (.log candump, .asc, .blf; by its suffix)")
+    from hil.bench.buslog import FORMATS
+
+    p.add_argument(
+        "--log", type=Path, help=f"log the bus to FILE, in the format its suffix names ({' '.join(FORMATS)}, as "
+        "python-can writes them; .log is candump's; a further .gz compresses); several strategies: one file each, "
+        "FILE-STRATEGY.SUFFIX",
+    )  # fmt: skip
 
 
 def log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
-    """--log FILE; with several strategies, one file each: FILE's stem + '-' + strategy."""
-    from hil.bench.buslog import FORMATS
+    """--log FILE; with several strategies, one file each: FILE's name + '-' + strategy before its suffixes."""
+    from hil.bench.buslog import LogError, check_log_path
 
     if args.log is None:
         return None
-    if args.log.suffix.lower() not in FORMATS:
-        raise UsageError(f"{PROG}: --log {args.log}: the suffix must be one of {', '.join(FORMATS)}")
+    try:
+        check_log_path(args.log)
+    except LogError as exc:
+        raise UsageError(f"{PROG}: {exc}") from None
     if runs == 1:
         return args.log
-    return args.log.with_name(f"{args.log.stem}-{strategy}{args.log.suffix}")
+    suffixes = "".join(args.log.suffixes[-2:] if args.log.suffix.lower() == ".gz" else args.log.suffixes[-1:])
+    return args.log.with_name(f"{args.log.name.removesuffix(suffixes)}-{strategy}{suffixes}")
+
+
+def print_logs(timings: list[dict[str, Any]], verb: str, quiet: bool) -> None:
+    """The bus logs a run wrote, one line each on stderr unless `quiet` (`--json` has them under timing.log)."""
+    if quiet:
+        return
+    for t in timings:
+        if t.get("log"):
+            print(f"{PROG} {verb}: bus log {t['log']['path']} ({t['log']['frames']} frames)", file=sys.stderr)
 
 
 def add_firmware(p: argparse.ArgumentParser) -> None:

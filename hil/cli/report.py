@@ -43,8 +43,10 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from hil.cli.main import version
     from hil.report import page
     from plant.maps import default_map
+    from plant.simulate import simulate
     from plant.split import STRATEGIES
 
     options.writing("report", args.out, lambda: args.out.mkdir(parents=True, exist_ok=True))  # before the runs
@@ -61,7 +63,12 @@ def run(args: argparse.Namespace) -> int:
     pil = _pil(args, cycle, params, lm) if args.pil > 0 else None
     sweep_rows = _sweep(args, cycle, params) if args.sweep_soc != "none" else None
     traces = f"the HIL runs, VCU '{args.controller}'"
-    inputs = page.ReportInputs(hil, offline, traces, realtime, faults, pil, sweep_rows)
+    physical = {
+        name: simulate(cycle, name, "physical", args.soc0, args.aux_w, params, keep_trace=False) for name in STRATEGIES
+    }  # the idle-loss finding: the same cycle under the physical convention
+    inputs = page.ReportInputs(
+        hil, offline, traces, realtime, faults, pil, sweep_rows, physical, args.realtime, version(), args.command_line
+    )
     paths = options.writing(
         "report", args.out, lambda: page.write(args.out, inputs, params, lm, args.idle_loss == "paper")
     )

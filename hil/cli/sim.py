@@ -20,7 +20,7 @@ def register(sub) -> None:
         "sim --cycle manhattan --strategy all --soc0 0.20 --idle-loss paper",
     )
     options.add_cycle_args(p)
-    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"))
+    p.add_argument("--strategy", default="all", choices=(*STRATEGIES, "all"), help="the split strategy, or all three")
     options.add_run_args(p)
     p.add_argument(
         "--controller",

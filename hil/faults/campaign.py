@@ -46,7 +46,7 @@ from firmware_model.config import (
     TICK_MS,
     TIMEOUT_TICKS,
 )
-from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
+from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, fault_word
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import INV_FL_STATUS, VCU_TRQ_CMD_FL
 from hil.batch.executor import DaskExecutor, Executor, Task
@@ -118,7 +118,7 @@ class Recorder:
         if raw is None:
             return
         if frame_id == STATUS_ID:
-            self.mode[step], self.flags[step] = raw[2], raw[5]
+            self.mode[step], self.flags[step] = raw[2], fault_word(raw)
         elif frame_id in COMMAND_IDS:
             self.setpoint[step, frame_id - COMMAND_IDS[0]] = raw[4]
 
@@ -329,6 +329,8 @@ def campaign(
             progress()
     return {
         "cycle": cycle.name,
+        "duration_s": cycle.duration_s,  # the span of the cycle the scenarios ran on (the report states it)
+        "seeds": len({s.seed for s in scenarios}),
         "controller": (firmware or VcuBuild("fixed", CALIBRATION)).kind,
         "baseline": {"energy_kj": baseline.energy_kj, "limit_violations": violations(baseline)},
         "results": results,

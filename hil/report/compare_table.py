@@ -51,9 +51,10 @@ def table(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> str:
         p99 = "-" if lat["p99"] is None else f"{lat['p99']:.3f}"
         rejected = sum(t["frames_rejected"].values())
         worst = max((m["jitter_p99_ms"] for m in t["messages"].values()), default=0.0)
+        # under the lockstep clock the cycle times are simulated: exact by construction, nothing to judge
+        jitter = "cycle times simulated" if t["clock"] == "lockstep" else f"cycle jitter p99 <= {worst:.3f} ms"
         lines.append(
             f"{name:<10}frames sent {t['frames_sent']}, received {t['frames_received']}, rejected {rejected}; "
-            f"latency p50 {p50} ms, p99 {p99} ms; cycle jitter p99 <= {worst:.3f} ms; "
-            f"deadline misses {t['deadline_misses']}"
+            f"latency p50 {p50} ms, p99 {p99} ms; {jitter}; deadline misses {t['deadline_misses']}"
         )
     return "\n".join(lines)

@@ -13,7 +13,7 @@ from typing import Any
 
 from hil.bench.run import HilResult
 from hil.bench.timing import Timing
-from hil.report import campaign_table, run_figures, sweep_table
+from hil.report import campaign_table, run_figures, sections, sweep_table
 from hil.report.compare_table import table as compare_table
 from hil.report.map_figures import efficiency_figure, gamma_figure
 from plant.efficiency_maps import GAMMA_V_DC, efficiency_maps, gamma_maps
@@ -42,6 +42,10 @@ class ReportInputs:
     faults: dict[str, Any] | None  # the campaign's report (`hil.faults.campaign.campaign`)
     pil: dict[str, Any] | str | None = None  # `hil.ecu.target_figures.measure`, or why it was not measured
     sweep: list[dict[str, Any]] | None = None  # `hil.batch.sweep.run`'s rows over the initial SOC (None: not run)
+    physical: dict[str, SimResult] | None = None  # the offline float runs under the physical idle loss
+    realtime_s: float = 0.0  # how long the real-time run was
+    version: str = "unknown"
+    command: tuple[str, ...] = ()  # the command line that made the report
 
 
 def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_paper: bool) -> list[Path]:
@@ -56,6 +60,7 @@ def write(out: Path, inputs: ReportInputs, params: Params, lm: LossMap, idle_pap
         ),
         "fig15_operating_points.png": lambda p: run_figures.operating_points_figure(results, maps, params, p),
         "fig16_traces.png": lambda p: run_figures.traces_figure(results, p),
+        "fig16_zoom.png": lambda p: run_figures.traces_figure(results, p, run_figures.zoom_window(results)),
         "hil_timing.png": lambda p: run_figures.timing_figure(
             {name: h.samples for name, h in inputs.hil.items()}, inputs.realtime, p
         ),
@@ -77,36 +82,24 @@ def _figure(name: str, caption: str) -> str:
 
 def _faults_table(report: dict[str, Any]) -> str:
     cols = (
-        ("fault", "fault"),
-        ("target", "target"),
-        ("seed", "seed"),
-        ("start_s", "at [s]"),
-        ("detected", "detected"),
-        ("detection_ms", "detection [ms]"),
-        ("ftti_ms", "FTTI [ms]"),
-        ("reaction", "reaction"),
-        ("recovery_ms", "recovery [ms]"),
-        ("energy_change_pct", "energy [%]"),
-        ("speed_error_kmh", "speed error [km/h]"),
-        ("max_torque_error_nm", "max torque error [Nm]"),
+        ("fault", "fault"), ("target", "target"), ("seed", "seed"), ("start_s", "at [s]"), ("detected", "detected"),
+        ("detection_ms", "detection [ms]"), ("ftti_ms", "FTTI [ms]"), ("within_ftti", "within FTTI"),
+        ("reaction", "reaction"), ("recovery_ms", "recovery [ms]"), ("energy_change_pct", "energy [%]"),
+        ("speed_error_kmh", "speed error [km/h]"), ("max_torque_error_nm", "max torque error [Nm]"),
         ("limit_violations", "limit violations"),
-    )
-    head = "".join(f"<th>{label}</th>" for _, label in cols)
-    rows = []
-    for r in report["results"]:
-        cells = []
-        for key, _ in cols:
-            v = r[key]
-            text = "-" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
-            bad = (
-                (key == "limit_violations" and v)
-                or (key == "detected" and not v)
-                or (key == "detection_ms" and r.get("within_ftti") is False)
-            )
-            cls = ' class="num bad"' if bad else ' class="num"'
-            cells.append(f"<td{cls}>{html.escape(text)}</td>")
-        rows.append("<tr>" + "".join(cells) + "</tr>")
-    return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
+    )  # fmt: skip
+    results = report["results"]
+    keys = [k for k, _ in cols]
+
+    def bad(i: int, j: int) -> bool:
+        r, key = results[i], keys[j]
+        return bool(
+            (key == "limit_violations" and r[key]) or (key == "detected" and not r[key])
+            or (key in ("detection_ms", "within_ftti") and r["within_ftti"] is False)
+        )  # fmt: skip
+
+    rows = [[r[k] for k in keys] for r in results]
+    return sections.table([label for _, label in cols], rows, bad=bad)
 
 
 def _pil_section(pil: dict[str, Any] | str) -> str:
@@ -145,7 +138,9 @@ def _html(inputs: ReportInputs) -> str:
         "maps that depend on the DC-link voltage. The plant and the VCU run as two CAN nodes talking only in the "
         "DBC's frames.</p>",
         "<h2>Energy over the cycle (Table 6)</h2>",
-        f"<pre>{html.escape(compare_table(inputs.hil, inputs.offline))}</pre>",
+        sections.table6(inputs.hil, inputs.offline),
+        "<h3>The paper's Table 6 contradicts itself</h3>",
+        sections.contradiction(),
         "<h2>Motor efficiency maps (Fig. 5)</h2>",
         _figure("fig5_efficiency.png", "Motor efficiency over speed and torque at 75, 90 and 105 V DC link."),
         "<h2>gamma_opt (Fig. 11)</h2>",
@@ -157,7 +152,13 @@ def _html(inputs: ReportInputs) -> str:
         ),
         "<h2>Time traces (Fig. 16)</h2>",
         _figure("fig16_traces.png", f"Speed, gamma, V_dc, SOC and battery energy ({inputs.traces_from})."),
+        _figure("fig16_zoom.png", f"The same, {run_figures.ZOOM_S:.0f} s around the highest speed: gamma's steps."),
+        "<h2>Idle motors: the paper's convention and the physical one</h2>",
+        sections.idle_loss(inputs.offline, inputs.physical) if inputs.physical else "",
         "<h2>The bench's timing</h2>",
+        f"<pre>{html.escape(compare_table(inputs.hil, inputs.offline).split(chr(10) * 2)[-1])}</pre>",
+        "<h3>Real time</h3>",
+        sections.realtime(inputs.realtime.summary() if inputs.realtime is not None else None, inputs.realtime_s),
         _figure(
             "hil_timing.png",
             "Lockstep: wall time from HIL_TICK to the VCU's HIL_TICK_ACK per step."
@@ -175,8 +176,9 @@ def _html(inputs: ReportInputs) -> str:
     if inputs.faults is not None:
         parts += [
             "<h2>Fault campaign</h2>",
-            f"<pre>{html.escape(campaign_table.table(inputs.faults).splitlines()[-1])}</pre>",
+            sections.campaign_scope(inputs.faults),
+            f"<p>{html.escape(campaign_table.table(inputs.faults).splitlines()[-1])}.</p>",
             _faults_table(inputs.faults),
         ]
-    parts.append("</body></html>")
+    parts += ["<h2>Provenance</h2>", sections.provenance(inputs.version, inputs.command), "</body></html>"]
     return "\n".join(parts)

@@ -51,15 +51,30 @@ def operating_points_figure(results: dict[str, SimResult], maps: EfficiencyMaps,
     plt.close(fig)
 
 
-def traces_figure(results: dict[str, SimResult], path: Path) -> None:
-    """Fig. 16: speed, gamma, V_dc, SOC and cumulative battery energy over the cycle, per strategy."""
+ZOOM_S = 60.0  # the zoomed Fig. 16: this long a window around the cycle's highest speed
+
+
+def zoom_window(results: dict[str, SimResult]) -> tuple[float, float]:
+    """ZOOM_S seconds around the highest speed of the cycle (the whole run if it is shorter)."""
+    t = next(iter(results.values())).trace
+    if t.time_s[-1] <= ZOOM_S:
+        return float(t.time_s[0]), float(t.time_s[-1])
+    centre = float(t.time_s[int(np.argmax(t.speed_ref_kmh))])
+    start = min(max(centre - ZOOM_S / 2, float(t.time_s[0])), float(t.time_s[-1]) - ZOOM_S)
+    return start, start + ZOOM_S
+
+
+def traces_figure(results: dict[str, SimResult], path: Path, window: tuple[float, float] | None = None) -> None:
+    """Fig. 16: speed, gamma, V_dc, SOC and cumulative battery energy over the cycle (or `window`, s), per
+    strategy; gamma as steps (it jumps between table cells)."""
     fig, axes = plt.subplots(5, 1, figsize=(11, 11), sharex=True, constrained_layout=True)
     first = next(iter(results.values())).trace
     axes[0].plot(first.time_s, first.speed_ref_kmh, color="k", lw=0.8, label="cycle")
     for name, r in results.items():
         t, c = r.trace, COLOURS.get(name)
         axes[0].plot(t.time_s, t.speed_kmh, lw=0.6, color=c, label=name)
-        axes[1].plot(t.time_s, t.gamma, lw=0.6, color=c, label=name)
+        axes[1].plot(t.time_s, t.gamma, lw=0.6 if window is None else 1.0, color=c, label=name,
+                     drawstyle="steps-post")  # fmt: skip
         axes[2].plot(t.time_s, t.v_dc, lw=0.6, color=c, label=name)
         axes[3].plot(t.time_s, 100.0 * t.soc, lw=0.8, color=c, label=name)
         dt = np.diff(t.time_s, append=t.time_s[-1] + (t.time_s[1] - t.time_s[0]))
@@ -71,8 +86,25 @@ def traces_figure(results: dict[str, SimResult], path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", fontsize=8, ncol=4)
     axes[-1].set_xlabel("time [s]")
+    if window is not None:
+        axes[-1].set_xlim(*window)
+        lo, hi = np.searchsorted(first.time_s, window)
+        for ax, values in zip(axes[2:], _window_values(results, lo, hi), strict=True):  # scaled to the window
+            ax.set_ylim(values.min() - 0.05 * np.ptp(values) - 1e-6, values.max() + 0.05 * np.ptp(values) + 1e-6)
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _window_values(results: dict[str, SimResult], lo: int, hi: int) -> list[np.ndarray]:
+    """V_dc, SOC (%) and the cumulative battery energy (kJ) of every strategy over steps [lo, hi)."""
+    out: list[list[np.ndarray]] = [[], [], []]
+    for r in results.values():
+        t = r.trace
+        dt = np.diff(t.time_s, append=t.time_s[-1] + (t.time_s[1] - t.time_s[0]))
+        energy = np.cumsum(t.battery_power_w * dt) / 1e3
+        for acc, values in zip(out, (t.v_dc, 100.0 * t.soc, energy), strict=True):
+            acc.append(values[lo:hi])
+    return [np.concatenate(v) for v in out]
 
 
 def timing_figure(lockstep: dict[str, Timing], realtime: Timing | None, path: Path) -> None:

@@ -1,0 +1,171 @@
+"""Bus logs that other tools read right: every format python-can writes, can-utils' converters and python-can's
+logconvert, checked against the candump log's text (frame count, first and last time stamps, every payload)."""
+
+from __future__ import annotations
+
+import gzip
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from firmware_model.calibration import CALIBRATION
+from firmware_model.config import VDCLINK
+from firmware_model.vcu import Vcu
+from hil.bench.buslog import FORMATS, BusLog, LogError, matches
+from hil.bench.run import run_in_process
+from plant.params import DEFAULT
+
+EPOCH = 1797613200  # 2026-12-18 17:00:00 UTC; after noon: can-utils' asc2log reads only an am/pm date's pm half
+SECONDS = 2.0
+STEP_S = 0.01
+READABLE = tuple(f for f in FORMATS if f != ".txt")  # python-can reads back all but its human-readable .txt
+WITH_DIRECTION = (".asc", ".blf", ".log", ".mf4", ".trc")  # the formats that store Tx/Rx
+CANDUMP = re.compile(r"^\((\d+\.\d{6})\) (\S+) ([0-9A-F]{3})#([0-9A-F]*) ([TR])$")
+CAN_UTILS = pytest.mark.skipif(
+    shutil.which("log2asc") is None or shutil.which("asc2log") is None,
+    reason="can-utils not installed (apt install can-utils)",
+)
+
+
+def _en_us_locale() -> bool:
+    out = subprocess.run(["locale", "-a"], capture_output=True, text=True, check=False).stdout.split()
+    return any(name.lower().startswith("en_us") for name in out)
+
+
+@pytest.fixture(scope="module")
+def written(manhattan, loss_map, tmp_path_factory) -> dict[str, tuple[Path, int]]:
+    """One short lockstep run per format (each the same run), starting at EPOCH: {suffix: (path, frames)}."""
+    out = tmp_path_factory.mktemp("logs")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SOURCE_DATE_EPOCH", str(EPOCH))
+    mp.setenv("TZ", "UTC")  # the ASC header's date is local time: 05:00 pm here
+    time.tzset()
+    try:
+        runs = {}
+        for suffix in (*FORMATS, ".asc.gz", ".log.gz"):
+            path = out / f"bus{suffix}"
+            hil = run_in_process(
+                manhattan.truncated(SECONDS), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map,
+                log_path=path,
+            )  # fmt: skip
+            runs[suffix] = (path, hil.timing["log"]["frames"])
+            assert hil.timing["log"] == {"path": str(path), "frames": runs[suffix][1], "start_unix_s": EPOCH}
+    finally:
+        mp.undo()
+        time.tzset()
+    return runs
+
+
+def _candump(text: str) -> list[tuple[float, int, bytes, bool]]:
+    """A candump log's frames, read by this test alone: (time stamp, ID, payload, is_rx)."""
+    frames = []
+    for line in text.splitlines():
+        m = CANDUMP.match(line)
+        assert m, f"not a candump line: {line!r}"
+        frames.append((float(m[1]), int(m[3], 16), bytes.fromhex(m[4]), m[5] == "R"))
+    return frames
+
+
+def _python_can(path: Path) -> list[tuple[float, int, bytes, bool]]:
+    """python-can's reader of the suffix; ASC with its absolute time stamps (by default it gives them from the
+    measurement's start)."""
+    if ".asc" in path.suffixes:
+        file = gzip.open(path, "rt") if path.suffix == ".gz" else str(path)
+        reader = can.ASCReader(file, relative_timestamp=False)
+    else:
+        reader = can.LogReader(str(path))
+    return [(m.timestamp, m.arbitration_id, bytes(m.data), m.is_rx) for m in reader]
+
+
+@pytest.fixture(scope="module")
+def reference(written) -> list[tuple[float, int, bytes, bool]]:
+    path, count = written[".log"]
+    frames = _candump(path.read_text())
+    assert len(frames) == count > 0
+    return frames
+
+
+def _same(frames, reference, direction: bool = True, offset_s: float = 0.0) -> None:
+    assert len(frames) == len(reference)
+    for got, want in zip(frames, reference, strict=True):
+        assert abs(got[0] - want[0] - offset_s) < 1e-6 and got[1:3] == want[1:3], (got, want)
+        if direction:
+            assert got[3] == want[3], (got, want)
+
+
+def test_the_candump_log_starts_at_its_wall_clock_start_and_advances_by_the_10_ms_steps(reference):
+    assert reference[0][0] == EPOCH
+    assert reference[-1][0] == pytest.approx(EPOCH + SECONDS - STEP_S, abs=1e-6)
+    steps = [(t - EPOCH) / STEP_S for t, *_ in reference]
+    assert all(abs(k - round(k)) < 1e-3 for k in steps)  # on the 10 ms grid (to the microsecond printed)
+
+
+@pytest.mark.parametrize("suffix", [*READABLE, ".asc.gz", ".log.gz"])
+def test_every_format_python_can_writes_reads_back_with_the_frames_time_stamps_and_payloads(written, reference, suffix):
+    path, count = written[suffix]
+    assert count == len(reference)
+    _same(_python_can(path), reference, direction=suffix.split(".")[1] in {s[1:] for s in WITH_DIRECTION})
+
+
+def test_the_asc_header_dates_are_the_log_start(written):
+    head = written[".asc"][0].read_text().splitlines()[:6]
+    assert head[0] == "date Fri Dec 18 05:00:00.000 pm 2026"
+    assert "Begin Triggerblock Fri Dec 18 05:00:00.000 pm 2026" in head
+    assert any("lockstep clock" in line for line in head)
+
+
+@CAN_UTILS
+def test_can_utils_log2asc_converts_the_candump_log_and_python_can_reads_it_back_exactly(written, reference, tmp_path):
+    asc = tmp_path / "bus.asc"
+    subprocess.run(["log2asc", "-I", str(written[".log"][0]), "-O", str(asc), "can0"], check=True)
+    text = asc.read_text()
+    assert text.count("date ") == 1 and text.count("base hex") == 1  # one banner, not one per second
+    _same(_python_can(asc), reference)
+
+
+@CAN_UTILS
+@pytest.mark.skipif(not _en_us_locale(), reason="asc2log reads an am/pm date only with the en_US locale (locale-gen)")
+def test_can_utils_asc2log_converts_the_asc_log_back_to_the_candump_frames(written, reference):
+    done = subprocess.run(
+        ["asc2log", "-I", str(written[".asc"][0])], capture_output=True, text=True, check=True, env={"TZ": "UTC"}
+    )
+    frames = _candump(done.stdout)
+    # can-utils 2020.11's get_date leaves struct tm's tm_isdst uninitialised: mktime then puts the start an hour
+    # early at random; the times from the start are exact
+    offset = frames[0][0] - reference[0][0]
+    assert offset in (0.0, -3600.0)
+    _same(frames, reference, offset_s=offset)
+
+
+@pytest.mark.parametrize("chain", [(".blf", ".mf4"), (".trc", ".blf"), (".csv",), (".asc",)])
+def test_python_can_logconvert_carries_the_frames_through_other_formats(written, reference, tmp_path, chain):
+    src = written[".log"][0]
+    for i, suffix in enumerate((*chain, ".log")):
+        dst = tmp_path / f"step{i}{suffix}"
+        subprocess.run([sys.executable, "-m", "can.logconvert", str(src), str(dst)], check=True, capture_output=True)
+        src = dst
+    # logconvert reads an ASC with python-can's default, time from the measurement's start
+    offset = -EPOCH if ".asc" in chain else 0.0
+    _same(_candump(src.read_text()), reference, direction=".csv" not in chain, offset_s=offset)
+
+
+def test_log_filters_keep_only_matching_frames_as_python_can_filters_do():
+    f = [{"can_id": 0x100, "can_mask": 0x7FC}]
+    assert [i for i in (0xFF, 0x100, 0x103, 0x104) if matches(i, f)] == [0x100, 0x103]
+    inverted = [{"can_id": 0x100, "can_mask": 0x7FF, "invert": True}]
+    assert [i for i in (0x100, 0x101) if matches(i, inverted)] == [0x101]
+    assert matches(0x7F0, [])
+
+
+def test_an_unknown_log_suffix_or_a_bad_epoch_is_one_line(tmp_path, monkeypatch):
+    with pytest.raises(LogError, match=r"suffix must be one of \.asc"):
+        BusLog(tmp_path / "bus.xyz")
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "yesterday")
+    with pytest.raises(LogError, match="SOURCE_DATE_EPOCH must be whole seconds"):
+        BusLog(tmp_path / "bus.log")
