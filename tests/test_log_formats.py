@@ -12,13 +12,17 @@ import time
 from pathlib import Path
 
 import can
+import numpy as np
 import pytest
 
+from dbc import database
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
 from hil.bench.buslog import FORMATS, BusLog, LogError, matches
 from hil.bench.run import run_in_process
+from hil.bench.signal_export import FORMATS as SIGNAL_FORMATS
+from hil.cli.main import main
 from plant.params import DEFAULT
 
 EPOCH = 1797613200  # 2026-12-18 17:00:00 UTC; after noon: can-utils' asc2log reads only an am/pm date's pm half
@@ -169,3 +173,50 @@ def test_an_unknown_log_suffix_or_a_bad_epoch_is_one_line(tmp_path, monkeypatch)
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "yesterday")
     with pytest.raises(LogError, match="SOURCE_DATE_EPOCH must be whole seconds"):
         BusLog(tmp_path / "bus.log")
+
+
+@pytest.fixture(scope="module")
+def series(tmp_path_factory) -> dict[str, Path]:
+    """The time series of one short run, in each format, through the command."""
+    out = tmp_path_factory.mktemp("signals")
+    paths = {}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SOURCE_DATE_EPOCH", str(EPOCH))
+        for suffix in SIGNAL_FORMATS:
+            paths[suffix] = out / f"run{suffix}"
+            argv = ["compare", "--duration", str(SECONDS), "--strategy", "vdclink", "--quiet"]
+            assert main([*argv, "--signals", str(paths[suffix])]) == 0
+    return paths
+
+
+def test_the_time_series_opens_in_asammdf_with_every_dbc_signal_and_the_plant_traces(series, reference):
+    from asammdf import MDF
+
+    mdf = MDF(str(series[".mf4"]))
+    assert mdf.start_time.timestamp() == EPOCH
+    names = set(mdf.channels_db)
+    wanted = {f"{m.name}.{s.name}" for m in database().messages for s in m.signals}
+    assert wanted <= names and {"plant.speed_kmh", "plant.v_dc", "plant.gamma"} <= names
+    bus_vdc, plant_vdc = mdf.get("BMS_STATUS.Bms_PackVoltage"), mdf.get("plant.v_dc")
+    assert bus_vdc.unit == "V" and len(bus_vdc.samples) == len(plant_vdc.samples) == round(SECONDS / STEP_S)
+    # the bus carries the plant's V_dc rounded to the signal's 0.01 V (the DBC's scale)
+    assert np.max(np.abs(bus_vdc.samples - plant_vdc.samples)) <= 0.005 + 1e-9
+    status = [r for r in reference if r[1] == 0x110]
+    assert bus_vdc.timestamps[-1] == pytest.approx(status[-1][0] - EPOCH, abs=1e-6)  # the log prints us
+
+
+def test_the_time_series_as_parquet_and_csv_hold_the_same_samples(series):
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    parquet = pq.read_table(series[".parquet"]).to_pydict()
+    csv = pacsv.read_csv(series[".csv"]).to_pydict()
+    assert list(parquet) == list(csv) == ["time_s", "channel", "value", "unit"]
+    assert parquet["channel"] == csv["channel"] and len(parquet["value"]) > 10_000
+    assert np.allclose(parquet["value"], csv["value"], rtol=0, atol=0) and np.allclose(parquet["time_s"], csv["time_s"])
+
+
+def test_a_time_series_of_an_unknown_format_is_one_line(capsys, tmp_path):
+    assert main(["compare", "--duration", "1", "--signals", str(tmp_path / "run.xlsx")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--signals" in err and ".mf4, .parquet, .csv" in err

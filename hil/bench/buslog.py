@@ -16,7 +16,7 @@ import time
 from collections.abc import Mapping, Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import can
 from can.io.logger import MESSAGE_WRITERS
@@ -29,6 +29,14 @@ _CLOCK_NOTE = {
     "lockstep": "lockstep clock: time stamps are simulated time from the run's wall-clock start",
     "realtime": "realtime clock: time stamps are wall-clock time",
 }
+
+
+class FrameSink(Protocol):
+    """Where a node's frames go besides the bus: a `BusLog`, or anything with its two methods."""
+
+    def write(self, msg: can.Message, t_s: float, is_rx: bool) -> None: ...
+
+    def close(self) -> None: ...
 
 
 class LogError(ValueError):

@@ -15,7 +15,7 @@ import can
 
 from firmware_model.config import TICK_MS
 from firmware_model.tx_map import COMMAND_IDS
-from hil.bench.buslog import BusLog
+from hil.bench.buslog import FrameSink
 from hil.bench.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, VCU_PHASE_S, PeerLostError, Periodic
 from hil.bench.live import EVERY_S, LiveState
 from hil.bench.plant_port import PlantPort
@@ -37,7 +37,7 @@ class PlantNode:
         idle_paper: bool,
         aux_w: float,
         soc0: float,
-        log: BusLog | None = None,
+        log: FrameSink | None = None,
         peer_timeout_s: float = PEER_TIMEOUT_S,
         peer_poll: Callable[[], object] | None = None,
         keep_trace: bool = True,

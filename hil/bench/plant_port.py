@@ -18,7 +18,7 @@ from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
 from firmware_model.wire_rx import WireReceiver
 from hil.bench import plant_signals as signals
-from hil.bench.buslog import BusLog
+from hil.bench.buslog import FrameSink
 from hil.bench.clock import START, TICK, TICK_ACK
 from hil.bench.frames import Transmitter, accept_only
 from hil.bench.timing import Timing
@@ -64,7 +64,7 @@ class PlantPort:
         self,
         bus: can.BusABC,
         params: Params,
-        log: BusLog | None = None,
+        log: FrameSink | None = None,
     ) -> None:
         self.bus = bus
         self.hears = accept_only(bus, VCU_IDS)  # the VCU's messages and the lockstep acknowledgement
@@ -86,7 +86,7 @@ class PlantPort:
         """Everything but the bus and the log (a snapshot, `hil.bench.snapshot`; `attach` gives them back)."""
         return {k: v for k, v in self.__dict__.items() if k not in ("bus", "log")}
 
-    def attach(self, bus: can.BusABC, log: BusLog | None = None) -> None:
+    def attach(self, bus: can.BusABC, log: FrameSink | None = None) -> None:
         """A restored port on its bus (the acceptance filter set as a new port sets it) and log."""
         self.bus, self.log = bus, log
         self.hears = accept_only(bus, VCU_IDS)

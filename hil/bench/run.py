@@ -21,10 +21,12 @@ import can
 
 from firmware_model.config import STRATEGY_NAMES
 from hil.bench.bus_config import BusConfig
-from hil.bench.buslog import BusLog
+from hil.bench.buslog import BusLog, start_time_s
 from hil.bench.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
 from hil.bench.live import LiveState
 from hil.bench.plant_node import PlantNode
+from hil.bench.signal_export import FrameRecorder, Tee, channels, check_signals_path
+from hil.bench.signal_export import write as write_signals
 from hil.bench.snapshot import Snapshot, SnapshotError, take
 from hil.bench.timing import Timing
 from hil.bench.vcu_node import VcuNode
@@ -66,6 +68,7 @@ def run_in_process(
     vcu_thread: bool = False,
     log_filters: Sequence[Mapping[str, Any]] = (),
     watch: Callable[[LiveState], None] | None = None,
+    signals_path: Path | None = None,
     wrap: Callable[[can.BusABC, str], Any] | None = None,
     keep_trace: bool = True,
     start: Snapshot | None = None,
@@ -99,7 +102,8 @@ def run_in_process(
     aux_w = checked_aux_w(params, soc0, aux_w)
     bus = (bus or BusConfig()).resolved().own_channel()
     logger.info("both nodes on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log = BusLog(log_path, filters=log_filters, clock=clock) if log_path is not None else None
+    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path)
+    keep_trace = keep_trace or signals_path is not None
     plant_bus, vcu_bus = bus.open(), bus.open()
     plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
     lockstep = clock == "lockstep"
@@ -108,7 +112,7 @@ def run_in_process(
         restored = start.restore() if start is not None else None
         vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s, logic=restored[2] if restored else None)
         node = PlantNode(
-            plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s,
+            plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s,
             None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now, keep_trace,
             restored[:2] if restored else None, until_step, stop_when,
         )  # fmt: skip
@@ -119,16 +123,34 @@ def run_in_process(
     finally:
         if vcu_node is not None:
             vcu_node.close()
-        if log is not None:
-            log.close()
+        if sink is not None:
+            sink.close()
         plant_bus.shutdown()
         vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
-    return HilResult(
-        result,
-        _timing(node, clock, bus, log) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign},
-        node.port.timing,
-    )
+    timing = _timing(node, clock, bus, log) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign}
+    return HilResult(result, timing | {"signals": _export(signals_path, recorder, result, log)}, node.port.timing)
+
+
+def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | None):
+    """The bus log, the frame recorder for the time series, and what the plant writes its frames to (either,
+    both, or None)."""
+    if signals_path is not None:
+        check_signals_path(signals_path)
+    log = BusLog(log_path, filters=log_filters, clock=clock) if log_path is not None else None
+    recorder = FrameRecorder() if signals_path is not None else None
+    sink = Tee(log, recorder) if recorder is not None else log
+    return log, recorder, sink
+
+
+def _export(path: Path | None, recorder: FrameRecorder | None, result: SimResult, log: BusLog | None):
+    """The run's time series written (`hil.bench.signal_export`): its path and channel count, or None."""
+    if path is None or recorder is None:
+        return None
+    start_s = log.start_s if log is not None else start_time_s()
+    written = write_signals(path, channels(recorder, result.trace), start_s)
+    logger.info("time series %s: %d channels", path, written)
+    return {"path": str(path), "channels": written}
 
 
 def _snapshotter(
@@ -204,28 +226,31 @@ def run_plant(
     keep_trace: bool = True,
     log_filters: Sequence[Mapping[str, Any]] = (),
     watch: Callable[[LiveState], None] | None = None,
+    signals_path: Path | None = None,
 ) -> HilResult:
     """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)
     bus = bus.resolved()
     logger.info("plant node on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log = BusLog(log_path, filters=log_filters, clock=clock) if log_path is not None else None
+    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path)
+    keep_trace = keep_trace or signals_path is not None
     can_bus = bus.open()
     try:
         node = PlantNode(
-            can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, log, peer_timeout_s, keep_trace=keep_trace
+            can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s, keep_trace=keep_trace
         )
         node.watch = watch
         with realtime_interpreter(clock == "realtime"):
             outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
     finally:
-        if log is not None:
-            log.close()
+        if sink is not None:
+            sink.close()
         can_bus.shutdown()
     strategy = STRATEGY_NAMES[node.port.strategy] if 0 <= node.port.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
-    return HilResult(result, _timing(node, clock, bus, log), node.port.timing)
+    timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, log)}
+    return HilResult(result, timing, node.port.timing)
 
 
 def run_vcu(vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S) -> VcuNode:

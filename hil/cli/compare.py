@@ -28,6 +28,7 @@ def register(sub) -> None:
     options.add_firmware(p)
     options.add_bus_args(p)
     options.add_log(p)
+    options.add_signals(p)
     options.add_json(p)
     options.add_quiet(p, "no progress bar, no bus log lines")
 
@@ -89,7 +90,7 @@ def compare_runs(
             hil[name] = run_in_process(
                 cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
                 bus, clock, logs(name), bar.update, keep_trace=keep_trace, log_filters=filters,
-                watch=None if bar.disable else LiveView(bar),
+                watch=None if bar.disable else LiveView(bar), signals_path=options.signals_path(args, name, len(names)),
             )  # fmt: skip
             offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, keep_trace=False)
     return hil, offline

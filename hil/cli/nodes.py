@@ -25,6 +25,7 @@ def register(sub) -> None:
     options.add_run_args(p)
     options.add_bus_args(p)
     options.add_log(p)
+    options.add_signals(p)
     p.add_argument(
         "--peer-timeout", type=options.positive("--peer-timeout"), default=5.0, help="s of silence = VCU lost"
     )
@@ -67,7 +68,7 @@ def run_plant(args: argparse.Namespace) -> int:
             hil = run_plant(
                 cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, bus, args.clock,
                 args.log, bar.update, args.peer_timeout, keep_trace=False, log_filters=args.log_filters or (),
-                watch=None if bar.disable else LiveView(bar),
+                watch=None if bar.disable else LiveView(bar), signals_path=options.signals_path(args, "", 1),
             )  # fmt: skip
     doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
     if args.json:

@@ -195,13 +195,39 @@ def log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
     return args.log.with_name(f"{args.log.name.removesuffix(suffixes)}-{strategy}{suffixes}")
 
 
+def add_signals(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--signals", type=Path, metavar="FILE",
+        help="write the run's time series to FILE (.mf4 for asammdf, .parquet, .csv): every DBC signal decoded "
+        "from the frames and the plant's traces; several strategies: one file each, FILE-STRATEGY.SUFFIX",
+    )  # fmt: skip
+
+
+def signals_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
+    """--signals FILE, checked; with several strategies, one file each (as `log_path`)."""
+    from hil.bench.signal_export import SignalExportError, check_signals_path
+
+    path = getattr(args, "signals", None)
+    if path is None:
+        return None
+    try:
+        check_signals_path(path)
+    except SignalExportError as exc:
+        raise UsageError(f"{PROG}: {exc}") from None
+    return path if runs == 1 else path.with_name(f"{path.stem}-{strategy}{path.suffix}")
+
+
 def print_logs(timings: list[dict[str, Any]], verb: str, quiet: bool) -> None:
-    """The bus logs a run wrote, one line each on stderr unless `quiet` (`--json` has them under timing.log)."""
+    """The bus logs and time series a run wrote, one line each on stderr unless `quiet` (`--json` has them under
+    timing.log and timing.signals)."""
     if quiet:
         return
     for t in timings:
         if t.get("log"):
             print(f"{PROG} {verb}: bus log {t['log']['path']} ({t['log']['frames']} frames)", file=sys.stderr)
+        if t.get("signals"):
+            s = t["signals"]
+            print(f"{PROG} {verb}: time series {s['path']} ({s['channels']} channels)", file=sys.stderr)
 
 
 def add_firmware(p: argparse.ArgumentParser) -> None:
