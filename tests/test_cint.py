@@ -41,3 +41,18 @@ def test_a_right_shift_of_a_negative_value_is_refused():
     assert shr(7, 1) == 3
     with pytest.raises(Int32OverflowError):
         shr(-1, 1)
+
+
+@pytest.mark.parametrize("x", [INT32_MIN, INT32_MIN + 1, -1, 0, 1, INT32_MAX - 1, INT32_MAX])
+def test_every_int32_value_including_both_ends_is_accepted_as_it_is(x):
+    from firmware_model.cint import i32
+
+    assert i32(x) == x
+
+
+@pytest.mark.parametrize("x", [INT32_MIN - 1, INT32_MAX + 1, 1 << 40])
+def test_a_value_one_past_either_end_of_int32_overflows(x):
+    from firmware_model.cint import i32
+
+    with pytest.raises(Int32OverflowError):
+        i32(x)

@@ -110,3 +110,28 @@ def test_every_vnorm_cell_holds_the_optimisers_gamma_at_90_v_whatever_the_link(l
     for speed_raw, vdc_raw, demand_raw in _cell_centres(2):  # two V_dc cells: the link must not matter
         got = lookup.gamma_raw(CALIBRATION, VNORM, speed_raw, vdc_raw, demand_raw)
         assert _is_optimal(loss_map, speed_raw, 90.0, demand_raw, got), (speed_raw, vdc_raw, demand_raw)  # V_norm
+
+
+def test_a_lookup_above_the_top_of_the_gamma_table_reads_its_last_cell():
+    """Held at the last cell, not the one below it: a calibration whose every cell holds its own index (mod 101),
+    asked one cell and far beyond the top of each axis."""
+    from firmware_model import lookup
+    from firmware_model.calibration import CALIBRATION
+    from firmware_model.config import VDCLINK, VNORM
+
+    f = CALIBRATION.fmt
+    n_vdclink = f.speed_cells * f.vdc_cells * f.demand_cells
+    marked = CALIBRATION._replace(
+        gamma_vdclink=bytes(i % 101 for i in range(n_vdclink)),
+        gamma_vnorm=bytes(i % 101 for i in range(f.speed_cells * f.demand_cells)),
+    )
+    top_speed, top_demand = f.speed_cells << f.speed_shift, f.demand_cells << f.demand_shift
+    top_vdc = f.vdc_origin_raw + (f.vdc_cells << f.vdc_shift)
+    for beyond in (0, 1, 1 << 12):
+        i, j, k = f.speed_cells - 1, f.vdc_cells - 1, f.demand_cells - 1
+        got = lookup.gamma_raw(marked, VDCLINK, top_speed + beyond, top_vdc + beyond, top_demand + beyond)
+        assert got == ((i * f.vdc_cells + j) * f.demand_cells + k) % 101
+        assert (
+            lookup.gamma_raw(marked, VNORM, top_speed + beyond, 0, top_demand + beyond)
+            == (i * f.demand_cells + k) % 101
+        )

@@ -83,7 +83,16 @@ def test_an_unknown_interface_is_a_one_line_error(capsys):
 
     code = main(["compare", "--interface", "nonesuch", "--duration", "1"])
     err = capsys.readouterr().err
-    assert code == 2 and "cannot open the CAN bus" in err and len(err.strip().splitlines()) == 1
+    assert code == 2 and "invalid choice: 'nonesuch'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_interface_that_cannot_be_opened_is_a_one_line_error(capsys):
+    from hil.cli.main import main
+
+    code = main(["compare", "-i", "socketcan", "-c", "no-such-can9", "--duration", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot open the CAN bus (socketcan channel no-such-can9)" in err, err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_a_plant_without_an_ecu_reports_it_and_exits_3(netns):

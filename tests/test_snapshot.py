@@ -53,8 +53,9 @@ def _same_trace(a: Trace, b: Trace) -> bool:
 
 
 def _bench_timing(hil) -> dict:
-    """The timing summary without what the wall clock gives (latency) and the virtual bus's own channel name."""
-    return {k: v for k, v in hil.timing.items() if k not in ("latency_ms", "channel")}
+    """The timing summary without what the wall clock gives (latency), the virtual bus's own channel name and
+    the log's path (its frames compared apart)."""
+    return {k: v for k, v in hil.timing.items() if k not in ("latency_ms", "channel", "log")}
 
 
 @pytest.mark.parametrize("kind", ["fixed", "c"])

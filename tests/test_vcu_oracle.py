@@ -150,9 +150,10 @@ def test_degraded_halves_the_torque_limit_the_setpoint_settles_at(make):
 
 
 @pytest.mark.parametrize("strategy", [-1, 3, 255, True, 1.0, None])
-def test_an_unknown_strategy_is_refused(strategy):
-    with pytest.raises(ValueError, match="unknown strategy"):
+def test_an_unknown_strategy_is_refused_naming_it_and_the_choices(strategy):
+    with pytest.raises(ValueError) as refused:
         Vcu(CALIBRATION, strategy)
+    assert str(refused.value) == f"unknown strategy {strategy!r} (choose from 0 uniform, 1 vnorm, 2 vdclink)"
 
 
 @pytest.mark.parametrize("strategy", [-1, 3, 1 << 20])

@@ -4,6 +4,7 @@ lowered by R times the current's rise since it was taken (a BMS_STATUS that came
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import pytest
 
@@ -67,3 +68,22 @@ def test_the_vdc_for_the_limits_is_the_bms_reading_lowered_by_r_times_the_curren
     rise_a = 4 * inverter_a + AUX_AT_FLOOR_A - bms_da / 10
     expected_v = vdc_v - R_OHM * min(rise_a, 1500.0) if rise_a > 0 else vdc_v
     assert expected_v - 1e-9 <= out.vdc_used / 100 <= expected_v + 0.02 + 1e-9, (out.vdc_used, expected_v)
+
+
+def _segment_points() -> list[int]:
+    nodes = CALIBRATION.ocv_soc_raw
+    inner = [n + (m - n) * f // 4 for n, m in itertools.pairwise(nodes) for f in (1, 2, 3)]
+    return [0, *nodes, *inner, nodes[-1] + 1]
+
+
+@pytest.mark.parametrize("soc_raw", _segment_points())
+def test_the_firmwares_ocv_is_the_packs_ocv_curve_on_every_segment(soc_raw):
+    """lookup.ocv_raw against the plant's float OCV (`plant.battery`, the physics): within one count of 0.01 V
+    (the division truncates) at the nodes, a quarter, half and three quarters into every segment, and beyond
+    both ends (flat)."""
+    from firmware_model import lookup
+    from plant.battery import BatteryModel
+    from plant.params import DEFAULT
+
+    want = BatteryModel(DEFAULT.battery).ocv_v(min(soc_raw, 10000) / 10000) * 100
+    assert abs(lookup.ocv_raw(CALIBRATION, soc_raw) - want) <= 1.0 + 1e-9
