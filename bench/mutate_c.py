@@ -190,6 +190,13 @@ def _run_all(todo: list[Mutant], jobs: int, timeout_s: float, record) -> None:
                 subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=False)
 
 
+def _line_range(text: str) -> tuple[int, int]:
+    first, sep, last = text.partition(":")
+    if not (sep and first.isdigit() and last.isdigit() and int(first) <= int(last)):
+        raise argparse.ArgumentTypeError(f"--lines must be A:B with A <= B, got '{text}'")
+    return int(first), int(last)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--files", nargs="+", default=list(FILES), choices=FILES)
@@ -201,12 +208,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="run again the survivors the results file holds (after new tests)")  # fmt: skip
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per mutant (a hang counts as killed)")
     ap.add_argument("--list", action="store_true", help="print the mutants and stop")
+    ap.add_argument("--lines", type=_line_range, help="only the mutants on lines A..B (A:B) of the chosen files")
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     if args.results is not None and args.results.exists() and not args.results.is_file():
         ap.error(f"--results {args.results} is not a file")
     every = [m for f in args.files for m in mutants(f)]
+    if args.lines is not None:
+        every = [m for m in every if args.lines[0] <= m.line <= args.lines[1]]
     chosen = random.Random(args.seed).sample(every, args.sample) if 0 < args.sample < len(every) else every
     digests = {f: hashlib.sha256((ROOT / C_DIR / f).read_bytes()).hexdigest()[:12] for f in args.files}
     done = _done(args.results)

@@ -104,9 +104,6 @@ class Receiver:
         self.last_counter = counter  # resynchronise on a jump; the jumped frame is still rejected
         return Status.OK if delta <= self.max_delta else Status.WRONG_SEQUENCE
 
-    def reset(self) -> None:
-        self.last_counter = -1
-
 
 def next_counter(counter: int) -> int:
     return (counter + 1) % COUNTER_MODULO

@@ -89,6 +89,15 @@ def test_a_repeated_or_jumping_counter_is_rejected():
     assert _rejections(rx) == {"counter_repeat": 1, "counter_jump": 1}
 
 
+@pytest.mark.parametrize(("max_delta", "accepted"), [(1, False), (2, True)])
+def test_the_receivers_counter_tolerance_is_the_one_it_is_given(max_delta, accepted):
+    """A jump of 2 (one frame lost): E2E Profile 1's MaxDeltaCounter 2 accepts it, a receiver made with 1 does not."""
+    tx, rx = Codec(), Codec(max_delta=max_delta)
+    assert rx.decode(_frame(tx)) is not None
+    _frame(tx)  # lost
+    assert (rx.decode(_frame(tx)) is not None) == accepted
+
+
 def test_a_value_outside_its_dbc_range_is_rejected_on_receive():
     from firmware_model.wire_codec import CODECS
 

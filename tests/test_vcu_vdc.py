@@ -87,3 +87,17 @@ def test_the_firmwares_ocv_is_the_packs_ocv_curve_on_every_segment(soc_raw):
 
     want = BatteryModel(DEFAULT.battery).ocv_v(min(soc_raw, 10000) / 10000) * 100
     assert abs(lookup.ocv_raw(CALIBRATION, soc_raw) - want) <= 1.0 + 1e-9
+
+
+@pytest.mark.parametrize(("vdc_offset_raw", "counts"), [(-300, 0), (-1, 0), (0, 0), (1, 1), (2, 2), (511, 511)])
+def test_the_torque_limit_is_linear_in_vdc_from_the_tables_first_node(vdc_offset_raw, counts):
+    """Below the V_dc axis's first node the limit is held at that node; above it, linear to the raw count: a
+    calibration whose motoring limit rises 512 counts per V_dc cell (one per raw 0.01 V) and is flat in speed."""
+    from firmware_model import lookup
+
+    f = CALIBRATION.fmt
+    stride = f.vdc_cells + 1
+    ramp = tuple(1000 + 512 * (n % stride) for n in range((f.speed_cells + 1) * stride))
+    cal = CALIBRATION._replace(motoring_limit=ramp, generating_limit=ramp)
+    motoring, generating = lookup.torque_limits(cal, 1 << f.speed_shift, f.vdc_origin_raw + vdc_offset_raw)
+    assert motoring == generating == 1000 + counts
