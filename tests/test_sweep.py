@@ -96,3 +96,13 @@ def test_the_fixed_controllers_table_resolution_is_an_axis_the_float_controller_
     shipped, coarse = (next(r for r in rows if r["tables"] == t and r["strategy"] == "vdclink")
                        for t in ("shipped", "coarse-x2"))  # fmt: skip
     assert shipped["energy_kj"] != coarse["energy_kj"]  # a coarser table is another controller
+
+
+def test_a_load_the_pack_cannot_give_at_the_sweeps_worst_corner_is_refused(capsys):
+    """15 kW of auxiliary load: fine at 90 % SOC and 10 mOhm, too much at 0 % SOC (73 V) and 500 mOhm, where
+    Eq. 25's largest power is 73^2 / (4 x 0.5) = 2.7 kW; the corner is found without visiting every point."""
+    argv = ["sweep", "--duration", DURATION, "--soc0", "0.0,0.9", "--aux-w", "0,15000", "--battery-r-mohm",
+            "10,500", "--quiet"]  # fmt: skip
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "--aux-w 15000 W is more than the pack gives at SOC 0%" in err and err.count("\n") == 1, err

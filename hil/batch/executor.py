@@ -172,7 +172,6 @@ class DaskExecutor:
             self.client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
             raise ClusterError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
-        self.scheduler = scheduler
 
     def close(self) -> None:
         self.client.close()

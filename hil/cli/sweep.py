@@ -90,10 +90,13 @@ def _grid(args: argparse.Namespace):
             raise UsageError(
                 f"{PROG}: --battery-r-mohm must be within 0..{options.MAX_BATTERY_R_MOHM:g} mOhm, got {r_mohm:g}"
             )
-    for s in soc0:  # every corner a run can start from (checked_aux_w's own one-line reasons)
-        for a in aux:
-            for r_mohm in resistances:
-                checked_aux_w(sweep.params_for(r_mohm), s, a)
+    # every run can start (checked_aux_w's own one-line reasons): each SOC in range, then each load at the worst
+    # corner, the lowest SOC (lowest OCV) with the highest resistance, where the pack gives least (Eq. 25)
+    worst = sweep.params_for(max(resistances))
+    for s in soc0:
+        checked_aux_w(worst, s, 0.0)
+    for a in aux:
+        checked_aux_w(worst, min(soc0), a)
     grid = sweep.Grid(
         cycles, soc0, aux, resistances, names("--idle-loss", args.idle_loss, IDLE_LOSS),
         names("--controller", args.controller, sweep.CONTROLLERS), names("--strategy", args.strategy, STRATEGIES),
