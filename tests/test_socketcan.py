@@ -59,7 +59,7 @@ def _is_start_handshake(msg: can.Message) -> bool:
     """HIL_TICK(START) or its answer, decoded by cantools (the bench neither logs nor counts them)."""
     if msg.arbitration_id not in (TICK.frame_id, TICK_ACK.frame_id):
         return False
-    decoded = database().decode_message(msg.arbitration_id, bytes(msg.data))
+    decoded = database().decode_message(msg.arbitration_id, bytes(msg.data), decode_choices=False)  # START's VAL_
     return decoded.get("Hil_Tick", decoded.get("HilAck_Tick")) == START
 
 
