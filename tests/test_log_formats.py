@@ -220,3 +220,16 @@ def test_a_time_series_of_an_unknown_format_is_one_line(capsys, tmp_path):
     assert main(["compare", "--duration", "1", "--signals", str(tmp_path / "run.xlsx")]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "--signals" in err and ".mf4, .parquet, .csv" in err
+
+
+def test_a_time_series_into_a_missing_directory_is_refused_before_the_run(capsys, tmp_path, monkeypatch):
+    import hil.bench.run as bench_run
+
+    def never(*args, **kwargs):
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(bench_run, "PlantNode", never)
+    path = tmp_path / "no" / "such" / "run.mf4"
+    assert main(["compare", "--duration", "1", "--strategy", "vdclink", "--signals", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--signals {path}: no directory" in err, err

@@ -8,6 +8,7 @@ time is seconds from the run's start; the MDF's start time is the log's wall-clo
 
 from __future__ import annotations
 
+import os
 from collections import defaultdict
 from datetime import UTC, datetime
 from pathlib import Path
@@ -30,8 +31,12 @@ class SignalExportError(ValueError):
 
 
 def check_signals_path(path: Path) -> None:
+    """Before the run: a known suffix, and a directory to write into (not found out after a long run)."""
     if path.suffix.lower() not in FORMATS:
         raise SignalExportError(f"--signals {path}: the suffix must be one of {', '.join(FORMATS)}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise SignalExportError(f"--signals {path}: no directory {folder} to write into")
 
 
 class FrameRecorder:
