@@ -8,7 +8,7 @@ repeats these numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 G_MS2 = 9.81  # gravitational acceleration, m/s^2
 DT_S = 0.01  # control and simulation step, 10 ms (Section 4.1, Eq. 19)
@@ -145,6 +145,10 @@ class Params:
     def motor_rpm_per_ms(self) -> float:
         """Motor speed (rpm) per vehicle speed (m/s): through the wheel's rolling radius and the gear."""
         return self.driveline.gear_ratio * 30.0 / (math.pi * self.vehicle.wheel_radius_m)
+
+    def with_battery_resistance(self, r_ohm: float) -> Params:
+        """The same parameters with another pack internal resistance (`--battery-r-mohm`, the sweep's axis)."""
+        return replace(self, battery=replace(self.battery, internal_resistance_ohm=r_ohm))
 
 
 DEFAULT = Params()

@@ -68,8 +68,7 @@ class Grid:
 
 
 def params_for(r_mohm: float) -> Params:
-    battery = dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=r_mohm / 1e3)
-    return dataclasses.replace(DEFAULT, battery=battery)
+    return DEFAULT.with_battery_resistance(r_mohm / 1e3)
 
 
 @dataclass(frozen=True)

@@ -92,19 +92,22 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
 
 def params(args: argparse.Namespace):
     """The shipped parameters, with --battery-r-mohm if the verb has it and it was given."""
-    import dataclasses
 
     from plant.params import DEFAULT
 
     if getattr(args, "battery_r_mohm", None) is None:
         return DEFAULT
-    if not 0 < args.battery_r_mohm <= MAX_BATTERY_R_MOHM:
+    return DEFAULT.with_battery_resistance(checked_battery_r_mohm(args.battery_r_mohm) / 1e3)
+
+
+def checked_battery_r_mohm(r_mohm: float) -> float:
+    """A pack resistance a run can use (`--battery-r-mohm`, of `sim` and the like or of the sweep), else one line."""
+    if not 0 < r_mohm <= MAX_BATTERY_R_MOHM:
         raise UsageError(
             f"{PROG}: --battery-r-mohm must be within 0..{MAX_BATTERY_R_MOHM:g} mOhm (more and the pack cannot carry"
-            f" the bus), got {args.battery_r_mohm:g}"
+            f" the bus), got {r_mohm:g}"
         )
-    battery = dataclasses.replace(DEFAULT.battery, internal_resistance_ohm=args.battery_r_mohm / 1e3)
-    return dataclasses.replace(DEFAULT, battery=battery)
+    return r_mohm
 
 
 def add_bus_args(p: argparse.ArgumentParser) -> None:

@@ -86,10 +86,7 @@ def _grid(args: argparse.Namespace):
     aux = numbers("--aux-w", args.aux_w)
     resistances = numbers("--battery-r-mohm", args.battery_r_mohm)
     for r_mohm in resistances:
-        if not 0 < r_mohm <= options.MAX_BATTERY_R_MOHM:
-            raise UsageError(
-                f"{PROG}: --battery-r-mohm must be within 0..{options.MAX_BATTERY_R_MOHM:g} mOhm, got {r_mohm:g}"
-            )
+        options.checked_battery_r_mohm(r_mohm)
     # every run can start (checked_aux_w's own one-line reasons): each SOC in range, then each load at the worst
     # corner, the lowest SOC (lowest OCV) with the highest resistance, where the pack gives least (Eq. 25)
     worst = sweep.params_for(max(resistances))
