@@ -192,10 +192,15 @@ def log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
         check_log_path(args.log)
     except LogError as exc:
         raise UsageError(f"{PROG}: {exc}") from None
+    return _one_per_run(args.log, strategy, runs)
+
+
+def _one_per_run(path: Path, strategy: str, runs: int) -> Path:
+    """`path` for one run; for several, one file each: '-' + strategy before its suffix (and a .gz after it)."""
     if runs == 1:
-        return args.log
-    suffixes = "".join(args.log.suffixes[-2:] if args.log.suffix.lower() == ".gz" else args.log.suffixes[-1:])
-    return args.log.with_name(f"{args.log.name.removesuffix(suffixes)}-{strategy}{suffixes}")
+        return path
+    suffixes = "".join(path.suffixes[-2:] if path.suffix.lower() == ".gz" else path.suffixes[-1:])
+    return path.with_name(f"{path.name.removesuffix(suffixes)}-{strategy}{suffixes}")
 
 
 def add_signals(p: argparse.ArgumentParser) -> None:
@@ -217,7 +222,7 @@ def signals_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | N
         check_signals_path(path)
     except SignalExportError as exc:
         raise UsageError(f"{PROG}: {exc}") from None
-    return path if runs == 1 else path.with_name(f"{path.stem}-{strategy}{path.suffix}")
+    return _one_per_run(path, strategy, runs)
 
 
 def print_logs(timings: list[dict[str, Any]], verb: str, quiet: bool) -> None:
