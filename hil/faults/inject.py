@@ -93,6 +93,11 @@ class Fault:
         if self.kind == "bus_off" and self.target not in nodes:
             raise ValueError(f"fault bus_off: the target is a node ({', '.join(sorted(nodes))}), not '{self.target}'")
 
+    @classmethod
+    def timed(cls, kind: str, start_s: float, duration_s: float, target: str = "all", **options: Any) -> Fault:
+        """A fault timed in seconds of the cycle (10 ms steps; at least one)."""
+        return cls(kind, round(start_s / STEP_S), max(1, round(duration_s / STEP_S)), target, **options)
+
     @property
     def end_step(self) -> int:
         """The first step without the fault (bus-off: after the controller's recovery)."""

@@ -37,10 +37,7 @@ def _fault_from(kwargs: dict[str, Any]) -> Fault | None:
     if not (start_s >= 0.0 and duration_s > 0.0):
         raise ValueError(f"{INTERFACE}: start_s must be >= 0 and duration_s > 0, got {start_s} and {duration_s}")
     numbers = {k: float(v) if k in ("rate", "load", "value") else int(v) for k, v in given.items() if k != "target"}
-    return Fault(
-        str(kind), round(start_s / STEP_S), max(1, round(duration_s / STEP_S)), str(given.get("target", "all")),
-        **numbers,
-    )  # fmt: skip
+    return Fault.timed(str(kind), start_s, duration_s, str(given.get("target", "all")), **numbers)
 
 
 class FaultInjectingBus(can.BusABC):

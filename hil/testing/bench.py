@@ -20,7 +20,7 @@ from typing import Any
 from hil.bench.bus_config import BusConfig
 from hil.bench.run import HilResult, run_in_process
 from hil.ecu.fixed_controller import make_vcu
-from hil.faults.inject import STEP_S, Fault, FaultyBus, Injector
+from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle, load_file, load_shipped
 from plant.maps import LossMap, default_map
 from plant.params import DEFAULT, Params
@@ -48,7 +48,7 @@ class Bench:
         kind: str, *, target: str = "all", start_s: float = 0.0, duration_s: float = 1.0, **options: Any
     ) -> Fault:
         """A fault of the campaign (`hil.faults.inject`), timed in seconds of the cycle."""
-        return Fault(kind, round(start_s / STEP_S), max(1, round(duration_s / STEP_S)), target, **options)
+        return Fault.timed(kind, start_s, duration_s, target, **options)
 
     def run(
         self,
