@@ -34,6 +34,10 @@ class Trace:
     soc: F64
     battery_power_w: F64
 
+    def battery_energy_kj(self) -> F64:
+        """The battery energy from the first step to the end of each step (kJ)."""
+        return np.cumsum(self.battery_power_w * DT_S) / 1e3
+
 
 @dataclass(frozen=True)
 class TraceFigures:

@@ -216,7 +216,7 @@ def run_one(
     fault_free = start is None and fault is None
     return Run(
         hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder.trimmed(len(speed_ms)), limits,
-        injector.first_effect.get(0), np.cumsum(trace.battery_power_w * DT_S) / 1e3 if fault_free else None,
+        injector.first_effect.get(0), trace.battery_energy_kj() if fault_free else None,
         speed_ms if fault_free else None,
     )  # fmt: skip
 

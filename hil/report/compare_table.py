@@ -43,7 +43,12 @@ def table(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> str:
             f"{o.energy_kj:>10.1f}{o.km_per_kwh:>9.3f}{pct(benefit_pct(o, ref_off)):>10}|"
             f"{p_j:>9.1f}{p_kmkwh:>8.2f}{pct(p_benefit):>10}"
         )
-    lines.append("")
+    return "\n".join([*lines, "", *timing_lines(hil)])
+
+
+def timing_lines(hil: dict[str, HilResult]) -> list[str]:
+    """The bench's figures of each run, a line each (the table's last part; the report shows them alone)."""
+    lines = []
     for name, h in hil.items():
         t = h.timing
         lat = t["latency_ms"]
@@ -57,4 +62,4 @@ def table(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> str:
             f"{name:<10}frames sent {t['frames_sent']}, received {t['frames_received']}, rejected {rejected}; "
             f"latency p50 {p50} ms, p99 {p99} ms; {jitter}; deadline misses {t['deadline_misses']}"
         )
-    return "\n".join(lines)
+    return lines

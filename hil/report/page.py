@@ -14,7 +14,7 @@ from typing import Any
 from hil.bench.run import HilResult
 from hil.bench.timing import Timing
 from hil.report import campaign_table, run_figures, sections, sweep_table
-from hil.report.compare_table import table as compare_table
+from hil.report.compare_table import timing_lines
 from hil.report.map_figures import efficiency_figure, gamma_figure
 from plant.efficiency_maps import GAMMA_V_DC, efficiency_maps, gamma_maps
 from plant.maps import LossMap
@@ -156,7 +156,7 @@ def _html(inputs: ReportInputs) -> str:
         "<h2>Idle motors: the paper's convention and the physical one</h2>",
         sections.idle_loss(inputs.offline, inputs.physical) if inputs.physical else "",
         "<h2>The bench's timing</h2>",
-        f"<pre>{html.escape(compare_table(inputs.hil, inputs.offline).split(chr(10) * 2)[-1])}</pre>",
+        f"<pre>{html.escape(chr(10).join(timing_lines(inputs.hil)))}</pre>",
         "<h3>Real time</h3>",
         sections.realtime(inputs.realtime.summary() if inputs.realtime is not None else None, inputs.realtime_s),
         _figure(

@@ -77,8 +77,7 @@ def traces_figure(results: dict[str, SimResult], path: Path, window: tuple[float
                      drawstyle="steps-post")  # fmt: skip
         axes[2].plot(t.time_s, t.v_dc, lw=0.6, color=c, label=name)
         axes[3].plot(t.time_s, 100.0 * t.soc, lw=0.8, color=c, label=name)
-        dt = np.diff(t.time_s, append=t.time_s[-1] + (t.time_s[1] - t.time_s[0]))
-        axes[4].plot(t.time_s, np.cumsum(t.battery_power_w * dt) / 1e3, lw=1.0, color=c, label=name)
+        axes[4].plot(t.time_s, t.battery_energy_kj(), lw=1.0, color=c, label=name)
     for ax, label in zip(
         axes, ("speed [km/h]", "gamma (front share)", "V_dc [V]", "SOC [%]", "battery energy [kJ]"), strict=True
     ):
@@ -100,9 +99,7 @@ def _window_values(results: dict[str, SimResult], lo: int, hi: int) -> list[np.n
     out: list[list[np.ndarray]] = [[], [], []]
     for r in results.values():
         t = r.trace
-        dt = np.diff(t.time_s, append=t.time_s[-1] + (t.time_s[1] - t.time_s[0]))
-        energy = np.cumsum(t.battery_power_w * dt) / 1e3
-        for acc, values in zip(out, (t.v_dc, 100.0 * t.soc, energy), strict=True):
+        for acc, values in zip(out, (t.v_dc, 100.0 * t.soc, t.battery_energy_kj()), strict=True):
             acc.append(values[lo:hi])
     return [np.concatenate(v) for v in out]
 

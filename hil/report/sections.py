@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.bench.run import HilResult
+from hil.report.sim_table import benefit_pct
 from plant import paper
 from plant.simulate import SimResult
 
@@ -46,7 +47,8 @@ def table(head: Sequence[str], rows: Sequence[Sequence[Cell]], digits: int = 2, 
 
 
 def _benefit(r: SimResult, ref: SimResult | None) -> float | None:
-    return None if ref is None or r is ref else 100.0 * (r.km_per_kwh / ref.km_per_kwh - 1.0)
+    """`benefit_pct`, but none for the reference itself (its row shows '-')."""
+    return None if r is ref else benefit_pct(r, ref)
 
 
 def table6(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> str:
