@@ -112,3 +112,20 @@ def test_report_refuses_a_campaign_file_that_is_not_one(tmp_path, capsys):
     bad.write_text('{"cycle": "x", "baseline": {}, "results": [{"fault": "loss"}]}')
     assert main(["report", "--out", str(tmp_path / "r"), "--faults-json", str(bad)]) == EXIT_BAD_INPUT
     assert "result 0 has no 'target'" in capsys.readouterr().err
+
+
+def test_the_idle_loss_section_sets_each_convention_by_its_own_runs_whatever_the_reports(manhattan):
+    """A report made with --idle-loss physical shows its own runs as the physical ones and paper runs beside."""
+    import argparse
+
+    from hil.cli.report import by_convention
+    from plant.params import DEFAULT
+    from plant.simulate import simulate
+    from plant.split import STRATEGIES
+
+    cycle = manhattan.truncated(30.0)
+    args = argparse.Namespace(idle_loss="physical", soc0=0.2, aux_w=None)
+    own = {s: simulate(cycle, s, "physical", keep_trace=False) for s in STRATEGIES}
+    runs = by_convention(args, cycle, DEFAULT, own)
+    assert runs["physical"] is own
+    assert {r.idle_loss for r in runs["paper"].values()} == {"paper"} and set(runs["paper"]) == set(STRATEGIES)

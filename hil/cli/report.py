@@ -46,7 +46,6 @@ def run(args: argparse.Namespace) -> int:
     from hil.cli.main import version
     from hil.report import page
     from plant.maps import default_map
-    from plant.simulate import simulate
     from plant.split import STRATEGIES
 
     options.writing("report", args.out, lambda: args.out.mkdir(parents=True, exist_ok=True))  # before the runs
@@ -63,18 +62,28 @@ def run(args: argparse.Namespace) -> int:
     pil = _pil(args, cycle, params, lm) if args.pil > 0 else None
     sweep_rows = _sweep(args, cycle, params) if args.sweep_soc != "none" else None
     traces = f"the HIL runs, VCU '{args.controller}'"
-    physical = {
-        name: simulate(cycle, name, "physical", args.soc0, args.aux_w, params, keep_trace=False) for name in STRATEGIES
-    }  # the idle-loss finding: the same cycle under the physical convention
     inputs = page.ReportInputs(
-        hil, offline, traces, realtime, faults, pil, sweep_rows, physical, args.realtime, version(), args.command_line
-    )
+        hil, offline, traces, realtime, faults, pil, sweep_rows, by_convention(args, cycle, params, offline),
+        args.realtime, version(), args.command_line,
+    )  # fmt: skip
     paths = options.writing(
         "report", args.out, lambda: page.write(args.out, inputs, params, lm, args.idle_loss == "paper")
     )
     if not args.quiet:
         print("\n".join(map(str, paths)))
     return EXIT_OK
+
+
+def by_convention(args: argparse.Namespace, cycle, params, offline: dict) -> dict[str, dict]:
+    """The offline float runs of both idle-loss conventions (the idle-loss finding): the report's own, and the
+    other run here."""
+    from plant.simulate import simulate
+    from plant.split import IDLE_LOSS, STRATEGIES
+
+    def runs(idle_loss: str) -> dict:
+        return {s: simulate(cycle, s, idle_loss, args.soc0, args.aux_w, params, keep_trace=False) for s in STRATEGIES}
+
+    return {c: offline if c == args.idle_loss else runs(c) for c in IDLE_LOSS}
 
 
 def _sweep(args: argparse.Namespace, cycle, params) -> list[dict]:

@@ -42,7 +42,7 @@ class ReportInputs:
     faults: dict[str, Any] | None  # the campaign's report (`hil.faults.campaign.campaign`)
     pil: dict[str, Any] | str | None = None  # `hil.ecu.target_figures.measure`, or why it was not measured
     sweep: list[dict[str, Any]] | None = None  # `hil.batch.sweep.run`'s rows over the initial SOC (None: not run)
-    physical: dict[str, SimResult] | None = None  # the offline float runs under the physical idle loss
+    by_convention: dict[str, dict[str, SimResult]] | None = None  # offline float runs per idle-loss convention
     realtime_s: float = 0.0  # how long the real-time run was
     version: str = "unknown"
     command: tuple[str, ...] = ()  # the command line that made the report
@@ -154,7 +154,9 @@ def _html(inputs: ReportInputs) -> str:
         _figure("fig16_traces.png", f"Speed, gamma, V_dc, SOC and battery energy ({inputs.traces_from})."),
         _figure("fig16_zoom.png", f"The same, {run_figures.ZOOM_S:.0f} s around the highest speed: gamma's steps."),
         "<h2>Idle motors: the paper's convention and the physical one</h2>",
-        sections.idle_loss(inputs.offline, inputs.physical) if inputs.physical else "",
+        sections.idle_loss(inputs.by_convention["paper"], inputs.by_convention["physical"])
+        if inputs.by_convention
+        else "",
         "<h2>The bench's timing</h2>",
         f"<pre>{html.escape(chr(10).join(timing_lines(inputs.hil)))}</pre>",
         "<h3>Real time</h3>",
