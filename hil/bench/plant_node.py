@@ -62,7 +62,8 @@ class PlantNode:
         self.watch: Callable[[LiveState], None] | None = None  # given the plant's state at most every EVERY_S
         self._watch_at = 0.0
         self._to_kmh = 3.6 / params.motor_rpm_per_ms
-        self._v_ref_kmh = cycle.resampled_ms(TICK_MS * 1e-3) * 3.6
+        self._cycle = cycle
+        self._v_ref_kmh = None  # the cycle's speed per step, resampled for the watcher's first sample only
 
     def _handshake(self) -> None:
         """Repeat HIL_TICK(START) until the VCU answers, so that it misses no frame of step 0."""
@@ -112,6 +113,8 @@ class PlantNode:
         if now < self._watch_at:
             return
         self._watch_at = now + EVERY_S
+        if self._v_ref_kmh is None:
+            self._v_ref_kmh = self._cycle.resampled_ms(TICK_MS * 1e-3) * 3.6
         port = self.port
         self.watch(LiveState(
             r.k, r.k * TICK_MS * 1e-3, r.speed_rpm * self._to_kmh, float(self._v_ref_kmh[r.k]), r.battery.soc,
