@@ -42,6 +42,16 @@ def test_python_cans_environment_fills_the_bit_rate_and_a_flag_overrides_it(caps
     assert _compare_json(capsys, "-b", "125000")["bitrate"] == 125000
 
 
+def test_a_flag_wins_over_python_cans_environment_and_over_bus_kwargs(capsys, monkeypatch):
+    """The named flags first: an interface in the environment that would not even open is not looked at, and
+    a bit rate in --bus-kwargs does not replace -b (python-can's own tools let --bus-kwargs win; here the flag
+    that names the field does)."""
+    monkeypatch.setenv("CAN_INTERFACE", "no-such-bus")
+    assert _compare_json(capsys, "-i", "virtual")["interface"] == "virtual"
+    cfg = BusConfig("virtual", "a", 1000, kwargs={"bitrate": 5}).resolved()
+    assert cfg.bitrate == 1000 and "bitrate" not in cfg.kwargs
+
+
 def test_python_cans_config_file_fills_every_field_it_names(capsys, tmp_path):
     (tmp_path / ".canrc").write_text("[default]\ninterface = virtual\nchannel = from-canrc\nbitrate = 333333\n")
     timing = _compare_json(capsys)

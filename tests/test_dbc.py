@@ -150,3 +150,17 @@ def test_a_dbc_that_breaks_the_crc_convention_is_refused():
     db = cantools.database.load_string(broken, database_format="dbc", strict=False)
     with pytest.raises(conventions.ConventionError, match="CRC"):
         conventions.check(db)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "needle"),
+    [
+        ('BA_ "GenMsgCycleTime" BO_ 2032 0;', 'BA_ "GenMsgCycleTime" BO_ 2032 10;', "sent on an event, yet a"),
+        ('BA_ "GenMsgCycleTime" BO_ 304 10;', 'BA_ "GenMsgCycleTime" BO_ 304 0;', "cyclic, but no GenMsgCycleTime"),
+    ],
+)
+def test_a_cycle_time_that_contradicts_the_send_type_is_refused(old, new, needle):
+    assert old in dbc_text()
+    db = cantools.database.load_string(dbc_text().replace(old, new), database_format="dbc", strict=True)
+    with pytest.raises(conventions.ConventionError, match=needle):
+        conventions.check(db)

@@ -54,6 +54,7 @@ def test_every_message_keeps_its_dbc_cycle_time_under_the_lockstep_clock(segment
     timing = _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK)).timing
     cyclic = {m.name for m in MESSAGES.values() if not m.name.startswith("HIL_")}
     assert cyclic <= set(timing["messages"])
+    assert not {"HIL_TICK", "HIL_TICK_ACK"} & set(timing["messages"])  # sent on an event: no cycle time to judge
     for name in cyclic:
         assert timing["messages"][name]["within_tolerance_pct"] == 100.0, name
     assert timing["deadline_misses"] == 0 and sum(timing["frames_rejected"].values()) == 0
