@@ -1,7 +1,10 @@
 """Plant benchmarks (run on demand, not in CI): `python bench/bench_plant.py`.
 
 Prints wall times and ratios taken side by side in this one run:
-- the full Manhattan cycle at 10 ms for each strategy, against the 1 s target;
+- the full Manhattan cycle at 10 ms for each strategy, against the 0.5 s target: the offline loop compiled
+  whole (`simulate`, the default) beside the same run stepped by the Python generator (`plant_loop`, as the HIL
+  steps it) over the same kernels;
+- the kernels' first call in a fresh process: compiled, or loaded from numba's cache (`plant.jit`);
 - the dq map at 64 x 64 x 8 points, vectorised, against the 0.2 s target and
   against solving the same points one at a time (extrapolated from a sample).
 """
@@ -15,12 +18,14 @@ import numpy as np
 from timing import best_of
 
 from plant import motor as dq
+from plant.allocation import FloatController
 from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT
 from plant.simulate import simulate
+from plant.split import make_strategy
 
-SIM_TARGET_S = 1.0
+SIM_TARGET_S = 0.5
 MAP_TARGET_S = 0.2
 
 
@@ -34,10 +39,17 @@ def main() -> None:
     build_s = time.perf_counter() - t0
     cycle = load_shipped("manhattan")
     print(f"loss map build (89 x 12 x 161 nodes, once per process): {build_s:.2f} s")
-    print(f"{'full Manhattan, 108,900 steps':<34}{'best s':>8}{'/ 1 s target':>14}{'us/step':>9}")
+    t0 = time.perf_counter()
+    simulate(cycle.truncated(1.0), "vnorm", "paper", loss_map=lm)
+    first_s = time.perf_counter() - t0
+    print(f"kernels' first call in this process (compiled, or loaded from numba's cache): {first_s:.2f} s")
+    head = f"{'full Manhattan, 108,900 steps':<34}{'compiled s':>11}{'/ 0.5 s':>9}{'us/step':>9}"
+    print(f"{head}{'stepped s':>11}{'ratio':>7}")
     for strategy in ("uniform", "vnorm", "vdclink"):
+        ctrl = FloatController(DEFAULT, lm, make_strategy(strategy, "paper"), True, DEFAULT.driveline.aux_power_w)
         s = best_of(lambda strategy=strategy: simulate(cycle, strategy, "paper", loss_map=lm), args.repeat)
-        print(f"  {strategy:<32}{s:>8.2f}{s / SIM_TARGET_S:>14.2f}{s / 108900 * 1e6:>9.1f}")
+        g = best_of(lambda strategy=strategy, c=ctrl: simulate(cycle, strategy, "paper", loss_map=lm, controller=c), 1)
+        print(f"  {strategy:<32}{s:>11.3f}{s / SIM_TARGET_S:>9.2f}{s / 108900 * 1e6:>9.2f}{g:>11.2f}{g / s:>7.1f}")
 
     speed, torque, v_dc = np.meshgrid(
         np.linspace(0, 4400, 64), np.linspace(-120, 120, 64), np.linspace(70, 105, 8), indexing="ij"

@@ -11,16 +11,17 @@ brake blending, `plant.simulate`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from plant import vehicle as veh
-from plant.battery import BatteryModel, BatteryState
-from plant.maps import LossMap, MapSlice
+from plant import battery
+from plant.battery import BatteryState, Pack, pack_of
+from plant.jit import kernel
+from plant.maps import LossMap, MapArrays, MapSlice, slice_at, slice_dc_power_w
 from plant.params import Driveline, Params
-from plant.split import Strategy
+from plant.split import Strategy, optimal_gamma
+from plant.vehicle import front_brake_share
 
 _BISECTIONS = 30
 
@@ -49,94 +50,137 @@ class Controller(Protocol):
         """A step at rest with no demand (the offline loop skips the physics)."""
 
 
+class Limits(NamedTuple):
+    """The float controller's constants, as its kernel (`allocate`) takes them."""
+
+    gear_ratio: float
+    gear_efficiency: float
+    max_speed_rpm: float  # the map's top speed: no traction torque above it (overspeed cut-off)
+    wheel_radius_m: float
+    mass_kg: float
+    front_static_fraction: float
+    cg_height_per_wheelbase: float
+    aux_w: float
+    idle_paper: bool
+    optimised: bool  # the strategy (`plant.split.Strategy`)
+    fixed_v_dc: float
+    # For skipping the battery checks when they cannot bind: the largest loss of one motor anywhere on the map,
+    # and the pack's smallest limits over the SOC window where the BMS does not derate (inside its bands the
+    # check always runs).
+    max_motor_loss_w: float
+    discharge_full_above: float
+    charge_full_below: float
+    min_discharge_limit_w: float
+    min_charge_limit_w: float
+
+
 class FloatController:
     """float64 reference: the exact gamma_opt search and the loss map's power."""
 
     name = "float"
 
     def __init__(self, params: Params, lm: LossMap, strategy: Strategy, idle_paper: bool, aux_w: float) -> None:
-        self.p = params
-        self.lm = lm
         self.strategy = strategy
-        self.idle_paper = idle_paper
-        self.aux_w = aux_w
-        self.battery = BatteryModel(params.battery)
-        self.gear = params.driveline.gear_ratio
-        self.eta_g = params.driveline.gear_efficiency
-        self.max_speed_rpm = params.motor.max_speed_rpm
-        # For skipping the battery checks when they cannot bind: the largest loss of one
-        # motor anywhere on the map, and the pack's smallest limits over its SOC range.
-        self.max_motor_loss_w = float(np.max(lm.p_cu_w + lm.p_fe_w))
-        # (over the SOC window where the BMS does not derate; inside its bands the check always runs)
-        b = params.battery
-        self.discharge_full_above = b.soc_floor + b.soc_derate_band
-        self.charge_full_below = b.soc_ceiling - b.soc_derate_band
-        socs = np.linspace(self.discharge_full_above, 1.0, 1001)
-        self.min_discharge_limit_w = min(self.battery.discharge_limit_w(float(x)) for x in socs)
-        socs = np.linspace(0.0, self.charge_full_below, 1001)
-        self.min_charge_limit_w = min(self.battery.charge_limit_w(float(x)) for x in socs)
-
-    def _power_w(self, live: MapSlice, front_nm: float, rear_nm: float) -> float:
-        p = live.dc_power_w_scalar
-        return 2.0 * (p(front_nm, self.idle_paper) + p(rear_nm, self.idle_paper)) + self.aux_w
-
-    def _scale_to_power(
-        self, live: MapSlice, front: float, rear: float, ok: Callable[[float], bool]
-    ) -> tuple[float, float]:
-        """Largest common factor k in [0, 1] with ok(power(k*front, k*rear))."""
-        lo, hi = 0.0, 1.0
-        for _ in range(_BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            if ok(self._power_w(live, mid * front, mid * rear)):
-                lo = mid
-            else:
-                hi = mid
-        return lo * front, lo * rear
+        self.arrays = lm.arrays
+        self.pack = pack_of(params.battery)
+        b, v, d = params.battery, params.vehicle, params.driveline
+        discharge_full_above = b.soc_floor + b.soc_derate_band
+        charge_full_below = b.soc_ceiling - b.soc_derate_band
+        socs = np.linspace(discharge_full_above, 1.0, 1001)
+        min_discharge = min(battery.discharge_limit_w(self.pack, float(x)) for x in socs)
+        socs = np.linspace(0.0, charge_full_below, 1001)
+        min_charge = min(battery.charge_limit_w(self.pack, float(x)) for x in socs)
+        self.limits = Limits(
+            d.gear_ratio, d.gear_efficiency, params.motor.max_speed_rpm, v.wheel_radius_m, v.mass_kg,
+            v.front_static_fraction, v.cg_height_m / v.wheelbase_m, aux_w, idle_paper, strategy.optimised,
+            strategy.fixed_v_dc, float(np.max(lm.p_cu_w + lm.p_fe_w)), discharge_full_above, charge_full_below,
+            min_discharge, min_charge,
+        )  # fmt: skip
 
     def idle(self, battery: BatteryState) -> None:
         return None
 
     def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation:
-        soc = battery.soc
-        if demand_wheel_nm > 0.0:
-            return self._traction(demand_wheel_nm, live, soc)
-        if demand_wheel_nm < 0.0 and live.speed_rpm > 0.0:
-            return self._braking(demand_wheel_nm, live, soc)
-        return Allocation(0.0, 0.0, 0.5, False)
+        return Allocation(*allocate(self.limits, self.arrays, self.pack, demand_wheel_nm, live, battery.soc))
 
-    def _traction(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
-        # above the map's top speed the inverter gives no traction torque (overspeed cut-off)
-        limit = live.motoring_limit_nm if live.speed_rpm < self.max_speed_rpm else 0.0
-        demand = demand_wheel_nm / (self.gear * self.eta_g)  # summed over four shafts
-        limited = demand > 4.0 * limit
-        demand = min(demand, 4.0 * limit)
-        gamma = self.strategy.gamma(self.lm, live, demand)
-        rear = min((1.0 - gamma) * demand * 0.5, limit)  # honour the rear limit (V_norm maps)
-        front = demand * 0.5 - rear
-        omega = live.speed_rpm * (math.pi / 30.0)
-        # an upper bound of the DC power: every motor at the map's largest loss
-        bound = (demand * omega + 4.0 * self.max_motor_loss_w) / live.inverter_efficiency + self.aux_w
-        if bound > self.min_discharge_limit_w or soc < self.discharge_full_above:
-            p_max = self.battery.discharge_limit_w(soc)
-            if self._power_w(live, front, rear) > p_max:
-                front, rear = self._scale_to_power(live, front, rear, lambda p: p <= p_max)
-                limited = True
-        total = front + rear
-        return Allocation(front, rear, front / total if total > 0 else 0.5, limited)
 
-    def _braking(self, demand_wheel_nm: float, live: MapSlice, soc: float) -> Allocation:
-        decel = -demand_wheel_nm / (self.p.vehicle.wheel_radius_m * self.p.vehicle.mass_kg)
-        share = veh.ideal_front_brake_share(self.p.vehicle, decel)
-        to_shaft = self.eta_g / self.gear
-        cap = live.generating_limit_nm
-        front = max(share * demand_wheel_nm * 0.5 * to_shaft, -cap)
-        rear = max((1.0 - share) * demand_wheel_nm * 0.5 * to_shaft, -cap)
-        limited = front == -cap or rear == -cap
-        # regeneration returns at most the shaft power (losses only reduce it)
-        lowest = 2.0 * (front + rear) * live.speed_rpm * (math.pi / 30.0) + self.aux_w
-        if lowest < -self.min_charge_limit_w or soc > self.charge_full_below:
-            p_min = -self.battery.charge_limit_w(soc)
-            if self._power_w(live, front, rear) < p_min:
-                front, rear = self._scale_to_power(live, front, rear, lambda p: p >= p_min)
-                limited = True
-        return Allocation(front, rear, share, limited)
+@kernel
+def allocate(
+    c: Limits, m: MapArrays, pack: Pack, demand_wheel_nm: float, live: MapSlice, soc: float
+) -> tuple[float, float, float, bool]:
+    """The float controller's step: (front, rear shaft torque, gamma, limited) for a wheel-torque demand."""
+    if demand_wheel_nm > 0.0:
+        return _traction(c, m, pack, demand_wheel_nm, live, soc)
+    if demand_wheel_nm < 0.0 and live.speed_rpm > 0.0:
+        return _braking(c, pack, demand_wheel_nm, live, soc)
+    return 0.0, 0.0, 0.5, False
+
+
+@kernel
+def _power_w(c: Limits, live: MapSlice, front_nm: float, rear_nm: float) -> float:
+    p_front = slice_dc_power_w(live, front_nm, c.idle_paper)
+    return 2.0 * (p_front + slice_dc_power_w(live, rear_nm, c.idle_paper)) + c.aux_w
+
+
+@kernel
+def _scale_to_power(
+    c: Limits, live: MapSlice, front: float, rear: float, bound_w: float, at_most: bool
+) -> tuple[float, float]:
+    """Largest common factor k in [0, 1] with power(k*front, k*rear) <= bound_w (`at_most`), else >= bound_w."""
+    lo, hi = 0.0, 1.0
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        p = _power_w(c, live, mid * front, mid * rear)
+        if (p <= bound_w) if at_most else (p >= bound_w):
+            lo = mid
+        else:
+            hi = mid
+    return lo * front, lo * rear
+
+
+@kernel
+def _traction(
+    c: Limits, m: MapArrays, pack: Pack, demand_wheel_nm: float, live: MapSlice, soc: float
+) -> tuple[float, float, float, bool]:
+    # above the map's top speed the inverter gives no traction torque (overspeed cut-off)
+    limit = live.motoring_limit_nm if live.speed_rpm < c.max_speed_rpm else 0.0
+    demand = demand_wheel_nm / (c.gear_ratio * c.gear_efficiency)  # summed over four shafts
+    limited = demand > 4.0 * limit
+    demand = min(demand, 4.0 * limit)
+    gamma = 0.5
+    if c.optimised:  # gamma_opt from the map at the live V_dc, or at a fixed one (V_norm)
+        sl = live if math.isnan(c.fixed_v_dc) else slice_at(m, live.speed_rpm, c.fixed_v_dc)
+        gamma = optimal_gamma(sl, demand, c.idle_paper, 0.0)[0]
+    rear = min((1.0 - gamma) * demand * 0.5, limit)  # honour the rear limit (V_norm maps)
+    front = demand * 0.5 - rear
+    omega = live.speed_rpm * (math.pi / 30.0)
+    # an upper bound of the DC power: every motor at the map's largest loss
+    bound = (demand * omega + 4.0 * c.max_motor_loss_w) / live.inverter_efficiency + c.aux_w
+    if bound > c.min_discharge_limit_w or soc < c.discharge_full_above:
+        p_max = battery.discharge_limit_w(pack, soc)
+        if _power_w(c, live, front, rear) > p_max:
+            front, rear = _scale_to_power(c, live, front, rear, p_max, True)
+            limited = True
+    total = front + rear
+    return front, rear, front / total if total > 0 else 0.5, limited
+
+
+@kernel
+def _braking(
+    c: Limits, pack: Pack, demand_wheel_nm: float, live: MapSlice, soc: float
+) -> tuple[float, float, float, bool]:
+    decel = -demand_wheel_nm / (c.wheel_radius_m * c.mass_kg)
+    share = front_brake_share(c.front_static_fraction, c.cg_height_per_wheelbase, decel)
+    to_shaft = c.gear_efficiency / c.gear_ratio
+    cap = live.generating_limit_nm
+    front = max(share * demand_wheel_nm * 0.5 * to_shaft, -cap)
+    rear = max((1.0 - share) * demand_wheel_nm * 0.5 * to_shaft, -cap)
+    limited = front == -cap or rear == -cap
+    # regeneration returns at most the shaft power (losses only reduce it)
+    lowest = 2.0 * (front + rear) * live.speed_rpm * (math.pi / 30.0) + c.aux_w
+    if lowest < -c.min_charge_limit_w or soc > c.charge_full_below:
+        p_min = -battery.charge_limit_w(pack, soc)
+        if _power_w(c, live, front, rear) < p_min:
+            front, rear = _scale_to_power(c, live, front, rear, p_min, False)
+            limited = True
+    return front, rear, share, limited

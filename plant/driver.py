@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from plant import vehicle as veh
+from plant.jit import kernel
 from plant.params import Vehicle
 
 KP_PER_S = 2.0  # proportional gain on the speed error, (m/s^2)/(m/s)
@@ -11,22 +14,35 @@ INTEGRAL_LIMIT_M = 1.0  # anti-windup bound on the integrated error, m
 STANDSTILL_MS = 0.01
 
 
+class Follower(NamedTuple):
+    """The driver's constants as the kernel takes them."""
+
+    road: veh.LevelRoad
+    radius_m: float
+    dt_s: float
+
+
+@kernel
+def torque_demand_nm(
+    f: Follower, integral_m: float, v_ref_ms: float, v_ref_next_ms: float, speed_ms: float
+) -> tuple[float, float]:
+    """(T_d, the integrated speed error after this step)."""
+    if v_ref_ms == 0.0 and v_ref_next_ms == 0.0 and speed_ms < STANDSTILL_MS:
+        return 0.0, 0.0  # stopped: the service brake holds, no torque asked
+    error = v_ref_ms - speed_ms
+    integral_m = min(max(integral_m + error * f.dt_s, -INTEGRAL_LIMIT_M), INTEGRAL_LIMIT_M)
+    accel = (v_ref_next_ms - v_ref_ms) / f.dt_s + KP_PER_S * error + KI_PER_S2 * integral_m
+    force = f.road.mass_kg * accel + veh.level_road_load_n(f.road, speed_ms)
+    return force * f.radius_m, integral_m  # Eq. 6
+
+
 class SpeedFollower:
     """Feed-forward of the reference acceleration and the road load, plus PI."""
 
     def __init__(self, vehicle: Vehicle, dt_s: float) -> None:
-        self.road = veh.LevelRoad(vehicle)
-        self.mass_kg = vehicle.mass_kg
-        self.radius_m = vehicle.wheel_radius_m
-        self.dt_s = dt_s
+        self.constants = Follower(veh.level_road(vehicle), vehicle.wheel_radius_m, dt_s)
         self.integral_m = 0.0
 
     def torque_demand_nm(self, v_ref_ms: float, v_ref_next_ms: float, speed_ms: float) -> float:
-        if v_ref_ms == 0.0 and v_ref_next_ms == 0.0 and speed_ms < STANDSTILL_MS:
-            self.integral_m = 0.0
-            return 0.0  # stopped: the service brake holds, no torque asked
-        error = v_ref_ms - speed_ms
-        self.integral_m = min(max(self.integral_m + error * self.dt_s, -INTEGRAL_LIMIT_M), INTEGRAL_LIMIT_M)
-        accel = (v_ref_next_ms - v_ref_ms) / self.dt_s + KP_PER_S * error + KI_PER_S2 * self.integral_m
-        force = self.mass_kg * accel + self.road.road_load_n(speed_ms)
-        return force * self.radius_m  # Eq. 6
+        demand, self.integral_m = torque_demand_nm(self.constants, self.integral_m, v_ref_ms, v_ref_next_ms, speed_ms)
+        return demand

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from plant import motor as dq
+from plant.jit import kernel
 from plant.params import DEFAULT, Driveline, Motor, Params
 
 F64 = NDArray[np.float64]
@@ -41,7 +43,7 @@ class LossMap:
     # -- limits ------------------------------------------------------------
     def _cell(self, speed_rpm: F64, v_dc: F64) -> tuple[F64, F64, F64, F64]:
         """Lower corner and fractions of the (speed, V_dc) cell; clamped to the grid."""
-        step_s, v0, step_v, last_s, last_v, _ = self._axes
+        step_s, v0, step_v, last_s, last_v, _ = self.arrays.axes
         s = np.clip(speed_rpm / step_s, 0.0, last_s)
         v = np.clip((v_dc - v0) / step_v, 0.0, last_v)
         i, j = np.floor(s).astype(np.intp), np.floor(v).astype(np.intp)
@@ -102,59 +104,36 @@ class LossMap:
         Bilinear in (speed, V_dc) here, linear in tau in the slice: the same
         trilinear interpolant as `losses_w`.
         """
-        step_s, v0, step_v, last_s, last_v, tau_step = self._axes
-        s = speed_rpm / step_s
-        s = 0.0 if s < 0.0 else last_s if s > last_s else s
-        v = (v_dc - v0) / step_v
-        v = 0.0 if v < 0.0 else last_v if v > last_v else v
-        i, j = int(s), int(v)
-        fs, fv = s - i, v - j
-        w = ((1 - fs) * (1 - fv), (1 - fs) * fv, fs * (1 - fv), fs * fv)  # (i,j) (i,j+1) (i+1,j) (i+1,j+1)
-        mot, gen = self._limit_lists
-        return MapSlice(
-            speed_rpm=speed_rpm,
-            motoring_limit_nm=w[0] * mot[i][j] + w[1] * mot[i][j + 1] + w[2] * mot[i + 1][j] + w[3] * mot[i + 1][j + 1],
-            generating_limit_nm=w[0] * gen[i][j]
-            + w[1] * gen[i][j + 1]
-            + w[2] * gen[i + 1][j]
-            + w[3] * gen[i + 1][j + 1],
-            losses=np.dot(w, self._corners[i, j]).reshape(3, -1),
-            tau_step=tau_step,
-            inverter_efficiency=self.inverter_efficiency,
-        )
+        return slice_at(self.arrays, speed_rpm, v_dc)
 
     @functools.cached_property
-    def _axes(self) -> tuple[float, float, float, float, float, float]:
-        """Grid steps and bounds as Python floats (the per-step path avoids numpy scalars)."""
+    def arrays(self) -> MapArrays:
+        """The map as the kernels take it."""
         step_s = float(self.speed_rpm[1] - self.speed_rpm[0])
         step_v = float(self.v_dc[1] - self.v_dc[0])
         last_s, last_v = len(self.speed_rpm) - 1.000001, len(self.v_dc) - 1.000001
-        return step_s, float(self.v_dc[0]), step_v, last_s, last_v, float(self.tau[1] - self.tau[0])
-
-    @functools.cached_property
-    def _limit_lists(self) -> tuple[list[list[float]], list[list[float]]]:
-        return self.motoring_limit_nm.tolist(), self.generating_limit_nm.tolist()
-
-    @functools.cached_property
-    def _corners(self) -> F64:
-        """(S-1, V-1, 4, 3K): the four corners of each cell; copper, iron, total loss."""
+        axes = (step_s, float(self.v_dc[0]), step_v, last_s, last_v, float(self.tau[1] - self.tau[0]))
+        # (S-1, V-1, 4, 3K): the four corners of each cell; copper, iron, total loss
         rows = np.concatenate([self.p_cu_w, self.p_fe_w, self.p_cu_w + self.p_fe_w], axis=2)
-        return np.stack([rows[:-1, :-1], rows[:-1, 1:], rows[1:, :-1], rows[1:, 1:]], axis=2)
+        corners = np.stack([rows[:-1, :-1], rows[:-1, 1:], rows[1:, :-1], rows[1:, 1:]], axis=2)
+        return MapArrays(
+            axes, self.motoring_limit_nm, self.generating_limit_nm, np.ascontiguousarray(corners), self.tau,
+            self.inverter_efficiency,
+        )  # fmt: skip
 
 
-def inverter_dc_power_w(p_ac_w: float, inverter_efficiency: float) -> float:
-    """DC-link power for an AC power: the inverter loses on the way in and on the way back."""
-    return p_ac_w / inverter_efficiency if p_ac_w >= 0.0 else p_ac_w * inverter_efficiency
+class MapArrays(NamedTuple):
+    """A `LossMap` as the kernels take it."""
+
+    axes: tuple[float, float, float, float, float, float]  # speed step, V_dc start and step, last cells, tau step
+    motoring_limit_nm: F64  # (S, V)
+    generating_limit_nm: F64  # (S, V)
+    corners: F64  # (S-1, V-1, 4, 3K): a cell's corners (i,j) (i,j+1) (i+1,j) (i+1,j+1); copper, iron, total
+    tau: F64  # (K,)
+    inverter_efficiency: float
 
 
-def _dc_power(p_ac: F64, torque: F64, inverter_efficiency: float, idle_paper: bool) -> F64:
-    """`inverter_dc_power_w` over arrays, with the paper's free idle motor."""
-    p_dc = np.where(p_ac >= 0.0, p_ac / inverter_efficiency, p_ac * inverter_efficiency)
-    return np.where(torque == 0.0, 0.0, p_dc) if idle_paper else p_dc
-
-
-@dataclass(slots=True)
-class MapSlice:
+class MapSlice(NamedTuple):
     """The loss map at one (speed, V_dc): the same trilinear interpolant as `LossMap`."""
 
     speed_rpm: float
@@ -163,40 +142,83 @@ class MapSlice:
     losses: F64  # (3, K): copper, iron, total over the normalised torque axis
     tau_step: float
     inverter_efficiency: float
-    # the controller's power check and the plant ask for the same torques: remember them
-    _memo: dict[float, tuple[float, float]] = field(default_factory=dict)
 
     def losses_w(self, torque_nm: float) -> tuple[float, float]:
         """(copper, iron) loss at one torque within the limits."""
-        hit = self._memo.get(torque_nm)
-        if hit is not None:
-            return hit
-        limit = self.motoring_limit_nm if torque_nm >= 0.0 else self.generating_limit_nm
-        kf = (min(max(torque_nm / limit, -1.0), 1.0) + 1.0) / self.tau_step
-        k = min(int(kf), self.losses.shape[1] - 2)
-        f = kf - k
-        item = self.losses.item  # four scalars: cheaper than slicing an array
-        cu0, cu1, fe0, fe1 = item(0, k), item(0, k + 1), item(1, k), item(1, k + 1)
-        out = self._memo[torque_nm] = (cu0 + (cu1 - cu0) * f, fe0 + (fe1 - fe0) * f)
-        return out
+        return slice_losses_w(self, torque_nm)
 
     def clip_nm(self, torque_nm: float) -> float:
         """A torque held within [-generating limit, motoring limit] (what the inverter can give)."""
-        if torque_nm > self.motoring_limit_nm:
-            return self.motoring_limit_nm
-        return -self.generating_limit_nm if torque_nm < -self.generating_limit_nm else torque_nm
+        return clip_nm(self, torque_nm)
 
     def dc_power_w_scalar(self, torque_nm: float, idle_paper: bool) -> float:
         """DC power of one motor at one torque."""
-        if idle_paper and torque_nm == 0.0:
-            return 0.0
-        cu, fe = self.losses_w(torque_nm)
-        p_ac = torque_nm * self.speed_rpm * (math.pi / 30.0) + cu + fe
-        return inverter_dc_power_w(p_ac, self.inverter_efficiency)
+        return slice_dc_power_w(self, torque_nm, idle_paper)
 
     def traction_loss_w(self, torque_nm: F64) -> F64:
         """Copper + iron loss at torques in [0, motoring limit], vectorised (the gamma search)."""
-        return np.interp(torque_nm, TAU_AXIS * self.motoring_limit_nm, self.losses[2])
+        return traction_loss_w(self, np.asarray(torque_nm, dtype=np.float64))
+
+
+@kernel
+def slice_at(m: MapArrays, speed_rpm: float, v_dc: float) -> MapSlice:
+    """The map at one (speed, V_dc): bilinear in (speed, V_dc), clamped to the grid."""
+    step_s, v0, step_v, last_s, last_v, tau_step = m.axes
+    s = min(max(speed_rpm / step_s, 0.0), last_s)
+    v = min(max((v_dc - v0) / step_v, 0.0), last_v)
+    i, j = int(s), int(v)
+    fs, fv = s - i, v - j
+    w0, w1, w2, w3 = (1 - fs) * (1 - fv), (1 - fs) * fv, fs * (1 - fv), fs * fv  # (i,j) (i,j+1) (i+1,j) (i+1,j+1)
+    mot, gen, c = m.motoring_limit_nm, m.generating_limit_nm, m.corners[i, j]
+    t_mot = w0 * mot[i, j] + w1 * mot[i, j + 1] + w2 * mot[i + 1, j] + w3 * mot[i + 1, j + 1]
+    t_gen = w0 * gen[i, j] + w1 * gen[i, j + 1] + w2 * gen[i + 1, j] + w3 * gen[i + 1, j + 1]
+    losses = (w0 * c[0] + w1 * c[1] + w2 * c[2] + w3 * c[3]).reshape(3, m.tau.shape[0])
+    return MapSlice(speed_rpm, t_mot, t_gen, losses, tau_step, m.inverter_efficiency)
+
+
+@kernel
+def slice_losses_w(sl: MapSlice, torque_nm: float) -> tuple[float, float]:
+    """(copper, iron) loss of a slice at one torque within its limits: linear in tau."""
+    limit = sl.motoring_limit_nm if torque_nm >= 0.0 else sl.generating_limit_nm
+    kf = (min(max(torque_nm / limit, -1.0), 1.0) + 1.0) / sl.tau_step
+    k = min(int(kf), sl.losses.shape[1] - 2)
+    f = kf - k
+    cu0, cu1, fe0, fe1 = sl.losses[0, k], sl.losses[0, k + 1], sl.losses[1, k], sl.losses[1, k + 1]
+    return cu0 + (cu1 - cu0) * f, fe0 + (fe1 - fe0) * f
+
+
+@kernel
+def clip_nm(sl: MapSlice, torque_nm: float) -> float:
+    if torque_nm > sl.motoring_limit_nm:
+        return sl.motoring_limit_nm
+    return -sl.generating_limit_nm if torque_nm < -sl.generating_limit_nm else torque_nm
+
+
+@kernel
+def inverter_dc_power_w(p_ac_w: float, inverter_efficiency: float) -> float:
+    """DC-link power for an AC power: the inverter loses on the way in and on the way back."""
+    return p_ac_w / inverter_efficiency if p_ac_w >= 0.0 else p_ac_w * inverter_efficiency
+
+
+@kernel
+def slice_dc_power_w(sl: MapSlice, torque_nm: float, idle_paper: bool) -> float:
+    """DC power of one motor at one torque (Eq. 20-21); with `idle_paper` a motor at exactly 0 Nm draws nothing."""
+    if idle_paper and torque_nm == 0.0:
+        return 0.0
+    cu, fe = slice_losses_w(sl, torque_nm)
+    return inverter_dc_power_w(torque_nm * sl.speed_rpm * (math.pi / 30.0) + cu + fe, sl.inverter_efficiency)
+
+
+@kernel
+def traction_loss_w(sl: MapSlice, torque_nm: F64) -> F64:
+    """Copper + iron loss of a slice at torques in [0, motoring limit], vectorised (the gamma search)."""
+    return np.interp(torque_nm, TAU_AXIS * sl.motoring_limit_nm, sl.losses[2])
+
+
+def _dc_power(p_ac: F64, torque: F64, inverter_efficiency: float, idle_paper: bool) -> F64:
+    """`inverter_dc_power_w` over arrays, with the paper's free idle motor."""
+    p_dc = np.where(p_ac >= 0.0, p_ac / inverter_efficiency, p_ac * inverter_efficiency)
+    return np.where(torque == 0.0, 0.0, p_dc) if idle_paper else p_dc
 
 
 def build(motor: Motor, driveline: Driveline) -> LossMap:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from plant.jit import kernel
+
 G_MS2 = 9.81  # gravitational acceleration, m/s^2
 DT_S = 0.01  # control and simulation step, 10 ms (Section 4.1, Eq. 19)
 
@@ -64,7 +66,13 @@ class Driveline:
 
     def wheel_torque_nm(self, shaft_nm: float) -> float:
         """Gear (Eq. 6 at the wheel): the loss is on the motor side when driving, on the wheel side braking."""
-        return shaft_nm * self.gear_ratio * (self.gear_efficiency if shaft_nm >= 0.0 else 1.0 / self.gear_efficiency)
+        return wheel_torque_nm(self.gear_ratio, self.gear_efficiency, shaft_nm)
+
+
+@kernel
+def wheel_torque_nm(gear_ratio: float, gear_efficiency: float, shaft_nm: float) -> float:
+    """`Driveline.wheel_torque_nm` on floats (the kernels' form)."""
+    return shaft_nm * gear_ratio * (gear_efficiency if shaft_nm >= 0.0 else 1.0 / gear_efficiency)
 
 
 @dataclass(frozen=True)

@@ -7,15 +7,35 @@ from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from plant import vehicle as veh
-from plant.allocation import Allocation, Controller, FloatController
-from plant.battery import BatteryModel, BatteryState
+import numpy as np
+from numpy.typing import NDArray
+
+from plant import battery
+from plant.allocation import Allocation, Controller, FloatController, Limits, allocate
+from plant.battery import BatteryModel, BatteryState, Pack, limit_error, pack_of
 from plant.cycle import Cycle
-from plant.driver import SpeedFollower
-from plant.maps import LossMap, MapSlice, default_map, inverter_dc_power_w
-from plant.params import DEFAULT, DT_S, Params
+from plant.driver import Follower, SpeedFollower, torque_demand_nm
+from plant.jit import kernel
+from plant.maps import LossMap, MapArrays, MapSlice, default_map, slice_at
+from plant.params import DEFAULT, DT_S, Params, wheel_torque_nm
 from plant.split import make_strategy
-from plant.trace import Trace, TraceFigures, TraceRecorder
+from plant.step import (
+    EMPTY_AT,
+    ENERGIES,
+    FULL_AT,
+    LIMITED,
+    SOC,
+    SPEED,
+    V_DC,
+    Plant,
+    initial_state,
+    move_step,
+    plant_of,
+    rest_step,
+)
+from plant.trace import COLUMNS, Trace, TraceFigures, TraceRecorder, add_row, no_figures
+
+F64 = NDArray[np.float64]
 
 TRACKING_WARN_KMH = 2.0  # a speed error above this means the cycle was not followed
 
@@ -127,14 +147,7 @@ class PlantState(NamedTuple):
     k: int
     demand_nm: float
     driver_integral_m: float
-    speed_ms: float
-    battery: BatteryState
-    actual_nm: tuple[float, float]
-    dc_current_a: tuple[float, float]
-    limited_steps: int
-    energy_j: tuple[float, ...]  # the accounts summed so far, in `Energy`'s order (kinetic_end aside)
-    empty_at_s: float | None
-    full_at_s: float | None
+    x: F64  # the step's state (`plant.step`): vehicle, battery, last torques and currents, energy accounts
     recorder: TraceRecorder
 
 
@@ -180,44 +193,26 @@ def plant_loop(
     request; started from one (`start`, with the `soc0` it was taken with) it runs on from there.
     `stop_when(k, speed_ms)`, asked before each step, ends the run before step k when true.
 
-    The same physics serves the offline loop (`simulate`) and the HIL's plant node.
+    The HIL's plant node and the offline loop with any controller step this loop; the offline loop with the
+    float controller runs the same kernels in one compiled call (`offline_float`).
     """
-    battery = BatteryModel(params.battery)
+    pack, plant = pack_of(params.battery), plant_of(params, idle_paper, aux_w)
     driver = SpeedFollower(params.vehicle, DT_S)
-    vp = params.vehicle
-    radius, mass = vp.wheel_radius_m, vp.mass_kg
-    driveline = params.driveline
-    gear = driveline.gear_ratio
     to_rpm = params.motor_rpm_per_ms
-    eta_inv = driveline.inverter_efficiency
-    r_i = params.battery.internal_resistance_ohm
-
     v_ref = cycle.resampled_ms(DT_S).tolist()
     n = len(v_ref) - 1 if until_step is None else min(len(v_ref) - 1, until_step)
-    road = veh.LevelRoad(vp)
-    roll_n = road.roll_n
-    # energy accounts (J), summed as plain floats: this loop is the hot path
     if start is None:
         k0, pending_demand = 0, None
         recorder = TraceRecorder(keep_trace)
-        state = battery.initial(soc0, aux_w)
-        speed = 0.0
-        limited_steps = 0
-        actual, currents = (0.0, 0.0), (0.0, 0.0)
-        e_batt = e_internal = e_traction = e_braking = e_friction = 0.0
-        e_gear = e_cu = e_fe = e_inv = e_aero = e_roll = e_aux = 0.0
-        empty_at_s: float | None = None
-        full_at_s: float | None = None
+        x = initial_state(*BatteryModel(params.battery).initial(soc0, aux_w))
     else:
-        k0, pending_demand, driver.integral_m, speed, state, actual, currents, limited_steps = start[:8]
-        e_batt, e_internal, e_traction, e_braking, e_friction, e_gear, e_cu, e_fe, e_inv, e_aux, e_aero, e_roll = (
-            start.energy_j
-        )
-        empty_at_s, full_at_s = start.empty_at_s, start.full_at_s
+        k0, pending_demand, driver.integral_m, x = start.k, start.demand_nm, start.driver_integral_m, start.x.copy()
         recorder = start.recorder.copy(keep_trace)
-    record = recorder.add
-    lm.at(0.0, state.v_dc)  # builds the map's lazy tables now, not at the first moving step (a stall in real time)
+    row = np.empty(COLUMNS)
+    maps = lm.arrays
+    _load_kernels(plant, pack, maps, x, driver)
     for k in range(k0, n):
+        speed, soc, v_dc, current, front_nm, rear_nm, front_a, rear_a = x[:8].tolist()
         if stop_when is not None and stop_when(k, speed):
             break
         ref = v_ref[k]
@@ -226,97 +221,93 @@ def plant_loop(
         else:  # the first step from a state: its demand was asked before it was taken
             demand, pending_demand = pending_demand, None
         resting = speed == 0.0 and demand == 0.0
-        live = None if resting else lm.at(speed * to_rpm, state.v_dc)  # V_dc as measured on the previous step
-        alloc = yield StepRequest(k, demand, live, state, 0.0 if resting else live.speed_rpm, actual, currents)
+        live = None if resting else slice_at(maps, speed * to_rpm, v_dc)  # V_dc as measured on the previous step
+        alloc = yield StepRequest(
+            k, demand, live, BatteryState(soc, v_dc, current), 0.0 if resting else live.speed_rpm,
+            (front_nm, rear_nm), (front_a, rear_a),
+        )  # fmt: skip
         while alloc is TAKE_STATE:
-            energy = (e_batt, e_internal, e_traction, e_braking, e_friction, e_gear, e_cu, e_fe, e_inv, e_aux,
-                      e_aero, e_roll)  # fmt: skip
-            alloc = yield PlantState(
-                k, demand, driver.integral_m, speed, state, actual, currents, limited_steps, energy,
-                empty_at_s, full_at_s, recorder.copy(),
-            )  # fmt: skip
+            alloc = yield PlantState(k, demand, driver.integral_m, x.copy(), recorder.copy())
         if resting:
-            # at rest with no demand: no current, no loss, nothing to split
-            actual, currents = (0.0, 0.0), (0.0, 0.0)
-            aux_now = aux_w
-            if state.soc <= 0.0:  # an empty pack feeds no auxiliary load either (the same rule as when moving)
-                aux_now = 0.0
-                empty_at_s = k * DT_S if empty_at_s is None else empty_at_s
-            record((ref, 0.0, 0.0, 0.5, 0.0, 0.0, state.v_dc, state.soc, aux_now))
-            state = battery.step(state, aux_now, DT_S)
-            e_batt += aux_now * DT_S
-            e_aux += aux_now * DT_S
-            e_internal += state.current_a * state.current_a * r_i * DT_S
-            continue
-        limited_steps += alloc.limited
-        # the inverter gives at most what the motor can (a command past the limit is clipped)
-        front_nm, rear_nm = live.clip_nm(alloc.front_nm), live.clip_nm(alloc.rear_nm)
-        aux_now, empty = aux_w, state.soc <= 0.0
-        if empty:  # an empty pack gives nothing: no traction, no auxiliary load (regeneration still charges it)
-            front_nm, rear_nm, aux_now = min(front_nm, 0.0), min(rear_nm, 0.0), 0.0
-            empty_at_s = k * DT_S if empty_at_s is None else empty_at_s
-        elif state.soc >= 1.0:  # a full pack takes nothing: no regeneration (the friction brakes take it all)
-            front_nm, rear_nm = max(front_nm, 0.0), max(rear_nm, 0.0)
-            full_at_s = k * DT_S if full_at_s is None else full_at_s
-        wheel_front = driveline.wheel_torque_nm(front_nm)
-        wheel_rear = driveline.wheel_torque_nm(rear_nm)
-        motor_wheel = 2.0 * (wheel_front + wheel_rear)
-        # brake blending: the friction brakes add what regeneration does not give of a braking demand
-        friction_wheel = min(demand - motor_wheel, 0.0) if demand < 0.0 else 0.0
-        wheel_total = motor_wheel + friction_wheel
-        accel = road.acceleration_ms2(wheel_total / radius, speed)
-        speed_next = max(speed + accel * DT_S, 0.0)
-        # work over the step at the mean speed (trapezoidal), so that the wheel
-        # work equals the change of kinetic energy plus the road load exactly
-        omega_w = 0.5 * (speed + speed_next) / radius
-        p_dc = 0.0
-        p_inverter = []
-        for shaft, wheel in ((front_nm, wheel_front), (rear_nm, wheel_rear)):  # x2: left and right
-            cu, fe = (0.0, 0.0) if shaft == 0.0 and (idle_paper or empty) else live.losses_w(shaft)  # empty: off
-            p_mech = shaft * omega_w * gear
-            p_ac = p_mech + cu + fe
-            p_in = inverter_dc_power_w(p_ac, eta_inv)
-            p_wheel = wheel * omega_w
-            p_dc += 2.0 * p_in
-            p_inverter.append(p_in)
-            if p_wheel >= 0.0:
-                e_traction += 2.0 * p_wheel * DT_S
-            else:
-                e_braking -= 2.0 * p_wheel * DT_S
-            e_gear += 2.0 * (p_mech - p_wheel) * DT_S
-            e_cu += 2.0 * cu * DT_S
-            e_fe += 2.0 * fe * DT_S
-            e_inv += 2.0 * (p_in - p_ac) * DT_S
-        v_mid = omega_w * radius
-        e_friction -= friction_wheel * omega_w * DT_S
-        e_aero += road.aero_n(speed) * v_mid * DT_S
-        e_roll += roll_n * v_mid * DT_S
-        p_batt = p_dc + aux_now
-        e_aux += aux_now * DT_S
-        record((ref, speed, demand, alloc.gamma, front_nm, rear_nm, state.v_dc, state.soc, p_batt))
-        state = battery.step(state, p_batt, DT_S)
-        e_batt += p_batt * DT_S
-        e_internal += state.current_a * state.current_a * r_i * DT_S
-        speed = speed_next
-        actual = (front_nm, rear_nm)
-        currents = (p_inverter[0] / state.v_dc, p_inverter[1] / state.v_dc)
+            ok = rest_step(plant, pack, x, row, k, ref)
+        else:
+            front, rear, gamma, limited = alloc
+            ok = move_step(plant, pack, x, row, k, ref, demand, live, front, rear, float(gamma), bool(limited))
+        recorder.add(row)
+        if not ok:
+            raise limit_error(pack.r_ohm, battery.ocv_v(pack, soc), float(row[8]))
+    return _outcome(x, recorder, params)
 
-    e = Energy(
-        battery_terminal=e_batt,
-        battery_internal_loss=e_internal,
-        wheel_traction=e_traction,
-        wheel_braking=e_braking,
-        friction_brake=e_friction,
-        gear_loss=e_gear,
-        copper_loss=e_cu,
-        iron_loss=e_fe,
-        inverter_loss=e_inv,
-        aux=e_aux,
-        aero=e_aero,
-        rolling=e_roll,
-    )
-    e.kinetic_end = 0.5 * mass * speed * speed
-    return PlantOutcome(e, recorder.trace(), recorder.figures(), limited_steps, empty_at_s, full_at_s)
+
+def _load_kernels(plant: Plant, pack: Pack, maps: MapArrays, x: F64, driver: SpeedFollower) -> None:
+    """Calls each kernel a plant step and its bus frames use, on scratch data, with the argument types of the
+    loop: compiled or loaded from numba's cache now, not in the first steps (a stall in real time)."""
+    row, v_dc = np.empty(COLUMNS), float(x[V_DC])
+    torque_demand_nm(driver.constants, 0.0, 0.0, 0.0, 0.0)
+    live = slice_at(maps, 0.0, v_dc)
+    rest_step(plant, pack, x.copy(), row, 0, 0.0)
+    move_step(plant, pack, x.copy(), row, 0, 0.0, 0.0, live, 0.0, 0.0, 0.5, False)
+    add_row(no_figures(), row)
+    wheel_torque_nm(plant.gear_ratio, plant.gear_efficiency, 0.0)  # the allocation a VCU's commands make
+    soc = float(x[SOC])  # the BMS's frames (hil.bench.plant_signals)
+    for limit in (battery.discharge_limit_w, battery.charge_limit_w, battery.discharge_current_limit_a,
+                  battery.charge_current_limit_a):  # fmt: skip
+        limit(pack, soc)
+
+
+def offline_float(
+    cycle: Cycle, strategy: str, idle_loss: str, soc0: float, aux_w: float, params: Params, lm: LossMap,
+    keep_trace: bool = True,
+) -> PlantOutcome:  # fmt: skip
+    """`plant_loop` stepped by `FloatController`, compiled whole: the same kernels, the same result."""
+    idle_paper = idle_loss == "paper"
+    controller = FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
+    pack, plant = pack_of(params.battery), plant_of(params, idle_paper, aux_w)
+    v_ref = cycle.resampled_ms(DT_S)
+    x = initial_state(*BatteryModel(params.battery).initial(soc0, aux_w))
+    fig = no_figures()
+    rows = np.empty((len(v_ref) - 1 if keep_trace else 0, COLUMNS))
+    follower = SpeedFollower(params.vehicle, DT_S).constants
+    steps = _offline(v_ref, x, fig, rows, follower, plant, pack, lm.arrays, controller.limits, params.motor_rpm_per_ms)
+    if steps < len(v_ref) - 1:  # the pack could not give a step's power
+        raise limit_error(pack.r_ohm, battery.ocv_v(pack, float(x[SOC])), float(rows[steps, 8]))
+    return _outcome(x, TraceRecorder(keep_trace, fig, rows.reshape(-1)), params)
+
+
+@kernel
+def _offline(
+    v_ref: F64, x: F64, fig: F64, rows: F64, follower: Follower, plant: Plant, pack: Pack, maps: MapArrays,
+    limits: Limits, to_rpm: float,
+) -> int:  # fmt: skip
+    """`plant_loop`'s steps with `allocate` as the controller; the steps run (fewer than the cycle's when the
+    pack could not give a step's power)."""
+    integral_m = 0.0
+    keep = rows.shape[0] > 0
+    scratch = np.empty(COLUMNS)
+    for k in range(v_ref.shape[0] - 1):
+        speed, ref = x[SPEED], v_ref[k]
+        demand, integral_m = torque_demand_nm(follower, integral_m, ref, v_ref[k + 1], speed)
+        row = rows[k] if keep else scratch
+        if speed == 0.0 and demand == 0.0:
+            ok = rest_step(plant, pack, x, row, k, ref)
+        else:
+            live = slice_at(maps, speed * to_rpm, x[V_DC])
+            front, rear, gamma, limited = allocate(limits, maps, pack, demand, live, x[SOC])
+            ok = move_step(plant, pack, x, row, k, ref, demand, live, front, rear, gamma, limited)
+        add_row(fig, row)
+        if not ok:
+            return k
+    return v_ref.shape[0] - 1
+
+
+def _outcome(x: F64, recorder: TraceRecorder, params: Params) -> PlantOutcome:
+    e = Energy(*x[ENERGIES].tolist())
+    speed, empty_at, full_at, limited = float(x[SPEED]), float(x[EMPTY_AT]), float(x[FULL_AT]), int(x[LIMITED])
+    e.kinetic_end = 0.5 * params.vehicle.mass_kg * speed * speed
+    return PlantOutcome(
+        e, recorder.trace(), recorder.figures(), limited, None if math.isnan(empty_at) else empty_at,
+        None if math.isnan(full_at) else full_at,
+    )  # fmt: skip
 
 
 def make_result(
@@ -358,10 +349,11 @@ def simulate(
     `keep_trace` the result has its figures and no traces."""
     aux_w = checked_aux_w(params, soc0, aux_w)
     lm = loss_map or default_map(params)
-    idle_paper = idle_loss == "paper"
-    ctrl = controller or FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
-    loop = plant_loop(cycle, idle_paper, soc0, aux_w, params, lm, keep_trace)
-    step, idle = ctrl.step, ctrl.idle
+    if controller is None:
+        outcome = offline_float(cycle, strategy, idle_loss, soc0, aux_w, params, lm, keep_trace)
+        return make_result(cycle, strategy, idle_loss, FloatController.name, aux_w, soc0, params, outcome)
+    loop = plant_loop(cycle, idle_loss == "paper", soc0, aux_w, params, lm, keep_trace)
+    step, idle = controller.step, controller.idle
     try:
         request = next(loop)
         while True:
@@ -372,4 +364,4 @@ def simulate(
                 request = loop.send(step(request.demand_nm, request.live, request.battery))
     except StopIteration as done:
         outcome = done.value
-    return make_result(cycle, strategy, idle_loss, ctrl.name, aux_w, soc0, params, outcome)
+    return make_result(cycle, strategy, idle_loss, controller.name, aux_w, soc0, params, outcome)

@@ -9,12 +9,13 @@ the larger share.
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from plant.maps import LossMap, MapSlice
+from plant.jit import kernel
+from plant.maps import LossMap, MapSlice, traction_loss_w
 
 F64 = NDArray[np.float64]
 GAMMA_STEP = 0.01
@@ -26,6 +27,7 @@ STRATEGIES = ("uniform", "vnorm", "vdclink")
 IDLE_LOSS = ("paper", "physical")
 
 
+@kernel
 def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool, tie_rel: float = 0.0) -> tuple[float, float]:
     """Eq. 24: the gamma of least DC power for a total motor-torque demand.
 
@@ -34,8 +36,8 @@ def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool, tie_rel: flo
     would ask a rear motor for more than its limit are excluded; a demand above
     four times the limit is evaluated at the limit.  With `tie_rel` > 0 a cost
     within that share of the least counts as a tie, won by the lowest gamma: where
-    the loss is flat over gamma, numpy's SIMD paths (which differ between CPUs in
-    the last bit) then cannot move the choice (the committed tables use it).
+    the loss is flat over gamma, the last bit of a loss (which differs between
+    CPUs and libraries) then cannot move the choice (the committed tables use it).
     """
     limit = sl.motoring_limit_nm
     demand = min(demand_nm, 4.0 * limit)
@@ -44,17 +46,17 @@ def optimal_gamma(sl: MapSlice, demand_nm: float, idle_paper: bool, tie_rel: flo
     # Eq. 20-21 per motor: P = (T*omega + loss(T)) / eta_inv.  A front and a rear
     # motor always carry demand/2 between them, so the mechanical part is the
     # same for every gamma and the argmin is over the losses alone.
-    loss = sl.traction_loss_w(_SHARES * demand)
+    loss = traction_loss_w(sl, _SHARES * demand)
     if idle_paper:
         loss[0] = 0.0  # gamma = 0: the front motors are commanded 0 Nm and draw nothing
     cost = loss[:N_GAMMA] + loss[N_GAMMA:]
     # the rear motors carry (1 - gamma) * demand / 2 <= limit
     first = max(0, math.ceil((1.0 - 2.0 * limit / demand) / GAMMA_STEP - 1e-9))
-    best = first + int(np.argmin(cost[first:]))
+    best = first + np.argmin(cost[first:])
     if tie_rel > 0.0:
-        best = first + int(np.argmax(cost[first:] <= cost[best] * (1.0 + tie_rel)))
+        best = first + np.argmax(cost[first:] <= cost[best] * (1.0 + tie_rel))
     mech_w = 0.5 * demand * sl.speed_rpm * (math.pi / 30.0)
-    return float(GAMMAS[best]), 2.0 * (mech_w + float(cost[best])) / sl.inverter_efficiency
+    return GAMMAS[best], 2.0 * (mech_w + cost[best]) / sl.inverter_efficiency
 
 
 def gamma_map(lm: LossMap, speed_rpm: F64, demand_nm: F64, v_dc: float, idle_paper: bool) -> F64:
@@ -66,42 +68,24 @@ def gamma_map(lm: LossMap, speed_rpm: F64, demand_nm: F64, v_dc: float, idle_pap
     return out
 
 
-class Strategy(Protocol):
+class Strategy(NamedTuple):
+    """How the float controller picks gamma (`plant.allocation`): 0.5 (uniform), or gamma_opt from the map at
+    the live V_dc (`fixed_v_dc` NaN) or at a fixed voltage (V_norm)."""
+
     name: str
-
-    def gamma(self, lm: LossMap, live: MapSlice, demand_nm: float) -> float: ...
-
-
-class Uniform:
-    name = "uniform"
-
-    def gamma(self, lm: LossMap, live: MapSlice, demand_nm: float) -> float:
-        return 0.5
-
-
-class Optimised:
-    """gamma_opt from the map at the live V_dc, or at a fixed voltage (V_norm)."""
-
-    def __init__(self, name: str, idle_paper: bool, fixed_v_dc: float | None) -> None:
-        self.name = name
-        self.idle_paper = idle_paper
-        self.fixed_v_dc = fixed_v_dc
-
-    def gamma(self, lm: LossMap, live: MapSlice, demand_nm: float) -> float:
-        sl = live if self.fixed_v_dc is None else lm.at(live.speed_rpm, self.fixed_v_dc)
-        return optimal_gamma(sl, demand_nm, self.idle_paper)[0]
+    optimised: bool
+    fixed_v_dc: float
 
 
 def make_strategy(name: str, idle_loss: str) -> Strategy:
     if idle_loss not in IDLE_LOSS:
         raise ValueError(f"unknown idle-loss convention '{idle_loss}' (choose from {', '.join(IDLE_LOSS)})")
-    paper = idle_loss == "paper"
     if name == "uniform":
-        return Uniform()
+        return Strategy(name, False, math.nan)
     if name == "vnorm":
-        return Optimised(name, paper, V_NORM)
+        return Strategy(name, True, V_NORM)
     if name == "vdclink":
-        return Optimised(name, paper, None)
+        return Strategy(name, True, math.nan)
     raise ValueError(f"unknown strategy '{name}' (choose from {', '.join(STRATEGIES)}, all)")
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from plant.jit import kernel
 from plant.params import DT_S
 
 F64 = NDArray[np.float64]
@@ -52,34 +53,48 @@ class TraceFigures:
     max_speed_error_at_s: float  # its first step
 
 
+# a recorder's figures as a float64 array (`add_row`): steps, speed sum (m/s), last SOC, first and least V_dc,
+# largest speed error (m/s) and its step
+STEPS, SPEED_SUM, SOC_END, VDC_START, VDC_MIN, MAX_ERROR, MAX_ERROR_STEP = range(7)
+
+
+def no_figures() -> F64:
+    return np.array([0.0, 0.0, math.nan, math.nan, math.inf, 0.0, 0.0])
+
+
+@kernel
+def add_row(fig: F64, row: F64) -> None:
+    """One step's row (`COLUMNS` order) into the figures."""
+    ref, speed, v_dc = row[0], row[1], row[6]
+    if fig[STEPS] == 0:
+        fig[VDC_START] = v_dc
+    error = abs(ref - speed)
+    if error > fig[MAX_ERROR]:
+        fig[MAX_ERROR], fig[MAX_ERROR_STEP] = error, fig[STEPS]
+    if v_dc < fig[VDC_MIN]:
+        fig[VDC_MIN] = v_dc
+    fig[SPEED_SUM] += speed
+    fig[SOC_END] = row[7]
+    fig[STEPS] += 1
+
+
 class TraceRecorder:
     """Takes one row per step (`add`); `figures()` and, if kept, `trace()` at the end: the rows from step
     `first_step` on (0, unless it was copied without the rows before, `copy`)."""
 
-    def __init__(self, keep: bool = True) -> None:
-        self.rows = array("d") if keep else None  # the rows one after the other
+    def __init__(self, keep: bool = True, fig: F64 | None = None, rows: array | F64 | None = None) -> None:
+        """`fig` and `rows`: the figures and the rows (flat, `COLUMNS` a step) of steps already recorded."""
+        self.rows = (array("d") if rows is None else rows) if keep else None  # the rows one after the other
         self.first_step = 0
-        self.steps = 0
-        self.speed_sum_ms = 0.0
-        self.soc_end = math.nan
-        self.vdc_start_v = math.nan
-        self.vdc_min_v = math.inf
-        self.max_error_ms = 0.0
-        self.max_error_step = 0
+        self.fig = no_figures() if fig is None else fig
 
-    def add(self, row: tuple[float, ...]) -> None:
+    @property
+    def steps(self) -> int:
+        return int(self.fig[STEPS])
+
+    def add(self, row: tuple[float, ...] | F64) -> None:
         """One step's row, in `COLUMNS` order."""
-        ref, speed, v_dc = row[0], row[1], row[6]
-        if self.steps == 0:
-            self.vdc_start_v = v_dc
-        error = abs(ref - speed)
-        if error > self.max_error_ms:
-            self.max_error_ms, self.max_error_step = error, self.steps
-        if v_dc < self.vdc_min_v:
-            self.vdc_min_v = v_dc
-        self.speed_sum_ms += speed
-        self.soc_end = row[7]
-        self.steps += 1
+        add_row(self.fig, np.asarray(row, dtype=np.float64))
         if self.rows is not None:
             self.rows.extend(row)
 
@@ -87,6 +102,7 @@ class TraceRecorder:
         """The same figures so far; the rows so far too (`rows_so_far`) if it keeps rows (`keep`), else its rows
         start at the next step."""
         new = copy.copy(self)
+        new.fig = self.fig.copy()
         if not keep:
             new.rows = None
         elif rows_so_far and self.rows is not None:
@@ -96,14 +112,15 @@ class TraceRecorder:
         return new
 
     def figures(self) -> TraceFigures:
+        fig = self.fig.tolist()
         return TraceFigures(
             steps=self.steps,
-            distance_km=self.speed_sum_ms * DT_S / 1e3,
-            soc_end=self.soc_end,
-            vdc_start_v=self.vdc_start_v,
-            vdc_min_v=self.vdc_min_v if self.steps else math.nan,
-            max_speed_error_kmh=self.max_error_ms * 3.6,
-            max_speed_error_at_s=self.max_error_step * DT_S,
+            distance_km=fig[SPEED_SUM] * DT_S / 1e3,
+            soc_end=fig[SOC_END],
+            vdc_start_v=fig[VDC_START],
+            vdc_min_v=fig[VDC_MIN] if self.steps else math.nan,
+            max_speed_error_kmh=fig[MAX_ERROR] * 3.6,
+            max_speed_error_at_s=fig[MAX_ERROR_STEP] * DT_S,
         )
 
     def trace(self) -> Trace | None:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+from plant.jit import kernel
 from plant.params import G_MS2, Vehicle
 
 
@@ -41,32 +43,56 @@ def acceleration_ms2(v: Vehicle, tractive_force_n: float, speed_ms: float, grade
 
 def ideal_front_brake_share(v: Vehicle, decel_ms2: float) -> float:
     """Ideal braking distribution: front share of braking force = front axle load share."""
+    return front_brake_share(v.front_static_fraction, v.cg_height_m / v.wheelbase_m, decel_ms2)
+
+
+@kernel
+def front_brake_share(front_static_fraction: float, cg_height_per_wheelbase: float, decel_ms2: float) -> float:
+    """`ideal_front_brake_share` on floats (the kernels' form)."""
     z = max(decel_ms2, 0.0) / G_MS2
-    share = v.front_static_fraction + v.cg_height_m * z / v.wheelbase_m
+    share = front_static_fraction + cg_height_per_wheelbase * z
     return min(max(share, 0.0), 1.0)
 
 
-class LevelRoad:
-    """Eq. 1-5 on a level road with the constants folded: the 10 ms loop's fast path.
+class LevelRoad(NamedTuple):
+    """Eq. 1-5 on a level road with the constants folded: the 10 ms loop's fast path (`level_road`).
 
     Equal to `road_load_n` and `acceleration_ms2` at zero grade (test).
     """
 
-    def __init__(self, v: Vehicle) -> None:
-        self.mass_kg = v.mass_kg
-        self.aero_k = 0.5 * v.air_density_kgm3 * v.drag_coefficient * v.frontal_area_m2
-        self.roll_n = rolling_n(v)
+    mass_kg: float
+    aero_k: float  # Eq. 3's 1/2 rho C_d A
+    roll_n: float  # Eq. 4 at zero grade
 
     def aero_n(self, speed_ms: float) -> float:
-        return self.aero_k * speed_ms * speed_ms
+        return level_aero_n(self, speed_ms)
 
     def road_load_n(self, speed_ms: float) -> float:
-        return self.aero_k * speed_ms * speed_ms + self.roll_n
+        return level_road_load_n(self, speed_ms)
 
     def acceleration_ms2(self, tractive_force_n: float, speed_ms: float) -> float:
-        net = tractive_force_n - self.aero_k * speed_ms * speed_ms
-        if speed_ms > 0.0:
-            return (net - self.roll_n) / self.mass_kg
-        if abs(net) <= self.roll_n:
-            return 0.0
-        return (net - math.copysign(self.roll_n, net)) / self.mass_kg
+        return level_acceleration_ms2(self, tractive_force_n, speed_ms)
+
+
+def level_road(v: Vehicle) -> LevelRoad:
+    return LevelRoad(v.mass_kg, 0.5 * v.air_density_kgm3 * v.drag_coefficient * v.frontal_area_m2, rolling_n(v))
+
+
+@kernel
+def level_aero_n(road: LevelRoad, speed_ms: float) -> float:
+    return road.aero_k * speed_ms * speed_ms
+
+
+@kernel
+def level_road_load_n(road: LevelRoad, speed_ms: float) -> float:
+    return road.aero_k * speed_ms * speed_ms + road.roll_n
+
+
+@kernel
+def level_acceleration_ms2(road: LevelRoad, tractive_force_n: float, speed_ms: float) -> float:
+    net = tractive_force_n - road.aero_k * speed_ms * speed_ms
+    if speed_ms > 0.0:
+        return (net - road.roll_n) / road.mass_kg
+    if abs(net) <= road.roll_n:
+        return 0.0
+    return (net - math.copysign(road.roll_n, net)) / road.mass_kg

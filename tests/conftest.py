@@ -7,12 +7,18 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT
 from plant.simulate import SimResult, simulate
 from tests.once import computed_once
+
+# no test times the code (speed is the benchmarks' job, bench/): the first call of a plant kernel compiles or
+# loads it from numba's cache (plant.jit), which hypothesis's default 200 ms deadline would call a failure
+settings.register_profile("untimed", deadline=None)
+settings.load_profile("untimed")
 
 
 @pytest.fixture(scope="session")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from pathlib import Path
 
@@ -24,20 +25,18 @@ def test_committed_calibration_is_up_to_date_with_the_plant(loss_map):
 
 
 @pytest.mark.parametrize("seed", [1, 2])
-def test_gamma_tables_do_not_move_with_the_last_bits_of_the_losses(loss_map, monkeypatch, seed):
-    """numpy's SIMD paths differ between CPUs in the last bit of a loss (AVX-512 against AVX2): a table built
-    with every loss off by up to 4 ulp either way must be the committed one, byte for byte."""
-    from plant.maps import MapSlice
-
+def test_gamma_tables_do_not_move_with_the_last_bits_of_the_losses(loss_map, seed):
+    """The last bit of a loss differs between CPUs and libraries (numpy's SIMD paths, AVX-512 against AVX2;
+    numba's interpolation against numpy's): a table built from a map with every loss off by up to 4 ulp either
+    way must be the committed one, byte for byte."""
     rng = np.random.default_rng(seed)
-    exact = MapSlice.traction_loss_w
 
-    def noisy(self, torque_nm):
-        loss = exact(self, torque_nm)
-        return loss * (1.0 + rng.integers(-4, 5, size=np.shape(loss)) * np.finfo(np.float64).eps)
+    def noisy(loss):
+        return loss * (1.0 + rng.integers(-4, 5, size=loss.shape) * np.finfo(np.float64).eps)
 
-    monkeypatch.setattr(MapSlice, "traction_loss_w", noisy)
-    built = gamma_tables.build(loss_map)
+    built = gamma_tables.build(
+        dataclasses.replace(loss_map, p_cu_w=noisy(loss_map.p_cu_w), p_fe_w=noisy(loss_map.p_fe_w))
+    )
     assert built.gamma_vdclink == CALIBRATION.gamma_vdclink
     assert built.gamma_vnorm == CALIBRATION.gamma_vnorm
 

@@ -96,3 +96,54 @@ def test_even_lossless_motors_miss_the_papers_4_83_km_per_kwh_with_400w_auxiliar
     run = manhattan_runs[("vnorm", "paper")]
     bound = lossless_motor_km_per_kwh(run)
     assert run.km_per_kwh < bound < 4.83
+
+
+def _python_loop(cycle, strategy, idle, soc0=0.20, aux_w=None, params=None, loss_map=None, keep_trace=True):
+    """The same run stepped by the Python generator (`plant_loop`) with the float controller as an object."""
+    from plant.allocation import FloatController
+    from plant.params import DEFAULT
+    from plant.simulate import checked_aux_w
+    from plant.split import make_strategy
+
+    params = params or DEFAULT
+    aux = checked_aux_w(params, soc0, aux_w)
+    ctrl = FloatController(params, loss_map, make_strategy(strategy, idle), idle == "paper", aux)
+    return simulate(cycle, strategy, idle, soc0, aux_w, params, loss_map, ctrl, keep_trace)
+
+
+@pytest.mark.parametrize(
+    ("strategy", "idle", "soc0", "seconds"),
+    [("uniform", "paper", 0.20, None), ("vnorm", "paper", 0.20, None), ("vdclink", "physical", 0.20, None),
+     ("vdclink", "paper", 0.052, 300.0), ("vnorm", "physical", 0.001, 300.0), ("vdclink", "paper", 1.0, 200.0),
+     ("vdclink", "paper", 0.93, 200.0)],
+)  # fmt: skip
+def test_the_compiled_offline_loop_is_the_python_loop_bit_for_bit(manhattan, loss_map, strategy, idle, soc0, seconds):
+    """`simulate` runs the float controller's loop compiled whole; the HIL steps the Python generator over the
+    same kernels: every energy account, figure and trace sample equal (also in the BMS's derating bands, at both
+    ends, and with a pack that runs empty)."""
+    cycle = manhattan if seconds is None else manhattan.truncated(seconds)
+    compiled = simulate(cycle, strategy, idle, soc0, loss_map=loss_map)
+    stepped = _python_loop(cycle, strategy, idle, soc0, loss_map=loss_map)
+    assert compiled.energy == stepped.energy
+    assert compiled.figures == stepped.figures and compiled.limited_steps == stepped.limited_steps
+    assert compiled.warnings == stepped.warnings
+    if soc0 == 0.001:  # the case meant to run the pack empty does
+        assert any("pack empty" in w for w in compiled.warnings)
+    for name in ("speed_kmh", "demand_nm", "gamma", "front_nm", "rear_nm", "v_dc", "soc", "battery_power_w"):
+        np.testing.assert_array_equal(getattr(compiled.trace, name), getattr(stepped.trace, name), err_msg=name)
+    streamed = simulate(cycle, strategy, idle, soc0, loss_map=loss_map, keep_trace=False)
+    assert streamed.trace is None and streamed.energy == compiled.energy and streamed.figures == compiled.figures
+
+
+def test_a_pack_that_can_no_longer_feed_the_auxiliary_load_stops_the_run_with_one_line(manhattan, loss_map):
+    """Eq. 25 has no current for a power above V_oc^2 / 4R: a 160 kW auxiliary load starts (the pack gives
+    168 kW at 20 % SOC) and fails as the OCV falls; both loops say so alike."""
+    from plant.battery import BatteryLimitError
+
+    cycle = manhattan.truncated(120.0)
+    errors = []
+    for run in (simulate, _python_loop):
+        with pytest.raises(BatteryLimitError) as caught:
+            run(cycle, "uniform", "paper", 0.20, aux_w=160e3, loss_map=loss_map)
+        errors.append(str(caught.value))
+    assert errors[0] == errors[1] and "160.0 kW exceeds the pack's maximum" in errors[0]

@@ -57,9 +57,9 @@ def test_ideal_brake_distribution_moves_load_to_the_front_when_braking_harder():
 
 @given(st.floats(-2e4, 2e4), st.floats(0.0, 30.0))
 def test_level_road_fast_path_equals_the_general_equations(force_n, speed_ms):
-    from plant.vehicle import LevelRoad, acceleration_ms2, road_load_n
+    from plant.vehicle import acceleration_ms2, level_road, road_load_n
 
-    road = LevelRoad(DEFAULT.vehicle)
+    road = level_road(DEFAULT.vehicle)
     assert road.road_load_n(speed_ms) == pytest.approx(road_load_n(DEFAULT.vehicle, speed_ms), rel=1e-12)
     expected = acceleration_ms2(DEFAULT.vehicle, force_n, speed_ms)
     assert road.acceleration_ms2(force_n, speed_ms) == pytest.approx(expected, rel=1e-12, abs=1e-12)

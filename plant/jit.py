@@ -1,0 +1,40 @@
+"""numba for the 10 ms loop's arithmetic: `@kernel` compiles a plant function (nopython, cached on disk).
+
+The kernels are the plant's own functions, written on floats and arrays so that numba compiles them; the
+classes around them (`BatteryModel`, `MapSlice`, `FloatController`, ...) call them, and the offline loop
+(`plant.offline`) runs them all in one compiled call. `NUMBA_DISABLE_JIT=1` runs the same functions as Python
+(debugging, coverage, mutation testing).
+
+numba's disk cache checks only the file of the function it compiled, not the files of the kernels it calls;
+so the cache lives in a directory named by a hash of every plant module: an edit anywhere compiles afresh.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+import numba
+
+F = TypeVar("F", bound=Callable)
+
+
+def _cache_dir() -> str:
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for source in sorted(here.glob("*.py")):
+        digest.update(source.name.encode() + source.read_bytes())
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "shuttle-hil", f"numba-{numba.__version__}-{digest.hexdigest()[:16]}")
+
+
+if not os.environ.get("NUMBA_CACHE_DIR"):  # the user's choice wins
+    numba.config.CACHE_DIR = _cache_dir()
+
+
+def kernel(func: F) -> F:
+    """Compile `func` in nopython mode, cached across processes; IEEE semantics kept (no fastmath)."""
+    return numba.njit(cache=True, nogil=True)(func)
