@@ -40,7 +40,10 @@ def main() -> None:
     cycle = load_shipped("manhattan")
     print(f"loss map build (89 x 12 x 161 nodes, once per process): {build_s:.2f} s")
     t0 = time.perf_counter()
-    simulate(cycle.truncated(1.0), "vnorm", "paper", loss_map=lm)
+    for strategy in ("uniform", "vnorm"):  # both loops, every kernel
+        ctrl = FloatController(DEFAULT, lm, make_strategy(strategy, "paper"), True, DEFAULT.driveline.aux_power_w)
+        simulate(cycle.truncated(60.0), strategy, "paper", loss_map=lm)
+        simulate(cycle.truncated(60.0), strategy, "paper", loss_map=lm, controller=ctrl)
     first_s = time.perf_counter() - t0
     print(f"kernels' first call in this process (compiled, or loaded from numba's cache): {first_s:.2f} s")
     head = f"{'full Manhattan, 108,900 steps':<34}{'compiled s':>11}{'/ 0.5 s':>9}{'us/step':>9}"

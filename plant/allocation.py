@@ -17,7 +17,7 @@ import numpy as np
 
 from plant import battery
 from plant.battery import BatteryState, Pack, pack_of
-from plant.jit import kernel
+from plant.jit import kernel, plain
 from plant.maps import LossMap, MapArrays, MapSlice, slice_at, slice_dc_power_w
 from plant.params import Driveline, Params
 from plant.split import Strategy, optimal_gamma
@@ -97,11 +97,21 @@ class FloatController:
             min_discharge, min_charge,
         )  # fmt: skip
 
+        self._plain = plain(self.limits), plain(self.arrays), plain(self.pack)
+
     def idle(self, battery: BatteryState) -> None:
         return None
 
     def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation:
-        return Allocation(*allocate(self.limits, self.arrays, self.pack, demand_wheel_nm, live, battery.soc))
+        return Allocation(*_allocate(*self._plain, demand_wheel_nm, tuple(live), battery.soc))
+
+
+@kernel
+def _allocate(
+    c: tuple, m: tuple, pack: tuple, demand_wheel_nm: float, live: tuple, soc: float
+) -> tuple[float, float, float, bool]:
+    """`allocate` from Python, its records plain (`plant.jit.plain`)."""
+    return allocate(Limits(*c), MapArrays(*m), Pack(*pack), demand_wheel_nm, MapSlice(*live), soc)
 
 
 @kernel

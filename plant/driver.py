@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from plant import vehicle as veh
-from plant.jit import kernel
+from plant.jit import kernel, plain
 from plant.params import Vehicle
 
 KP_PER_S = 2.0  # proportional gain on the speed error, (m/s^2)/(m/s)
@@ -36,13 +36,23 @@ def torque_demand_nm(
     return force * f.radius_m, integral_m  # Eq. 6
 
 
+@kernel
+def _torque_demand_nm(
+    f: tuple, integral_m: float, v_ref_ms: float, v_ref_next_ms: float, speed_ms: float
+) -> tuple[float, float]:
+    """`torque_demand_nm` with its constants plain (`plant.jit.plain`): the Python loop's call."""
+    follower = Follower(veh.LevelRoad(*f[0]), *f[1:])
+    return torque_demand_nm(follower, integral_m, v_ref_ms, v_ref_next_ms, speed_ms)
+
+
 class SpeedFollower:
     """Feed-forward of the reference acceleration and the road load, plus PI."""
 
     def __init__(self, vehicle: Vehicle, dt_s: float) -> None:
         self.constants = Follower(veh.level_road(vehicle), vehicle.wheel_radius_m, dt_s)
+        self._plain = plain(self.constants)
         self.integral_m = 0.0
 
     def torque_demand_nm(self, v_ref_ms: float, v_ref_next_ms: float, speed_ms: float) -> float:
-        demand, self.integral_m = torque_demand_nm(self.constants, self.integral_m, v_ref_ms, v_ref_next_ms, speed_ms)
+        demand, self.integral_m = _torque_demand_nm(self._plain, self.integral_m, v_ref_ms, v_ref_next_ms, speed_ms)
         return demand

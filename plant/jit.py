@@ -35,6 +35,15 @@ if not os.environ.get("NUMBA_CACHE_DIR"):  # the user's choice wins
     numba.config.CACHE_DIR = _cache_dir()
 
 
+def plain(record: tuple) -> tuple:
+    """A record (a NamedTuple, nested ones too) as plain tuples: what a kernel called from Python takes.
+
+    numba reads a plain tuple's types in C, a NamedTuple's in Python (2-4 us an argument against 0.4 us), so
+    the kernels the Python loop calls every step take their records plain and rebuild them (`Record(*t)`,
+    free in compiled code)."""
+    return tuple(plain(v) if isinstance(v, tuple) and hasattr(v, "_fields") else v for v in record)
+
+
 def kernel(func: F) -> F:
     """Compile `func` in nopython mode, cached across processes; IEEE semantics kept (no fastmath)."""
     return numba.njit(cache=True, nogil=True)(func)

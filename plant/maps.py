@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from plant import motor as dq
-from plant.jit import kernel
+from plant.jit import kernel, plain
 from plant.params import DEFAULT, Driveline, Motor, Params
 
 F64 = NDArray[np.float64]
@@ -104,7 +104,13 @@ class LossMap:
         Bilinear in (speed, V_dc) here, linear in tau in the slice: the same
         trilinear interpolant as `losses_w`.
         """
-        return slice_at(self.arrays, speed_rpm, v_dc)
+        t_mot, t_gen, losses = _slice_at(self.plain_arrays, speed_rpm, v_dc)
+        return MapSlice(speed_rpm, t_mot, t_gen, losses, self.arrays.axes[5], self.inverter_efficiency)
+
+    @functools.cached_property
+    def plain_arrays(self) -> tuple:
+        """`arrays` as a plain tuple (`plant.jit.plain`)."""
+        return plain(self.arrays)
 
     @functools.cached_property
     def arrays(self) -> MapArrays:
@@ -174,6 +180,13 @@ def slice_at(m: MapArrays, speed_rpm: float, v_dc: float) -> MapSlice:
     t_gen = w0 * gen[i, j] + w1 * gen[i, j + 1] + w2 * gen[i + 1, j] + w3 * gen[i + 1, j + 1]
     losses = (w0 * c[0] + w1 * c[1] + w2 * c[2] + w3 * c[3]).reshape(3, m.tau.shape[0])
     return MapSlice(speed_rpm, t_mot, t_gen, losses, tau_step, m.inverter_efficiency)
+
+
+@kernel
+def _slice_at(m: tuple, speed_rpm: float, v_dc: float) -> tuple[float, float, F64]:
+    """`slice_at` from Python: the map plain (`plant.jit.plain`), the slice's limits and losses."""
+    sl = slice_at(MapArrays(*m), speed_rpm, v_dc)
+    return sl.motoring_limit_nm, sl.generating_limit_nm, sl.losses
 
 
 @kernel

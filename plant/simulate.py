@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
@@ -15,9 +16,9 @@ from plant.allocation import Allocation, Controller, FloatController, Limits, al
 from plant.battery import BatteryModel, BatteryState, Pack, limit_error, pack_of
 from plant.cycle import Cycle
 from plant.driver import Follower, SpeedFollower, torque_demand_nm
-from plant.jit import kernel
+from plant.jit import kernel, plain
 from plant.maps import LossMap, MapArrays, MapSlice, default_map, slice_at
-from plant.params import DEFAULT, DT_S, Params, wheel_torque_nm
+from plant.params import DEFAULT, DT_S, Params
 from plant.split import make_strategy
 from plant.step import (
     EMPTY_AT,
@@ -30,8 +31,10 @@ from plant.step import (
     Plant,
     initial_state,
     move_step,
+    move_step_plain,
     plant_of,
     rest_step,
+    rest_step_plain,
 )
 from plant.trace import COLUMNS, Trace, TraceFigures, TraceRecorder, add_row, no_figures
 
@@ -209,8 +212,8 @@ def plant_loop(
         k0, pending_demand, driver.integral_m, x = start.k, start.demand_nm, start.driver_integral_m, start.x.copy()
         recorder = start.recorder.copy(keep_trace)
     row = np.empty(COLUMNS)
-    maps = lm.arrays
-    _load_kernels(plant, pack, maps, x, driver)
+    plant_t, pack_t = plain(plant), plain(pack)
+    _load_kernels(params, plant_t, pack_t, lm, x, driver)
     for k in range(k0, n):
         speed, soc, v_dc, current, front_nm, rear_nm, front_a, rear_a = x[:8].tolist()
         if stop_when is not None and stop_when(k, speed):
@@ -221,7 +224,7 @@ def plant_loop(
         else:  # the first step from a state: its demand was asked before it was taken
             demand, pending_demand = pending_demand, None
         resting = speed == 0.0 and demand == 0.0
-        live = None if resting else slice_at(maps, speed * to_rpm, v_dc)  # V_dc as measured on the previous step
+        live = None if resting else lm.at(speed * to_rpm, v_dc)  # V_dc as measured on the previous step
         alloc = yield StepRequest(
             k, demand, live, BatteryState(soc, v_dc, current), 0.0 if resting else live.speed_rpm,
             (front_nm, rear_nm), (front_a, rear_a),
@@ -229,30 +232,31 @@ def plant_loop(
         while alloc is TAKE_STATE:
             alloc = yield PlantState(k, demand, driver.integral_m, x.copy(), recorder.copy())
         if resting:
-            ok = rest_step(plant, pack, x, row, k, ref)
+            ok = rest_step_plain(plant_t, pack_t, x, row, k, ref)
         else:
             front, rear, gamma, limited = alloc
-            ok = move_step(plant, pack, x, row, k, ref, demand, live, front, rear, float(gamma), bool(limited))
+            ok = move_step_plain(
+                plant_t, pack_t, x, row, k, ref, demand, tuple(live), front, rear, float(gamma), bool(limited)
+            )
         recorder.add(row)
         if not ok:
             raise limit_error(pack.r_ohm, battery.ocv_v(pack, soc), float(row[8]))
     return _outcome(x, recorder, params)
 
 
-def _load_kernels(plant: Plant, pack: Pack, maps: MapArrays, x: F64, driver: SpeedFollower) -> None:
+def _load_kernels(params: Params, plant: tuple, pack: tuple, lm: LossMap, x: F64, driver: SpeedFollower) -> None:
     """Calls each kernel a plant step and its bus frames use, on scratch data, with the argument types of the
     loop: compiled or loaded from numba's cache now, not in the first steps (a stall in real time)."""
-    row, v_dc = np.empty(COLUMNS), float(x[V_DC])
-    torque_demand_nm(driver.constants, 0.0, 0.0, 0.0, 0.0)
-    live = slice_at(maps, 0.0, v_dc)
-    rest_step(plant, pack, x.copy(), row, 0, 0.0)
-    move_step(plant, pack, x.copy(), row, 0, 0.0, 0.0, live, 0.0, 0.0, 0.5, False)
-    add_row(no_figures(), row)
-    wheel_torque_nm(plant.gear_ratio, plant.gear_efficiency, 0.0)  # the allocation a VCU's commands make
-    soc = float(x[SOC])  # the BMS's frames (hil.bench.plant_signals)
-    for limit in (battery.discharge_limit_w, battery.charge_limit_w, battery.discharge_current_limit_a,
-                  battery.charge_current_limit_a):  # fmt: skip
-        limit(pack, soc)
+    row, v_dc, soc = np.empty(COLUMNS), float(x[V_DC]), float(x[SOC])
+    copy.copy(driver).torque_demand_nm(0.0, 0.0, 0.0)
+    live = lm.at(0.0, v_dc)
+    rest_step_plain(plant, pack, x.copy(), row, 0, 0.0)
+    move_step_plain(plant, pack, x.copy(), row, 0, 0.0, 0.0, tuple(live), 0.0, 0.0, 0.5, False)
+    TraceRecorder(keep=False).add(row)
+    params.driveline.wheel_torque_nm(0.0)  # the allocation a VCU's commands make (`plant.allocation.applied`)
+    bms = BatteryModel(params.battery)  # the BMS's frames (`hil.bench.plant_signals`)
+    for limit in (bms.discharge_limit_w, bms.charge_limit_w, bms.discharge_current_limit_a, bms.charge_current_limit_a):
+        limit(soc)
 
 
 def offline_float(

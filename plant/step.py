@@ -146,6 +146,24 @@ def move_step(
 
 
 @kernel
+def rest_step_plain(c: tuple, pack: tuple, x: F64, row: F64, k: int, ref_ms: float) -> bool:
+    """`rest_step` from Python, its records plain (`plant.jit.plain`)."""
+    return rest_step(Plant(LevelRoad(*c[0]), *c[1:]), Pack(*pack), x, row, k, ref_ms)
+
+
+@kernel
+def move_step_plain(
+    c: tuple, pack: tuple, x: F64, row: F64, k: int, ref_ms: float, demand_nm: float, live: tuple,
+    front_cmd_nm: float, rear_cmd_nm: float, gamma: float, limited: bool,
+) -> bool:  # fmt: skip
+    """`move_step` from Python, its records plain (`plant.jit.plain`)."""
+    plant = Plant(LevelRoad(*c[0]), *c[1:])
+    return move_step(
+        plant, Pack(*pack), x, row, k, ref_ms, demand_nm, MapSlice(*live), front_cmd_nm, rear_cmd_nm, gamma, limited
+    )
+
+
+@kernel
 def _motor_pair(
     c: Plant, live: MapSlice, x: F64, shaft_nm: float, wheel_nm: float, omega_w: float, empty: bool
 ) -> float:
