@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
@@ -213,7 +212,7 @@ def plant_loop(
         recorder = start.recorder.copy(keep_trace)
     row = np.empty(COLUMNS)
     plant_t, pack_t = plain(plant), plain(pack)
-    _load_kernels(params, plant_t, pack_t, lm, x, driver)
+    load_kernels(params, lm)
     for k in range(k0, n):
         speed, soc, v_dc, current, front_nm, rear_nm, front_a, rear_a = x[:8].tolist()
         if stop_when is not None and stop_when(k, speed):
@@ -244,19 +243,22 @@ def plant_loop(
     return _outcome(x, recorder, params)
 
 
-def _load_kernels(params: Params, plant: tuple, pack: tuple, lm: LossMap, x: F64, driver: SpeedFollower) -> None:
-    """Calls each kernel a plant step and its bus frames use, on scratch data, with the argument types of the
-    loop: compiled or loaded from numba's cache now, not in the first steps (a stall in real time)."""
-    row, v_dc, soc = np.empty(COLUMNS), float(x[V_DC]), float(x[SOC])
-    copy.copy(driver).torque_demand_nm(0.0, 0.0, 0.0)
-    live = lm.at(0.0, v_dc)
+def load_kernels(params: Params, lm: LossMap) -> None:
+    """Calls each kernel a plant step and its bus frames use, on scratch data, with the argument types of
+    `plant_loop`: compiled (a machine's first run, about 15 s) or loaded from numba's cache now, not in the
+    first steps (a stall in real time; a peer's timeout across processes). The HIL's plant node calls it before
+    its start handshake."""
+    plant, pack = plain(plant_of(params, True, 0.0)), plain(pack_of(params.battery))
+    x, row = initial_state(0.5, 90.0, 0.0), np.empty(COLUMNS)
+    SpeedFollower(params.vehicle, DT_S).torque_demand_nm(0.0, 0.0, 0.0)
+    live = lm.at(0.0, 90.0)
     rest_step_plain(plant, pack, x.copy(), row, 0, 0.0)
     move_step_plain(plant, pack, x.copy(), row, 0, 0.0, 0.0, tuple(live), 0.0, 0.0, 0.5, False)
     TraceRecorder(keep=False).add(row)
     params.driveline.wheel_torque_nm(0.0)  # the allocation a VCU's commands make (`plant.allocation.applied`)
     bms = BatteryModel(params.battery)  # the BMS's frames (`hil.bench.plant_signals`)
     for limit in (bms.discharge_limit_w, bms.charge_limit_w, bms.discharge_current_limit_a, bms.charge_current_limit_a):
-        limit(soc)
+        limit(0.5)
 
 
 def offline_float(

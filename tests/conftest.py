@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import copy
 import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -19,6 +22,30 @@ from tests.once import computed_once
 # loads it from numba's cache (plant.jit), which hypothesis's default 200 ms deadline would call a failure
 settings.register_profile("untimed", deadline=None)
 settings.load_profile("untimed")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def plant_kernels_compiled():
+    """The plant's kernels compiled (a machine's first run, about 15 s) or loaded from numba's cache before the
+    first test, in this tree and in the installed copy that the CLI's processes import, so that no test's
+    timeout (a node waiting for its peer across processes) meets the compile (`plant.jit`)."""
+    from plant.allocation import FloatController
+    from plant.simulate import load_kernels
+    from plant.split import make_strategy
+
+    lm, cycle = default_map(DEFAULT), load_shipped("manhattan").truncated(2.0)
+    load_kernels(DEFAULT, lm)
+    for strategy in ("uniform", "vnorm"):
+        simulate(cycle, strategy, loss_map=lm)
+        simulate(
+            cycle,
+            strategy,
+            loss_map=lm,
+            controller=FloatController(DEFAULT, lm, make_strategy(strategy, "paper"), True, 400.0),
+        )
+    script = shutil.which("shuttle-hil", path=str(Path(sys.executable).parent))
+    if script is not None:
+        subprocess.run([script, "compare", "--duration", "1", "--quiet"], capture_output=True, timeout=900, check=False)
 
 
 @pytest.fixture(scope="session")

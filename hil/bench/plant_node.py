@@ -22,7 +22,7 @@ from hil.bench.plant_port import PlantPort
 from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
-from plant.simulate import PlantOutcome, PlantState, plant_loop
+from plant.simulate import PlantOutcome, PlantState, load_kernels, plant_loop
 
 
 class PlantNode:
@@ -53,6 +53,7 @@ class PlantNode:
             self.port = start[1]
             self.port.attach(bus, log)
         self.peer_poll = peer_poll  # both nodes in this thread: let the VCU node answer (lockstep) or step (real time)
+        load_kernels(params, lm)  # before the handshake: a VCU would not wait through a first compile
         self.loop = plant_loop(
             cycle, idle_paper, soc0, aux_w, params, lm, keep_trace, start[0] if start else None, until_step, stop_when
         )
