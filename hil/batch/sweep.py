@@ -82,12 +82,13 @@ class Shared:
 
 def _run(shared: Shared, point: Point) -> dict[str, Any]:
     """One row: the axes and what `sim --json` reports of its strategy."""
-    from hil.ecu.fixed_controller import FixedController, VcuBuild
     from plant.simulate import simulate
 
     params = params_for(point.battery_r_mohm)
     controller = None
-    if point.controller == "fixed":
+    if point.controller == "fixed":  # the firmware's imports (python-can among them) only when it runs
+        from hil.ecu.fixed_controller import FixedController, VcuBuild
+
         cal = shared.calibrations[(point.battery_r_mohm, point.idle_loss, point.tables)]
         vcu = VcuBuild("fixed", cal).make(point.strategy)
         controller = FixedController(vcu, params, "fixed")
