@@ -273,27 +273,28 @@ def offline_float(
     x = initial_state(*BatteryModel(params.battery).initial(soc0, aux_w))
     fig = no_figures()
     rows = np.empty((len(v_ref) - 1 if keep_trace else 0, COLUMNS))
-    follower = SpeedFollower(params.vehicle, DT_S).constants
-    steps = _offline(v_ref, x, fig, rows, follower, plant, pack, lm.arrays, controller.limits, params.motor_rpm_per_ms)
+    follower, last = SpeedFollower(params.vehicle, DT_S).constants, np.empty(COLUMNS)
+    steps = _offline(
+        v_ref, x, fig, rows, last, follower, plant, pack, lm.arrays, controller.limits, params.motor_rpm_per_ms
+    )
     if steps < len(v_ref) - 1:  # the pack could not give a step's power
-        raise limit_error(pack.r_ohm, battery.ocv_v(pack, float(x[SOC])), float(rows[steps, 8]))
+        raise limit_error(pack.r_ohm, battery.ocv_v(pack, float(x[SOC])), float(last[8]))
     return _outcome(x, TraceRecorder(keep_trace, fig, rows.reshape(-1)), params)
 
 
 @kernel
 def _offline(
-    v_ref: F64, x: F64, fig: F64, rows: F64, follower: Follower, plant: Plant, pack: Pack, maps: MapArrays,
-    limits: Limits, to_rpm: float,
+    v_ref: F64, x: F64, fig: F64, rows: F64, last: F64, follower: Follower, plant: Plant, pack: Pack,
+    maps: MapArrays, limits: Limits, to_rpm: float,
 ) -> int:  # fmt: skip
-    """`plant_loop`'s steps with `allocate` as the controller; the steps run (fewer than the cycle's when the
-    pack could not give a step's power)."""
+    """`plant_loop`'s steps with `allocate` as the controller, each row into `rows` (when it has one a step)
+    and `last`; the steps run (fewer than the cycle's when the pack could not give a step's power)."""
     integral_m = 0.0
     keep = rows.shape[0] > 0
-    scratch = np.empty(COLUMNS)
     for k in range(v_ref.shape[0] - 1):
         speed, ref = x[SPEED], v_ref[k]
         demand, integral_m = torque_demand_nm(follower, integral_m, ref, v_ref[k + 1], speed)
-        row = rows[k] if keep else scratch
+        row = rows[k] if keep else last
         if speed == 0.0 and demand == 0.0:
             ok = rest_step(plant, pack, x, row, k, ref)
         else:
@@ -302,6 +303,7 @@ def _offline(
             ok = move_step(plant, pack, x, row, k, ref, demand, live, front, rear, gamma, limited)
         add_row(fig, row)
         if not ok:
+            last[:] = row
             return k
     return v_ref.shape[0] - 1
 

@@ -143,7 +143,8 @@ def test_a_pack_that_can_no_longer_feed_the_auxiliary_load_stops_the_run_with_on
     cycle = manhattan.truncated(120.0)
     errors = []
     for run in (simulate, _python_loop):
-        with pytest.raises(BatteryLimitError) as caught:
-            run(cycle, "uniform", "paper", 0.20, aux_w=160e3, loss_map=loss_map)
-        errors.append(str(caught.value))
-    assert errors[0] == errors[1] and "160.0 kW exceeds the pack's maximum" in errors[0]
+        for keep_trace in (True, False):
+            with pytest.raises(BatteryLimitError) as caught:
+                run(cycle, "uniform", "paper", 0.20, aux_w=160e3, loss_map=loss_map, keep_trace=keep_trace)
+            errors.append(str(caught.value))
+    assert len(set(errors)) == 1 and "160.0 kW exceeds the pack's maximum" in errors[0]
