@@ -33,6 +33,12 @@ def _cache_dir() -> str:
 
 if not os.environ.get("NUMBA_CACHE_DIR"):  # the user's choice wins
     numba.config.CACHE_DIR = _cache_dir()
+# Code for the baseline x86-64 (or whatever the triple's generic CPU is), not this CPU's extensions: numba keys
+# its cache by the CPU's name and features, so a cache compiled for one CPU is a miss on another (the vcan
+# guest's emulated CPU, where compiling takes minutes; a cluster's other machines). 10 % slower here.
+if not os.environ.get("NUMBA_CPU_NAME"):
+    numba.config.CPU_NAME = "generic"
+    numba.config.CPU_FEATURES = ""
 
 
 def plain(record: tuple) -> tuple:
