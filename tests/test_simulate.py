@@ -148,3 +148,17 @@ def test_a_pack_that_can_no_longer_feed_the_auxiliary_load_stops_the_run_with_on
                 run(cycle, "uniform", "paper", 0.20, aux_w=160e3, loss_map=loss_map, keep_trace=keep_trace)
             errors.append(str(caught.value))
     assert len(set(errors)) == 1 and "160.0 kW exceeds the pack's maximum" in errors[0]
+
+
+def test_the_kernels_are_compiled_for_the_generic_cpu_so_that_one_cache_serves_every_cpu():
+    """numba keys its disk cache by the CPU's name and features: compiled for this CPU, the cache is a miss on
+    the vcan guest's emulated CPU (a compile of minutes under TCG) and on a cluster's other machines."""
+    import os
+
+    from numba.core.registry import cpu_target
+
+    import plant.jit  # noqa: F401  (sets the target before any compile)
+
+    if os.environ.get("NUMBA_CPU_NAME"):
+        pytest.skip("NUMBA_CPU_NAME is set: the user's target wins")
+    assert cpu_target.target_context.codegen().magic_tuple()[1:] == ("generic", "")
