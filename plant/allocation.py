@@ -10,6 +10,7 @@ brake blending, `plant.simulate`).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple, Protocol
 
@@ -19,7 +20,7 @@ from plant import battery
 from plant.battery import BatteryState, Pack, pack_of
 from plant.jit import kernel, plain
 from plant.maps import LossMap, MapArrays, MapSlice, slice_at, slice_dc_power_w
-from plant.params import Driveline, Params
+from plant.params import Battery, Driveline, Params
 from plant.split import Strategy, optimal_gamma
 from plant.vehicle import front_brake_share
 
@@ -80,23 +81,14 @@ class FloatController:
     name = "float"
 
     def __init__(self, params: Params, lm: LossMap, strategy: Strategy, idle_paper: bool, aux_w: float) -> None:
-        self.strategy = strategy
         self.arrays = lm.arrays
         self.pack = pack_of(params.battery)
-        b, v, d = params.battery, params.vehicle, params.driveline
-        discharge_full_above = b.soc_floor + b.soc_derate_band
-        charge_full_below = b.soc_ceiling - b.soc_derate_band
-        socs = np.linspace(discharge_full_above, 1.0, 1001)
-        min_discharge = min(battery.discharge_limit_w(self.pack, float(x)) for x in socs)
-        socs = np.linspace(0.0, charge_full_below, 1001)
-        min_charge = min(battery.charge_limit_w(self.pack, float(x)) for x in socs)
+        v, d = params.vehicle, params.driveline
         self.limits = Limits(
             d.gear_ratio, d.gear_efficiency, params.motor.max_speed_rpm, v.wheel_radius_m, v.mass_kg,
             v.front_static_fraction, v.cg_height_m / v.wheelbase_m, aux_w, idle_paper, strategy.optimised,
-            strategy.fixed_v_dc, float(np.max(lm.p_cu_w + lm.p_fe_w)), discharge_full_above, charge_full_below,
-            min_discharge, min_charge,
+            strategy.fixed_v_dc, lm.max_motor_loss_w, *_full_limits(params.battery),
         )  # fmt: skip
-
         self._plain = plain(self.limits), plain(self.arrays), plain(self.pack)
 
     def idle(self, battery: BatteryState) -> None:
@@ -104,6 +96,21 @@ class FloatController:
 
     def step(self, demand_wheel_nm: float, live: MapSlice, battery: BatteryState) -> Allocation:
         return Allocation(*_allocate(*self._plain, demand_wheel_nm, tuple(live), battery.soc))
+
+
+@functools.lru_cache(maxsize=16)
+def _full_limits(b: Battery) -> tuple[float, float, float, float]:
+    """The SOC window where the BMS does not derate (above the floor's band, below the ceiling's) and the pack's
+    smallest discharge and charge limits over it: a pack's fact, worked out once (a sweep makes a controller a
+    run)."""
+    pack = pack_of(b)
+    discharge_full_above = b.soc_floor + b.soc_derate_band
+    charge_full_below = b.soc_ceiling - b.soc_derate_band
+    socs = np.linspace(discharge_full_above, 1.0, 1001)
+    min_discharge = min(battery.discharge_limit_w(pack, float(x)) for x in socs)
+    socs = np.linspace(0.0, charge_full_below, 1001)
+    min_charge = min(battery.charge_limit_w(pack, float(x)) for x in socs)
+    return discharge_full_above, charge_full_below, min_discharge, min_charge
 
 
 @kernel

@@ -129,7 +129,6 @@ class BatteryModel:
     def __init__(self, params: Battery) -> None:
         self.p = params
         self.pack = pack_of(params)
-        self.capacity_as = params.capacity_as
         self.r_ohm = params.internal_resistance_ohm
 
     def ocv_v(self, soc: float) -> float:
@@ -146,7 +145,7 @@ class BatteryModel:
     def initial(self, soc: float, power_w: float = 0.0) -> BatteryState:
         ocv = self.ocv_v(soc)
         i = self.current_for_power(ocv, power_w)
-        return BatteryState(soc, ocv - i * self.p.internal_resistance_ohm, i)
+        return BatteryState(soc, ocv - i * self.r_ohm, i)
 
     def step(self, state: BatteryState, power_w: float, dt_s: float) -> BatteryState:
         """Draw `power_w` at the terminals for `dt_s` (negative charges)."""

@@ -108,6 +108,11 @@ class LossMap:
         return MapSlice(speed_rpm, t_mot, t_gen, losses, self.arrays.axes[5], self.inverter_efficiency)
 
     @functools.cached_property
+    def max_motor_loss_w(self) -> float:
+        """The largest copper + iron loss of one motor anywhere on the map."""
+        return float(np.max(self.p_cu_w + self.p_fe_w))
+
+    @functools.cached_property
     def plain_arrays(self) -> tuple:
         """`arrays` as a plain tuple (`plant.jit.plain`)."""
         return plain(self.arrays)

@@ -268,7 +268,7 @@ def offline_float(
     """`plant_loop` stepped by `FloatController`, compiled whole: the same kernels, the same result."""
     idle_paper = idle_loss == "paper"
     controller = FloatController(params, lm, make_strategy(strategy, idle_loss), idle_paper, aux_w)
-    pack, plant = pack_of(params.battery), plant_of(params, idle_paper, aux_w)
+    pack, plant = controller.pack, plant_of(params, idle_paper, aux_w)
     v_ref = cycle.resampled_ms(DT_S)
     x = initial_state(*BatteryModel(params.battery).initial(soc0, aux_w))
     fig = no_figures()
