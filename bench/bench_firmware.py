@@ -19,6 +19,7 @@ from pathlib import Path
 from timing import best_of
 
 from dbc.cbuild import STRICT_FLAGS
+from dbc.scaling import UNIT
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.io import Inputs
@@ -52,7 +53,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         lib = build_library(Path(tmp) / "lib", CALIBRATION)
         rec = Recorder(Vcu(CALIBRATION, VDCLINK))
-        simulate(cycle, "vdclink", loss_map=lm, controller=FixedController(rec, DEFAULT))
+        simulate(cycle, "vdclink", loss_map=lm, controller=FixedController(rec, DEFAULT, UNIT))
         trace = rec.inputs
         n = len(trace)
 
@@ -89,8 +90,8 @@ def main() -> None:
         print(f"  {'controller':<22}{'best s':>10}{'x float':>10}")
         controllers = {
             "float": lambda: None,
-            "fixed": lambda: FixedController(Vcu(CALIBRATION, VDCLINK), DEFAULT),
-            "c": lambda: FixedController(CVcu(lib, VDCLINK), DEFAULT, "c"),
+            "fixed": lambda: FixedController(Vcu(CALIBRATION, VDCLINK), DEFAULT, UNIT),
+            "c": lambda: FixedController(CVcu(lib, VDCLINK), DEFAULT, UNIT, "c"),
         }
         times = {
             name: best_of(lambda make=make: simulate(cycle, "vdclink", loss_map=lm, controller=make()), args.repeat)

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 from firmware_model.calib import Calibration
 from firmware_model.cint import div, i32, mul, shr
-from firmware_model.config import MIN_POWER_SPEED_RAW, POWER_LSB_W, Q14_ONE
+from firmware_model.config import MIN_POWER_SPEED_RAW, Q14_ONE
 
 
 class Split(NamedTuple):
@@ -39,7 +39,7 @@ def traction(cal: Calibration, demand_raw: int, gamma: int, motoring: int, disch
     if rear > motoring:
         rear = motoring
     front = div(demand, 2) - rear
-    available_w = mul(discharge_raw, POWER_LSB_W) - cal.aux_power_w
+    available_w = mul(discharge_raw, cal.power_lsb_w) - cal.aux_power_w
     if available_w <= 0:  # the BMS gives nothing beyond the auxiliary load: no traction, at any speed
         if front + rear > 0:
             front, rear = 0, 0
@@ -66,7 +66,7 @@ def braking(cal: Calibration, demand_raw: int, generating: int, charge_raw: int,
     if rear < -generating:
         rear = -generating
     if speed_raw >= MIN_POWER_SPEED_RAW:
-        accepted_w = i32(mul(charge_raw, POWER_LSB_W) + cal.aux_power_w)  # the auxiliary load takes its share
+        accepted_w = i32(mul(charge_raw, cal.power_lsb_w) + cal.aux_power_w)  # the auxiliary load takes its share
         cap = _power_torque(accepted_w, cal.generating_power_k, speed_raw)
         if i32(-2 * (front + rear)) > cap:
             front, rear = _scale(front, rear, -cap)

@@ -2,10 +2,14 @@
 
 Built offline from the plant by `plant.gamma_tables` (the one builder for the
 Python module `firmware_model.calibration` and the C `gamma_tables.h/.c`).
-Units are the wire's raw units (the DBC's), so that a lookup is a shift:
+Units are the wire's raw units (the DBC's), so that a lookup is a shift; the
+steps below are the shuttle's, and a bigger vehicle's wire multiplies those of
+torque, demand, voltage, current and power (`wire_steps`, `dbc.scaling`), which
+only the calibration's constants know:
 
 - speed: 0.25 rpm (Inv_MotorSpeed), demand: 0.25 Nm of total wheel torque
-  (Drv_TorqueDemand), V_dc: 0.01 V (Bms_PackVoltage), power: 10 W (BMS_LIMITS);
+  (Drv_TorqueDemand), V_dc: 0.01 V (Bms_PackVoltage), power: 10 W (BMS_LIMITS,
+  `power_lsb_w`);
 - every torque the controller computes: 0.01 Nm of motor-shaft torque
   (TrqCmd_Setpoint), int32, truncated toward zero;
 - gamma: 1/200 (Vcu_Gamma), uint8 in 0..100.
@@ -51,6 +55,12 @@ class Calibration(NamedTuple):
     ir_drop_q16: int  # the pack's internal resistance: V_dc raw drop per Bms_PackCurrent raw, Q16 (Eq. 25)
     vdc_fallback_raw: int  # the pack's lowest voltage: the V_dc the limits are taken at when it is unknown
     vdc_plausibility_raw: int  # band of BMS_STATUS's voltage against OCV(SOC) - R I (Eq. 25-26), 0.01 V
+    wire_steps: tuple[int, ...]  # the vehicle's wire: shuttle.dbc's steps of torque, demand, voltage, current,
+    # power times these (`dbc.scaling.Scales`, in that order)
+    power_lsb_w: int  # W per raw count of BmsLim_DischargePower and BmsLim_ChargePower
+    aux_current_raw: int  # the auxiliary load at the pack's lowest voltage, in Inv_DcCurrent counts (truncated)
+    rate_per_tick: int  # most a setpoint moves in a step: 0 to the motor's peak in >= 50 ms (the shuttle's 25 Nm)
+    safe_ramp_per_tick: int  # the same in SAFE: peak to zero in >= 250 ms (the shuttle's 5 Nm)
 
 
 # -- the calibration as data (`shuttle-hil tables --out DIR` writes it; the ECU builds and the model take it) --
@@ -61,6 +71,8 @@ GAMMA_RAW_MAX = 100  # gamma 0.5 in 1/200 (Vcu_Gamma)
 UINT16_MAX = 0xFFFF
 INT32_RANGE = (-(1 << 31), (1 << 31) - 1)
 _TABLES_U16 = ("motoring_limit", "generating_limit", "ocv_soc_raw", "ocv_v_raw")
+WIRE_FAMILIES = 5  # torque, demand, voltage, current, power
+WIRE_STEP_MAX = 100
 
 
 class CalibrationError(ValueError):
@@ -129,6 +141,14 @@ def _field(name: str, value: object, refuse):
         if data is None or any(g > GAMMA_RAW_MAX for g in data):
             raise refuse(name, f"must be hex bytes of gamma raw 0..{GAMMA_RAW_MAX}")
         return data
+    if name == "wire_steps":
+        if not isinstance(value, list) or len(value) != WIRE_FAMILIES or not all(
+            _whole(v) and 1 <= v <= WIRE_STEP_MAX for v in value
+        ):
+            raise refuse(name, f"must be {WIRE_FAMILIES} whole multipliers 1..{WIRE_STEP_MAX}")
+        return tuple(value)
+    if name == "power_lsb_w" and not (_whole(value) and value >= 1):
+        raise refuse(name, f"must be a whole number of W >= 1, got {value!r}")
     if name in _TABLES_U16:
         if not isinstance(value, list) or not value or not all(_whole(v) and 0 <= v <= UINT16_MAX for v in value):
             raise refuse(name, "must be a non-empty array of whole numbers 0..65535")

@@ -5,8 +5,6 @@ Times count 10 ms steps; torques are 0.01 Nm of motor-shaft torque; fractions Q1
 
 from __future__ import annotations
 
-from firmware_model.wire_layout import BMS_LIMITS
-
 TICK_MS = 10
 
 # Mode state machine (Vcu_Mode)
@@ -50,16 +48,9 @@ BRAKE_OVERRIDE_RAW = 20  # 10 % pedal with a positive torque demand: the demand 
 INV_STATE_FAULT = 3
 
 # Torque shaping
-RATE_PER_TICK = 2500  # 25 Nm per 10 ms per motor (2500 Nm/s: 0 to peak in 51 ms)
-SAFE_RAMP_PER_TICK = 500  # 5 Nm per 10 ms in SAFE (peak to zero in 260 ms)
 DERATE_Q14 = 8192  # DEGRADED: torque limits at 50 %
 Q14_ONE = 1 << 14
 
 # Plausibility and fallbacks
 SPEED_TOLERANCE_RAW = 800  # 200 rpm between a wheel and the median of the four
 MIN_POWER_SPEED_RAW = 4  # below 1 rpm the power limit does not bind (P = T * omega = 0)
-
-# W per raw count of BmsLim_DischargePower and BmsLim_ChargePower, from the DBC (an integer there)
-_POWER_SCALES = {s.scale for s in BMS_LIMITS.signals if s.name.endswith("Power")}
-assert len(_POWER_SCALES) == 1 and next(iter(_POWER_SCALES))[1] == 1
-POWER_LSB_W = next(iter(_POWER_SCALES))[0]

@@ -86,15 +86,15 @@ def vdc_plausible(cal: Calibration, vdc_raw: int, current_raw: int, soc_raw: int
 
 
 def vdc_now_raw(cal: Calibration, vdc_raw: int, current_raw: int, inverter_current_raw: list[int]) -> int:
-    """V_dc (0.01 V) as the link stands now: BMS_STATUS's reading lowered by R times the rise of the current
-    since it was taken (Eq. 25; OCV moves by microvolts in a few steps).  The current now is the four
-    inverters' DC currents (0.01 A) and the auxiliary load taken at the pack's floor (so never less than it
-    draws); BMS_STATUS's is 0.1 A.  A frame that came late in sequence, which E2E cannot tell from a fresh
-    one, is as old as its reading: this keeps the limits from a V_dc above the sagging link.  Never raised; the
-    rise is held to Bms_PackCurrent's range (the int32 headroom of the plausibility check's product)."""
-    aux_ca = div(mul(cal.aux_power_w, 10000), cal.vdc_fallback_raw)  # W / V in 0.01 A
+    """V_dc (Bms_PackVoltage counts) as the link stands now: BMS_STATUS's reading lowered by R times the rise of
+    the current since it was taken (Eq. 25; OCV moves by microvolts in a few steps).  The current now is the four
+    inverters' DC currents (Inv_DcCurrent counts, the shuttle's 0.01 A) and the auxiliary load taken at the
+    pack's floor (so never less than it draws); BMS_STATUS's counts are ten of them (0.1 A).  A frame that came
+    late in sequence, which E2E cannot tell from a fresh one, is as old as its reading: this keeps the limits
+    from a V_dc above the sagging link.  Never raised; the rise is held to Bms_PackCurrent's range (the int32
+    headroom of the plausibility check's product)."""
     now_ca = inverter_current_raw[0] + inverter_current_raw[1] + inverter_current_raw[2] + inverter_current_raw[3]
-    rise_da = div(now_ca + aux_ca - mul(current_raw, 10), 10)
+    rise_da = div(now_ca + cal.aux_current_raw - mul(current_raw, 10), 10)
     if rise_da <= 0:
         return vdc_raw
     rise_da = min(rise_da, BMS_CURRENT_RANGE[1])

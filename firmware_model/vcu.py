@@ -16,7 +16,7 @@ tests).  Per step:
    DEGRADED, with the limits derated), each motor's limit at the V_dc used,
    the battery's power limits; braking by the ideal distribution.  SAFE and a
    driver not in DRIVE ask for zero.
-5. Each setpoint moves at most `RATE_PER_TICK` (`SAFE_RAMP_PER_TICK` in SAFE)
+5. Each setpoint moves at most the calibration's `rate_per_tick` (`safe_ramp_per_tick` in SAFE)
    towards its target and is then clamped to the motor's limits.
 """
 
@@ -51,7 +51,6 @@ from firmware_model.config import (
     N_RX,
     NORMAL,
     Q14_ONE,
-    RATE_PER_TICK,
     RECOVERY_TICKS,
     RX_BMS,
     RX_DRIVER,
@@ -60,7 +59,6 @@ from firmware_model.config import (
     RXERR_COUNTER,
     RXERR_CRC,
     SAFE,
-    SAFE_RAMP_PER_TICK,
     SPEED_TOLERANCE_RAW,
     STRATEGY_NAMES,
     TIMEOUT_TICKS,
@@ -227,7 +225,7 @@ class Vcu:
             motoring = div(mul(motoring, DERATE_Q14), Q14_ONE)
             generating = div(mul(generating, DERATE_Q14), Q14_ONE)
         targets, gamma, override = self._targets(speed, vdc, motoring, generating)
-        rate = SAFE_RAMP_PER_TICK if self.mode == SAFE else RATE_PER_TICK
+        rate = self.cal.safe_ramp_per_tick if self.mode == SAFE else self.cal.rate_per_tick
         for w in range(4):
             previous = self.setpoint[w]
             value = targets[w]

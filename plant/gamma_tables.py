@@ -1,8 +1,9 @@
 """Offline builder of the VCU's calibration: gamma_opt tables, torque limits, constants.
 
 The plant's optimisation (Eq. 24 over the loss maps) and its parameters are
-turned into integers in the units of the wire (the DBC's raw signals), so that
-the firmware indexes a table with a shift and never converts a unit:
+turned into integers in the units of the vehicle's wire (the raw signals of its
+DBC, `plant.wire_fit.scales`), so that the firmware indexes a table with a shift
+and never converts a unit:
 
 - gamma tables are piecewise constant over cells: a raw input selects its cell
   by `raw >> shift` and the stored value is gamma_opt at the cell's centre
@@ -16,7 +17,7 @@ the firmware indexes a table with a shift and never converts a unit:
 The table format is the vehicle's own (`table_format`): each axis's cells as narrow as a power of two of its
 wire LSB allows within a cell budget, over the motor's top speed, the four motors' peak wheel torque and the
 loss map's V_dc nodes (the shuttle's: 128 rpm x 35, 128 Nm x 43, 5.12 V x 9 from 68 V).  A vehicle whose figures
-the wire cannot carry is refused first (`plant.wire_fit`).
+no wire can carry is refused first (`plant.wire_fit`).
 
 One builder feeds the committed data `firmware_model/calibration.json` (the shuttle's, the default), the disk
 cache of every other vehicle's (`calibration`, `plant.cache`) and the C `gamma_tables.h/.c`; a test fails when
@@ -29,10 +30,11 @@ import hashlib
 import math
 from dataclasses import asdict
 from fractions import Fraction
+from typing import NamedTuple
 
 import numpy as np
 
-from dbc import database
+from dbc.scaling import UNIT, Scales, database
 from firmware_model.calib import Calibration, TableFormat, load, to_json
 from plant import cache, wire_fit
 from plant.maps import LossMap, MapSlice, default_map, peak_wheel_torque_nm
@@ -44,17 +46,36 @@ LIMIT_MARGIN_NM = 0.02  # below the interpolated plant limit, beside the sampled
 TIE_REL = 1e-9  # gamma costs this close count as a tie (`optimal_gamma`): the same table on every CPU
 
 
-def _scale(message: str, signal: str) -> Fraction:
-    return Fraction(str(database().get_message_by_name(message).get_signal_by_name(signal).scale))
+class Steps(NamedTuple):
+    """One raw count, in its unit, of each signal the calibration's integers count, on one vehicle's wire."""
+
+    speed_rpm: Fraction  # Inv_MotorSpeed
+    demand_nm: Fraction  # Drv_TorqueDemand
+    gamma: Fraction  # Vcu_Gamma: gamma is stored as the wire's raw value
+    torque_nm: Fraction  # TrqCmd_Setpoint: every firmware torque is in this unit
+    vdc_v: Fraction  # Bms_PackVoltage
+    soc_pct: Fraction  # Bms_Soc
+    current_a: Fraction  # Bms_PackCurrent
+    inverter_current_a: Fraction  # Inv_DcCurrent
+    power_w: Fraction  # BmsLim_DischargePower
 
 
-SPEED_LSB_RPM = _scale("INV_FL_STATUS", "Inv_MotorSpeed")
-DEMAND_LSB_NM = _scale("DRIVER_DEMAND", "Drv_TorqueDemand")
-GAMMA_LSB = _scale("VCU_STATUS", "Vcu_Gamma")  # gamma is stored as the wire's raw value
-TORQUE_LSB_NM = _scale("VCU_TRQ_CMD_FL", "TrqCmd_Setpoint")  # every firmware torque is in this unit
-VDC_LSB_V = _scale("BMS_STATUS", "Bms_PackVoltage")
-SOC_LSB_PCT = _scale("BMS_STATUS", "Bms_Soc")
-CURRENT_LSB_A = _scale("BMS_STATUS", "Bms_PackCurrent")
+def steps(scales: Scales = UNIT) -> Steps:
+    """The steps of the wire with these multipliers (`dbc.scaling`), from its DBC."""
+    db = database(scales)
+
+    def step(message: str, signal: str) -> Fraction:
+        return Fraction(str(db.get_message_by_name(message).get_signal_by_name(signal).scale))
+
+    return Steps(
+        step("INV_FL_STATUS", "Inv_MotorSpeed"), step("DRIVER_DEMAND", "Drv_TorqueDemand"),
+        step("VCU_STATUS", "Vcu_Gamma"), step("VCU_TRQ_CMD_FL", "TrqCmd_Setpoint"),
+        step("BMS_STATUS", "Bms_PackVoltage"), step("BMS_STATUS", "Bms_Soc"), step("BMS_STATUS", "Bms_PackCurrent"),
+        step("INV_FL_STATUS", "Inv_DcCurrent"), step("BMS_LIMITS", "BmsLim_DischargePower"),
+    )  # fmt: skip
+
+
+SHUTTLE_STEPS = steps()
 
 
 # the most cells an axis may have (flash: at most 48 x 12 x 64 = 36,864 B of V_dc-aware gamma)
@@ -63,6 +84,9 @@ SPEED_CELLS_MAX, DEMAND_CELLS_MAX, VDC_CELLS_MAX = 48, 64, 12
 # (the shuttle's 3 V, 3.6 % of 82 V) for the table's accuracy over temperature and ageing and the pack's
 # polarisation, which this plant does not model
 VDC_PLAUSIBILITY_OF_NOMINAL = 30
+# the setpoints' rate limits: 0 to the motor's peak in no less than 5 steps (50 ms), and in SAFE peak to zero in no
+# less than 25 steps (250 ms): the shuttle's 25 Nm and 5 Nm per step of its 128 Nm
+RATE_TICKS_TO_PEAK, SAFE_TICKS_TO_ZERO = 5, 25
 
 
 def _axis(span_raw: float, most: int) -> tuple[int, int]:
@@ -75,25 +99,26 @@ def _axis(span_raw: float, most: int) -> tuple[int, int]:
 
 def table_format(params: Params, lm: LossMap) -> TableFormat:
     """The vehicle's table format: speed to the motor's top, demand to the four motors' peak wheel torque (Eq. 6
-    through the gear), V_dc over the loss map's nodes."""
+    through the gear), V_dc over the loss map's nodes, in its wire's counts."""
+    st = steps(wire_fit.scales(params, lm))
     peak_wheel_nm = peak_wheel_torque_nm(params, lm)
-    speed_shift, speed_cells = _axis(params.motor.max_speed_rpm / float(SPEED_LSB_RPM), SPEED_CELLS_MAX)
-    demand_shift, demand_cells = _axis(peak_wheel_nm / float(DEMAND_LSB_NM), DEMAND_CELLS_MAX)
-    origin_raw = round(float(lm.v_dc[0]) / float(VDC_LSB_V))
-    vdc_shift, vdc_cells = _axis(float(lm.v_dc[-1]) / float(VDC_LSB_V) - origin_raw, VDC_CELLS_MAX)
+    speed_shift, speed_cells = _axis(params.motor.max_speed_rpm / float(st.speed_rpm), SPEED_CELLS_MAX)
+    demand_shift, demand_cells = _axis(peak_wheel_nm / float(st.demand_nm), DEMAND_CELLS_MAX)
+    origin_raw = round(float(lm.v_dc[0]) / float(st.vdc_v))
+    vdc_shift, vdc_cells = _axis(float(lm.v_dc[-1]) / float(st.vdc_v) - origin_raw, VDC_CELLS_MAX)
     return TableFormat(speed_shift, speed_cells, demand_shift, demand_cells, origin_raw, vdc_shift, vdc_cells)
 
 
-def speed_rpm(fmt: TableFormat, index: float) -> float:
-    return float(index * (1 << fmt.speed_shift) * SPEED_LSB_RPM)
+def speed_rpm(fmt: TableFormat, st: Steps, index: float) -> float:
+    return float(index * (1 << fmt.speed_shift) * st.speed_rpm)
 
 
-def demand_nm(fmt: TableFormat, index: float) -> float:
-    return float(index * (1 << fmt.demand_shift) * DEMAND_LSB_NM)
+def demand_nm(fmt: TableFormat, st: Steps, index: float) -> float:
+    return float(index * (1 << fmt.demand_shift) * st.demand_nm)
 
 
-def vdc_v(fmt: TableFormat, index: float) -> float:
-    return float((fmt.vdc_origin_raw + index * (1 << fmt.vdc_shift)) * VDC_LSB_V)
+def vdc_v(fmt: TableFormat, st: Steps, index: float) -> float:
+    return float((fmt.vdc_origin_raw + index * (1 << fmt.vdc_shift)) * st.vdc_v)
 
 
 def source_hash(params: Params, fmt: TableFormat | None, idle_loss: str) -> str:
@@ -123,7 +148,7 @@ def _source_lines(params: Params) -> tuple[str, ...]:
 
 def _gamma_raw(sl: MapSlice, demand_shaft_nm: float, idle_paper: bool) -> int:
     gamma, _ = optimal_gamma(sl, demand_shaft_nm, idle_paper, TIE_REL)
-    return round(gamma / GAMMA_LSB)
+    return round(gamma / SHUTTLE_STEPS.gamma)  # Vcu_Gamma's step is every wire's
 
 
 def power_efficiency(lm: LossMap, generating: bool) -> float:
@@ -172,31 +197,32 @@ def _conservative_nodes(lm: LossMap, s_nodes: list[float], v_nodes: list[float],
 def build(
     lm: LossMap, params: Params = DEFAULT, fmt: TableFormat | None = None, idle_loss: str = "paper"
 ) -> Calibration:
-    """The calibration of these parameters in this table format (None: the vehicle's own), refused if the
-    vehicle does not fit the wire."""
-    wire_fit.check(params, lm)
+    """The calibration of these parameters in this table format (None: the vehicle's own), on the vehicle's
+    wire (refused if none carries it)."""
+    scales = wire_fit.scales(params, lm)
+    st = steps(scales)
     asked, fmt = fmt, fmt or table_format(params, lm)
     idle_paper = idle_loss == "paper"
     dl, veh = params.driveline, params.vehicle
     to_shaft = 1.0 / (dl.gear_ratio * dl.gear_efficiency)
     vdclink, vnorm = [], []
     for i in range(fmt.speed_cells):
-        speed = speed_rpm(fmt, i + 0.5)
-        demands = [demand_nm(fmt, k + 0.5) * to_shaft for k in range(fmt.demand_cells)]
+        speed = speed_rpm(fmt, st, i + 0.5)
+        demands = [demand_nm(fmt, st, k + 0.5) * to_shaft for k in range(fmt.demand_cells)]
         for j in range(fmt.vdc_cells):
-            sl = lm.at(speed, vdc_v(fmt, j + 0.5))
+            sl = lm.at(speed, vdc_v(fmt, st, j + 0.5))
             vdclink += [_gamma_raw(sl, d, idle_paper) for d in demands]
         sl = lm.at(speed, params.battery.nominal_voltage_v)
         vnorm += [_gamma_raw(sl, d, idle_paper) for d in demands]
-    s_nodes = [speed_rpm(fmt, i) for i in range(fmt.speed_cells + 1)]
-    v_nodes = [vdc_v(fmt, j) for j in range(fmt.vdc_cells + 1)]
+    s_nodes = [speed_rpm(fmt, st, i) for i in range(fmt.speed_cells + 1)]
+    v_nodes = [vdc_v(fmt, st, j) for j in range(fmt.vdc_cells + 1)]
     # the plant's own limits (the loss map's, held flat above its 112 V), made safe to interpolate
     mot = _conservative_nodes(lm, s_nodes, v_nodes, generating=False)
     gen = _conservative_nodes(lm, s_nodes, v_nodes, generating=True)
-    lsb = float(TORQUE_LSB_NM)
+    lsb = float(st.torque_nm)
     # front share = l_r/L + h/L * a/g with a = -T_d / (r m) (plant.vehicle.ideal_front_brake_share)
     slope_per_nm = veh.cg_height_m / (veh.wheelbase_m * G_MS2 * veh.wheel_radius_m * veh.mass_kg)
-    speed_to_rad_s = float(SPEED_LSB_RPM) * math.pi / 30.0
+    speed_to_rad_s = float(st.speed_rpm) * math.pi / 30.0
     eta_mot = power_efficiency(lm, generating=False)
     eta_gen = power_efficiency(lm, generating=True)
     return Calibration(
@@ -209,20 +235,39 @@ def build(
         # truncated (not rounded) to 0.01 Nm: the firmware never asks for more than the motor gives
         motoring_limit=tuple(int(x / lsb) for x in mot.ravel()),
         generating_limit=tuple(int(x / lsb) for x in gen.ravel()),
-        ocv_soc_raw=tuple(round(100.0 * soc / float(SOC_LSB_PCT)) for soc in params.battery.ocv_soc),
-        ocv_v_raw=tuple(round(v / float(VDC_LSB_V)) for v in params.battery.ocv_v),
-        max_speed_raw=round(params.motor.max_speed_rpm / float(SPEED_LSB_RPM)),
-        drive_to_shaft_q14=round(float(DEMAND_LSB_NM) / lsb * to_shaft * Q14),
-        brake_to_shaft_q14=round(float(DEMAND_LSB_NM) / lsb * dl.gear_efficiency / dl.gear_ratio * Q14),
+        ocv_soc_raw=tuple(round(100.0 * soc / float(st.soc_pct)) for soc in params.battery.ocv_soc),
+        ocv_v_raw=tuple(round(v / float(st.vdc_v)) for v in params.battery.ocv_v),
+        max_speed_raw=round(params.motor.max_speed_rpm / float(st.speed_rpm)),
+        drive_to_shaft_q14=round(float(st.demand_nm) / lsb * to_shaft * Q14),
+        brake_to_shaft_q14=round(float(st.demand_nm) / lsb * dl.gear_efficiency / dl.gear_ratio * Q14),
         brake_share_static_q14=round(veh.front_static_fraction * Q14),
-        brake_share_slope_q28=round(slope_per_nm * float(DEMAND_LSB_NM) * (1 << 28)),
+        brake_share_slope_q28=round(slope_per_nm * float(st.demand_nm) * (1 << 28)),
         motoring_power_k=round(eta_mot / (lsb * speed_to_rad_s)),
         generating_power_k=round(1.0 / (eta_gen * lsb * speed_to_rad_s)),
         aux_power_w=round(params.auxiliary.power_w),
-        ir_drop_q16=round(params.battery.internal_resistance_ohm * float(CURRENT_LSB_A / VDC_LSB_V) * (1 << 16)),
-        vdc_fallback_raw=round(params.battery.min_voltage_v / float(VDC_LSB_V)),
-        vdc_plausibility_raw=round(params.battery.nominal_voltage_v / VDC_PLAUSIBILITY_OF_NOMINAL / float(VDC_LSB_V)),
+        ir_drop_q16=round(params.battery.internal_resistance_ohm * float(st.current_a / st.vdc_v) * (1 << 16)),
+        vdc_fallback_raw=round(params.battery.min_voltage_v / float(st.vdc_v)),
+        vdc_plausibility_raw=round(params.battery.nominal_voltage_v / VDC_PLAUSIBILITY_OF_NOMINAL / float(st.vdc_v)),
+        wire_steps=tuple(scales),
+        power_lsb_w=int(st.power_w),
+        aux_current_raw=_aux_current_raw(params, st),
+        rate_per_tick=_ramp(mot, gen, lsb, RATE_TICKS_TO_PEAK),
+        safe_ramp_per_tick=_ramp(mot, gen, lsb, SAFE_TICKS_TO_ZERO),
     )
+
+
+def _ramp(mot: np.ndarray, gen: np.ndarray, lsb: float, ticks: int) -> int:
+    """A rate limit per step: the motor's peak (its largest limit node, in setpoint counts) over `ticks` steps,
+    down to whole hundreds of counts, at least 100."""
+    peak_raw = int(max(float(np.max(mot)), float(np.max(gen))) / lsb)
+    return max(peak_raw // ticks // 100 * 100, 100)
+
+
+def _aux_current_raw(params: Params, st: Steps) -> int:
+    """The auxiliary load's current at the pack's lowest voltage, in Inv_DcCurrent counts, truncated (the
+    shuttle's W x 10000 / V_dc raw: W over 0.01 V in 0.01 A); in whole counts, so exact."""
+    vdc_raw = round(params.battery.min_voltage_v / float(st.vdc_v))
+    return int(Fraction(round(params.auxiliary.power_w)) / (vdc_raw * st.vdc_v) / st.inverter_current_a)
 
 
 def calibration(

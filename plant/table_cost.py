@@ -16,21 +16,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from dbc.scaling import Scales
 from firmware_model import lookup
 from firmware_model.calib import Calibration, TableFormat
 from firmware_model.config import VDCLINK
 from plant.cycle import load_shipped
-from plant.gamma_tables import (
-    DEMAND_LSB_NM,
-    GAMMA_LSB,
-    SPEED_LSB_RPM,
-    VDC_LSB_V,
-    build,
-    demand_nm,
-    speed_rpm,
-    table_format,
-    vdc_v,
-)
+from plant.gamma_tables import Steps, build, demand_nm, speed_rpm, steps, table_format, vdc_v
 from plant.maps import LossMap
 from plant.params import DEFAULT, DT_S, Params
 from plant.simulate import SimResult, simulate
@@ -83,23 +74,23 @@ def _points(run: SimResult, params: Params) -> list[tuple[float, float, float]]:
     return list(zip((t.speed_kmh * to_rpm)[moving], t.demand_nm[moving], t.v_dc[moving], strict=True))
 
 
-def _trilinear(cal: Calibration, lm: LossMap, idle_paper: bool, to_shaft: float):
+def _trilinear(cal: Calibration, st: Steps, lm: LossMap, idle_paper: bool, to_shaft: float):
     f = cal.fmt
     nodes = np.empty((f.speed_cells + 1, f.vdc_cells + 1, f.demand_cells + 1))
     for i in range(f.speed_cells + 1):
         for j in range(f.vdc_cells + 1):
-            sl = lm.at(speed_rpm(f, i), vdc_v(f, j))
+            sl = lm.at(speed_rpm(f, st, i), vdc_v(f, st, j))
             for k in range(f.demand_cells + 1):
                 # demand node 0 stands for "just above zero" (at zero nothing is split)
-                d = demand_nm(f, max(k, 0.05)) * to_shaft
+                d = demand_nm(f, st, max(k, 0.05)) * to_shaft
                 nodes[i, j, k] = optimal_gamma(sl, d, idle_paper)[0]
 
     def gamma(rpm: float, demand: float, vdc: float) -> float:
         pos = []
         for x, step, n in (
-            (rpm, speed_rpm(f, 1), f.speed_cells),
-            (vdc - vdc_v(f, 0), vdc_v(f, 1) - vdc_v(f, 0), f.vdc_cells),
-            (demand, demand_nm(f, 1), f.demand_cells),
+            (rpm, speed_rpm(f, st, 1), f.speed_cells),
+            (vdc - vdc_v(f, st, 0), vdc_v(f, st, 1) - vdc_v(f, st, 0), f.vdc_cells),
+            (demand, demand_nm(f, st, 1), f.demand_cells),
         ):
             u = min(max(x / step, 0.0), n - 1e-9)
             pos.append((int(u), u - int(u)))
@@ -115,6 +106,7 @@ def measure(
 ) -> Cost:
     idle_paper = run.idle_loss == "paper"
     cal = build(lm, params, fmt, run.idle_loss)
+    st = steps(Scales(*cal.wire_steps))
     dl = params.driveline
     to_shaft = 1.0 / (dl.gear_ratio * dl.gear_efficiency)
     if method == "cell":
@@ -123,13 +115,13 @@ def measure(
             raw = lookup.gamma_raw(
                 cal,
                 VDCLINK,
-                round(rpm / float(SPEED_LSB_RPM)),
-                round(vdc / float(VDC_LSB_V)),
-                round(demand / float(DEMAND_LSB_NM)),
+                round(rpm / float(st.speed_rpm)),
+                round(vdc / float(st.vdc_v)),
+                round(demand / float(st.demand_nm)),
             )
-            return raw * float(GAMMA_LSB)
+            return raw * float(st.gamma)
     elif method == "trilinear":
-        gamma = _trilinear(cal, lm, idle_paper, to_shaft)
+        gamma = _trilinear(cal, st, lm, idle_paper, to_shaft)
     else:
         raise ValueError(f"unknown lookup '{method}' (cell, trilinear)")
     extra_w_steps = 0.0

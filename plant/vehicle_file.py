@@ -296,12 +296,15 @@ CROSS_RULES = (
 
 def derived_figures(p: pp.Params) -> dict[str, dict[str, Any]]:
     """What follows from the values (`vehicle show`): the wheel's rolling radius, the top speed at the motor's top,
-    the peak torques and power at the pack's nominal voltage (the loss map's), the pack's energy and capacity."""
-    from plant.maps import default_map
+    the peak torques and power at the pack's nominal voltage (the loss map's), the pack's energy and capacity, the
+    steps of its wire (`plant.wire_fit.scales`)."""
+    from plant import wire_fit
+    from plant.maps import default_map, peak_wheel_torque_nm
 
     v, d, m, b = p.vehicle, p.driveline, p.motor, p.battery
     speeds = np.linspace(0.0, m.max_speed_rpm, 89)
-    limit_nm = default_map(p).torque_limits_nm(speeds, b.nominal_voltage_v)[0]
+    lm = default_map(p)
+    limit_nm = lm.torque_limits_nm(speeds, b.nominal_voltage_v)[0]
     peak_kw = float(np.max(limit_nm * speeds * math.pi / 30.0)) / 1e3
     figures = (
         ("gear_ratio", "gear ratio", d.gear_ratio, ""),
@@ -310,13 +313,17 @@ def derived_figures(p: pp.Params) -> dict[str, dict[str, Any]]:
         ("motor_rpm_per_kmh", "motor speed per km/h", p.motor_rpm_per_ms / 3.6, "rpm"),
         ("peak_motor_torque_nm", f"peak motor torque at {b.nominal_voltage_v:g} V", float(limit_nm[0]), "Nm"),
         ("peak_motor_power_kw", f"peak motor power at {b.nominal_voltage_v:g} V", peak_kw, "kW"),
-        ("peak_wheel_torque_nm", "peak wheel torque, 4 motors", 4 * float(limit_nm[0]) * d.gear_ratio *
-         d.gear_efficiency, "Nm"),
+        ("peak_wheel_torque_nm", "peak wheel torque, 4 motors", peak_wheel_torque_nm(p, lm), "Nm"),
         ("pack_energy_kwh", "pack energy", b.energy_kwh, "kWh"),
         ("pack_mean_ocv_v", "pack mean OCV", b.mean_ocv_v, "V"),
         ("pack_capacity_ah", "pack capacity", b.capacity_as / 3600.0, "Ah"),
     )  # fmt: skip
     out = {key: {"what": what, "value": value, "unit": unit} for key, what, value, unit in figures}
+    try:
+        wire = f"wire: shuttle.dbc with {wire_fit.scales(p, lm).describe()}"
+    except wire_fit.WireFitError as exc:
+        wire = f"wire: none carries it ({exc})"
+    out["wire"] = {"what": wire, "value": None, "unit": ""}
     if isinstance(m, pp.MappedMotor) and len(m.table.vdc_v) == 1:
         what = f"map measured at one voltage, {m.table.vdc_v[0]:g} V: vdclink is vnorm"
         out["map_voltages"] = {"what": what, "value": None, "unit": ""}

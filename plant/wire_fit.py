@@ -1,8 +1,11 @@
-"""Does a vehicle fit the wire? Each figure the bus must carry against the DBC signal that carries it.
+"""A vehicle's wire: each figure the bus must carry against the DBC signal that carries it.
 
-The wire is one DBC for every vehicle (`dbc/shuttle.dbc`); a vehicle whose figures a signal cannot carry is
-refused, naming the signal, its range and the vehicle's figure (`WireFitError`).  The figures are the ones the
-bench puts on the bus at their largest: the motors' torque limits (commands and actual torque), the motors' top
+The wire is `dbc/shuttle.dbc` with, per family of signals (torque, demand, voltage, current, power), the
+smallest whole multiplier of its steps that carries the vehicle's figures (`scales`, `dbc.scaling`): the finest
+step the signal's bits allow; the shuttle's are all 1, its DBC unchanged.  A figure that no multiplier carries,
+or one outside the families (the motor's speed, the table axis of the firmware), is refused, naming the signal,
+its range and the vehicle's figure (`WireFitError`).  The figures are the ones the bench puts on the bus at their
+largest: the motors' torque limits (commands and actual torque), the motors' top
 speed, the four motors' peak wheel torque (the driver's demand), the pack's highest voltage and current limits
 (the BMS), the BMS's largest power limits, and an inverter's DC current at its motor's torque limits over the
 loss map (DC power over the node's V_dc, the pack's lowest voltage where the map reaches below it).
@@ -10,11 +13,13 @@ loss map (DC power over the node's V_dc, the pack's lowest voltage where the map
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from dbc import database
+from dbc.scaling import FAMILIES, MULTIPLIER_MAX, Scales
 from plant.maps import LossMap, peak_wheel_torque_nm
 from plant.params import Params
 
@@ -54,13 +59,21 @@ def needs(params: Params, lm: LossMap) -> list[Need]:
     ]  # fmt: skip
 
 
-def check(params: Params, lm: LossMap) -> None:
-    """Refuse the vehicle at the first figure its signal cannot carry."""
+def scales(params: Params, lm: LossMap) -> Scales:
+    """The vehicle's wire: per family, the smallest whole multiplier of shuttle.dbc's steps that carries its
+    figures; refused at the first figure that none up to MULTIPLIER_MAX carries."""
     db = database()
+    wanted = dict.fromkeys(FAMILIES, 1)
     for need in needs(params, lm):
         signal = db.get_message_by_name(need.message).get_signal_by_name(need.signal)
-        if not need.figure <= signal.maximum:
+        family = next((f for f, names in FAMILIES.items() if need.signal in names), None)
+        most = MULTIPLIER_MAX if family is not None else 1
+        if not need.figure <= signal.maximum * most:  # NaN too
             raise WireFitError(
                 f"vehicle '{params.name}' does not fit the wire: {need.signal} ({need.message}) carries "
-                f"{signal.minimum:g}..{signal.maximum:g} {signal.unit}, {need.what} is {need.figure:.5g} {signal.unit}"
+                f"{signal.minimum * most:g}..{signal.maximum * most:g} {signal.unit}"
+                f"{' at its coarsest step' if family else ''}, {need.what} is {need.figure:.5g} {signal.unit}"
             )
+        if family is not None:
+            wanted[family] = max(wanted[family], math.ceil(need.figure / signal.maximum))
+    return Scales(**wanted)

@@ -9,7 +9,10 @@ What ADVISOR's own script does with the tables, and what this one writes (MC_PM2
   positive speed (its lines 66-82).  This script writes that loss, loss_w, on the full grid, torques from
   -max to +max;
 - the envelope is `mc_max_trq` times `mc_overtrq_factor` (ADVISOR's simulation multiplies the continuous curve by
-  it: the peak it enforces), the same magnitude generating (`mc_max_gen_trq = -mc_max_trq`, "estimate");
+  it: the peak it enforces), the same magnitude generating (`mc_max_gen_trq = -mc_max_trq`, "estimate"); where
+  the file states the peak curve and derives the factor from it (MC_PM100_UQM.m lines 86-91:
+  `mc_overtrq_factor = mean(mc_max_trq./mc_max_cont_trq)`, then `mc_max_trq = mc_max_trq/mc_overtrq_factor`),
+  the factor multiplies back what it divided, and the stated peak curve is the envelope;
 - the voltage: the one the file's notes state (`--vdc`, required: ADVISOR keeps it in prose only).
 
 usage: python scripts/convert_advisor_motor.py MC_PM25.m --vdc 130 --out-prefix plant/data/vehicles/mc_pm25
@@ -35,23 +38,30 @@ class ConvertError(ValueError):
 def _statement(text: str, name: str) -> str:
     """The right-hand side of the first `name=...;` (continuations and comments removed)."""
     body = re.sub(r"%[^\n]*", "", text).replace("...", " ")
-    match = re.search(rf"^\s*{name}\s*=\s*(.*?);", body, re.MULTILINE | re.DOTALL)
+    # up to the first ; outside brackets (inside, a ; ends a row)
+    match = re.search(rf"^\s*{name}\s*=\s*((?:\[[^\]]*\]|[^;\[])*?);", body, re.MULTILINE)
     if match is None:
         raise ConvertError(f"no assignment to {name}")
     return match.group(1)
 
 
 def _matrix(text: str, name: str) -> np.ndarray:
-    """A literal array, with an optional scalar factor before it (`0.01*[...]`) or after it (`*(2*pi/60)`)."""
+    """A literal array, with an optional scalar factor before it (`0.01*[...]`), transposed or not (`]'`), and an
+    optional factor or divisor after it (`*(2*pi/60)`, `/100`)."""
     rhs = _statement(text, name).strip()
-    match = re.fullmatch(rf"(?:({NUMBER})\s*\*\s*)?\[(.*)\]\s*(\*\s*\(?[\d.*/ pi]+\)?)?", rhs, re.DOTALL)
+    match = re.fullmatch(
+        rf"(?:({NUMBER})\s*\*\s*)?\[(.*)\]\s*(')?\s*([*/]\s*\(?[\d.*/ pi]+\)?)?", rhs, re.DOTALL
+    )
     if match is None:
         raise ConvertError(f"{name} is not a literal array: {rhs[:60]!r}")
     rows = [r for r in re.split(r"[;\n]", match.group(2)) if r.strip()]
     values = np.array([[float(x) for x in re.findall(NUMBER, row)] for row in rows])
-    factor = float(match.group(1)) if match.group(1) else 1.0
     if match.group(3):
-        factor *= _scalar(match.group(3).lstrip("* "))
+        values = values.T
+    factor = float(match.group(1)) if match.group(1) else 1.0
+    if match.group(4):
+        after = _scalar(match.group(4)[1:].strip())
+        factor = factor / after if match.group(4).startswith("/") else factor * after
     return values * factor
 
 
@@ -70,12 +80,22 @@ def _scalar(expression: str) -> float:
     return value
 
 
+def _overtorque(text: str) -> float:
+    """What the first `mc_max_trq` literal is multiplied by to give the enforced peak."""
+    factor = _statement(text, "mc_overtrq_factor").replace(" ", "")
+    if factor == "mean(mc_max_trq./mc_max_cont_trq)":  # derived from the peak curve, which is then divided by it
+        if not re.search(r"^\s*mc_max_trq\s*=\s*mc_max_trq\s*/\s*mc_overtrq_factor\s*;", text, re.MULTILINE):
+            raise ConvertError("mc_overtrq_factor is derived from mc_max_trq, which is not then divided by it")
+        return 1.0
+    return _scalar(factor)
+
+
 def convert(text: str, vdc_v: float) -> tuple[str, str]:
     """(loss map CSV, envelope CSV)."""
     speed_rpm = _matrix(text, "mc_map_spd").ravel() * 30.0 / math.pi
     torque = _matrix(text, "mc_map_trq").ravel()
     eta = _matrix(text, "mc_eff_map")
-    max_trq = _matrix(text, "mc_max_trq").ravel() * _scalar(_statement(text, "mc_overtrq_factor"))
+    max_trq = _matrix(text, "mc_max_trq").ravel() * _overtorque(text)
     if eta.shape != (len(speed_rpm), len(torque)) or len(max_trq) != len(speed_rpm):
         raise ConvertError(f"shapes: eff {eta.shape}, speeds {len(speed_rpm)}, torques {len(torque)}")
     if speed_rpm[0] != 0.0 or torque[0] != 0.0 or np.any(np.diff(speed_rpm) <= 0) or np.any(np.diff(torque) <= 0):

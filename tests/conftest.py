@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
+from dbc.scaling import UNIT
 from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT
@@ -160,7 +161,7 @@ def manhattan_fixed_runs(manhattan, loss_map, tmp_path_factory):
         runs, recorders = {}, {}
         for strategy in STRATEGY_NAMES:
             recorders[strategy] = RecordingVcu(Vcu(CALIBRATION, STRATEGY_NAMES.index(strategy)))
-            ctrl = FixedController(recorders[strategy], DEFAULT)
+            ctrl = FixedController(recorders[strategy], DEFAULT, UNIT)
             runs[strategy] = simulate(manhattan, strategy, "paper", 0.20, loss_map=loss_map, controller=ctrl)
         return runs, recorders
 

@@ -12,6 +12,7 @@ import time
 import can
 import pytest
 
+from dbc.scaling import UNIT
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
@@ -44,7 +45,7 @@ def _run(segment, loss_map, vcu, log=None, **kw):
 def test_hil_battery_energy_equals_the_offline_fixed_point_run(segment, loss_map):
     hil = _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK))
     offline = simulate(
-        segment, "vdclink", loss_map=loss_map, controller=FixedController(Vcu(CALIBRATION, VDCLINK), DEFAULT)
+        segment, "vdclink", loss_map=loss_map, controller=FixedController(Vcu(CALIBRATION, VDCLINK), DEFAULT, UNIT)
     )
     assert hil.result.distance_km > 0.1
     assert abs(hil.result.energy_kj / offline.energy_kj - 1.0) < 1e-3

@@ -48,7 +48,7 @@ def test_stale_driver_demand_goes_safe_after_its_timeout_and_ramps_torque_to_zer
     timeout = c.TIMEOUT_TICKS[c.RX_DRIVER]
     assert modes[timeout - 1] == c.NORMAL and modes[timeout] == c.SAFE  # stale after `timeout` missed steps
     steps = [max(abs(a - b) for a, b in zip(p, q, strict=True)) for p, q in itertools.pairwise(setpoints)]
-    assert max(steps[timeout:]) <= c.SAFE_RAMP_PER_TICK
+    assert max(steps[timeout:]) <= 500  # 5 Nm: its peak to zero in 250 ms, in hundreds of counts
     assert setpoints[-1] == [0, 0, 0, 0]
     assert out.fault_flags & c.FLT_DRIVER_STALE and out.cmd_mode == c.CMD_SAFE_STOP
 
@@ -128,7 +128,7 @@ def test_setpoints_change_by_at_most_the_rate_limit_per_step():
     for _ in range(5):
         vcu.step(without(99, drv_torque=0))
     out = vcu.step(without(99, drv_torque=32000))
-    assert max(out.setpoint) == c.RATE_PER_TICK
+    assert max(out.setpoint) == 2500  # 25 Nm: 0 to the shuttle's 128 Nm peak in 50 ms, in hundreds of counts
 
 
 def test_neutral_gives_no_torque_and_disables_the_inverters():

@@ -319,7 +319,7 @@ def test_motoring_power_stays_within_the_bms_discharge_limit_less_the_auxiliary_
     on top, so the electrical power is more, never less). A few watts left bind the cap even at 1 rpm."""
     out = _settled(make(strategy), _traction_at(speed, discharge, demand))
     shaft_w = sum(out[:4]) * 0.01 * speed * 0.25 * math.pi / 30.0  # 0.01 Nm, 0.25 rpm
-    assert shaft_w <= discharge * c.POWER_LSB_W - CALIBRATION.aux_power_w
+    assert shaft_w <= discharge * 10 - CALIBRATION.aux_power_w  # 10 W (BmsLim_DischargePower)
 
 
 @ABOVE

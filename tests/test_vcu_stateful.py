@@ -49,7 +49,7 @@ class VcuOnTheWire(RuleBasedStateMachine):
 
     def _check_rate(self) -> None:
         out = self.out
-        rate = c.SAFE_RAMP_PER_TICK if out.vcu_mode == c.SAFE else c.RATE_PER_TICK
+        rate = CALIBRATION.safe_ramp_per_tick if out.vcu_mode == c.SAFE else CALIBRATION.rate_per_tick
         for new, old in zip(out.setpoint, self.previous, strict=True):
             assert abs(new - old) <= rate or new in self._limits()
 

@@ -13,13 +13,14 @@ from importlib import resources
 import numpy as np
 import pytest
 
+from dbc.scaling import Scales
 from firmware_model import calib
 from firmware_model.vcu import Vcu
 from hil.bench.clock import START
 from hil.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 from hil.ecu.fixed_controller import FixedController, calibration_for
 from hil.ecu.host_c import CVcu, cached_library
-from plant import cache, maps
+from plant import cache, maps, wire_fit
 from plant.cycle import load_shipped
 from plant.simulate import simulate
 from plant.vehicle_file import load
@@ -54,7 +55,7 @@ def runs(vehicle, tmp_path_factory):
         manhattan = load_shipped("manhattan")
         recorder = RecordingVcu(Vcu(cal, VDCLINK))
         fixed = simulate(manhattan, "vdclink", "paper", 0.20, params=vehicle, loss_map=lm,
-                         controller=FixedController(recorder, vehicle))  # fmt: skip
+                         controller=FixedController(recorder, vehicle, Scales(*cal.wire_steps)))  # fmt: skip
         floating = simulate(manhattan, "vdclink", "paper", 0.20, params=vehicle, loss_map=lm)
         return fixed, floating, recorder, cal
 
@@ -122,16 +123,41 @@ def test_the_fault_campaign_keeps_every_torque_command_within_its_limits(capsys,
     assert all(r["limit_violations"] == 0 for r in report["results"])
 
 
-def test_a_vehicle_the_wire_cannot_carry_is_refused_naming_the_signal(capsys, tmp_path):
+def test_a_vehicle_no_wire_can_carry_is_refused_naming_the_signal(capsys, tmp_path, monkeypatch):
     big = tmp_path / "big.toml"
     toml = (resources.files("plant.data") / "vehicles" / "tiny.toml").read_text()
     big.write_text(toml.replace("current_limit_a = 200.0", "current_limit_a = 800.0"))  # 4 x the torque
+    monkeypatch.setattr(wire_fit, "MULTIPLIER_MAX", 1)  # a wire that cannot coarsen its steps
     out_dir = tmp_path / "ecu"
     code = main(["tables", "--vehicle", str(big), "--out", str(out_dir)])
     err = capsys.readouterr().err
     assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1, err
-    assert "does not fit the wire: TrqCmd_Setpoint (VCU_TRQ_CMD_FL) carries -200..200 Nm" in err
+    assert "does not fit the wire: TrqCmd_Setpoint (VCU_TRQ_CMD_FL) carries -200..200 Nm at its coarsest" in err
     assert not out_dir.exists()
+
+
+def test_a_motor_faster_than_the_speed_signal_is_refused_whatever_the_steps():
+    import dataclasses
+
+    fast = dataclasses.replace(TINY, motor=dataclasses.replace(TINY.motor, max_speed_rpm=8050.0))
+    with pytest.raises(wire_fit.WireFitError, match=r"Inv_MotorSpeed \(INV_FL_STATUS\) carries -8000..8000 rpm, "):
+        wire_fit.scales(fast, maps.default_map(TINY))
+
+
+def test_tables_out_writes_the_vehicles_dbc_which_cantools_reads_with_its_steps(tmp_path):
+    out_dir = tmp_path / "ecu"
+    big = tmp_path / "big.toml"
+    toml = (resources.files("plant.data") / "vehicles" / "tiny.toml").read_text()
+    big.write_text(toml.replace("current_limit_a = 200.0", "current_limit_a = 800.0"))  # about 4 x the torque
+    assert main(["tables", "--vehicle", str(big), "--out", str(out_dir), "--quiet"]) == EXIT_OK
+    import cantools
+
+    db = cantools.database.load_file(out_dir / "tiny.dbc", strict=True)
+    setpoint = db.get_message_by_name("VCU_TRQ_CMD_FL").get_signal_by_name("TrqCmd_Setpoint")
+    cal = calib.load(out_dir / "calibration.json")
+    peak_nm = max(cal.motoring_limit) * setpoint.scale
+    assert setpoint.maximum < 2 * 4 * 55.0 and peak_nm <= setpoint.maximum  # the smallest step that carries it
+    assert setpoint.scale == pytest.approx(0.01 * cal.wire_steps[0]) and cal.wire_steps[0] > 1
 
 
 @pytest.mark.parametrize(

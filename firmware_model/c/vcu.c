@@ -22,10 +22,10 @@
 #if (((-VCU_DRV_TORQUE_MIN) * GT_BRAKE_TO_SHAFT_Q14 / VCU_Q14_ONE) * VCU_Q14_ONE) > INT32_MAX
 #error "headroom: the braking demand x its Q14 front share overflows int32"
 #endif
-#if (VCU_LIM_DISCHARGE_POWER_MAX * VCU_POWER_LSB_W * GT_MOTORING_POWER_K) > INT32_MAX
+#if (VCU_LIM_DISCHARGE_POWER_MAX * GT_POWER_LSB_W * GT_MOTORING_POWER_K) > INT32_MAX
 #error "headroom: BmsLim_DischargePower's maximum in W x GT_MOTORING_POWER_K overflows int32 (power cap)"
 #endif
-#if (((VCU_LIM_CHARGE_POWER_MAX * VCU_POWER_LSB_W) + GT_AUX_POWER_W) * GT_GENERATING_POWER_K) > INT32_MAX
+#if (((VCU_LIM_CHARGE_POWER_MAX * GT_POWER_LSB_W) + GT_AUX_POWER_W) * GT_GENERATING_POWER_K) > INT32_MAX
 #error "headroom: BmsLim_ChargePower's maximum in W x GT_GENERATING_POWER_K overflows int32 (power cap)"
 #endif
 #if ((4 * VCU_LIMIT_MAX * VCU_LIMIT_MAX) > INT32_MAX) || ((4 * VCU_LIMIT_MAX * 200) > INT32_MAX)
@@ -40,9 +40,6 @@
 #endif
 #if (((-VCU_BMS_CURRENT_MIN) * GT_IR_DROP_Q16) > INT32_MAX) || ((VCU_BMS_CURRENT_MAX * GT_IR_DROP_Q16) > INT32_MAX)
 #error "headroom: Bms_PackCurrent's range x GT_IR_DROP_Q16 overflows int32 (V_dc plausibility)"
-#endif
-#if (GT_AUX_POWER_W * 10000) > INT32_MAX
-#error "headroom: GT_AUX_POWER_W x 10000 overflows int32 (the auxiliary current of the V_dc now)"
 #endif
 
 static const int32_t timeout_ticks[VCU_RX_MESSAGES] = VCU_TIMEOUT_TICKS_INIT;
@@ -168,7 +165,7 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
         s.rear = motoring;
     }
     s.front = (demand / 2) - s.rear;
-    const int32_t available_w = (discharge_raw * VCU_POWER_LSB_W) - GT_AUX_POWER_W;
+    const int32_t available_w = (discharge_raw * GT_POWER_LSB_W) - GT_AUX_POWER_W;
     if (available_w <= 0) { /* the BMS gives nothing beyond the auxiliary load: no traction, at any speed */
         s.front = 0;
         s.rear = 0;
@@ -202,7 +199,7 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
         s.rear = -generating;
     }
     if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
-        const int32_t accepted_w = (charge_raw * VCU_POWER_LSB_W) + GT_AUX_POWER_W;
+        const int32_t accepted_w = (charge_raw * GT_POWER_LSB_W) + GT_AUX_POWER_W;
         const int32_t cap = power_torque(accepted_w, GT_GENERATING_POWER_K, speed_raw);
         if ((-2 * (s.front + s.rear)) > cap) {
             scale_split(&s, -cap);
@@ -369,14 +366,13 @@ static int32_t vdc_plausible(int32_t vdc, int32_t current, int32_t soc)
 }
 
 /* V_dc as the link stands now: BMS_STATUS's reading lowered by R times the rise of the current since it was
- * taken (Eq. 25): the four inverters' DC currents (0.01 A) and the auxiliary load at the pack's floor against
- * BMS_STATUS's current (0.1 A). A frame late in sequence is as old as its reading. Never raised; the rise is
- * held to Bms_PackCurrent's range (the headroom above). */
+ * taken (Eq. 25): the four inverters' DC currents (Inv_DcCurrent counts) and the auxiliary load at the pack's
+ * floor against BMS_STATUS's current (counts of ten of those). A frame late in sequence is as old as its
+ * reading. Never raised; the rise is held to Bms_PackCurrent's range (the headroom above). */
 static int32_t vdc_now(const vcu_inputs_t *s)
 {
-    const int32_t aux_ca = (GT_AUX_POWER_W * 10000) / GT_VDC_FALLBACK_RAW;
     const int32_t now_ca = s->inv_current[0] + s->inv_current[1] + s->inv_current[2] + s->inv_current[3];
-    int32_t rise_da = ((now_ca + aux_ca) - (s->bms_current * 10)) / 10;
+    int32_t rise_da = ((now_ca + GT_AUX_CURRENT_RAW) - (s->bms_current * 10)) / 10;
     int32_t result = s->bms_voltage;
     if (rise_da > 0) {
         rise_da = min_i32(rise_da, VCU_BMS_CURRENT_MAX);
@@ -515,9 +511,9 @@ void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
         generating = (generating * VCU_DERATE_Q14) / VCU_Q14_ONE;
     }
     override = targets_for(state, speed, vdc, motoring, generating, targets, &gamma);
-    rate = VCU_RATE_PER_TICK;
+    rate = GT_RATE_PER_TICK;
     if (state->mode == VCU_SAFE) {
-        rate = VCU_SAFE_RAMP_PER_TICK;
+        rate = GT_SAFE_RAMP_PER_TICK;
     }
     for (w = 0; w < VCU_WHEELS; w++) {
         const int32_t previous = state->setpoint[w];

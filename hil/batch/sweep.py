@@ -105,11 +105,12 @@ def _run(shared: Shared, point: Point) -> dict[str, Any]:
     params = params_for(shared.vehicles[point.vehicle], point.battery_r_mohm)
     controller = None
     if point.controller == "fixed":  # the firmware's imports (python-can among them) only when it runs
+        from dbc.scaling import Scales
         from hil.ecu.fixed_controller import FixedController, VcuBuild
 
         cal = shared.calibrations[(point.vehicle, point.battery_r_mohm, point.idle_loss, point.tables)]
         vcu = VcuBuild("fixed", cal).make(point.strategy)
-        controller = FixedController(vcu, params, "fixed")
+        controller = FixedController(vcu, params, Scales(*cal.wire_steps), "fixed")
     r = simulate(
         shared.cycles[point.cycle], point.strategy, point.idle_loss, point.soc0, point.aux_w, params,
         shared.maps[point.vehicle], controller, keep_trace=False,

@@ -13,15 +13,16 @@ from fractions import Fraction
 import can
 from can.interfaces.virtual import VirtualBus
 
+from dbc.scaling import UNIT, Scales, multiplier
 from firmware_model import e2e
 from firmware_model.layout import MessageLayout
 from firmware_model.wire_codec import CODECS
 
 
-def quantiser(layout: MessageLayout, signal: str) -> Callable[[float], int]:
-    """value -> raw: rounded to the signal's step, saturated to its range."""
+def quantiser(layout: MessageLayout, signal: str, scales: Scales = UNIT) -> Callable[[float], int]:
+    """value -> raw: rounded to the signal's step on the vehicle's wire (`dbc.scaling`), saturated to its range."""
     sig = next(s for s in layout.signals if s.name == signal)
-    per_unit = 1.0 / float(Fraction(*sig.scale))
+    per_unit = 1.0 / scale(layout, signal, scales)
     lo, hi = sig.raw_min, sig.raw_max
 
     def raw(value: float) -> int:
@@ -31,9 +32,10 @@ def quantiser(layout: MessageLayout, signal: str) -> Callable[[float], int]:
     return raw
 
 
-def scale(layout: MessageLayout, signal: str) -> float:
-    """One raw step of a signal, in its unit."""
-    return float(Fraction(*next(s for s in layout.signals if s.name == signal).scale))
+def scale(layout: MessageLayout, signal: str, scales: Scales = UNIT) -> float:
+    """One raw step of a signal on the vehicle's wire, in its unit."""
+    step = Fraction(*next(s for s in layout.signals if s.name == signal).scale)
+    return float(step * multiplier(scales, signal))
 
 
 def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> frozenset[int]:

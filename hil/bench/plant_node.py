@@ -19,6 +19,7 @@ from hil.bench.buslog import FrameSink
 from hil.bench.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, VCU_PHASE_S, PeerLostError, Periodic
 from hil.bench.live import EVERY_S, LiveState
 from hil.bench.plant_port import PlantPort
+from plant import wire_fit
 from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
@@ -48,7 +49,7 @@ class PlantNode:
         """`start`: the plant's state and its port as a snapshot holds them (`hil.bench.snapshot`): the run goes
         on from that step, without the start handshake (the VCU's node is restored beside it, mid-protocol)."""
         if start is None:
-            self.port = PlantPort(bus, params, log)
+            self.port = PlantPort(bus, params, log, wire_fit.scales(params, lm))
         else:
             self.port = start[1]
             self.port.attach(bus, log)

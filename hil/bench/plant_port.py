@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import can
 
+from dbc.scaling import UNIT, Scales
 from firmware_model.config import CMD_OFF
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
@@ -37,7 +38,8 @@ VCU_IDS = (*COMMAND_IDS, STATUS_ID, TICK_ID)
 class Inverters:
     """What the four inverters do with the commands they last received."""
 
-    def __init__(self) -> None:
+    def __init__(self, setpoint_nm_per_raw: float) -> None:
+        self.nm_per_raw = setpoint_nm_per_raw
         self.setpoint_nm = [0.0, 0.0, 0.0, 0.0]
         self.age = [COMMAND_TIMEOUT_STEPS + 1] * 4
         self.enabled = [False] * 4
@@ -45,7 +47,7 @@ class Inverters:
     def command(self, wheel: int, raw: list[int]) -> None:
         _, _, enable, mode, setpoint = raw
         self.enabled[wheel] = enable == 1 and mode != CMD_OFF
-        self.setpoint_nm[wheel] = setpoint * signals.SETPOINT_NM if self.enabled[wheel] else 0.0
+        self.setpoint_nm[wheel] = setpoint * self.nm_per_raw if self.enabled[wheel] else 0.0
         self.age[wheel] = 0
 
     def torques_nm(self) -> list[float]:
@@ -65,17 +67,20 @@ class PlantPort:
         bus: can.BusABC,
         params: Params,
         log: FrameSink | None = None,
+        scales: Scales = UNIT,
     ) -> None:
+        """`scales`: the vehicle's wire (`plant.wire_fit.scales`)."""
         self.bus = bus
         self.hears = accept_only(bus, VCU_IDS)  # the VCU's messages and the lockstep acknowledgement
         self.driveline = params.driveline
         self.bms = BatteryModel(params.battery)
         self.log = log
         self.tx_driver, self.tx_bms, self.tx_limits = (Transmitter(m) for m in (DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS))
+        self.signals = signals.PlantSignals(scales)
         self.inverter_tx = [Transmitter(layout) for layout in signals.INVERTERS]
         self.tick_tx = Transmitter(TICK)
         self.rx = WireReceiver()
-        self.inverters = Inverters()
+        self.inverters = Inverters(self.signals.setpoint_nm)
         self.gamma = 0.5
         self.strategy = -1  # Vcu_Strategy as last reported
         self.vcu_mode = -1  # Vcu_Mode as last reported
@@ -100,12 +105,12 @@ class PlantPort:
 
     def publish(self, r: StepRequest) -> None:
         """The plant's frames of step r: driver, BMS (limits every 10th step), the four inverters."""
-        send = self.send
-        send(self.tx_driver.frame(signals.driver(r.demand_nm)))
-        send(self.tx_bms.frame(signals.bms_status(r.battery)))
+        send, plant = self.send, self.signals
+        send(self.tx_driver.frame(plant.driver(r.demand_nm)))
+        send(self.tx_bms.frame(plant.bms_status(r.battery)))
         if r.k % signals.LIMITS_EVERY == 0:
-            send(self.tx_limits.frame(signals.bms_limits(self.bms, r.battery.soc)))
-        enabled, inverter = self.inverters.enabled, signals.inverter
+            send(self.tx_limits.frame(plant.bms_limits(self.bms, r.battery.soc)))
+        enabled, inverter = self.inverters.enabled, plant.inverter
         for w, tx in enumerate(self.inverter_tx):
             axle = w >> 1  # FL, FR front; RL, RR rear
             send(tx.frame(inverter(enabled[w], r.speed_rpm, r.actual_nm[axle], r.dc_current_a[axle])))

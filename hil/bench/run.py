@@ -19,6 +19,7 @@ from typing import Any
 
 import can
 
+from dbc.scaling import Scales
 from firmware_model.config import STRATEGY_NAMES
 from hil.bench.bus_config import BusConfig
 from hil.bench.buslog import BusLog, start_time_s
@@ -101,7 +102,7 @@ def run_in_process(
     if (start is not None or snapshot_steps) and (clock != "lockstep" or vcu_thread):
         raise SnapshotError("snapshots are taken and restored under the lockstep clock with both nodes in one thread")
     aux_w = checked_aux_w(params, soc0, aux_w)
-    wire_fit.check(params, lm)  # the plant's nodes quantise to the DBC: a vehicle it cannot carry is refused
+    scales = wire_fit.scales(params, lm)  # the vehicle's wire: one it cannot be carried on is refused here
     bus = (bus or BusConfig()).resolved().own_channel()
     logger.info("both nodes on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
     log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params)
@@ -131,7 +132,8 @@ def run_in_process(
         vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
     timing = _timing(node, clock, bus, log) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign}
-    return HilResult(result, timing | {"signals": _export(signals_path, recorder, result, log)}, node.port.timing)
+    timing["signals"] = _export(signals_path, recorder, result, log, scales)
+    return HilResult(result, timing, node.port.timing)
 
 
 def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | None, params: Params):
@@ -146,12 +148,12 @@ def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | 
     return log, recorder, sink
 
 
-def _export(path: Path | None, recorder: FrameRecorder | None, result: SimResult, log: BusLog | None):
+def _export(path: Path | None, recorder: FrameRecorder | None, result: SimResult, log: BusLog | None, scales: Scales):
     """The run's time series written (`hil.bench.signal_export`): its path and channel count, or None."""
     if path is None or recorder is None:
         return None
     start_s = log.start_s if log is not None else start_time_s()
-    written = write_signals(path, channels(recorder, result.trace), start_s)
+    written = write_signals(path, channels(recorder, result.trace, scales), start_s)
     logger.info("time series %s: %d channels", path, written)
     return {"path": str(path), "channels": written}
 
@@ -234,7 +236,7 @@ def run_plant(
     """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
     _check_clock(clock)
     aux_w = checked_aux_w(params, soc0, aux_w)
-    wire_fit.check(params, lm)  # the plant's nodes quantise to the DBC: a vehicle it cannot carry is refused
+    scales = wire_fit.scales(params, lm)  # the vehicle's wire: one it cannot be carried on is refused here
     bus = bus.resolved()
     logger.info("plant node on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
     log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params)
@@ -253,7 +255,7 @@ def run_plant(
         can_bus.shutdown()
     strategy = STRATEGY_NAMES[node.port.strategy] if 0 <= node.port.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
-    timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, log)}
+    timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, log, scales)}
     return HilResult(result, timing, node.port.timing)
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import can
 import numpy as np
 
-from dbc import database
+from dbc.scaling import UNIT, Scales, database
 from plant.trace import Trace
 
 FORMATS = (".mf4", ".parquet", ".csv")
@@ -70,10 +70,10 @@ class Tee:
 Channels = dict[str, list[tuple[str, np.ndarray, np.ndarray, str]]]  # group -> (name, times, values, unit)
 
 
-def channels(recorder: FrameRecorder, trace: Trace | None) -> Channels:
-    """The decoded bus signals per message (frames that do not decode, faulty ones, are left out) and the plant's
-    traces."""
-    db = database()
+def channels(recorder: FrameRecorder, trace: Trace | None, scales: Scales = UNIT) -> Channels:
+    """The decoded bus signals per message on the vehicle's wire (frames that do not decode, faulty ones, are left
+    out) and the plant's traces."""
+    db = database(scales)
     out: Channels = {}
     for frame_id, frames in sorted(recorder.frames.items()):
         try:

@@ -16,7 +16,7 @@ def register(sub) -> None:
         "tables",
         run_tables,
         "build the vehicle's calibration (gamma_opt tables, limits, constants) and write it as data "
-        "(calibration.json) with the whole ECU's C, which compiles on its own",
+        "(calibration.json) with the whole ECU's C, which compiles on its own, and the vehicle's DBC",
         "tables --out out/ecu --cost",
     )
     options.add_out(p)
@@ -43,6 +43,7 @@ def register(sub) -> None:
 
 
 def run_tables(args: argparse.Namespace) -> int:
+    from dbc.scaling import Scales, derived_text
     from firmware_model.calib import to_json
     from hil.ecu.host_c import write_ecu_sources
     from plant import gamma_tables
@@ -53,12 +54,16 @@ def run_tables(args: argparse.Namespace) -> int:
     cal = gamma_tables.calibration(params, args.idle_loss, lm)
     options.writing("tables", args.out, lambda: write_ecu_sources(args.out, cal))
     options.writing("tables", args.out, lambda: (args.out / "calibration.json").write_text(to_json(cal)))
+    scales = Scales(*cal.wire_steps)
+    dbc_text = derived_text(scales, params.name)
+    options.writing("tables", args.out, lambda: (args.out / f"{params.name}.dbc").write_text(dbc_text))
     flash = gamma_tables.flash_bytes(cal)
     report: dict = {
         "vehicle": options.vehicle_json(args),
         "source_hash": cal.source_hash,
         "idle_loss": cal.idle_loss,
         "format": cal.fmt._asdict(),
+        "wire": {"dbc": f"{params.name}.dbc", **scales._asdict()},
     }
     report["flash_bytes"] = {**flash, "total": sum(flash.values())}
     if args.cost:

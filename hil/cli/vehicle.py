@@ -62,7 +62,7 @@ def _check(refs: list[str], as_json: bool) -> int:
             results.append(failed | {"error": str(exc)})
             continue
         try:
-            wire_fit.check(spec.params, default_map(spec.params))
+            wire_fit.scales(spec.params, default_map(spec.params))
         except (MapBuildError, wire_fit.WireFitError) as exc:
             results.append(failed | {"error": f"{spec.source}: {exc}"})
             continue

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+from dbc.scaling import Scales
 from firmware_model import config
 from firmware_model.calib import Calibration, TableFormat
 from firmware_model.io import Outputs
@@ -29,9 +30,11 @@ from plant.params import Params
 class FixedController:
     """`plant.allocation.Controller` over a firmware VCU with `step(Inputs) -> Outputs`."""
 
-    def __init__(self, vcu, params: Params, name: str = "fixed") -> None:
+    def __init__(self, vcu, params: Params, scales: Scales, name: str = "fixed") -> None:
+        """`scales`: the vehicle's wire (its calibration's `wire_steps`)."""
         self.vcu = vcu
         self.name = name
+        self.signals = signals.PlantSignals(scales)
         self.bms = BatteryModel(params.battery)
         self.driveline = params.driveline
         self.ticks = 0
@@ -40,17 +43,17 @@ class FixedController:
 
     def _step(self, demand_wheel_nm: float, speed_rpm: float, battery: BatteryState) -> Outputs:
         """The frames of one step, as the plant's nodes would send them, filed in the VCU's mailbox."""
-        put = self.mailbox.put
-        put(DRIVER_DEMAND, [0, 0, *signals.driver(demand_wheel_nm)])
-        put(BMS_STATUS, [0, 0, *signals.bms_status(battery)])
+        put, plant = self.mailbox.put, self.signals
+        put(DRIVER_DEMAND, [0, 0, *plant.driver(demand_wheel_nm)])
+        put(BMS_STATUS, [0, 0, *plant.bms_status(battery)])
         if self.ticks % signals.LIMITS_EVERY == 0:
-            put(BMS_LIMITS, [0, 0, *signals.bms_limits(self.bms, battery.soc)])
+            put(BMS_LIMITS, [0, 0, *plant.bms_limits(self.bms, battery.soc)])
         for w, layout in enumerate(signals.INVERTERS):
-            put(layout, [0, 0, *signals.inverter(True, speed_rpm, self.setpoint_nm[w], 0.0)])
+            put(layout, [0, 0, *plant.inverter(True, speed_rpm, self.setpoint_nm[w], 0.0)])
         self.ticks += 1
         out = self.vcu.step(self.mailbox.take())
         self.mailbox.clear()
-        self.setpoint_nm = [v * signals.SETPOINT_NM for v in out.setpoint]
+        self.setpoint_nm = [v * plant.setpoint_nm for v in out.setpoint]
         return out
 
     def idle(self, battery: BatteryState) -> None:
@@ -125,4 +128,5 @@ def make_controller(kind: str, strategy: str, idle_loss: str, params: Params, lm
         raise ValueError(f"unknown controller '{kind}' (choose from {', '.join(CONTROLLERS)})")
     if kind == "float":
         return None
-    return FixedController(make_vcu(kind, strategy, idle_loss, params, lm), params, name=kind)
+    build = build_vcu(kind, idle_loss, params, lm)
+    return FixedController(build.make(strategy), params, Scales(*build.cal.wire_steps), name=kind)

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from dbc.scaling import Scales
 from firmware_model.config import (
     FLT_BRAKE_OVERRIDE,
     NORMAL,
@@ -63,8 +64,6 @@ FAULT_DURATION_STEPS = 200  # 2 s
 SETTLE_STEPS = 300  # after the fault: time to recover before the run ends
 REJOIN_KMH = 0.001  # a window's run ends when its speed is this close to the fault-free run's ...
 REJOIN_STEPS = 100  # ... for this many steps in a row (1 s)
-SETPOINT_NM = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint")
-LIMIT_TOLERANCE_NM = SETPOINT_NM  # one count of the setpoint: the wire's rounding
 _TIMEOUT_MS = (TIMEOUT_TICKS[0] + 1) * TICK_MS  # a 10 ms message missing: stale on the 4th step
 DRIFT_RPM_PER_S = 200.0
 SPEED_TOLERANCE_RPM = SPEED_TOLERANCE_RAW * scale(INV_FL_STATUS, "Inv_MotorSpeed")
@@ -160,6 +159,7 @@ class Run:
     recorder: Recorder  # the run's steps: the whole cycle, or a window
     limits_nm: tuple[np.ndarray, np.ndarray]  # the true (motoring, generating) limit per step of the recorder's
     first_effect: int | None  # the first step at which the fault changed a frame (None: never, or no fault)
+    setpoint_nm: float  # one count of TrqCmd_Setpoint on the vehicle's wire; also the limits' tolerance (rounding)
     energy_to_kj: np.ndarray | None = None  # the fault-free run: battery energy from t = 0 to the end of each step
     speed_ms: np.ndarray | None = None  # the fault-free run: the speed at the start of each step
 
@@ -199,7 +199,8 @@ def run_one(
     firmware = firmware or _python_model(params, lm)
     first = start.step if start is not None else 0
     steps = cycle.steps(DT_S) - first
-    injector = Injector([fault] if fault else [], seed, first)
+    scales = Scales(*firmware.cal.wire_steps)
+    injector = Injector([fault] if fault else [], seed, first, scales)
     recorder = Recorder(steps, first)
 
     def wrap(bus, node: str):
@@ -216,7 +217,8 @@ def run_one(
     fault_free = start is None and fault is None
     return Run(
         hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder.trimmed(len(speed_ms)), limits,
-        injector.first_effect.get(0), trace.battery_energy_kj() if fault_free else None,
+        injector.first_effect.get(0), scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint", scales),
+        trace.battery_energy_kj() if fault_free else None,
         speed_ms if fault_free else None,
     )  # fmt: skip
 
@@ -252,7 +254,7 @@ def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
         recovery_ms = None  # faulty to the end
     else:
         recovery_ms = float((still[-1] + 1) * TICK_MS)
-    error = np.abs(rec.setpoint - baseline.recorder.setpoint[lo:hi]) * SETPOINT_NM
+    error = np.abs(rec.setpoint - baseline.recorder.setpoint[lo:hi]) * run.setpoint_nm
     base_kj = baseline.energy_kj if baseline.energy_to_kj is None or hi == len(baseline.energy_to_kj) else (
         float(baseline.energy_to_kj[hi - 1])
     )  # fmt: skip
@@ -278,10 +280,10 @@ def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
 
 def violations(run: Run) -> int:
     """Commands beyond the motor's true limits at their step (one count of tolerance), or outside the DBC."""
-    setpoint_nm = run.recorder.setpoint * SETPOINT_NM
+    setpoint_nm = run.recorder.setpoint * run.setpoint_nm
     motoring, generating = run.limits_nm
-    over = setpoint_nm > motoring[:, None] + LIMIT_TOLERANCE_NM
-    under = setpoint_nm < -generating[:, None] - LIMIT_TOLERANCE_NM
+    over = setpoint_nm > motoring[:, None] + run.setpoint_nm
+    under = setpoint_nm < -generating[:, None] - run.setpoint_nm
     s = VCU_TRQ_CMD_FL.signals[4]
     out_of_range = (run.recorder.setpoint < s.raw_min) | (run.recorder.setpoint > s.raw_max)
     return int(over.sum() + under.sum() + out_of_range.sum())

@@ -40,6 +40,7 @@ import can
 
 from dbc import BITRATE
 from dbc.busload import worst_case_frame_bits
+from dbc.scaling import UNIT, Scales
 from firmware_model.cint import sat
 from firmware_model.config import TICK_MS
 from firmware_model.wire_codec import CODECS
@@ -142,8 +143,9 @@ class Held:
 class Injector:
     """The fault schedule and its random source, shared by the wrappers of both nodes."""
 
-    def __init__(self, faults: list[Fault], seed: int, first_step: int = 0) -> None:
-        """`first_step`: the step the run starts with (a run restored from a snapshot, `hil.bench.snapshot`)."""
+    def __init__(self, faults: list[Fault], seed: int, first_step: int = 0, scales: Scales = UNIT) -> None:
+        """`first_step`: the step the run starts with (a run restored from a snapshot, `hil.bench.snapshot`);
+        `scales`: the vehicle's wire (a fault's rpm and volts in its counts)."""
         self.faults = faults
         self.rng = random.Random(seed)
         self.tick = first_step - 1  # the last HIL_TICK the plant sent (before the first: one step before it)
@@ -151,8 +153,8 @@ class Injector:
         self.frozen: dict[tuple[int, int], int] = {}  # (fault, frame ID) -> the counter it froze at
         self.first_effect: dict[int, int] = {}  # fault index -> the first step at which it changed a frame
         self._winners = {f.load: _arbitration_winners(f.load) for f in faults if f.kind == "babbling"}
-        self._raw_per_rpm = 1.0 / scale(INV_FL_STATUS, "Inv_MotorSpeed")
-        self._raw_per_v = 1.0 / scale(BMS_STATUS, "Bms_PackVoltage")
+        self._raw_per_rpm = 1.0 / scale(INV_FL_STATUS, "Inv_MotorSpeed", scales)
+        self._raw_per_v = 1.0 / scale(BMS_STATUS, "Bms_PackVoltage", scales)
 
     def active(self, step: int) -> list[Fault]:
         return [f for f in self.faults if f.acts_at(step)]

@@ -20,6 +20,7 @@ from hil.bench.bus_config import BusConfig
 from hil.bench.run import HilResult, run_in_process
 from hil.ecu.fixed_controller import make_vcu
 from hil.faults.inject import Fault, FaultyBus, Injector
+from plant import wire_fit
 from plant.cycle import Cycle, load_file, load_shipped
 from plant.maps import LossMap, default_map
 from plant.params import DEFAULT, Params
@@ -70,7 +71,7 @@ class Bench:
         vcu = make_vcu(controller, strategy, idle_loss, self.params, self.loss_map)
         wrap = None
         if faults:
-            injector = Injector(list(faults), seed)
+            injector = Injector(list(faults), seed, scales=wire_fit.scales(self.params, self.loss_map))
 
             def wrap(bus, node: str) -> FaultyBus:
                 return FaultyBus(bus, injector, node)
