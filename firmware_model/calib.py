@@ -59,8 +59,8 @@ class Calibration(NamedTuple):
     # power times these (`dbc.scaling.Scales`, in that order)
     power_lsb_w: int  # W per raw count of BmsLim_DischargePower and BmsLim_ChargePower
     aux_current_raw: int  # the auxiliary load at the pack's lowest voltage, in Inv_DcCurrent counts (truncated)
-    rate_per_tick: int  # most a setpoint moves in a step: 0 to the motor's peak in >= 50 ms (the shuttle's 25 Nm)
-    safe_ramp_per_tick: int  # the same in SAFE: peak to zero in >= 250 ms (the shuttle's 5 Nm)
+    rate_per_tick: int  # most a setpoint moves in a step: 1 m/s^2 of the vehicle's acceleration (the shuttle's 25 Nm)
+    safe_ramp_per_tick: int  # the same in SAFE: 0.2 m/s^2 (the shuttle's 5 Nm)
 
 
 # -- the calibration as data (`shuttle-hil tables --out DIR` writes it; the ECU builds and the model take it) --

@@ -84,9 +84,10 @@ SPEED_CELLS_MAX, DEMAND_CELLS_MAX, VDC_CELLS_MAX = 48, 64, 12
 # (the shuttle's 3 V, 3.6 % of 82 V) for the table's accuracy over temperature and ageing and the pack's
 # polarisation, which this plant does not model
 VDC_PLAUSIBILITY_OF_NOMINAL = 30
-# the setpoints' rate limits: 0 to the motor's peak in no less than 5 steps (50 ms), and in SAFE peak to zero in no
-# less than 25 steps (250 ms): the shuttle's 25 Nm and 5 Nm per step of its 128 Nm
-RATE_TICKS_TO_PEAK, SAFE_TICKS_TO_ZERO = 5, 25
+# the setpoints' rate limits, as the change of the vehicle's acceleration they allow per 10 ms step (the four
+# motors' shaft torque through the gear on the loaded mass): 1 m/s^2 a step, 0.2 in SAFE; the same jerk for every
+# vehicle, as the driver asks the same accelerations of each (the shuttle's 25 Nm and 5 Nm per step: 0.97 m/s^2)
+RATE_MS2_PER_TICK, SAFE_RAMP_MS2_PER_TICK = 1.0, 0.2
 
 
 def _axis(span_raw: float, most: int) -> tuple[int, int]:
@@ -251,16 +252,18 @@ def build(
         wire_steps=tuple(scales),
         power_lsb_w=int(st.power_w),
         aux_current_raw=_aux_current_raw(params, st),
-        rate_per_tick=_ramp(mot, gen, lsb, RATE_TICKS_TO_PEAK),
-        safe_ramp_per_tick=_ramp(mot, gen, lsb, SAFE_TICKS_TO_ZERO),
+        rate_per_tick=_ramp(params, lsb, RATE_MS2_PER_TICK),
+        safe_ramp_per_tick=_ramp(params, lsb, SAFE_RAMP_MS2_PER_TICK),
     )
 
 
-def _ramp(mot: np.ndarray, gen: np.ndarray, lsb: float, ticks: int) -> int:
-    """A rate limit per step: the motor's peak (its largest limit node, in setpoint counts) over `ticks` steps,
-    down to whole hundreds of counts, at least 100."""
-    peak_raw = int(max(float(np.max(mot)), float(np.max(gen))) / lsb)
-    return max(peak_raw // ticks // 100 * 100, 100)
+def _ramp(params: Params, lsb: float, ms2_per_tick: float) -> int:
+    """A rate limit per step in setpoint counts: each motor's share of the shaft torque that changes the loaded
+    vehicle's acceleration by `ms2_per_tick` (Eq. 1: F = m a at the wheels' radius, through the gear), down to
+    whole hundreds of counts, at least 100."""
+    v, dl = params.vehicle, params.driveline
+    per_motor_nm = ms2_per_tick * v.mass_kg * v.wheel_radius_m / (4 * dl.gear_ratio)
+    return max(int(per_motor_nm / lsb) // 100 * 100, 100)
 
 
 def _aux_current_raw(params: Params, st: Steps) -> int:

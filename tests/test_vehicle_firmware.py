@@ -1,8 +1,8 @@
 """The firmware built for the vehicles that are not the paper's (`tiny`: a 48 V people mover with dq motors;
-`shuttle-pm25`: measured motor maps at one voltage): tiny's table format from its own figures, the Python model =
-host C = Cortex-M4 in QEMU frame for frame over the whole Manhattan cycle, the fixed point beside the float, the
-fault campaign within the limits; a vehicle the wire cannot carry refused; the calibration file checked; the
-caches."""
+`shuttle-pm25`: measured motor maps at one voltage; `orion-bus`: a 12 m bus on its own wire's steps): tiny's
+table format from its own figures, the Python model = host C = Cortex-M4 in QEMU frame for frame over the whole
+Manhattan cycle, the fixed point beside the float, the fault campaign within the limits; a vehicle no wire can
+carry refused; the calibration file checked; the caches."""
 
 from __future__ import annotations
 
@@ -31,7 +31,8 @@ from tests.vcu_inputs import PlantFrames, lockstep
 
 TINY = load("tiny").params
 VDCLINK = 2
-OTHERS = ("tiny", "shuttle-pm25")  # the shipped vehicles beside the shuttle (whose own tests are the others)
+OTHERS = ("tiny", "shuttle-pm25", "orion-bus")  # the shipped vehicles beside the shuttle (whose own tests are the
+# others)
 
 
 @pytest.fixture(scope="module", params=OTHERS)

@@ -67,7 +67,8 @@ def test_the_buss_calibration_counts_in_its_wires_steps(bus_map):
     assert cal.power_lsb_w == 30  # BmsLim_DischargePower: 10 W x 3
     assert cal.aux_current_raw == math.floor(6000.0 / 180.0 / 0.03)  # 6 kW at the 180 V floor in 0.03 A
     assert cal.vdc_fallback_raw == 180 * 50  # 0.02 V counts
-    assert (cal.rate_per_tick, cal.safe_ramp_per_tick) == (3600, 700)  # 550.6 Nm / 0.03 Nm = 18,353 / 5, / 25
+    # 1 m/s^2 of 18,693 kg on 0.5 m through 10.5: 222.5 Nm a motor, 7,417 counts of 0.03 Nm; 0.2 m/s^2: 1,483
+    assert (cal.rate_per_tick, cal.safe_ramp_per_tick) == (7400, 1400)
     assert max(cal.motoring_limit) * 0.03 <= 550.6 < (max(cal.motoring_limit) + 40) * 0.03
 
 

@@ -43,18 +43,18 @@ def register(sub) -> None:
 
 
 def run_tables(args: argparse.Namespace) -> int:
-    from dbc.scaling import Scales, derived_text
+    from dbc.scaling import derived_text
     from firmware_model.calib import to_json
     from hil.ecu.host_c import write_ecu_sources
-    from plant import gamma_tables
+    from plant import gamma_tables, wire_fit
     from plant.maps import default_map
 
     params = options.params(args)
     lm = default_map(params)
+    scales = wire_fit.scales(params, lm)  # refused here, whether or not its calibration is in the cache
     cal = gamma_tables.calibration(params, args.idle_loss, lm)
     options.writing("tables", args.out, lambda: write_ecu_sources(args.out, cal))
     options.writing("tables", args.out, lambda: (args.out / "calibration.json").write_text(to_json(cal)))
-    scales = Scales(*cal.wire_steps)
     dbc_text = derived_text(scales, params.name)
     options.writing("tables", args.out, lambda: (args.out / f"{params.name}.dbc").write_text(dbc_text))
     flash = gamma_tables.flash_bytes(cal)
