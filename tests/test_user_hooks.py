@@ -136,3 +136,23 @@ def test_the_example_script_runs(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "fault-free:" in done.stdout and "1 bit flipped" in done.stdout
+
+
+@pytest.mark.parametrize(("vehicle", "counts"), [({}, 1000), ({"vehicle": "orion-bus"}, 500)])
+def test_a_voltage_fault_on_the_faulty_interface_is_in_the_named_vehicles_volts(vehicle, counts):
+    from dbc import database
+    from firmware_model.wire_layout import BMS_STATUS
+    from hil.bench.frames import Transmitter
+
+    faulty, listener = _pair(fault="vdc_high", target="BMS_STATUS", value=10.0, **vehicle)
+    sent = Transmitter(BMS_STATUS).frame([0, 0, 0, 0, 15000, 0, 2000])
+    with faulty, listener:
+        faulty.send(sent)
+        got = listener.recv(1.0)
+    raw = database().get_message_by_name("BMS_STATUS").decode(bytes(got.data), scaling=False)
+    assert raw["Bms_PackVoltage"] == 15000 + counts  # 10 V in 0.01 V (the shuttle's) or 0.02 V (the bus's) steps
+
+
+def test_an_unknown_vehicle_on_the_faulty_interface_is_one_clear_error():
+    with pytest.raises(ValueError, match="nope"):
+        can.Bus(interface=INTERFACE, channel="x", wrapped_interface="virtual", vehicle="nope")

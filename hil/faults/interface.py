@@ -8,7 +8,8 @@ or in python-can's configuration file (`[default]` `interface = shuttle-faulty`,
 `fault = loss`, ...). Every keyword that is not the fault's goes to the wrapped bus. The faults are those of the
 campaign (`hil.faults.inject.KINDS`) on the frames this bus sends, timed by the monotonic clock from the bus's
 opening in 10 ms steps (there is no HIL_TICK to count); delayed frames go out with the next frame sent after
-their release. `faults=[Fault, ...]` (Python) gives several at once, in steps.
+their release. `faults=[Fault, ...]` (Python) gives several at once, in steps. `vehicle=NAME|FILE` reads a
+fault's volts and rpm (`vdc_high`, `speed_drift`) on that vehicle's wire (`dbc.scaling`; default the shuttle's).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 
 import can
 
+from dbc.scaling import UNIT, Scales
 from hil.faults.inject import KINDS, STEP_S, Fault, Injector
 
 INTERFACE = "shuttle-faulty"
@@ -40,6 +42,17 @@ def _fault_from(kwargs: dict[str, Any]) -> Fault | None:
     return Fault.timed(str(kind), start_s, duration_s, str(given.get("target", "all")), **numbers)
 
 
+def _wire_of(vehicle: str | None) -> Scales:
+    """The steps of a vehicle's wire (its file read, its loss map from the disk cache)."""
+    if vehicle is None:
+        return UNIT
+    from plant import vehicle_file, wire_fit
+    from plant.maps import default_map
+
+    params = vehicle_file.load(str(vehicle)).params
+    return wire_fit.scales(params, default_map(params))
+
+
 class FaultInjectingBus(can.BusABC):
     """A python-can bus that sends through the fault injector into the bus it wraps; it receives as that bus."""
 
@@ -55,7 +68,7 @@ class FaultInjectingBus(can.BusABC):
             raise ValueError(f"{INTERFACE}: give wrapped_interface=NAME, the python-can interface to put faults on")
         one = _fault_from(kwargs)
         schedule = [*faults, *([one] if one else [])]
-        self.injector = Injector(schedule, int(seed))
+        self.injector = Injector(schedule, int(seed), scales=_wire_of(kwargs.pop("vehicle", None)))
         inner_kwargs = {k: v for k, v in kwargs.items() if k not in ("can_filters",)}
         self.inner = can.Bus(interface=wrapped_interface, channel=channel, **inner_kwargs)
         self.channel_info = f"{INTERFACE} over {self.inner.channel_info}"
