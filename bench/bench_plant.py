@@ -31,7 +31,7 @@ MAP_TARGET_S = 0.2
 
 def _controller(lm, strategy: str) -> FloatController:
     """The float controller `simulate` builds, made here to step it by the Python generator."""
-    split = make_strategy(strategy, "paper", DEFAULT.battery.nominal_voltage_v)
+    split = make_strategy(strategy, "paper", DEFAULT)
     return FloatController(DEFAULT, lm, split, True, DEFAULT.auxiliary.power_w)
 
 

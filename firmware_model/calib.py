@@ -61,6 +61,7 @@ class Calibration(NamedTuple):
     aux_current_raw: int  # the auxiliary load at the pack's lowest voltage, in Inv_DcCurrent counts (truncated)
     rate_per_tick: int  # most a setpoint moves in a step: 1 m/s^2 of the vehicle's acceleration (the shuttle's 25 Nm)
     safe_ramp_per_tick: int  # the same in SAFE: 0.2 m/s^2 (the shuttle's 5 Nm)
+    motors_per_axle: int  # 2: FL, FR, RL, RR; 1: one per axle, on FL and RL (FR and RR absent, `has_motor`)
 
 
 # -- the calibration as data (`shuttle-hil tables --out DIR` writes it; the ECU builds and the model take it) --
@@ -77,6 +78,12 @@ WIRE_STEP_MAX = 100
 
 class CalibrationError(ValueError):
     """A calibration file that cannot be used; the message is one line naming the file and the field."""
+
+
+def has_motor(motors_per_axle: int, wheel: int) -> bool:
+    """Whether wheel (0 FL, 1 FR, 2 RL, 3 RR) has a motor: every one with two per axle, the left ones with one
+    (the axle's motor answers as INV_FL_STATUS, INV_RL_STATUS and takes their commands)."""
+    return motors_per_axle == 2 or wheel % 2 == 0
 
 
 def to_json(cal: Calibration) -> str:
@@ -147,6 +154,8 @@ def _field(name: str, value: object, refuse):
         ):
             raise refuse(name, f"must be {WIRE_FAMILIES} whole multipliers 1..{WIRE_STEP_MAX}")
         return tuple(value)
+    if name == "motors_per_axle" and value not in (1, 2):
+        raise refuse(name, f"must be 1 or 2, got {value!r}")
     if name == "power_lsb_w" and not (_whole(value) and value >= 1):
         raise refuse(name, f"must be a whole number of W >= 1, got {value!r}")
     if name in _TABLES_U16:

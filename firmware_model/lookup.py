@@ -87,7 +87,7 @@ def vdc_plausible(cal: Calibration, vdc_raw: int, current_raw: int, soc_raw: int
 
 def vdc_now_raw(cal: Calibration, vdc_raw: int, current_raw: int, inverter_current_raw: list[int]) -> int:
     """V_dc (Bms_PackVoltage counts) as the link stands now: BMS_STATUS's reading lowered by R times the rise of
-    the current since it was taken (Eq. 25; OCV moves by microvolts in a few steps).  The current now is the four
+    the current since it was taken (Eq. 25; OCV moves by microvolts in a few steps).  The current now is the
     inverters' DC currents (Inv_DcCurrent counts, the shuttle's 0.01 A) and the auxiliary load taken at the
     pack's floor (so never less than it draws); BMS_STATUS's counts are ten of them (0.1 A).  A frame that came
     late in sequence, which E2E cannot tell from a fresh one, is as old as its reading: this keeps the limits

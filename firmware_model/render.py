@@ -7,7 +7,7 @@ from __future__ import annotations
 import re
 
 from firmware_model import config
-from firmware_model.calib import Calibration
+from firmware_model.calib import Calibration, has_motor
 from firmware_model.io import INVERTER_SOURCES, SOURCES
 
 _ROW = 24  # values per line in the C arrays
@@ -52,6 +52,7 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         "GT_AUX_CURRENT_RAW": cal.aux_current_raw,
         "GT_POWER_LSB_W": cal.power_lsb_w,
         "GT_RATE_PER_TICK": cal.rate_per_tick,
+        "GT_MOTORS_PER_AXLE": cal.motors_per_axle,
         "GT_SAFE_RAMP_PER_TICK": cal.safe_ramp_per_tick,
         "GT_IR_DROP_Q16": cal.ir_drop_q16,
         "GT_VDC_FALLBACK_RAW": cal.vdc_fallback_raw,
@@ -73,6 +74,8 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         "#include <stdint.h>",
         "",
         *[f"#define {k} ({v})" for k, v in defines.items()],
+        "/* which wheels (FL, FR, RL, RR) have a motor (calib.has_motor) */",
+        f"#define GT_HAS_MOTOR_INIT {{{', '.join(str(int(has_motor(cal.motors_per_axle, w))) for w in range(4))}}}",
         "",
         "/* [speed cell][V_dc cell][demand cell] */",
         f"extern const uint8_t gt_gamma_vdclink[{len(cal.gamma_vdclink)}];",

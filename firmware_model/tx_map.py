@@ -6,7 +6,7 @@ the message's generated packer (`firmware_model.wire_codec`) with its alive coun
 
 from __future__ import annotations
 
-from firmware_model.config import N_FAULT_FLAGS
+from firmware_model.config import CMD_OFF, N_FAULT_FLAGS
 from firmware_model.io import Outputs
 from firmware_model.wire_layout import VCU_STATUS, VCU_TRQ_CMD_FL
 
@@ -14,8 +14,11 @@ COMMAND_IDS = tuple(VCU_TRQ_CMD_FL.frame_id + w for w in range(4))
 STATUS_ID = VCU_STATUS.frame_id
 
 
-def command_payload(out: Outputs, wheel: int) -> list[int]:
-    """TrqCmd_Enable, TrqCmd_Mode, TrqCmd_Setpoint."""
+def command_payload(out: Outputs, wheel: int, has_motor: bool) -> list[int]:
+    """TrqCmd_Enable, TrqCmd_Mode, TrqCmd_Setpoint; OFF and 0 Nm to a wheel without a motor (the wire is one
+    layout for every vehicle: its message still goes out)."""
+    if not has_motor:
+        return [0, CMD_OFF, 0]
     return [out.enable, out.cmd_mode, out.setpoint[wheel]]
 
 

@@ -7,7 +7,10 @@ tests).  Per step:
    valid one is copied to the VCU's own store and its age reset; ages count
    steps and a message is stale above `config.TIMEOUT_TICKS`.  Until every
    message has been seen the inputs are stale (the VCU starts in SAFE).
-2. The four wheel speeds are checked against their median.
+   A frame of an inverter the vehicle does not have (FR, RR with one motor
+   per axle, `calib.has_motor`) is not filed: that inverter is never stale,
+   never bad, its command always 0 Nm.
+2. The wheel speeds are checked against their median.
 3. Mode: SAFE on a stale driver demand, a battery fault or two bad inverters;
    DEGRADED on a stale BMS message, one bad inverter or implausible speeds;
    NORMAL otherwise.  A worse mode is taken at once, a better one after
@@ -25,7 +28,7 @@ from __future__ import annotations
 from dataclasses import fields
 
 from firmware_model import allocation, lookup
-from firmware_model.calib import Calibration
+from firmware_model.calib import Calibration, has_motor
 from firmware_model.cint import div, i32, mul
 from firmware_model.config import (
     BRAKE_OVERRIDE_RAW,
@@ -83,8 +86,11 @@ def _in_range(bounds, values) -> bool:
     return True
 
 
-def _median_speed(speeds: list[int]) -> int:
-    """Mean of the middle two of four (a compare-exchange network, as in C)."""
+def _median_speed(speeds: list[int], motors_per_axle: int) -> int:
+    """Mean of the middle two of four (a compare-exchange network, as in C); of FL and RL with one motor per
+    axle."""
+    if motors_per_axle == 1:
+        return div(i32(speeds[0] + speeds[2]), 2)
     a, b, c, d = speeds
     if a > b:
         a, b = b, a
@@ -111,6 +117,7 @@ class Vcu:
         self.mode = SAFE
         self.recovery = 0
         self.setpoint = [0, 0, 0, 0]
+        self.present = [has_motor(calibration.motors_per_axle, w) for w in range(4)]
 
     # -- 1. inputs -----------------------------------------------------------
     def _accept(self, inp: Inputs) -> int:
@@ -119,6 +126,8 @@ class Vcu:
         store = self.store
         for m in range(N_RX):
             fresh = (inp.rx_fresh >> m) & 1
+            if m >= RX_INV0 and not self.present[m - RX_INV0]:
+                fresh = 0  # no such inverter: its frames are not filed
             if fresh:
                 if m < RX_INV0:
                     names = _SCALAR_FIELDS[m]
@@ -158,6 +167,8 @@ class Vcu:
         flags |= FLT_LIMITS_STALE if stale[RX_LIMITS] else 0
         bad_inverters = 0
         for w in range(4):
+            if not self.present[w]:
+                continue
             inv_stale = stale[RX_INV0 + w]
             flags |= (FLT_INV_STALE0 << w) if inv_stale else 0
             faulted = not inv_stale and s.inv_state[w] == INV_STATE_FAULT
@@ -186,7 +197,7 @@ class Vcu:
 
     # -- 4, 5. allocation and shaping ----------------------------------------------
     def _targets(self, speed: int, vdc: int, motoring: int, generating: int) -> tuple[list[int], int, int]:
-        """(four targets, gamma raw for the status, brake-override flag)."""
+        """(the four wheels' targets, gamma raw for the status, brake-override flag); 0 where there is no motor."""
         s = self.store
         demand = s.drv_torque if s.drv_ready == 1 and s.drv_mode == DRV_MODE_DRIVE else 0
         override = 0
@@ -204,12 +215,13 @@ class Vcu:
         else:
             split = allocation.braking(self.cal, demand, generating, s.lim_charge_power, speed)
             gamma = 100
-        return [split.front, split.front, split.rear, split.rear], gamma, override
+        front_right, rear_right = (split.front, split.rear) if self.present[1] else (0, 0)
+        return [split.front, front_right, split.rear, rear_right], gamma, override
 
     def step(self, inp: Inputs) -> Outputs:
         range_flag = self._accept(inp)
         s = self.store
-        speed = _median_speed(s.inv_speed)
+        speed = _median_speed(s.inv_speed, self.cal.motors_per_axle)
         speed = speed if speed > 0 else 0
         flags, wanted = self._faults(speed)
         self._next_mode(wanted)

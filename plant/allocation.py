@@ -1,4 +1,4 @@
-"""The float (reference) controller: from T_d to four shaft-torque commands.
+"""The float (reference) controller: from T_d to a shaft-torque command per motor.
 
 Traction: the strategy's gamma, each motor's limit at the live V_dc, the
 battery's discharge limit.  Braking: the ideal braking distribution (front
@@ -28,7 +28,7 @@ _BISECTIONS = 30
 
 
 class Allocation(NamedTuple):
-    front_nm: float  # shaft torque of each front motor (FL = FR)
+    front_nm: float  # shaft torque of each front motor (FL = FR with two per axle)
     rear_nm: float  # shaft torque of each rear motor (RL = RR)
     gamma: float  # front share of the traction torque actually applied
     limited: bool  # a motor or battery limit cut the demand
@@ -36,7 +36,7 @@ class Allocation(NamedTuple):
 
 def applied(front_nm: float, rear_nm: float, gamma: float, demand_wheel_nm: float, driveline: Driveline) -> Allocation:
     """Setpoints that came from elsewhere (a firmware VCU) as an `Allocation`; limited when short of the demand."""
-    wheel = 2.0 * (driveline.wheel_torque_nm(front_nm) + driveline.wheel_torque_nm(rear_nm))
+    wheel = driveline.motors_per_axle * (driveline.wheel_torque_nm(front_nm) + driveline.wheel_torque_nm(rear_nm))
     return Allocation(front_nm, rear_nm, gamma, abs(wheel - demand_wheel_nm) > 0.01 * abs(demand_wheel_nm) + 1.0)
 
 
@@ -54,6 +54,7 @@ class Controller(Protocol):
 class Limits(NamedTuple):
     """The float controller's constants, as its kernel (`allocate`) takes them."""
 
+    motors_per_axle: int
     gear_ratio: float
     gear_efficiency: float
     max_speed_rpm: float  # the map's top speed: no traction torque above it (overspeed cut-off)
@@ -85,7 +86,7 @@ class FloatController:
         self.pack = pack_of(params.battery)
         v, d = params.vehicle, params.driveline
         self.limits = Limits(
-            d.gear_ratio, d.gear_efficiency, params.motor.max_speed_rpm, v.wheel_radius_m, v.mass_kg,
+            d.motors_per_axle, d.gear_ratio, d.gear_efficiency, params.motor.max_speed_rpm, v.wheel_radius_m, v.mass_kg,
             v.front_static_fraction, v.cg_height_m / v.wheelbase_m, aux_w, idle_paper, strategy.optimised,
             strategy.fixed_v_dc, lm.max_motor_loss_w, *_full_limits(params.battery),
         )  # fmt: skip
@@ -136,7 +137,7 @@ def allocate(
 @kernel
 def _power_w(c: Limits, live: MapSlice, front_nm: float, rear_nm: float) -> float:
     p_front = slice_dc_power_w(live, front_nm, c.idle_paper)
-    return 2.0 * (p_front + slice_dc_power_w(live, rear_nm, c.idle_paper)) + c.aux_w
+    return c.motors_per_axle * (p_front + slice_dc_power_w(live, rear_nm, c.idle_paper)) + c.aux_w
 
 
 @kernel
@@ -161,18 +162,19 @@ def _traction(
 ) -> tuple[float, float, float, bool]:
     # above the map's top speed the inverter gives no traction torque (overspeed cut-off)
     limit = live.motoring_limit_nm if live.speed_rpm < c.max_speed_rpm else 0.0
-    demand = demand_wheel_nm / (c.gear_ratio * c.gear_efficiency)  # summed over four shafts
-    limited = demand > 4.0 * limit
-    demand = min(demand, 4.0 * limit)
+    demand = demand_wheel_nm / (c.gear_ratio * c.gear_efficiency)  # summed over the shafts
+    n = c.motors_per_axle
+    limited = demand > 2.0 * n * limit
+    demand = min(demand, 2.0 * n * limit)
     gamma = 0.5
     if c.optimised:  # gamma_opt from the map at the live V_dc, or at a fixed one (V_norm)
         sl = live if math.isnan(c.fixed_v_dc) else slice_at(m, live.speed_rpm, c.fixed_v_dc)
-        gamma = optimal_gamma(sl, demand, c.idle_paper, 0.0)[0]
-    rear = min((1.0 - gamma) * demand * 0.5, limit)  # honour the rear limit (V_norm maps)
-    front = demand * 0.5 - rear
+        gamma = optimal_gamma(sl, demand, n, c.idle_paper, 0.0)[0]
+    rear = min((1.0 - gamma) * demand / n, limit)  # honour the rear limit (V_norm maps)
+    front = demand / n - rear
     omega = live.speed_rpm * (math.pi / 30.0)
     # an upper bound of the DC power: every motor at the map's largest loss
-    bound = (demand * omega + 4.0 * c.max_motor_loss_w) / live.inverter_efficiency + c.aux_w
+    bound = (demand * omega + 2.0 * n * c.max_motor_loss_w) / live.inverter_efficiency + c.aux_w
     if bound > c.min_discharge_limit_w or soc < c.discharge_full_above:
         p_max = battery.discharge_limit_w(pack, soc)
         if _power_w(c, live, front, rear) > p_max:
@@ -190,11 +192,12 @@ def _braking(
     share = front_brake_share(c.front_static_fraction, c.cg_height_per_wheelbase, decel)
     to_shaft = c.gear_efficiency / c.gear_ratio
     cap = live.generating_limit_nm
-    front = max(share * demand_wheel_nm * 0.5 * to_shaft, -cap)
-    rear = max((1.0 - share) * demand_wheel_nm * 0.5 * to_shaft, -cap)
+    n = c.motors_per_axle
+    front = max(share * demand_wheel_nm / n * to_shaft, -cap)
+    rear = max((1.0 - share) * demand_wheel_nm / n * to_shaft, -cap)
     limited = front == -cap or rear == -cap
     # regeneration returns at most the shaft power (losses only reduce it)
-    lowest = 2.0 * (front + rear) * live.speed_rpm * (math.pi / 30.0) + c.aux_w
+    lowest = n * (front + rear) * live.speed_rpm * (math.pi / 30.0) + c.aux_w
     if lowest < -c.min_charge_limit_w or soc > c.charge_full_below:
         p_min = -battery.charge_limit_w(pack, soc)
         if _power_w(c, live, front, rear) < p_min:

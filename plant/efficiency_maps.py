@@ -2,7 +2,7 @@
 
 Their voltages are fractions of the pack's nominal voltage V_norm, clipped to its window: the paper's 75, 90 and
 105 V of Fig. 11 are 5/6, 1 and 7/6 of 90 V, and the efficiency maps' 70-105 V every 5 V are 14/18..21/18 of it.
-The torque axis reaches the motor's peak rounded up to 10 Nm (130 Nm for the paper's), the demand axis the four
+The torque axis reaches the motor's peak rounded up to 10 Nm (130 Nm for the paper's), the demand axis the
 motors' peak wheel torque rounded down to 100 Nm (5400 Nm), in 108 steps.
 """
 
@@ -102,7 +102,7 @@ def gamma_maps(
         demand = demand_wheel_nm
     out = np.empty((len(v_dc), len(speed), len(demand)))
     for i, v in enumerate(v_dc):
-        out[i] = gamma_map(lm, speed, demand * to_shaft, v, idle_paper)
+        out[i] = gamma_map(lm, speed, demand * to_shaft, v, p.driveline.motors_per_axle, idle_paper)
         limit, _ = lm.torque_limits_nm(speed, v)
-        out[i][demand[None, :] * to_shaft > 4.0 * limit[:, None] * (1 + 1e-9)] = np.nan
+        out[i][demand[None, :] * to_shaft > p.driveline.motors * limit[:, None] * (1 + 1e-9)] = np.nan
     return speed, demand, out

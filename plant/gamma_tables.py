@@ -15,7 +15,7 @@ and never converts a unit:
   efficiencies) in declared Q formats.
 
 The table format is the vehicle's own (`table_format`): each axis's cells as narrow as a power of two of its
-wire LSB allows within a cell budget, over the motor's top speed, the four motors' peak wheel torque and the
+wire LSB allows within a cell budget, over the motor's top speed, the motors' peak wheel torque and the
 loss map's V_dc nodes (the shuttle's: 128 rpm x 35, 128 Nm x 43, 5.12 V x 9 from 68 V).  A vehicle whose figures
 no wire can carry is refused first (`plant.wire_fit`).
 
@@ -39,7 +39,7 @@ from firmware_model.calib import Calibration, TableFormat, load, to_json
 from plant import cache, wire_fit
 from plant.maps import LossMap, MapSlice, default_map, peak_wheel_torque_nm
 from plant.params import DEFAULT, G_MS2, MappedMotor, Params
-from plant.split import optimal_gamma
+from plant.split import optimal_gamma, require_split
 
 Q14 = 1 << 14
 LIMIT_MARGIN_NM = 0.02  # below the interpolated plant limit, beside the sampled overshoot
@@ -84,7 +84,7 @@ SPEED_CELLS_MAX, DEMAND_CELLS_MAX, VDC_CELLS_MAX = 48, 64, 12
 # (the shuttle's 3 V, 3.6 % of 82 V) for the table's accuracy over temperature and ageing and the pack's
 # polarisation, which this plant does not model
 VDC_PLAUSIBILITY_OF_NOMINAL = 30
-# the setpoints' rate limits, as the change of the vehicle's acceleration they allow per 10 ms step (the four
+# the setpoints' rate limits, as the change of the vehicle's acceleration they allow per 10 ms step (the
 # motors' shaft torque through the gear on the loaded mass): 1 m/s^2 a step, 0.2 in SAFE; the same jerk for every
 # vehicle, as the driver asks the same accelerations of each (the shuttle's 25 Nm and 5 Nm per step: 0.97 m/s^2)
 RATE_MS2_PER_TICK, SAFE_RAMP_MS2_PER_TICK = 1.0, 0.2
@@ -99,7 +99,7 @@ def _axis(span_raw: float, most: int) -> tuple[int, int]:
 
 
 def table_format(params: Params, lm: LossMap) -> TableFormat:
-    """The vehicle's table format: speed to the motor's top, demand to the four motors' peak wheel torque (Eq. 6
+    """The vehicle's table format: speed to the motor's top, demand to all motors' peak wheel torque (Eq. 6
     through the gear), V_dc over the loss map's nodes, in its wire's counts."""
     st = steps(wire_fit.scales(params, lm))
     peak_wheel_nm = peak_wheel_torque_nm(params, lm)
@@ -147,8 +147,8 @@ def _source_lines(params: Params) -> tuple[str, ...]:
     )
 
 
-def _gamma_raw(sl: MapSlice, demand_shaft_nm: float, idle_paper: bool) -> int:
-    gamma, _ = optimal_gamma(sl, demand_shaft_nm, idle_paper, TIE_REL)
+def _gamma_raw(sl: MapSlice, demand_shaft_nm: float, motors_per_axle: int, idle_paper: bool) -> int:
+    gamma, _ = optimal_gamma(sl, demand_shaft_nm, motors_per_axle, idle_paper, TIE_REL)
     return round(gamma / SHUTTLE_STEPS.gamma)  # Vcu_Gamma's step is every wire's
 
 
@@ -200,6 +200,7 @@ def build(
 ) -> Calibration:
     """The calibration of these parameters in this table format (None: the vehicle's own), on the vehicle's
     wire (refused if none carries it)."""
+    require_split(params.driveline, params.name)
     scales = wire_fit.scales(params, lm)
     st = steps(scales)
     asked, fmt = fmt, fmt or table_format(params, lm)
@@ -212,9 +213,9 @@ def build(
         demands = [demand_nm(fmt, st, k + 0.5) * to_shaft for k in range(fmt.demand_cells)]
         for j in range(fmt.vdc_cells):
             sl = lm.at(speed, vdc_v(fmt, st, j + 0.5))
-            vdclink += [_gamma_raw(sl, d, idle_paper) for d in demands]
+            vdclink += [_gamma_raw(sl, d, dl.motors_per_axle, idle_paper) for d in demands]
         sl = lm.at(speed, params.battery.nominal_voltage_v)
-        vnorm += [_gamma_raw(sl, d, idle_paper) for d in demands]
+        vnorm += [_gamma_raw(sl, d, dl.motors_per_axle, idle_paper) for d in demands]
     s_nodes = [speed_rpm(fmt, st, i) for i in range(fmt.speed_cells + 1)]
     v_nodes = [vdc_v(fmt, st, j) for j in range(fmt.vdc_cells + 1)]
     # the plant's own limits (the loss map's, held flat above its 112 V), made safe to interpolate
@@ -254,6 +255,7 @@ def build(
         aux_current_raw=_aux_current_raw(params, st),
         rate_per_tick=_ramp(params, lsb, RATE_MS2_PER_TICK),
         safe_ramp_per_tick=_ramp(params, lsb, SAFE_RAMP_MS2_PER_TICK),
+        motors_per_axle=dl.motors_per_axle,
     )
 
 
@@ -262,7 +264,7 @@ def _ramp(params: Params, lsb: float, ms2_per_tick: float) -> int:
     vehicle's acceleration by `ms2_per_tick` (Eq. 1: F = m a at the wheels' radius, through the gear), down to
     whole hundreds of counts, at least 100."""
     v, dl = params.vehicle, params.driveline
-    per_motor_nm = ms2_per_tick * v.mass_kg * v.wheel_radius_m / (4 * dl.gear_ratio)
+    per_motor_nm = ms2_per_tick * v.mass_kg * v.wheel_radius_m / (dl.motors * dl.gear_ratio)
     return max(int(per_motor_nm / lsb) // 100 * 100, 100)
 
 

@@ -323,9 +323,9 @@ def _measured(motor: MappedMotor, driveline: Driveline, battery: Battery, speed:
 
 
 def peak_wheel_torque_nm(params: Params, lm: LossMap) -> float:
-    """The four motors' largest motoring torque on the map, at the wheels (Eq. 6 through the gear)."""
+    """All motors' largest motoring torque on the map, at the wheels (Eq. 6 through the gear)."""
     dl = params.driveline
-    return 4.0 * float(np.max(lm.motoring_limit_nm)) * dl.gear_ratio * dl.gear_efficiency
+    return dl.motors * float(np.max(lm.motoring_limit_nm)) * dl.gear_ratio * dl.gear_efficiency
 
 
 @functools.lru_cache(maxsize=4)

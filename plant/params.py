@@ -39,6 +39,9 @@ OPEN_FRACTION = Rule("within (0, 1)", lambda x: 0 < x < 1)
 AT_LEAST_ONE = Rule(">= 1", lambda x: x >= 1)
 FILE_NAME = Rule("a file's name or path, relative to the vehicle file", lambda x: bool(x.strip()))
 FLAG = Rule("true or false", lambda x: True)
+MOTORS_PER_AXLE = Rule("1 or 2", lambda x: x in (1, 2))
+DRIVEN_AXLES = ("both", "front", "rear")
+AXLES = Rule(", ".join(f'"{a}"' for a in DRIVEN_AXLES), lambda x: x in DRIVEN_AXLES)
 
 
 def spec(unit: str, rule: Rule, doc: str) -> Any:
@@ -74,11 +77,17 @@ class Vehicle:
 
 @dataclass(frozen=True)
 class Driveline:
-    """Inverter and reduction gear per wheel motor (Eq. 6, 13)."""
+    """The motors' layout, and the inverter and reduction gear of each motor (Eq. 6, 13)."""
 
+    driven_axles: str = spec("", AXLES, "the axles with motors (one axle leaves no front/rear split to choose)")
+    motors_per_axle: int = spec("", MOTORS_PER_AXLE, "2: a motor per wheel; 1: one motor per axle, via a differential")
     gear_ratio: float = spec("", POSITIVE, "motor speed over wheel speed")
     gear_efficiency: float = spec("", EFFICIENCY, "the gear's, driving and braking (Eq. 6)")
     inverter_efficiency: float = spec("", EFFICIENCY, "AC power over DC power when motoring (Eq. 21)")
+
+    @property
+    def motors(self) -> int:
+        return self.motors_per_axle * (2 if self.driven_axles == "both" else 1)
 
     def wheel_torque_nm(self, shaft_nm: float) -> float:
         """Gear (Eq. 6 at the wheel): the loss is on the motor side when driving, on the wheel side braking."""

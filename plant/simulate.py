@@ -271,7 +271,7 @@ def offline_float(
     """`plant_loop` stepped by `FloatController`, compiled whole: the same kernels, the same result."""
     idle_paper = idle_loss == "paper"
     controller = FloatController(
-        params, lm, make_strategy(strategy, idle_loss, params.battery.nominal_voltage_v), idle_paper, aux_w
+        params, lm, make_strategy(strategy, idle_loss, params), idle_paper, aux_w
     )
     pack, plant = controller.pack, plant_of(params, idle_paper, aux_w)
     v_ref = cycle.resampled_ms(DT_S)

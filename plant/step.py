@@ -39,6 +39,7 @@ class Plant(NamedTuple):
     """The step's constants."""
 
     road: LevelRoad
+    motors_per_axle: int
     wheel_radius_m: float
     gear_ratio: float
     gear_efficiency: float
@@ -50,7 +51,7 @@ class Plant(NamedTuple):
 def plant_of(params: Params, idle_paper: bool, aux_w: float) -> Plant:
     d = params.driveline
     return Plant(
-        level_road(params.vehicle), params.vehicle.wheel_radius_m, d.gear_ratio, d.gear_efficiency,
+        level_road(params.vehicle), d.motors_per_axle, params.vehicle.wheel_radius_m, d.gear_ratio, d.gear_efficiency,
         d.inverter_efficiency, idle_paper, aux_w,
     )  # fmt: skip
 
@@ -120,7 +121,7 @@ def move_step(
             x[FULL_AT] = k * DT_S
     wheel_front = wheel_torque_nm(c.gear_ratio, c.gear_efficiency, front_nm)
     wheel_rear = wheel_torque_nm(c.gear_ratio, c.gear_efficiency, rear_nm)
-    motor_wheel = 2.0 * (wheel_front + wheel_rear)
+    motor_wheel = c.motors_per_axle * (wheel_front + wheel_rear)
     # brake blending: the friction brakes add what regeneration does not give of a braking demand
     friction_wheel = min(demand_nm - motor_wheel, 0.0) if demand_nm < 0.0 else 0.0
     accel = level_acceleration_ms2(c.road, (motor_wheel + friction_wheel) / c.wheel_radius_m, speed)
@@ -134,7 +135,7 @@ def move_step(
     x[E_FRICTION] -= friction_wheel * omega_w * DT_S
     x[E_AERO] += level_aero_n(c.road, speed) * v_mid * DT_S
     x[E_ROLL] += c.road.roll_n * v_mid * DT_S
-    p_batt = 2.0 * p_front + 2.0 * p_rear + aux_now
+    p_batt = c.motors_per_axle * p_front + c.motors_per_axle * p_rear + aux_now
     x[E_AUX] += aux_now * DT_S
     _put_row(row, ref_ms, speed, demand_nm, gamma, front_nm, rear_nm, x[V_DC], x[SOC], p_batt)
     if not _draw(pack, x, p_batt):
@@ -167,18 +168,19 @@ def move_step_plain(
 def _motor_pair(
     c: Plant, live: MapSlice, x: F64, shaft_nm: float, wheel_nm: float, omega_w: float, empty: bool
 ) -> float:
-    """A left and right motor at one shaft torque over the step: the DC power of one, the energy of both."""
+    """An axle's motors at one shaft torque over the step: the DC power of one, the energy of all."""
     cu, fe = (0.0, 0.0) if shaft_nm == 0.0 and (c.idle_paper or empty) else slice_losses_w(live, shaft_nm)
     p_mech = shaft_nm * omega_w * c.gear_ratio
     p_ac = p_mech + cu + fe
     p_in = inverter_dc_power_w(p_ac, c.inverter_efficiency)
     p_wheel = wheel_nm * omega_w
+    n = c.motors_per_axle
     if p_wheel >= 0.0:
-        x[E_TRACTION] += 2.0 * p_wheel * DT_S
+        x[E_TRACTION] += n * p_wheel * DT_S
     else:
-        x[E_BRAKING] -= 2.0 * p_wheel * DT_S
-    x[E_GEAR] += 2.0 * (p_mech - p_wheel) * DT_S
-    x[E_CU] += 2.0 * cu * DT_S
-    x[E_FE] += 2.0 * fe * DT_S
-    x[E_INVERTER] += 2.0 * (p_in - p_ac) * DT_S
+        x[E_BRAKING] -= n * p_wheel * DT_S
+    x[E_GEAR] += n * (p_mech - p_wheel) * DT_S
+    x[E_CU] += n * cu * DT_S
+    x[E_FE] += n * fe * DT_S
+    x[E_INVERTER] += n * (p_in - p_ac) * DT_S
     return p_in

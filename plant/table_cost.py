@@ -1,7 +1,7 @@
 """What a gamma table costs in energy against the exact optimisation, measured on a drive cycle.
 
 For every traction step of a trace (motor speed, wheel demand, V_dc of a
-float `vdclink` run) the four motors' loss at the table's gamma is compared
+float `vdclink` run) the motors' loss at the table's gamma is compared
 with the loss at the exact gamma_opt of Eq. 24; the difference, summed over
 the steps and taken through the inverter, is the energy the table costs.
 Lookups compared: `cell` (the firmware's: the cell's centre value, a shift
@@ -74,7 +74,7 @@ def _points(run: SimResult, params: Params) -> list[tuple[float, float, float]]:
     return list(zip((t.speed_kmh * to_rpm)[moving], t.demand_nm[moving], t.v_dc[moving], strict=True))
 
 
-def _trilinear(cal: Calibration, st: Steps, lm: LossMap, idle_paper: bool, to_shaft: float):
+def _trilinear(cal: Calibration, st: Steps, lm: LossMap, idle_paper: bool, to_shaft: float, n: int):
     f = cal.fmt
     nodes = np.empty((f.speed_cells + 1, f.vdc_cells + 1, f.demand_cells + 1))
     for i in range(f.speed_cells + 1):
@@ -83,7 +83,7 @@ def _trilinear(cal: Calibration, st: Steps, lm: LossMap, idle_paper: bool, to_sh
             for k in range(f.demand_cells + 1):
                 # demand node 0 stands for "just above zero" (at zero nothing is split)
                 d = demand_nm(f, st, max(k, 0.05)) * to_shaft
-                nodes[i, j, k] = optimal_gamma(sl, d, idle_paper)[0]
+                nodes[i, j, k] = optimal_gamma(sl, d, n, idle_paper)[0]
 
     def gamma(rpm: float, demand: float, vdc: float) -> float:
         pos = []
@@ -121,15 +121,16 @@ def measure(
             )
             return raw * float(st.gamma)
     elif method == "trilinear":
-        gamma = _trilinear(cal, st, lm, idle_paper, to_shaft)
+        gamma = _trilinear(cal, st, lm, idle_paper, to_shaft, dl.motors_per_axle)
     else:
         raise ValueError(f"unknown lookup '{method}' (cell, trilinear)")
     extra_w_steps = 0.0
     for rpm, demand, vdc in _points(run, params):
         sl = lm.at(rpm, vdc)
         shaft = demand * to_shaft
-        exact = split_loss_w(sl, shaft, optimal_gamma(sl, shaft, idle_paper)[0], idle_paper)
-        extra_w_steps += split_loss_w(sl, shaft, gamma(rpm, demand, vdc), idle_paper) - exact
+        n = dl.motors_per_axle
+        exact = split_loss_w(sl, shaft, optimal_gamma(sl, shaft, n, idle_paper)[0], n, idle_paper)
+        extra_w_steps += split_loss_w(sl, shaft, gamma(rpm, demand, vdc), n, idle_paper) - exact
     extra_j = extra_w_steps * DT_S / dl.inverter_efficiency
     return Cost(name, method, fmt, len(cal.gamma_vdclink), extra_j, 100.0 * extra_j / run.energy.battery_terminal)
 

@@ -313,7 +313,7 @@ def derived_figures(p: pp.Params) -> dict[str, dict[str, Any]]:
         ("motor_rpm_per_kmh", "motor speed per km/h", p.motor_rpm_per_ms / 3.6, "rpm"),
         ("peak_motor_torque_nm", f"peak motor torque at {b.nominal_voltage_v:g} V", float(limit_nm[0]), "Nm"),
         ("peak_motor_power_kw", f"peak motor power at {b.nominal_voltage_v:g} V", peak_kw, "kW"),
-        ("peak_wheel_torque_nm", "peak wheel torque, 4 motors", peak_wheel_torque_nm(p, lm), "Nm"),
+        ("peak_wheel_torque_nm", f"peak wheel torque, {d.motors} motors", peak_wheel_torque_nm(p, lm), "Nm"),
         ("pack_energy_kwh", "pack energy", b.energy_kwh, "kWh"),
         ("pack_mean_ocv_v", "pack mean OCV", b.mean_ocv_v, "V"),
         ("pack_capacity_ah", "pack capacity", b.capacity_as / 3600.0, "Ah"),

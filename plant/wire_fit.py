@@ -6,7 +6,7 @@ step the signal's bits allow; the shuttle's are all 1, its DBC unchanged.  A fig
 or one outside the families (the motor's speed, the table axis of the firmware), is refused, naming the signal,
 its range and the vehicle's figure (`WireFitError`).  The figures are the ones the bench puts on the bus at their
 largest: the motors' torque limits (commands and actual torque), the motors' top
-speed, the four motors' peak wheel torque (the driver's demand), the pack's highest voltage and current limits
+speed, the motors' peak wheel torque (the driver's demand), the pack's highest voltage and current limits
 (the BMS), the BMS's largest power limits, and an inverter's DC current at its motor's torque limits over the
 loss map (DC power over the node's V_dc, the pack's lowest voltage where the map reaches below it).
 """
@@ -50,7 +50,7 @@ def needs(params: Params, lm: LossMap) -> list[Need]:
         Need("INV_FL_STATUS", "Inv_MotorSpeed", "the motor's top speed", params.motor.max_speed_rpm),
         Need("INV_FL_STATUS", "Inv_DcCurrent", "an inverter's DC current at peak power and the lowest voltage",
              inverter_a),
-        Need("DRIVER_DEMAND", "Drv_TorqueDemand", "the four motors' peak wheel torque", wheel_nm),
+        Need("DRIVER_DEMAND", "Drv_TorqueDemand", "the motors' peak wheel torque", wheel_nm),
         Need("BMS_STATUS", "Bms_PackVoltage", "the pack's highest voltage", b.max_voltage_v),
         Need("BMS_STATUS", "Bms_PackCurrent", "the pack's largest current limit", current_a),
         Need("BMS_LIMITS", "BmsLim_DischargeCurrent", "the pack's largest current limit", current_a),

@@ -43,7 +43,7 @@ def plant_kernels_compiled():
             strategy,
             loss_map=lm,
             controller=FloatController(
-                DEFAULT, lm, make_strategy(strategy, "paper", DEFAULT.battery.nominal_voltage_v), True, 400.0
+                DEFAULT, lm, make_strategy(strategy, "paper", DEFAULT), True, 400.0
             ),
         )
     script = shutil.which("shuttle-hil", path=str(Path(sys.executable).parent))

@@ -78,10 +78,11 @@ def _is_optimal(loss_map, speed_raw: int, vdc_v: float, demand_raw: int, gamma_r
     dl = DEFAULT.driveline
     shaft_nm = demand_raw * 0.25 / (dl.gear_ratio * dl.gear_efficiency)
     sl, paper = loss_map.at(speed_raw * 0.25, vdc_v), CALIBRATION.idle_loss == "paper"
-    best, _ = optimal_gamma(sl, shaft_nm, paper)
+    best, _ = optimal_gamma(sl, shaft_nm, 2, paper)
     if round(best * 200) == gamma_raw:
         return True
-    return split_loss_w(sl, shaft_nm, gamma_raw / 200, paper) <= split_loss_w(sl, shaft_nm, best, paper) * (1 + 1e-9)
+    loss_w = split_loss_w(sl, shaft_nm, gamma_raw / 200, 2, paper)
+    return loss_w <= split_loss_w(sl, shaft_nm, best, 2, paper) * (1 + 1e-9)
 
 
 def _cell_centres(vdc_cells: int):

@@ -10,6 +10,7 @@ import subprocess
 
 import pytest
 
+from firmware_model.calib import has_motor
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import STRATEGY_NAMES
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
@@ -39,14 +40,15 @@ def firmware(tmp_path_factory):
     return build_firmware(CALIBRATION, cache=tmp_path_factory.mktemp("pil_cache"))
 
 
-def python_answers(outputs: list) -> list[list[tuple[int, bytes]]]:
+def python_answers(outputs: list, motors_per_axle: int = 2) -> list[list[tuple[int, bytes]]]:
     """The frames the Python node (`VcuLogic`: tx_map's payloads, one Transmitter per message) sends for the
     Python model's outputs of each step, after HIL_TICK(START)'s acknowledgement."""
+    present = [has_motor(motors_per_axle, w) for w in range(4)]
     commands = [Transmitter(MESSAGES[fid]) for fid in COMMAND_IDS]
     status, ack = Transmitter(MESSAGES[STATUS_ID]), Transmitter(TICK_ACK)
     answers = [[ack.frame([START])]]
     for k, out in enumerate(outputs):
-        frames = [tx.frame(command_payload(out, w)) for w, tx in enumerate(commands)]
+        frames = [tx.frame(command_payload(out, w, present[w])) for w, tx in enumerate(commands)]
         answers.append([*frames, status.frame(status_payload(out)), ack.frame([k])])
     return [[(f.arbitration_id, bytes(f.data)) for f in step] for step in answers]
 

@@ -108,7 +108,7 @@ def _python_loop(cycle, strategy, idle, soc0=0.20, aux_w=None, params=None, loss
     params = params or DEFAULT
     aux = checked_aux_w(params, soc0, aux_w)
     ctrl = FloatController(
-        params, loss_map, make_strategy(strategy, idle, params.battery.nominal_voltage_v), idle == "paper", aux
+        params, loss_map, make_strategy(strategy, idle, params), idle == "paper", aux
     )
     return simulate(cycle, strategy, idle, soc0, aux_w, params, loss_map, ctrl, keep_trace)
 

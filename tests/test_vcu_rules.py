@@ -31,7 +31,7 @@ def test_the_design_point_is_where_the_optimiser_puts_the_demand_on_the_rear():
 
     dl = DEFAULT.driveline
     shaft_nm = 800.0 / (dl.gear_ratio * dl.gear_efficiency)
-    assert optimal_gamma(default_map(DEFAULT).at(2000.0, 82.0), shaft_nm, idle_paper=True)[0] == 0.0
+    assert optimal_gamma(default_map(DEFAULT).at(2000.0, 82.0), shaft_nm, 2, idle_paper=True)[0] == 0.0
 
 
 @pytest.mark.parametrize(("strategy", "gamma"), [(c.VDCLINK, 0), (c.VNORM, 0), (c.UNIFORM, 100)])

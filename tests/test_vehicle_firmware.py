@@ -65,7 +65,7 @@ def runs(vehicle, tmp_path_factory):
 
 def test_tinys_table_format_is_worked_from_its_own_figures(tiny_cal):
     # by hand from tiny.toml: 4400 rpm / 0.25 rpm = 17,600 raw: 128 rpm cells (2^9), 35 of them under 40;
-    # its four motors' peak wheel torque 2096 Nm (`vehicle show tiny`) / 0.25 Nm = 8,384 raw: 64 Nm cells (2^8),
+    # its two motors' peak wheel torque 2096 Nm (`vehicle show tiny`) / 0.25 Nm = 8,384 raw: 64 Nm cells (2^8),
     # 33 of them under 48; its V_dc axis 36-60 V (37.5-60 V rounded to 2 V steps): 2,400 raw from 3,600, cells
     # of 2.56 V (2^8), 10 of them under 12; the fallback is its 37.5 V floor, the band 48 V / 30 = 1.6 V
     assert tuple(tiny_cal.fmt) == (9, 35, 8, 33, 3600, 8, 10)
@@ -85,14 +85,14 @@ def test_the_fixed_point_energy_is_within_a_tenth_of_a_percent_of_the_float(runs
     assert abs(fixed.energy_kj / floating.energy_kj - 1.0) < 1e-3
 
 
-def _frames(recorder) -> tuple[list, list]:
+def _frames(recorder, cal) -> tuple[list, list]:
     plant = PlantFrames()
     steps = [[plant.tick.frame([START])], *(plant.step(k, inp) for k, (inp, _) in enumerate(recorder.steps))]
-    return steps, python_answers([out for _, out in recorder.steps])
+    return steps, python_answers([out for _, out in recorder.steps], cal.motors_per_axle)
 
 
 def test_the_host_c_sends_the_python_models_frames_over_the_whole_manhattan_cycle(runs):
-    steps, expected = _frames(runs[2])
+    steps, expected = _frames(runs[2], runs[3])
     assert len(steps) > 108_000
     assert lockstep(CVcu(cached_library(runs[3]), VDCLINK).node_logic(), steps) == expected
 
@@ -106,7 +106,7 @@ def test_the_firmware_in_qemu_sends_the_python_models_frames_over_the_whole_manh
     from hil.ecu.pil import PilVcu
     from hil.ecu.target_build import build_firmware
 
-    steps, expected = _frames(runs[2])
+    steps, expected = _frames(runs[2], runs[3])
     pil = PilVcu(build_firmware(runs[3]), VDCLINK).node_logic()
     try:
         got = lockstep(pil, steps)
@@ -127,7 +127,7 @@ def test_the_fault_campaign_keeps_every_torque_command_within_its_limits(capsys,
 def test_a_vehicle_no_wire_can_carry_is_refused_naming_the_signal(capsys, tmp_path, monkeypatch):
     big = tmp_path / "big.toml"
     toml = (resources.files("plant.data") / "vehicles" / "tiny.toml").read_text()
-    big.write_text(toml.replace("current_limit_a = 200.0", "current_limit_a = 800.0"))  # 4 x the torque
+    big.write_text(toml.replace("current_limit_a = 400.0", "current_limit_a = 800.0"))  # 2 x the torque
     monkeypatch.setattr(wire_fit, "MULTIPLIER_MAX", 1)  # a wire that cannot coarsen its steps
     out_dir = tmp_path / "ecu"
     code = main(["tables", "--vehicle", str(big), "--out", str(out_dir)])
@@ -149,7 +149,7 @@ def test_tables_out_writes_the_vehicles_dbc_which_cantools_reads_with_its_steps(
     out_dir = tmp_path / "ecu"
     big = tmp_path / "big.toml"
     toml = (resources.files("plant.data") / "vehicles" / "tiny.toml").read_text()
-    big.write_text(toml.replace("current_limit_a = 200.0", "current_limit_a = 800.0"))  # about 4 x the torque
+    big.write_text(toml.replace("current_limit_a = 400.0", "current_limit_a = 800.0"))  # about 2 x the torque
     assert main(["tables", "--vehicle", str(big), "--out", str(out_dir), "--quiet"]) == EXIT_OK
     import cantools
 
@@ -157,7 +157,7 @@ def test_tables_out_writes_the_vehicles_dbc_which_cantools_reads_with_its_steps(
     setpoint = db.get_message_by_name("VCU_TRQ_CMD_FL").get_signal_by_name("TrqCmd_Setpoint")
     cal = calib.load(out_dir / "calibration.json")
     peak_nm = max(cal.motoring_limit) * setpoint.scale
-    assert setpoint.maximum < 2 * 4 * 55.0 and peak_nm <= setpoint.maximum  # the smallest step that carries it
+    assert setpoint.maximum < 2 * 2 * 110.0 and peak_nm <= setpoint.maximum  # the smallest step that carries it
     assert setpoint.scale == pytest.approx(0.01 * cal.wire_steps[0]) and cal.wire_steps[0] > 1
 
 

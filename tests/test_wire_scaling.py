@@ -58,7 +58,8 @@ def test_the_buss_wire_takes_the_smallest_whole_multiplier_that_carries_each_fig
     # 112.8 kW of DC power at the 180 V floor, 627 A > 2 x 300 A, <= 3 x 300 A; 351 V x 1600 A = 561.6 kW
     # > 2 x 200 kW, <= 3 x 200 kW
     assert wire_fit.scales(BUS, bus_map) == BUS_SCALES
-    assert wire_fit.scales(load("tiny").params, maps.default_map(load("tiny").params)) == UNIT
+    # tiny: its one 110 Nm motor per axle takes 346 A at 37.5 V (> 300 A, <= 2 x 300); all else in the shuttle's
+    assert wire_fit.scales(load("tiny").params, maps.default_map(load("tiny").params)) == UNIT._replace(current=2)
 
 
 def test_the_buss_calibration_counts_in_its_wires_steps(bus_map):

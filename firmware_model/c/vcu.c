@@ -148,7 +148,7 @@ static int32_t power_torque(int32_t power_w, int32_t k, int32_t speed_raw)
 
 static void scale_split(split_t *s, int32_t total_max)
 {
-    const int32_t total = 2 * (s->front + s->rear);
+    const int32_t total = GT_MOTORS_PER_AXLE * (s->front + s->rear);
     s->front = (s->front * total_max) / total;
     s->rear = (s->rear * total_max) / total;
 }
@@ -157,21 +157,21 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
 {
     split_t s;
     int32_t demand = (demand_raw * GT_DRIVE_TO_SHAFT_Q14) / VCU_Q14_ONE;
-    if (demand > (4 * motoring)) {
-        demand = 4 * motoring;
+    if (demand > (2 * GT_MOTORS_PER_AXLE * motoring)) {
+        demand = 2 * GT_MOTORS_PER_AXLE * motoring;
     }
-    s.rear = (demand * (200 - gamma)) / 400;
+    s.rear = (demand * (200 - gamma)) / (200 * GT_MOTORS_PER_AXLE);
     if (s.rear > motoring) {
         s.rear = motoring;
     }
-    s.front = (demand / 2) - s.rear;
+    s.front = (demand / GT_MOTORS_PER_AXLE) - s.rear;
     const int32_t available_w = (discharge_raw * GT_POWER_LSB_W) - GT_AUX_POWER_W;
     if (available_w <= 0) { /* the BMS gives nothing beyond the auxiliary load: no traction, at any speed */
         s.front = 0;
         s.rear = 0;
     } else if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
         const int32_t cap = power_torque(available_w, GT_MOTORING_POWER_K, speed_raw);
-        if ((2 * (s.front + s.rear)) > cap) {
+        if ((GT_MOTORS_PER_AXLE * (s.front + s.rear)) > cap) {
             scale_split(&s, cap);
         }
     } else {
@@ -190,8 +190,8 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
 {
     split_t s;
     const int32_t demand = (demand_raw * GT_BRAKE_TO_SHAFT_Q14) / VCU_Q14_ONE;
-    s.front = (demand * brake_share_q14(demand_raw)) / (2 * VCU_Q14_ONE);
-    s.rear = (demand / 2) - s.front;
+    s.front = (demand * brake_share_q14(demand_raw)) / (GT_MOTORS_PER_AXLE * VCU_Q14_ONE);
+    s.rear = (demand / GT_MOTORS_PER_AXLE) - s.front;
     if (s.front < -generating) {
         s.front = -generating;
     }
@@ -201,7 +201,7 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
     if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
         const int32_t accepted_w = (charge_raw * GT_POWER_LSB_W) + GT_AUX_POWER_W;
         const int32_t cap = power_torque(accepted_w, GT_GENERATING_POWER_K, speed_raw);
-        if ((-2 * (s.front + s.rear)) > cap) {
+        if ((-GT_MOTORS_PER_AXLE * (s.front + s.rear)) > cap) {
             scale_split(&s, -cap);
         }
     }
@@ -290,13 +290,28 @@ static void copy_message(vcu_inputs_t *store, const vcu_inputs_t *in, int32_t m)
     }
 }
 
+/* the wheels with a motor: all four with two per axle, FL and RL with one (calib.has_motor) */
+static const int32_t has_motor[VCU_WHEELS] = GT_HAS_MOTOR_INIT;
+
+bool vcu_has_motor(int32_t wheel)
+{
+    return (wheel >= 0) && (wheel < VCU_WHEELS) && (has_motor[wheel] != 0);
+}
+
+static int32_t is_absent(int32_t m)
+{
+    return ((m >= VCU_RX_INV0) && (has_motor[m - VCU_RX_INV0] == 0)) ? 1 : 0;
+}
+
 static int32_t accept(vcu_state_t *state, const vcu_inputs_t *in)
 {
     int32_t flags = 0;
     int32_t m;
     for (m = 0; m < VCU_RX_MESSAGES; m++) {
         int32_t fresh = ((uint32_t)in->rx_fresh >> (uint32_t)m) & 1U;
-        if (fresh != 0) {
+        if (is_absent(m) != 0) {
+            fresh = 0; /* no such inverter: its frames are not filed */
+        } else if (fresh != 0) {
             if (message_valid(in, m) != 0) {
                 copy_message(&state->store, in, m);
             } else {
@@ -315,6 +330,7 @@ static int32_t accept(vcu_state_t *state, const vcu_inputs_t *in)
     return flags;
 }
 
+/* the median of the four wheel speeds; of FL and RL (their mean) with one motor per axle */
 static int32_t median_speed(const int32_t *speeds)
 {
     int32_t a = speeds[0];
@@ -322,17 +338,21 @@ static int32_t median_speed(const int32_t *speeds)
     int32_t c = speeds[2];
     int32_t d = speeds[3];
     int32_t t;
-    if (a > b) {
-        t = a;
-        a = b;
-        b = t;
+    int32_t result = (a + c) / 2;
+    if (has_motor[1] != 0) {
+        if (a > b) {
+            t = a;
+            a = b;
+            b = t;
+        }
+        if (c > d) {
+            t = c;
+            c = d;
+            d = t;
+        }
+        result = (max_i32(a, c) + min_i32(b, d)) / 2; /* the larger minimum and the smaller maximum */
     }
-    if (c > d) {
-        t = c;
-        c = d;
-        d = t;
-    }
-    return (max_i32(a, c) + min_i32(b, d)) / 2; /* the larger minimum and the smaller maximum */
+    return result;
 }
 
 /* The pack's open-circuit voltage (0.01 V) at a SOC (0.01 %), linear between nodes, flat outside. */
@@ -398,7 +418,9 @@ static int32_t faults(const vcu_state_t *state, int32_t speed, int32_t *wanted)
     flags |= (is_stale(state, VCU_RX_LIMITS) != 0) ? VCU_FLT_LIMITS_STALE : 0;
     for (w = 0; w < VCU_WHEELS; w++) {
         const int32_t deviation = s->inv_speed[w] - speed;
-        if (is_stale(state, VCU_RX_INV0 + w) != 0) {
+        if (has_motor[w] == 0) {
+            /* no such inverter: never stale, never bad */
+        } else if (is_stale(state, VCU_RX_INV0 + w) != 0) {
             flags |= stale_flag;
             bad_inverters += 1;
         } else {
@@ -476,7 +498,7 @@ static int32_t targets_for(const vcu_state_t *state, int32_t speed, int32_t vdc,
         split = braking(demand, generating, s->lim_charge_power, speed);
     }
     for (w = 0; w < VCU_WHEELS; w++) {
-        targets[w] = (w < 2) ? split.front : split.rear;
+        targets[w] = (has_motor[w] == 0) ? 0 : ((w < 2) ? split.front : split.rear);
     }
     return override;
 }

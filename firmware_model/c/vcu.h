@@ -55,5 +55,7 @@ typedef struct {
  * caller must not run it (ecu_init passes the answer on; the Python model refuses such a strategy) */
 bool vcu_init(vcu_state_t *state, int32_t strategy);
 void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out);
+/* whether wheel (0 FL, 1 FR, 2 RL, 3 RR) has a motor (calib.has_motor) */
+bool vcu_has_motor(int32_t wheel);
 
 #endif

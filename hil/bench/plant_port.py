@@ -1,12 +1,14 @@
-"""The plant's side of the wire: what its nodes (driver, BMS, four inverters) send and do with what they hear.
+"""The plant's side of the wire: what its nodes (driver, BMS, inverters) send and do with what they hear.
 
 Each step the port sends DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS (every 10th
-step) and the four INV_xx_STATUS, takes the VCU's commands through the same
-receive path as the firmware's, and applies them as four inverters would: a
+step) and the INV_xx_STATUS of each inverter it has, takes the VCU's commands through the same
+receive path as the firmware's, and applies them as the inverters would: a
 command with enable 0 or mode OFF gives 0 Nm, and an inverter without a valid
 command for more than 3 steps goes to 0 Nm on its own.  The plant models one
 front and one rear motor (no yaw): the front takes the mean of FL and FR, the
-rear of RL and RR.
+rear of RL and RR.  With one motor per axle the axle's motor is FL's and RL's
+(`firmware_model.calib.has_motor`): FR and RR send nothing, their commands are
+not applied.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import can
 
 from dbc.scaling import UNIT, Scales
+from firmware_model.calib import has_motor
 from firmware_model.config import CMD_OFF
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
@@ -36,7 +39,7 @@ VCU_IDS = (*COMMAND_IDS, STATUS_ID, TICK_ID)
 
 
 class Inverters:
-    """What the four inverters do with the commands they last received."""
+    """What the inverters do with the commands they last received."""
 
     def __init__(self, setpoint_nm_per_raw: float) -> None:
         self.nm_per_raw = setpoint_nm_per_raw
@@ -77,7 +80,8 @@ class PlantPort:
         self.log = log
         self.tx_driver, self.tx_bms, self.tx_limits = (Transmitter(m) for m in (DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS))
         self.signals = signals.PlantSignals(scales)
-        self.inverter_tx = [Transmitter(layout) for layout in signals.INVERTERS]
+        self.wheels = [w for w in range(4) if has_motor(params.driveline.motors_per_axle, w)]
+        self.inverter_tx = [(w, Transmitter(signals.INVERTERS[w])) for w in self.wheels]
         self.tick_tx = Transmitter(TICK)
         self.rx = WireReceiver()
         self.inverters = Inverters(self.signals.setpoint_nm)
@@ -104,14 +108,14 @@ class PlantPort:
             self.log.write(msg, self.t_s, is_rx=False)
 
     def publish(self, r: StepRequest) -> None:
-        """The plant's frames of step r: driver, BMS (limits every 10th step), the four inverters."""
+        """The plant's frames of step r: driver, BMS (limits every 10th step), the inverters present."""
         send, plant = self.send, self.signals
         send(self.tx_driver.frame(plant.driver(r.demand_nm)))
         send(self.tx_bms.frame(plant.bms_status(r.battery)))
         if r.k % signals.LIMITS_EVERY == 0:
             send(self.tx_limits.frame(plant.bms_limits(self.bms, r.battery.soc)))
         enabled, inverter = self.inverters.enabled, plant.inverter
-        for w, tx in enumerate(self.inverter_tx):
+        for w, tx in self.inverter_tx:
             axle = w >> 1  # FL, FR front; RL, RR rear
             send(tx.frame(inverter(enabled[w], r.speed_rpm, r.actual_nm[axle], r.dc_current_a[axle])))
 
@@ -147,4 +151,6 @@ class PlantPort:
         if r.live is None:
             return None
         t = self.inverters.torques_nm()
+        if len(self.wheels) == 2:  # one motor per axle, FL's and RL's
+            return applied(t[0], t[2], self.gamma, r.demand_nm, self.driveline)
         return applied(0.5 * (t[0] + t[1]), 0.5 * (t[2] + t[3]), self.gamma, r.demand_nm, self.driveline)

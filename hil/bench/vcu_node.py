@@ -40,7 +40,8 @@ class VcuLogic:
         """One 10 ms step on what has arrived: the four commands and VCU_STATUS."""
         out = self.vcu.step(self.mailbox.take())
         self.mailbox.clear()
-        frames = [tx.frame(command_payload(out, wheel)) for wheel, tx in enumerate(self.commands)]
+        present = self.vcu.present
+        frames = [tx.frame(command_payload(out, w, present[w])) for w, tx in enumerate(self.commands)]
         frames.append(self.status.frame(status_payload(out)))
         self.steps += 1
         return frames

@@ -5,7 +5,8 @@ send (`hil.bench.plant_signals`, the HIL's own mapping), filed straight into the
 VCU's mailbox (no frame, no E2E); the VCU steps and its setpoints come back in
 Nm.  The BMS limits are fresh every 10th step (their 100 ms cycle); the others
 every step.  Offline, an inverter reports the last command as its torque and
-0 A of DC current (the HIL's inverters report the plant's).
+0 A of DC current (the HIL's inverters report the plant's); with one motor per
+axle only FL and RL report (`firmware_model.calib.has_motor`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any, NamedTuple
 
 from dbc.scaling import Scales
 from firmware_model import config
-from firmware_model.calib import Calibration, TableFormat
+from firmware_model.calib import Calibration, TableFormat, has_motor
 from firmware_model.io import Outputs
 from firmware_model.rx_map import Mailbox
 from firmware_model.vcu import Vcu
@@ -40,6 +41,8 @@ class FixedController:
         self.ticks = 0
         self.mailbox = Mailbox()
         self.setpoint_nm = [0.0, 0.0, 0.0, 0.0]  # what the inverters report as achieved torque
+        self.inverters = [(w, layout) for w, layout in enumerate(signals.INVERTERS)
+                          if has_motor(params.driveline.motors_per_axle, w)]  # fmt: skip
 
     def _step(self, demand_wheel_nm: float, speed_rpm: float, battery: BatteryState) -> Outputs:
         """The frames of one step, as the plant's nodes would send them, filed in the VCU's mailbox."""
@@ -48,7 +51,7 @@ class FixedController:
         put(BMS_STATUS, [0, 0, *plant.bms_status(battery)])
         if self.ticks % signals.LIMITS_EVERY == 0:
             put(BMS_LIMITS, [0, 0, *plant.bms_limits(self.bms, battery.soc)])
-        for w, layout in enumerate(signals.INVERTERS):
+        for w, layout in self.inverters:
             put(layout, [0, 0, *plant.inverter(True, speed_rpm, self.setpoint_nm[w], 0.0)])
         self.ticks += 1
         out = self.vcu.step(self.mailbox.take())

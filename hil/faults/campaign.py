@@ -76,7 +76,7 @@ MATRIX: dict[str, tuple[str, dict[str, float], float | None]] = {
     # effect's start: late frames in order cannot be told from fresh ones, `hil.faults.inject`)
     "delay": ("BMS_STATUS", {"rate": 0.5, "delay_steps": 2}, TICK_MS),
     "duplicate": ("DRIVER_DEMAND", {}, TICK_MS),  # the copy repeats its counter
-    "bit_flip": ("INV_RR_STATUS", {"rate": 1.0}, TICK_MS),  # the CRC catches it at once
+    "bit_flip": ("INV_RL_STATUS", {"rate": 1.0}, TICK_MS),  # the CRC catches it at once (RL: every vehicle has it)
     "stale": ("DRIVER_DEMAND", {}, TICK_MS),  # a repeated counter at once, then a timeout
     "wrong_dlc": ("BMS_STATUS", {}, _TIMEOUT_MS),
     "babbling": ("all", {"load": 0.9}, _TIMEOUT_MS),
