@@ -306,6 +306,7 @@ def derived_figures(p: pp.Params) -> dict[str, dict[str, Any]]:
     lm = default_map(p)
     limit_nm = lm.torque_limits_nm(speeds, b.nominal_voltage_v)[0]
     peak_kw = float(np.max(limit_nm * speeds * math.pi / 30.0)) / 1e3
+    motors = f"{d.motors} motor{'s' if d.motors > 1 else ''}"
     figures = (
         ("gear_ratio", "gear ratio", d.gear_ratio, ""),
         ("wheel_radius_m", "rolling radius", v.wheel_radius_m, "m"),
@@ -313,7 +314,7 @@ def derived_figures(p: pp.Params) -> dict[str, dict[str, Any]]:
         ("motor_rpm_per_kmh", "motor speed per km/h", p.motor_rpm_per_ms / 3.6, "rpm"),
         ("peak_motor_torque_nm", f"peak motor torque at {b.nominal_voltage_v:g} V", float(limit_nm[0]), "Nm"),
         ("peak_motor_power_kw", f"peak motor power at {b.nominal_voltage_v:g} V", peak_kw, "kW"),
-        ("peak_wheel_torque_nm", f"peak wheel torque, {d.motors} motors", peak_wheel_torque_nm(p, lm), "Nm"),
+        ("peak_wheel_torque_nm", f"peak wheel torque, {motors}", peak_wheel_torque_nm(p, lm), "Nm"),
         ("pack_energy_kwh", "pack energy", b.energy_kwh, "kWh"),
         ("pack_mean_ocv_v", "pack mean OCV", b.mean_ocv_v, "V"),
         ("pack_capacity_ah", "pack capacity", b.capacity_as / 3600.0, "Ah"),
@@ -327,4 +328,7 @@ def derived_figures(p: pp.Params) -> dict[str, dict[str, Any]]:
     if isinstance(m, pp.MappedMotor) and len(m.table.vdc_v) == 1:
         what = f"map measured at one voltage, {m.table.vdc_v[0]:g} V: vdclink is vnorm"
         out["map_voltages"] = {"what": what, "value": None, "unit": ""}
+    if d.driven_axles != "both":
+        what = f"{d.driven_axles} axle driven only: no front/rear split, the strategies refuse it"
+        out["split"] = {"what": what, "value": None, "unit": ""}
     return out
