@@ -53,6 +53,7 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         "GT_POWER_LSB_W": cal.power_lsb_w,
         "GT_RATE_PER_TICK": cal.rate_per_tick,
         "GT_MOTORS_PER_AXLE": cal.motors_per_axle,
+        "GT_MOTORS": 2 * cal.motors_per_axle,  # C multiplies by the count of motors, never by 1 (MISRA 2.2)
         "GT_SAFE_RAMP_PER_TICK": cal.safe_ramp_per_tick,
         "GT_IR_DROP_Q16": cal.ir_drop_q16,
         "GT_VDC_FALLBACK_RAW": cal.vdc_fallback_raw,

@@ -213,10 +213,11 @@ def test_tables_writes_the_calibration_as_data_and_an_ecu_source_set_that_compil
     shutil.which("arm-none-eabi-gcc") is None or shutil.which("cppcheck") is None,
     reason="arm-none-eabi-gcc or cppcheck not installed (apt install gcc-arm-none-eabi cppcheck)",
 )
-def test_ecu_check_prints_cortex_m4_sizes_and_misra_findings(capsys, tmp_path):
+@pytest.mark.parametrize("vehicle", ["shuttle", "tiny"])  # two motors per axle, and one (its factors of 1: 2.2)
+def test_ecu_check_prints_cortex_m4_sizes_and_misra_findings(capsys, tmp_path, vehicle):
     from hil.ecu.target_check import CHECKED
 
-    code, out, _err = _run(capsys, "ecu-check", "--out", str(tmp_path), "--no-pil", "--json")
+    code, out, _err = _run(capsys, "ecu-check", "--vehicle", vehicle, "--out", str(tmp_path), "--no-pil", "--json")
     assert code == 0
     doc = json.loads(out)
     assert {s["name"] for s in doc["cortex_m4"]} == set(CHECKED)

@@ -148,7 +148,7 @@ static int32_t power_torque(int32_t power_w, int32_t k, int32_t speed_raw)
 
 static void scale_split(split_t *s, int32_t total_max)
 {
-    const int32_t total = GT_MOTORS_PER_AXLE * (s->front + s->rear);
+    const int32_t total = (GT_MOTORS * (s->front + s->rear)) / 2; /* an axle's torque x its motors */
     s->front = (s->front * total_max) / total;
     s->rear = (s->rear * total_max) / total;
 }
@@ -157,10 +157,10 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
 {
     split_t s;
     int32_t demand = (demand_raw * GT_DRIVE_TO_SHAFT_Q14) / VCU_Q14_ONE;
-    if (demand > (2 * GT_MOTORS_PER_AXLE * motoring)) {
-        demand = 2 * GT_MOTORS_PER_AXLE * motoring;
+    if (demand > (GT_MOTORS * motoring)) {
+        demand = GT_MOTORS * motoring;
     }
-    s.rear = (demand * (200 - gamma)) / (200 * GT_MOTORS_PER_AXLE);
+    s.rear = (demand * (200 - gamma)) / (100 * GT_MOTORS);
     if (s.rear > motoring) {
         s.rear = motoring;
     }
@@ -171,7 +171,7 @@ static split_t traction(int32_t demand_raw, int32_t gamma, int32_t motoring, int
         s.rear = 0;
     } else if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
         const int32_t cap = power_torque(available_w, GT_MOTORING_POWER_K, speed_raw);
-        if ((GT_MOTORS_PER_AXLE * (s.front + s.rear)) > cap) {
+        if (((GT_MOTORS * (s.front + s.rear)) / 2) > cap) {
             scale_split(&s, cap);
         }
     } else {
@@ -190,7 +190,7 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
 {
     split_t s;
     const int32_t demand = (demand_raw * GT_BRAKE_TO_SHAFT_Q14) / VCU_Q14_ONE;
-    s.front = (demand * brake_share_q14(demand_raw)) / (GT_MOTORS_PER_AXLE * VCU_Q14_ONE);
+    s.front = (demand * brake_share_q14(demand_raw)) / ((GT_MOTORS * VCU_Q14_ONE) / 2);
     s.rear = (demand / GT_MOTORS_PER_AXLE) - s.front;
     if (s.front < -generating) {
         s.front = -generating;
@@ -201,7 +201,7 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
     if (speed_raw >= VCU_MIN_POWER_SPEED_RAW) {
         const int32_t accepted_w = (charge_raw * GT_POWER_LSB_W) + GT_AUX_POWER_W;
         const int32_t cap = power_torque(accepted_w, GT_GENERATING_POWER_K, speed_raw);
-        if ((-GT_MOTORS_PER_AXLE * (s.front + s.rear)) > cap) {
+        if (((-GT_MOTORS * (s.front + s.rear)) / 2) > cap) {
             scale_split(&s, -cap);
         }
     }
@@ -311,7 +311,8 @@ static int32_t accept(vcu_state_t *state, const vcu_inputs_t *in)
         int32_t fresh = ((uint32_t)in->rx_fresh >> (uint32_t)m) & 1U;
         if (is_absent(m) != 0) {
             fresh = 0; /* no such inverter: its frames are not filed */
-        } else if (fresh != 0) {
+        }
+        if (fresh != 0) {
             if (message_valid(in, m) != 0) {
                 copy_message(&state->store, in, m);
             } else {
@@ -330,29 +331,31 @@ static int32_t accept(vcu_state_t *state, const vcu_inputs_t *in)
     return flags;
 }
 
-/* the median of the four wheel speeds; of FL and RL (their mean) with one motor per axle */
+/* an absent wheel (one motor per axle: FR, RR) takes its axle partner's speed (FL, RL) */
+static int32_t axle_speed(const int32_t *speeds, int32_t wheel)
+{
+    return (has_motor[wheel] != 0) ? speeds[wheel] : speeds[wheel - 1];
+}
+
+/* the median of the four wheel speeds; with one motor per axle the median of (FL, FL, RL, RL), their mean */
 static int32_t median_speed(const int32_t *speeds)
 {
     int32_t a = speeds[0];
-    int32_t b = speeds[1];
+    int32_t b = axle_speed(speeds, 1);
     int32_t c = speeds[2];
-    int32_t d = speeds[3];
+    int32_t d = axle_speed(speeds, 3);
     int32_t t;
-    int32_t result = (a + c) / 2;
-    if (has_motor[1] != 0) {
-        if (a > b) {
-            t = a;
-            a = b;
-            b = t;
-        }
-        if (c > d) {
-            t = c;
-            c = d;
-            d = t;
-        }
-        result = (max_i32(a, c) + min_i32(b, d)) / 2; /* the larger minimum and the smaller maximum */
+    if (a > b) {
+        t = a;
+        a = b;
+        b = t;
     }
-    return result;
+    if (c > d) {
+        t = c;
+        c = d;
+        d = t;
+    }
+    return (max_i32(a, c) + min_i32(b, d)) / 2; /* the larger minimum and the smaller maximum */
 }
 
 /* The pack's open-circuit voltage (0.01 V) at a SOC (0.01 %), linear between nodes, flat outside. */
