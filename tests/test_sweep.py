@@ -107,3 +107,27 @@ def test_a_load_the_pack_cannot_give_at_the_sweeps_worst_corner_is_refused(capsy
     assert main(argv) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert "--aux-w 15000 W is more than the pack gives at SOC 0%" in err and err.count("\n") == 1, err
+
+
+def test_a_flat_benefit_curve_is_drawn_flat_with_plain_tick_labels():
+    """A benefit that moves by rounding noise (a one-voltage map's vnorm = vdclink) is not magnified into a
+    curve under a '1e-12 + 5.07' offset: the panel spans at least MIN_SPAN_PCT, its labels need no offset."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hil.report.sweep_table import MIN_SPAN_PCT, _readable_axis
+
+    fig, (flat, steep) = plt.subplots(1, 2)
+    flat.plot([10, 30, 50], [5.07, 5.07 + 1e-12, 5.07])
+    steep.plot([10, 30, 50], [2.0, 9.0, 8.0])
+    steep_ylim = steep.get_ylim()
+    for ax in (flat, steep):
+        _readable_axis(ax)
+    fig.canvas.draw()
+    low, high = flat.get_ylim()
+    assert high - low == pytest.approx(MIN_SPAN_PCT) and low < 5.07 < high
+    assert flat.yaxis.get_major_formatter().get_offset() == ""
+    assert steep.get_ylim() == steep_ylim  # a curve that moves keeps matplotlib's own limits
+    plt.close(fig)

@@ -55,6 +55,17 @@ def summary(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+MIN_SPAN_PCT = 0.2  # a flatter panel is drawn over this span of benefit, so rounding noise does not fill it
+
+
+def _readable_axis(ax: Any) -> None:
+    """A curve that barely moves is shown flat, not magnified under a '1e-12 + 5.07' offset."""
+    low, high = ax.get_ylim()
+    if high - low < MIN_SPAN_PCT:
+        middle = (low + high) / 2
+        ax.set_ylim(middle - MIN_SPAN_PCT / 2, middle + MIN_SPAN_PCT / 2)
+
+
 def benefit_figure(rows: list[dict[str, Any]], path: Path) -> None:
     """The benefit over the uniform split against the initial SOC: a panel a vehicle (row) and cycle (column), a
     line a strategy and convention (and controller, load, resistance, tables when the sweep varies them)."""
@@ -82,6 +93,7 @@ def benefit_figure(rows: list[dict[str, Any]], path: Path) -> None:
             ax.set_xlabel("initial SOC (%)")
             ax.set_ylabel("km/kWh over uniform (%)")
             ax.grid(True, alpha=0.3)
+            _readable_axis(ax)
             if ax.lines:
                 ax.legend(fontsize=8)
     fig.savefig(path, dpi=110)
