@@ -115,6 +115,25 @@ def vcu_c(tmp_path_factory):
     return _built_once(out, lambda lib: compile_shared(sources, lib), "libvcu.so")
 
 
+@pytest.fixture(scope="session")
+def c_library(tmp_path_factory):
+    """The host C library of a calibration (another vehicle's): from the disk cache, or with
+    SHUTTLE_HIL_C_COVERAGE a build of this run's own, so that its counts (one motor per axle's branches) count."""
+    from hil.ecu.host_c import build_library, cached_library
+
+    built: dict[str, Path] = {}
+
+    def library(cal) -> Path:
+        if not C_COVERAGE:
+            return cached_library(cal)
+        if cal.source_hash not in built:
+            out, flags = _c_build_dir(tmp_path_factory, f"vcu_c_{cal.source_hash[:12]}")
+            built[cal.source_hash] = build_library(out, cal, extra_flags=flags)
+        return built[cal.source_hash]
+
+    return library
+
+
 def _built_once(sources_dir: Path, build, name: str) -> Path:
     """A library built from the sources in sources_dir, shared by every test process on this machine that
     builds the same sources (xdist workers, the mutation runs): kept under the temp directory by the sources'

@@ -22,7 +22,7 @@ from firmware_model.vcu import Vcu
 from hil.bench.vcu_node import VcuLogic
 from hil.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 from hil.ecu.fixed_controller import calibration_for
-from hil.ecu.host_c import CVcu, cached_library
+from hil.ecu.host_c import CVcu
 from plant import maps, motor
 from plant.cycle import load_shipped
 from plant.simulate import simulate
@@ -109,7 +109,7 @@ def _run(logic, cal: Calibration, inputs: Inputs, n: int) -> dict[str, dict]:
 
 
 def test_with_one_motor_per_axle_the_absent_inverters_frames_are_ignored_and_their_commands_are_off_at_0_nm(
-    tiny_cal,
+    tiny_cal, c_library
 ):
     """tiny (FL and RL only): a hostile FR and RR (a value out of range, a fault, an implausible speed) raise no
     flag and leave it NORMAL, FR and RR are commanded OFF at 0 Nm and the demand goes to FL and RL; the host C
@@ -117,7 +117,7 @@ def test_with_one_motor_per_axle_the_absent_inverters_frames_are_ignored_and_the
     steps = RECOVERY_TICKS + 10
     inputs = _hostile(_healthy(tiny_cal, 1000.0))
     python = _run(VcuLogic(Vcu(tiny_cal, VDCLINK)), tiny_cal, inputs, steps)
-    c = _run(CVcu(cached_library(tiny_cal), VDCLINK).node_logic(), tiny_cal, inputs, steps)
+    c = _run(CVcu(c_library(tiny_cal), VDCLINK).node_logic(), tiny_cal, inputs, steps)
     assert c == python
     fl, fr, rl, rr = (python[f"VCU_TRQ_CMD_{w}"] for w in ("FL", "FR", "RL", "RR"))
     status = python["VCU_STATUS"]
@@ -179,3 +179,15 @@ def test_the_split_strategies_refuse_a_vehicle_with_one_driven_axle_in_one_line(
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "drives its rear axle only" in err and "Traceback" not in err
     assert not out_dir.exists()
+
+
+def test_the_ecu_c_has_a_motor_in_each_wheel_of_its_calibration_and_none_beyond_the_four(tiny_cal, c_library, vcu_c):
+    """vcu_has_motor (what ecu.c asks before it sends a command): the shuttle's four wheels, tiny's FL and RL;
+    no wheel below 0 or past RR."""
+    import ctypes
+
+    for lib, expected in ((vcu_c, (1, 1, 1, 1)), (c_library(tiny_cal), (1, 0, 1, 0))):
+        has_motor = ctypes.CDLL(str(lib)).vcu_has_motor
+        has_motor.argtypes, has_motor.restype = [ctypes.c_int32], ctypes.c_bool
+        assert tuple(int(has_motor(w)) for w in range(4)) == expected
+        assert not has_motor(-1) and not has_motor(4) and not has_motor(-(2**31))

@@ -19,7 +19,7 @@ from firmware_model.vcu import Vcu
 from hil.bench.clock import START
 from hil.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
 from hil.ecu.fixed_controller import FixedController, calibration_for
-from hil.ecu.host_c import CVcu, cached_library
+from hil.ecu.host_c import CVcu
 from plant import cache, maps, wire_fit
 from plant.cycle import load_shipped
 from plant.simulate import simulate
@@ -91,10 +91,10 @@ def _frames(recorder, cal) -> tuple[list, list]:
     return steps, python_answers([out for _, out in recorder.steps], cal.motors_per_axle)
 
 
-def test_the_host_c_sends_the_python_models_frames_over_the_whole_manhattan_cycle(runs):
+def test_the_host_c_sends_the_python_models_frames_over_the_whole_manhattan_cycle(runs, c_library):
     steps, expected = _frames(runs[2], runs[3])
     assert len(steps) > 108_000
-    assert lockstep(CVcu(cached_library(runs[3]), VDCLINK).node_logic(), steps) == expected
+    assert lockstep(CVcu(c_library(runs[3]), VDCLINK).node_logic(), steps) == expected
 
 
 @pytest.mark.skipif(

@@ -1,9 +1,10 @@
 """The VCU as a bus node: frames in through the firmware's receive path, a step per tick, frames out.
 
 The VCU is the Python firmware model, anything with `step(Inputs) -> Outputs`
-whose frames `VcuLogic` handles in Python, or a firmware that brings its own
-frame handling through `node_logic()` (the C application, `hil.ecu.host_c`; the
-Cortex-M4 firmware in QEMU, `hil.ecu.pil`).  Under the lockstep clock it steps
+(and `present`, the wheels with a motor, when not all four) whose frames
+`VcuLogic` handles in Python, or a firmware that brings its own frame handling
+through `node_logic()` (the C application, `hil.ecu.host_c`; the Cortex-M4
+firmware in QEMU, `hil.ecu.pil`).  Under the lockstep clock it steps
 on HIL_TICK and answers HIL_TICK_ACK after its commands; under the real-time
 clock it steps every 10 ms of the monotonic clock on whatever has arrived.
 """
@@ -30,6 +31,7 @@ class VcuLogic:
 
     def __init__(self, vcu) -> None:
         self.vcu = vcu
+        self.present = getattr(vcu, "present", (True,) * len(COMMAND_IDS))
         self.mailbox = Mailbox()
         self.commands = [Transmitter(MESSAGES[fid]) for fid in COMMAND_IDS]
         self.status = Transmitter(MESSAGES[STATUS_ID])
@@ -40,8 +42,7 @@ class VcuLogic:
         """One 10 ms step on what has arrived: the four commands and VCU_STATUS."""
         out = self.vcu.step(self.mailbox.take())
         self.mailbox.clear()
-        present = self.vcu.present
-        frames = [tx.frame(command_payload(out, w, present[w])) for w, tx in enumerate(self.commands)]
+        frames = [tx.frame(command_payload(out, w, self.present[w])) for w, tx in enumerate(self.commands)]
         frames.append(self.status.frame(status_payload(out)))
         self.steps += 1
         return frames
