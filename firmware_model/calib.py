@@ -22,6 +22,8 @@ import json
 from pathlib import Path
 from typing import NamedTuple
 
+from firmware_model.headroom import headroom_errors
+
 
 class TableFormat(NamedTuple):
     speed_shift: int  # cell width 2^shift raw speed units
@@ -124,6 +126,9 @@ def from_json(text: str, where: str) -> Calibration:
         values[name] = _field(name, doc[name], refuse)
     cal = Calibration(**values)
     _check_lengths(cal, refuse)
+    overflows = headroom_errors(cal)
+    if overflows:
+        raise refuse("headroom", overflows[0])
     return cal
 
 
@@ -158,6 +163,10 @@ def _field(name: str, value: object, refuse):
         raise refuse(name, f"must be 1 or 2, got {value!r}")
     if name == "power_lsb_w" and not (_whole(value) and value >= 1):
         raise refuse(name, f"must be a whole number of W >= 1, got {value!r}")
+    if name in ("rate_per_tick", "safe_ramp_per_tick") and not (_whole(value) and value >= 1):
+        raise refuse(name, f"must be a whole number of counts >= 1 (a setpoint that cannot move), got {value!r}")
+    if name == "aux_current_raw" and not (_whole(value) and value >= 0):
+        raise refuse(name, f"must be a whole number of counts >= 0, got {value!r}")
     if name in _TABLES_U16:
         if not isinstance(value, list) or not value or not all(_whole(v) and 0 <= v <= UINT16_MAX for v in value):
             raise refuse(name, "must be a non-empty array of whole numbers 0..65535")

@@ -52,5 +52,5 @@ DERATE_Q14 = 8192  # DEGRADED: torque limits at 50 %
 Q14_ONE = 1 << 14
 
 # Plausibility and fallbacks
-SPEED_TOLERANCE_RAW = 800  # 200 rpm between a wheel and the median of the four
+SPEED_TOLERANCE_RAW = 800  # 200 rpm between a wheel and the median of the four (of two: the faster)
 MIN_POWER_SPEED_RAW = 4  # below 1 rpm the power limit does not bind (P = T * omega = 0)

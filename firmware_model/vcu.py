@@ -87,10 +87,11 @@ def _in_range(bounds, values) -> bool:
 
 
 def _median_speed(speeds: list[int], motors_per_axle: int) -> int:
-    """Mean of the middle two of four (a compare-exchange network, as in C); of FL and RL with one motor per
-    axle."""
+    """Mean of the middle two of four (a compare-exchange network, as in C); with one motor per axle the faster
+    of FL and RL (two sensors have no median: the faster gives the lower limits and power cap, and the slower
+    deviates from it by their whole difference)."""
     if motors_per_axle == 1:
-        return div(i32(speeds[0] + speeds[2]), 2)
+        return max(speeds[0], speeds[2])
     a, b, c, d = speeds
     if a > b:
         a, b = b, a

@@ -37,7 +37,7 @@ def code_digest() -> str:
     here = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     sources = [*sorted(here.glob("*.py")), here.parent / "firmware_model" / "calib.py",
-               *sorted((here.parent / "dbc").glob("*.dbc"))]  # fmt: skip
+               *sorted((here.parent / "dbc").glob("*.dbc")), here.parent / "dbc" / "scaling.py"]  # fmt: skip
     for path in sources:
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:16]

@@ -36,6 +36,7 @@ import numpy as np
 
 from dbc.scaling import UNIT, Scales, database
 from firmware_model.calib import Calibration, TableFormat, load, to_json
+from firmware_model.headroom import headroom_errors
 from plant import cache, wire_fit
 from plant.maps import LossMap, MapSlice, default_map, peak_wheel_torque_nm
 from plant.params import DEFAULT, G_MS2, MappedMotor, Params
@@ -227,7 +228,7 @@ def build(
     speed_to_rad_s = float(st.speed_rpm) * math.pi / 30.0
     eta_mot = power_efficiency(lm, generating=False)
     eta_gen = power_efficiency(lm, generating=True)
-    return Calibration(
+    cal = Calibration(
         fmt=fmt,
         idle_loss=idle_loss,
         source_hash=source_hash(params, asked, idle_loss),
@@ -257,6 +258,10 @@ def build(
         safe_ramp_per_tick=_ramp(params, lsb, SAFE_RAMP_MS2_PER_TICK),
         motors_per_axle=dl.motors_per_axle,
     )
+    overflows = headroom_errors(cal)  # vcu.c's #error lines: refused here, in one line, not at its build
+    if overflows:
+        raise ValueError(f"vehicle {params.name}: its calibration does not fit the firmware's int32: {overflows[0]}")
+    return cal
 
 
 def _ramp(params: Params, lsb: float, ms2_per_tick: float) -> int:

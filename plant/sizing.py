@@ -16,7 +16,6 @@ from plant.params import G_MS2, Params
 SPEED_MARGIN_KMH = 2.0
 GRADE_MARGIN_PCT = 1.0
 PEAK_OVER_CONTINUOUS = 1.8  # water cooling, Section 2.2
-UNITS = 4
 
 
 @dataclass(frozen=True)
@@ -68,11 +67,12 @@ def table4(p: Params) -> list[Row]:
     p_cont = max(row.model for row in cont if row.quantity == "power")
     base_rpm = p_cont * 1e3 / t_cont * 30 / math.pi  # Eq. 7
     max_rpm = next(row.model for row in rows3 if row.quantity == "speed")
+    units = p.driveline.motors  # Table 4 is per motor (the paper's four)
     return [
-        Row("peak", "P", "torque", "Nm", 1337, PEAK_OVER_CONTINUOUS * t_cont / UNITS),
-        Row("peak", "P", "power", "kW", 15.1, PEAK_OVER_CONTINUOUS * p_cont / UNITS),
-        Row("continuous", "C", "torque", "Nm", 743, t_cont / UNITS),
-        Row("continuous", "C", "power", "kW", 8.4, p_cont / UNITS),
+        Row("peak", "P", "torque", "Nm", 1337, PEAK_OVER_CONTINUOUS * t_cont / units),
+        Row("peak", "P", "power", "kW", 15.1, PEAK_OVER_CONTINUOUS * p_cont / units),
+        Row("continuous", "C", "torque", "Nm", 743, t_cont / units),
+        Row("continuous", "C", "power", "kW", 8.4, p_cont / units),
         Row("speed", "", "maximum", "rpm", 377, max_rpm),
         Row("speed", "", "base", "rpm", 108, base_rpm),
     ]

@@ -16,7 +16,17 @@ from dbc.scaling import Scales, database
 from firmware_model import lookup
 from firmware_model.calib import Calibration
 from firmware_model.calibration import CALIBRATION
-from firmware_model.config import CMD_OFF, CMD_TORQUE, DEGRADED, FLT_INVERTER, FLT_RANGE, NORMAL, RECOVERY_TICKS, SAFE
+from firmware_model.config import (
+    CMD_OFF,
+    CMD_TORQUE,
+    DEGRADED,
+    FLT_INVERTER,
+    FLT_RANGE,
+    FLT_SPEED_PLAUSIBILITY,
+    NORMAL,
+    RECOVERY_TICKS,
+    SAFE,
+)
 from firmware_model.io import Inputs
 from firmware_model.vcu import Vcu
 from hil.bench.vcu_node import VcuLogic
@@ -171,7 +181,9 @@ def test_a_vehicle_with_one_driven_axle_is_accepted_as_a_file_and_shown_without_
     assert "peak wheel torque, 1 motor " in out and "no front/rear split" in out
 
 
-@pytest.mark.parametrize("verb", [["sim"], ["compare"], ["tables", "--out", "OUT"]])
+@pytest.mark.parametrize(
+    "verb", [["sim"], ["compare"], ["tables", "--out", "OUT"], ["maps", "--out", "OUT"], ["plant"], ["sweep"]]
+)
 def test_the_split_strategies_refuse_a_vehicle_with_one_driven_axle_in_one_line(capsys, tmp_path, rear_only, verb):
     out_dir = tmp_path / "out"
     argv = [str(out_dir) if a == "OUT" else a for a in verb]
@@ -191,3 +203,31 @@ def test_the_ecu_c_has_a_motor_in_each_wheel_of_its_calibration_and_none_beyond_
         has_motor.argtypes, has_motor.restype = [ctypes.c_int32], ctypes.c_bool
         assert tuple(int(has_motor(w)) for w in range(4)) == expected
         assert not has_motor(-1) and not has_motor(4) and not has_motor(-(2**31))
+
+
+@pytest.mark.parametrize("c", [False, True], ids=["python", "c"])
+def test_with_one_motor_per_axle_the_faster_wheel_is_the_speed_and_the_slower_is_checked_against_it(
+    tiny_cal, c_library, c
+):
+    """Two speeds have no median: the faster is the speed (the lower limits and power cap), so FL reading 0 while
+    RL turns past the motor's top is implausible (DEGRADED) and gets no traction (overspeed), where their mean
+    would have had half the top's; 190 rpm apart is within the 200 rpm band, 210 rpm is not (the whole
+    difference counts, not half of it)."""
+    make = (lambda: CVcu(c_library(tiny_cal), VDCLINK)) if c else (lambda: Vcu(tiny_cal, VDCLINK))
+    base = _healthy(tiny_cal, 1000.0)
+
+    def settled(fl_rpm: float, rl_rpm: float):
+        vcu, inp = make(), copy.deepcopy(base)
+        inp.inv_speed[FL], inp.inv_speed[RL] = round(4 * fl_rpm), round(4 * rl_rpm)  # 0.25 rpm
+        for _ in range(RECOVERY_TICKS + 5):
+            out = vcu.step(inp)
+        return out
+
+    assert settled(1000, 1190).vcu_mode == NORMAL
+    out = settled(1000, 1210)
+    assert out.vcu_mode == DEGRADED and out.fault_flags & FLT_SPEED_PLAUSIBILITY
+    top_rpm = TINY.motor.max_speed_rpm
+    out = settled(0, top_rpm + 100)
+    assert out.vcu_mode == DEGRADED and out.fault_flags & FLT_SPEED_PLAUSIBILITY
+    assert out.setpoint == [0, 0, 0, 0]
+    assert settled(top_rpm / 2, top_rpm / 2).setpoint[FL] > 0  # the demand would move it at the mean's speed

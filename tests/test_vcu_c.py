@@ -133,12 +133,17 @@ def test_the_c_state_fits_the_buffer_python_gives_it(tmp_path):
     ],
 )
 def test_a_calibration_whose_products_would_overflow_int32_does_not_compile(tmp_path, change, names):
+    """The C's #error stops the build, and the Python twin of its rules (`firmware_model.headroom`, what a
+    vehicle's calibration and a calibration file are refused by) names the same product."""
     from dbc.cbuild import BuildError
+    from firmware_model.headroom import headroom_errors
     from hil.ecu.host_c import build_library
 
     grown = CALIBRATION._replace(**change)
     with pytest.raises(BuildError, match=f"headroom: .*{names}"):
         build_library(tmp_path, grown)
+    assert headroom_errors(CALIBRATION) == []
+    assert any(names.removeprefix("GT_").lower() in e for e in headroom_errors(grown))
 
 
 @settings(max_examples=300, deadline=None)

@@ -137,6 +137,26 @@ def test_a_vehicle_no_wire_can_carry_is_refused_naming_the_signal(capsys, tmp_pa
     assert not out_dir.exists()
 
 
+@pytest.mark.parametrize("verb", [["vehicle", "check"], ["tables", "--out", "OUT", "--vehicle"]])
+def test_a_vehicle_whose_calibration_would_overflow_the_firmwares_int32_is_refused_in_one_line(
+    capsys, tmp_path, verb
+):
+    """The shuttle on a 5:1 gear: a wheel demand raw turns into a shaft torque raw by 25/(5 x 0.95) x 2^14 =
+    86,231 (Q14), and Drv_TorqueDemand's 32000 counts times that pass 2^31 (vcu.c's first #error). Refused by
+    `vehicle check` and `tables` before anything is written, not at the C's build."""
+    low = tmp_path / "gear5.toml"
+    toml = (resources.files("plant.data") / "vehicles" / "shuttle.toml").read_text()
+    low.write_text(toml.replace("gear_ratio = 11.258947368421053", "gear_ratio = 5.0").replace(
+        'name = "shuttle"', 'name = "gear5"'))  # fmt: skip
+    out_dir = tmp_path / "ecu"
+    argv = [str(out_dir) if a == "OUT" else a for a in verb]
+    assert main([*argv, str(low)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert "Drv_TorqueDemand's maximum x drive_to_shaft_q14 (traction) overflows int32" in err
+    assert not out_dir.exists()
+
+
 def test_a_motor_faster_than_the_speed_signal_is_refused_whatever_the_steps():
     import dataclasses
 
@@ -174,6 +194,11 @@ def test_tables_out_writes_the_vehicles_dbc_which_cantools_reads_with_its_steps(
         (lambda d: d["fmt"].update(speed_cells=-1), "fmt.speed_cells: must be a whole number"),
         (lambda d: d.update(version=2), "format: must be 'shuttle-hil calibration' version 1"),
         (lambda d: d.update(ocv_soc_raw=[0, 0] + [1] * 10), "ocv_soc_raw: must increase strictly"),
+        (lambda d: d.update(rate_per_tick=-5), "rate_per_tick: must be a whole number of counts >= 1"),
+        (lambda d: d.update(safe_ramp_per_tick=0), "safe_ramp_per_tick: must be a whole number of counts >= 1"),
+        (lambda d: d.update(aux_current_raw=-1), "aux_current_raw: must be a whole number of counts >= 0"),
+        (lambda d: d.update(rate_per_tick=2**31 - 1), "headroom: a torque limit + the rate limit (ramp) overflows"),
+        (lambda d: d.update(drive_to_shaft_q14=70_000), "headroom: Drv_TorqueDemand's maximum x drive_to_shaft_q14"),
     ],
 )
 def test_a_bad_calibration_file_is_one_line_naming_the_field(tmp_path, edit, needle):

@@ -131,7 +131,7 @@ uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
     ecu->inputs.rx_errors = 0;
     for (w = 0U; w < (uint32_t)VCU_WHEELS; w++) { /* tx_map.command_payload: OFF and 0 Nm where no motor is */
         const bool motor = vcu_has_motor((int32_t)w);
-        const int64_t command[3] = {motor ? o.enable : 0, motor ? o.cmd_mode : VCU_CMD_OFF, o.setpoint[w]};
+        const int64_t command[3] = {motor ? o.enable : 0, motor ? o.cmd_mode : VCU_CMD_OFF, motor ? o.setpoint[w] : 0};
         transmit(ecu, CMD_FIRST_ID + w, command, 3U, &out[w]);
     }
     { /* tx_map.status_payload: the fault word's bits one signal each */

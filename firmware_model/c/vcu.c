@@ -331,13 +331,15 @@ static int32_t accept(vcu_state_t *state, const vcu_inputs_t *in)
     return flags;
 }
 
-/* an absent wheel (one motor per axle: FR, RR) takes its axle partner's speed (FL, RL) */
+/* an absent wheel (one motor per axle: FR, RR) reads the faster of FL and RL */
 static int32_t axle_speed(const int32_t *speeds, int32_t wheel)
 {
-    return (has_motor[wheel] != 0) ? speeds[wheel] : speeds[wheel - 1];
+    return (has_motor[wheel] != 0) ? speeds[wheel] : max_i32(speeds[0], speeds[2]);
 }
 
-/* the median of the four wheel speeds; with one motor per axle the median of (FL, FL, RL, RL), their mean */
+/* the median of the four wheel speeds; with one motor per axle the median of (FL, M, RL, M), M the faster of FL
+ * and RL: M itself, so that a wheel sensor reading low cannot lift the limits and the other deviates by the whole
+ * difference */
 static int32_t median_speed(const int32_t *speeds)
 {
     int32_t a = speeds[0];

@@ -36,6 +36,7 @@ from plant.cycle import Cycle
 from plant.maps import LossMap
 from plant.params import Params
 from plant.simulate import TAKE_STATE, PlantOutcome, SimResult, checked_aux_w, make_result
+from plant.split import require_split
 
 logger = logging.getLogger(__name__)
 
@@ -235,6 +236,7 @@ def run_plant(
 ) -> HilResult:
     """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
     _check_clock(clock)
+    require_split(params.driveline, params.name)  # the plant's nodes drive both axles
     aux_w = checked_aux_w(params, soc0, aux_w)
     scales = wire_fit.scales(params, lm)  # the vehicle's wire: one it cannot be carried on is refused here
     bus = bus.resolved()

@@ -61,8 +61,10 @@ def run_maps(args: argparse.Namespace) -> int:
     from hil.report import map_figures
     from plant.efficiency_maps import efficiency_maps, gamma_maps, gamma_voltages
     from plant.maps import default_map
+    from plant.split import require_split
 
     params = options.params(args)
+    require_split(params.driveline, params.name)  # Fig. 11 is the front/rear split
     out: Path = args.out
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -77,7 +77,7 @@ def _grid(args: argparse.Namespace):
     from hil.batch import sweep
     from plant import cycle, vehicle_file
     from plant.simulate import checked_aux_w
-    from plant.split import IDLE_LOSS, STRATEGIES
+    from plant.split import IDLE_LOSS, STRATEGIES, require_split
     from plant.table_cost import FORMAT_SHIFTS
 
     vehicles = {}
@@ -85,6 +85,7 @@ def _grid(args: argparse.Namespace):
         spec = vehicle_file.load(ref)
         if spec.name in vehicles and vehicles[spec.name] != spec.params:
             raise UsageError(f"{PROG}: two vehicles named '{spec.name}' (--vehicle {ref}): a sweep's rows name them")
+        require_split(spec.params.driveline, spec.name)  # refused here, not by every worker
         vehicles[spec.name] = spec.params
     cycles = {}
     for name in names("--cycle", args.cycle, tuple(cycle.SHIPPED)) if args.cycle else []:

@@ -49,8 +49,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check(refs: list[str], as_json: bool) -> int:
-    """Each file loaded and its loss map built (the motor can reach every node of its map): one line each."""
-    from plant import vehicle_file, wire_fit
+    """Each file loaded, its loss map built (the motor can reach every node of its map), its wire fitted and its
+    calibration built (it fits the firmware's int32): one line each."""
+    from plant import gamma_tables, vehicle_file, wire_fit
     from plant.maps import MapBuildError, default_map
 
     results = []
@@ -62,8 +63,11 @@ def _check(refs: list[str], as_json: bool) -> int:
             results.append(failed | {"error": str(exc)})
             continue
         try:
-            wire_fit.scales(spec.params, default_map(spec.params))
-        except (MapBuildError, wire_fit.WireFitError) as exc:
+            lm = default_map(spec.params)
+            wire_fit.scales(spec.params, lm)
+            if spec.params.driveline.driven_axles == "both":  # the firmware's calibration: its int32 headroom
+                gamma_tables.calibration(spec.params, "paper", lm)
+        except (MapBuildError, ValueError) as exc:  # WireFitError, and headroom's refusal, are ValueErrors
             results.append(failed | {"error": f"{spec.source}: {exc}"})
             continue
         results.append({"vehicle": ref, "ok": True, "name": spec.name, "sha": spec.sha, "error": None})
