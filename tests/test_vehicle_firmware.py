@@ -122,6 +122,10 @@ def test_the_fault_campaign_keeps_every_torque_command_within_its_limits(capsys,
     assert code == EXIT_OK and report["vehicle"]["name"] == vehicle.name
     assert report["baseline"]["limit_violations"] == 0 and len(report["results"]) >= 10
     assert all(r["limit_violations"] == 0 for r in report["results"])
+    # every fault the matrix states a detection time for is detected within it on this vehicle too: a fault
+    # sized for the shuttle (10 V off, inside the bus's 10.7 V band) would go unseen
+    timed = [r for r in report["results"] if r["ftti_ms"] is not None]
+    assert timed and [(r["fault"], r["detection_ms"]) for r in timed if not r["within_ftti"]] == []
 
 
 def test_a_vehicle_no_wire_can_carry_is_refused_naming_the_signal(capsys, tmp_path, monkeypatch):

@@ -43,12 +43,12 @@ def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         raise UsageError(f"{PROG}: --seeds must be at least 1")
     cycle = options.load_cycle(args)
-    scenarios = campaign.matrix(cycle, args.seeds, kinds)
+    params = options.params(args)
+    scenarios = campaign.matrix(cycle, args.seeds, kinds, params)
     quiet = args.quiet or args.json
     executor = open_executor(args.scheduler, args.workers)
     try:
         with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
-            params = options.params(args)
             firmware = build_vcu(args.controller, "paper", params, None)
             report = campaign.campaign(
                 cycle, scenarios, executor, bar.update, firmware, on_retry=options.retry_note, params=params

@@ -170,6 +170,6 @@ def _campaign(args: argparse.Namespace, cycle, params) -> dict:
     from hil.faults import campaign
 
     short = cycle.truncated(args.fault_duration)
-    scenarios = campaign.matrix(short, args.fault_seeds)
+    scenarios = campaign.matrix(short, args.fault_seeds, params=params)
     with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if args.quiet else None) as bar:
         return campaign.campaign(short, scenarios, Executor(os.cpu_count() or 1), bar.update, params=params)

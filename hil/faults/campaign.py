@@ -56,6 +56,7 @@ from hil.bench.snapshot import Snapshot
 from hil.ecu.fixed_controller import VcuBuild, calibration_for
 from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle
+from plant.gamma_tables import VDC_PLAUSIBILITY_OF_NOMINAL
 from plant.maps import LossMap, default_map
 from plant.params import DEFAULT, DT_S, Params
 
@@ -84,6 +85,15 @@ MATRIX: dict[str, tuple[str, dict[str, float], float | None]] = {
     "speed_drift": ("INV_FL_STATUS", {"value": DRIFT_RPM_PER_S}, 1e3 * SPEED_TOLERANCE_RPM / DRIFT_RPM_PER_S + TICK_MS),
     "vdc_high": ("BMS_STATUS", {"value": 10.0}, TICK_MS),  # off OCV(SOC) - R I by more than the band: at once
 }
+VDC_HIGH_BANDS = 2.0  # vdc_high is at least this many of the vehicle's plausibility bands (the bus's is 10.7 V)
+
+
+def _sized(kind: str, params: dict[str, float], vehicle: Params) -> dict[str, float]:
+    """A fault's parameters on this vehicle: vdc_high beyond its V_dc plausibility band (`plant.gamma_tables`)."""
+    if kind != "vdc_high":
+        return params
+    band_v = vehicle.battery.nominal_voltage_v / VDC_PLAUSIBILITY_OF_NOMINAL
+    return params | {"value": max(params["value"], VDC_HIGH_BANDS * band_v)}
 
 
 @dataclass(frozen=True)
@@ -133,8 +143,11 @@ class RecordingBus(FaultyBus):
         super().send(msg, timeout)
 
 
-def matrix(cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX)) -> list[Scenario]:
-    """Every fault kind times `seeds` seeds; each seed starts the fault at its own moving step of the cycle."""
+def matrix(
+    cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX), params: Params = DEFAULT
+) -> list[Scenario]:
+    """Every fault kind times `seeds` seeds on this vehicle; each seed starts the fault at its own moving step of
+    the cycle."""
     steps = cycle.steps(DT_S)
     moving = np.flatnonzero(cycle.resampled_ms(DT_S)[:steps] > 3.0)  # above ~11 km/h
     window = moving[(moving >= 2 * TIMEOUT_TICKS[2]) & (moving < steps - FAULT_DURATION_STEPS - SETTLE_STEPS)]
@@ -145,10 +158,11 @@ def matrix(cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX)) -> 
         )
     out = []
     for kind in kinds:
-        target, params, _ = MATRIX[kind]
+        target, fault_params, _ = MATRIX[kind]
+        fault_params = _sized(kind, fault_params, params)
         for seed in range(seeds):
             start = int(window[random.Random(f"{kind}/{seed}").randrange(window.size)])
-            out.append(Scenario(Fault(kind, start, FAULT_DURATION_STEPS, target, **params), seed))
+            out.append(Scenario(Fault(kind, start, FAULT_DURATION_STEPS, target, **fault_params), seed))
     return out
 
 
