@@ -1,6 +1,7 @@
 """Design constants of the VCU software (not plant-derived: those are in `calibration`).
 
-Times count 10 ms steps; torques are 0.01 Nm of motor-shaft torque; fractions Q14.
+Times count 10 ms steps; torques are counts of TrqCmd_Setpoint (motor-shaft torque: 0.01 Nm on the shuttle's
+wire, the vehicle's step on its own, `calib.wire_steps`); fractions Q14.
 """
 
 from __future__ import annotations

@@ -49,7 +49,7 @@ class Inputs:
 
 @dataclass
 class Outputs:
-    setpoint: list[int] = field(default_factory=_four)  # TrqCmd_Setpoint, 0.01 Nm
+    setpoint: list[int] = field(default_factory=_four)  # TrqCmd_Setpoint counts (0.01 Nm on the shuttle's wire)
     enable: int = 0  # TrqCmd_Enable
     cmd_mode: int = 0  # TrqCmd_Mode
     vcu_mode: int = 0  # Vcu_Mode

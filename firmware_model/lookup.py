@@ -1,7 +1,8 @@
 """Table lookups: gamma_opt by cell (a shift), torque limits by bilinear interpolation.
 
-Inputs are raw wire values (speed >= 0 in 0.25 rpm, V_dc in 0.01 V, demand > 0
-in 0.25 Nm); outputs gamma raw (1/200) and torques in 0.01 Nm.
+Inputs are raw wire values (speed >= 0 in 0.25 rpm; V_dc and demand > 0 in their
+counts: 0.01 V and 0.25 Nm on the shuttle's wire, the vehicle's steps on its own,
+`calib.wire_steps`); outputs gamma raw (1/200) and torques in TrqCmd_Setpoint counts.
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ def torque_limits(cal: Calibration, speed_raw: int, vdc_raw: int) -> tuple[int, 
 
 
 def ocv_raw(cal: Calibration, soc_raw: int) -> int:
-    """The pack's open-circuit voltage (0.01 V) at a SOC (0.01 %), linear between nodes, flat outside."""
+    """The pack's open-circuit voltage (Bms_PackVoltage counts) at a SOC (0.01 %), linear between nodes, flat
+    outside."""
     nodes, volts = cal.ocv_soc_raw, cal.ocv_v_raw
     if soc_raw <= nodes[0]:
         return volts[0]
@@ -75,7 +77,7 @@ def ocv_raw(cal: Calibration, soc_raw: int) -> int:
 
 
 def expected_vdc_raw(cal: Calibration, current_raw: int, soc_raw: int) -> int:
-    """The pack's terminal voltage (0.01 V) at this current and SOC: OCV(SOC) - R I (Eq. 25-26)."""
+    """The pack's terminal voltage (Bms_PackVoltage counts) at this current and SOC: OCV(SOC) - R I (Eq. 25-26)."""
     return ocv_raw(cal, soc_raw) - div(mul(current_raw, cal.ir_drop_q16), 1 << 16)
 
 

@@ -130,7 +130,7 @@ class StepRequest(NamedTuple):
     demand_nm: float  # the driver's total wheel torque demand T_d
     live: MapSlice | None  # the motors at their speed and the V_dc of the previous step; None at rest, no demand
     battery: BatteryState  # as measured on the previous step
-    speed_rpm: float  # motor speed (all four: no slip)
+    speed_rpm: float  # motor speed (every motor's: no slip)
     actual_nm: tuple[float, float]  # shaft torque of a front and a rear motor on the previous step
     dc_current_a: tuple[float, float]  # DC-link current of a front and a rear inverter on the previous step
 
