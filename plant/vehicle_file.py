@@ -25,9 +25,14 @@ from plant import motor_map
 from plant import params as pp
 from plant.motor_map import SPEED_STEP_RPM
 
-SCHEMA = 1
+SCHEMA = 2
+# schema 1 had no [driveline] driven_axles, motors_per_axle: its one layout, a motor in each wheel, read as such
+SCHEMA_1_DRIVELINE = {"driven_axles": "both", "motors_per_axle": 2}
 NAME = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")
-TOP_KEYS = {"schema": "the file format's version, 1", "name": "the vehicle's name, [a-z0-9_-], 1-40 characters",
+_SCHEMA_1_AS = ", ".join(f"{k} = {json.dumps(v)}" for k, v in SCHEMA_1_DRIVELINE.items())
+TOP_KEYS = {"schema": f"the file format's version, {SCHEMA} (1, before [driveline] {' and '.join(SCHEMA_1_DRIVELINE)}, "
+                      f"is read too, as {_SCHEMA_1_AS})",
+            "name": "the vehicle's name, [a-z0-9_-], 1-40 characters",
             "description": "one line of text (optional)"}  # fmt: skip
 
 
@@ -96,10 +101,16 @@ def parse(data: bytes, where: str, folder: Path | None = None) -> VehicleSpec:
     if unknown:
         known = ", ".join([*TOP_KEYS, *(f"[{s}]" for s in pp.SECTIONS)])
         raise VehicleFileError(f"{where}: {unknown[0]}: unknown key (known: {known})")
-    if doc.get("schema") != SCHEMA:
+    schema = doc.get("schema")
+    if type(schema) is not int or schema not in (1, SCHEMA):  # not a bool, nor 1.0
         raise VehicleFileError(
-            f"{where}: schema: must be {SCHEMA} (this file format's version), got {doc.get('schema')!r}"
+            f"{where}: schema: must be {SCHEMA} (this file format's version; 1 is read too), got {schema!r}"
         )
+    if schema == 1 and isinstance(doc.get("driveline"), dict):
+        given = sorted(set(SCHEMA_1_DRIVELINE) & set(doc["driveline"]))
+        if given:
+            raise VehicleFileError(f"{where}: [driveline] {given[0]}: new in schema {SCHEMA}: say schema = {SCHEMA}")
+        doc["driveline"] |= SCHEMA_1_DRIVELINE
     name = doc.get("name")
     if not (isinstance(name, str) and NAME.fullmatch(name)):
         raise VehicleFileError(f"{where}: name: must be {TOP_KEYS['name']}, got {name!r}")

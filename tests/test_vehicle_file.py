@@ -122,7 +122,9 @@ BAD_FILES = [
     ("auxiliary", _edited("power_w = ", "power_w = 1e6"), "[auxiliary] power_w: 1e+06 W is more than the pack"),
     ("section", SHUTTLE.replace("[driver]", "[drivers]"), "drivers: unknown key"),
     ("missing section", SHUTTLE.split("[auxiliary]")[0], "[auxiliary]: missing section"),
-    ("schema", _edited("schema = ", "schema = 2"), "schema: must be 1"),
+    ("schema", _edited("schema = ", "schema = 3"), "schema: must be 2"),
+    ("schema true", _edited("schema = ", "schema = true"), "schema: must be 2"),
+    ("schema 1 with a key of 2", _edited("schema = ", "schema = 1"), "[driveline] driven_axles: new in schema 2"),
     ("name", _edited("name = ", 'name = "Shuttle Bus"'), "name: must be the vehicle's name"),
     ("multi-line", _edited("description = ", 'description = "a\\nb"'), "description: must be one line"),
     ("syntax", SHUTTLE.replace("mass_kg = 3500.0", "mass_kg = = 3500.0", 1), "not TOML: "),
@@ -143,7 +145,7 @@ def test_a_bad_vehicle_file_is_one_line_naming_the_file_key_and_rule(capsys, tmp
     [
         (b"\xef\xbb\xbf" + SHUTTLE.encode(), "byte-order mark"),
         (SHUTTLE.encode("utf-16"), "not UTF-8"),
-        (b"", "schema: must be 1"),
+        (b"", "schema: must be 2"),
     ],
 )
 def test_a_vehicle_file_that_is_not_utf8_toml_is_one_line(capsys, tmp_path, data, needle):
@@ -218,3 +220,14 @@ def test_vehicle_show_json_has_the_values_and_the_derived_figures(capsys):
     assert doc["derived"]["pack_energy_kwh"]["value"] == 15.0
     # Table 4's unit peak wheel torque, 1337 Nm, from the rated 125 Nm: the dq model's peak is within 2 % of it
     assert doc["derived"]["peak_wheel_torque_nm"]["value"] / 4 == pytest.approx(1337, rel=0.02)
+
+
+def test_a_schema_1_file_is_read_as_a_motor_in_each_wheel_of_both_axles(tmp_path):
+    """Schema 1 (before [driveline] driven_axles and motors_per_axle) had one layout: the shuttle written in it,
+    without the two keys, is the shuttle, to its hash."""
+    old = _edited("schema = ", "schema = 1")
+    old = re.sub(r"^(driven_axles|motors_per_axle) = .*\n", "", old, flags=re.MULTILINE)
+    path = tmp_path / "old.toml"
+    path.write_text(old, encoding="utf-8")
+    spec, shuttle = vehicle_file.load(str(path)), vehicle_file.load("shuttle")
+    assert "motors_per_axle" not in old and spec.params == shuttle.params and spec.sha == shuttle.sha
