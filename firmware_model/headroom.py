@@ -8,25 +8,21 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from firmware_model.config import DERATE_Q14, Q14_ONE
+from firmware_model.io import BMS_CURRENT_RANGE, raw_range
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS
 
 INT32_MAX = 2**31 - 1
 SHARE_MAX = 200  # gamma's raw range (0.005 steps of the front share), vcu.c's split scaling
 
 
-def _raw(message: NamedTuple, signal: str) -> tuple[int, int]:
-    s = next(s for s in message.signals if s.name == signal)
-    return s.raw_min, s.raw_max
-
-
 def headroom_errors(cal: NamedTuple) -> list[str]:
     """What overflows, one line each, as vcu.c's `#error "headroom: ..."` lines say it (empty when it fits)."""
-    drv_min, drv_max = _raw(DRIVER_DEMAND, "Drv_TorqueDemand")
-    cur_min, cur_max = _raw(BMS_STATUS, "Bms_PackCurrent")
-    soc_max = _raw(BMS_STATUS, "Bms_Soc")[1]
-    discharge_max = _raw(BMS_LIMITS, "BmsLim_DischargePower")[1]
-    charge_max = _raw(BMS_LIMITS, "BmsLim_ChargePower")[1]
-    inv_min, inv_max = _raw(INV_FL_STATUS, "Inv_DcCurrent")
+    drv_min, drv_max = raw_range(DRIVER_DEMAND, "Drv_TorqueDemand")
+    cur_min, cur_max = BMS_CURRENT_RANGE
+    soc_max = raw_range(BMS_STATUS, "Bms_Soc")[1]
+    discharge_max = raw_range(BMS_LIMITS, "BmsLim_DischargePower")[1]
+    charge_max = raw_range(BMS_LIMITS, "BmsLim_ChargePower")[1]
+    inv_min, inv_max = raw_range(INV_FL_STATUS, "Inv_DcCurrent")
     limit_max = max(*cal.motoring_limit, *cal.generating_limit)
     f = cal.fmt
     rules = (

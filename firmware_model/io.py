@@ -71,38 +71,39 @@ class Outputs:
         )
 
 
-def _range(layout, signal: str) -> tuple[int, int]:
+def raw_range(layout, signal: str) -> tuple[int, int]:
+    """A signal's (raw min, raw max) in the DBC."""
     sig = next(s for s in layout.signals if s.name == signal)
     return sig.raw_min, sig.raw_max
 
 
-BMS_CURRENT_RANGE = _range(BMS_STATUS, "Bms_PackCurrent")
+BMS_CURRENT_RANGE = raw_range(BMS_STATUS, "Bms_PackCurrent")
 
 # field -> (raw min, raw max), per input message: a fresh message with a value outside is rejected
 SOURCES: tuple[tuple[tuple[str, tuple[int, int]], ...], ...] = (
     (
-        ("drv_torque", _range(DRIVER_DEMAND, "Drv_TorqueDemand")),
-        ("drv_brake", _range(DRIVER_DEMAND, "Drv_BrakeDemand")),
-        ("drv_mode", _range(DRIVER_DEMAND, "Drv_Mode")),
-        ("drv_ready", _range(DRIVER_DEMAND, "Drv_Ready")),
+        ("drv_torque", raw_range(DRIVER_DEMAND, "Drv_TorqueDemand")),
+        ("drv_brake", raw_range(DRIVER_DEMAND, "Drv_BrakeDemand")),
+        ("drv_mode", raw_range(DRIVER_DEMAND, "Drv_Mode")),
+        ("drv_ready", raw_range(DRIVER_DEMAND, "Drv_Ready")),
     ),
     (
-        ("bms_voltage", _range(BMS_STATUS, "Bms_PackVoltage")),
+        ("bms_voltage", raw_range(BMS_STATUS, "Bms_PackVoltage")),
         ("bms_current", BMS_CURRENT_RANGE),
-        ("bms_soc", _range(BMS_STATUS, "Bms_Soc")),
+        ("bms_soc", raw_range(BMS_STATUS, "Bms_Soc")),
         ("bms_faults", (0, 15)),
     ),
     (
-        ("lim_discharge_power", _range(BMS_LIMITS, "BmsLim_DischargePower")),
-        ("lim_charge_power", _range(BMS_LIMITS, "BmsLim_ChargePower")),
-        ("lim_discharge_current", _range(BMS_LIMITS, "BmsLim_DischargeCurrent")),
-        ("lim_charge_current", _range(BMS_LIMITS, "BmsLim_ChargeCurrent")),
+        ("lim_discharge_power", raw_range(BMS_LIMITS, "BmsLim_DischargePower")),
+        ("lim_charge_power", raw_range(BMS_LIMITS, "BmsLim_ChargePower")),
+        ("lim_discharge_current", raw_range(BMS_LIMITS, "BmsLim_DischargeCurrent")),
+        ("lim_charge_current", raw_range(BMS_LIMITS, "BmsLim_ChargeCurrent")),
     ),
 )
 INVERTER_SOURCES: tuple[tuple[str, tuple[int, int]], ...] = (
-    ("inv_state", _range(INV_FL_STATUS, "Inv_State")),
-    ("inv_derate", _range(INV_FL_STATUS, "Inv_Derate")),
-    ("inv_speed", _range(INV_FL_STATUS, "Inv_MotorSpeed")),
-    ("inv_torque", _range(INV_FL_STATUS, "Inv_TorqueActual")),
-    ("inv_current", _range(INV_FL_STATUS, "Inv_DcCurrent")),
+    ("inv_state", raw_range(INV_FL_STATUS, "Inv_State")),
+    ("inv_derate", raw_range(INV_FL_STATUS, "Inv_Derate")),
+    ("inv_speed", raw_range(INV_FL_STATUS, "Inv_MotorSpeed")),
+    ("inv_torque", raw_range(INV_FL_STATUS, "Inv_TorqueActual")),
+    ("inv_current", raw_range(INV_FL_STATUS, "Inv_DcCurrent")),
 )

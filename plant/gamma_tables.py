@@ -250,7 +250,7 @@ def build(
         aux_power_w=round(params.auxiliary.power_w),
         ir_drop_q16=round(params.battery.internal_resistance_ohm * float(st.current_a / st.vdc_v) * (1 << 16)),
         vdc_fallback_raw=round(params.battery.min_voltage_v / float(st.vdc_v)),
-        vdc_plausibility_raw=round(params.battery.nominal_voltage_v / VDC_PLAUSIBILITY_OF_NOMINAL / float(st.vdc_v)),
+        vdc_plausibility_raw=round(vdc_plausibility_v(params) / float(st.vdc_v)),
         wire_steps=tuple(scales),
         power_lsb_w=int(st.power_w),
         aux_current_raw=_aux_current_raw(params, st),
@@ -262,6 +262,11 @@ def build(
     if overflows:
         raise ValueError(f"vehicle {params.name}: its calibration does not fit the firmware's int32: {overflows[0]}")
     return cal
+
+
+def vdc_plausibility_v(params: Params) -> float:
+    """The band of the firmware's V_dc plausibility check (BMS_STATUS's voltage against OCV(SOC) - R I), V."""
+    return params.battery.nominal_voltage_v / VDC_PLAUSIBILITY_OF_NOMINAL
 
 
 def _ramp(params: Params, lsb: float, ms2_per_tick: float) -> int:

@@ -56,7 +56,7 @@ from hil.bench.snapshot import Snapshot
 from hil.ecu.fixed_controller import VcuBuild, calibration_for
 from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle
-from plant.gamma_tables import VDC_PLAUSIBILITY_OF_NOMINAL
+from plant.gamma_tables import vdc_plausibility_v
 from plant.maps import LossMap, default_map
 from plant.params import DEFAULT, DT_S, Params
 
@@ -89,11 +89,10 @@ VDC_HIGH_BANDS = 2.0  # vdc_high is at least this many of the vehicle's plausibi
 
 
 def _sized(kind: str, params: dict[str, float], vehicle: Params) -> dict[str, float]:
-    """A fault's parameters on this vehicle: vdc_high beyond its V_dc plausibility band (`plant.gamma_tables`)."""
+    """A fault's parameters on this vehicle: vdc_high beyond its V_dc plausibility band."""
     if kind != "vdc_high":
         return params
-    band_v = vehicle.battery.nominal_voltage_v / VDC_PLAUSIBILITY_OF_NOMINAL
-    return params | {"value": max(params["value"], VDC_HIGH_BANDS * band_v)}
+    return params | {"value": max(params["value"], VDC_HIGH_BANDS * vdc_plausibility_v(vehicle))}
 
 
 @dataclass(frozen=True)
