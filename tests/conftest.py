@@ -23,6 +23,21 @@ from tests.once import computed_once
 # loads it from numba's cache (plant.jit), which hypothesis's default 200 ms deadline would call a failure
 settings.register_profile("untimed", deadline=None)
 settings.load_profile("untimed")
+DOCS_BUILD_TIME = Path(__file__).resolve().parents[1] / "out" / "docs-build-time.txt"  # tests/test_docs.py's
+_SESSION_START = {}
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    import time
+
+    _SESSION_START["t"] = time.time()
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """The documentation site's build time, if this run built it (issue: keep it under a minute)."""
+    if DOCS_BUILD_TIME.is_file() and DOCS_BUILD_TIME.stat().st_mtime >= _SESSION_START.get("t", 0.0):
+        took = DOCS_BUILD_TIME.read_text().strip()
+        terminalreporter.write_line(f"docs: the site built in {took} s (sphinx-build -W --keep-going)")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -10,6 +10,7 @@ import pytest
 
 from hil.batch import sweep
 from hil.batch.executor import Executor
+from hil.batch.sweep import COLUMNS
 from hil.cli.main import EXIT_BAD_INPUT, UsageError, main
 from hil.cli.sweep import numbers
 from plant.params import DEFAULT
@@ -54,7 +55,7 @@ def test_ranges_include_their_stop_and_lists_keep_their_order():
             numbers("--soc0", bad)
 
 
-def test_the_table_is_one_row_a_run_in_csv_and_in_parquet_alike(tmp_path):
+def test_the_table_is_one_row_a_run_in_csv_and_in_parquet_alike_with_the_documented_columns(tmp_path):
     import pyarrow.parquet as pq
 
     args = ["sweep", "--duration", DURATION, "--soc0", "0.2,0.5", "--workers", "1", "--quiet"]
@@ -64,6 +65,7 @@ def test_the_table_is_one_row_a_run_in_csv_and_in_parquet_alike(tmp_path):
         from_csv = list(csv.DictReader(f))
     from_parquet = pq.read_table(tmp_path / "s.parquet").to_pylist()
     assert len(from_csv) == len(from_parquet) == 6  # two SOCs x three strategies
+    assert list(from_csv[0]) == list(from_parquet[0]) == list(COLUMNS)  # the documented columns, in order
     for a, b in zip(from_csv, from_parquet, strict=True):
         assert a["strategy"] == b["strategy"] and float(a["energy_kj"]) == b["energy_kj"]
     assert (tmp_path / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -27,6 +27,31 @@ from plant.params import Params
 
 CONTROLLERS = ("float", "fixed")
 NO_TABLES = "none"  # the float controller's table resolution
+# the table's columns in order, each with its meaning: one row a run (tests/test_sweep.py holds a real table's
+# header to these; the documentation's column page is made from them)
+COLUMNS = {
+    "vehicle": "the vehicle's name (`--vehicle`)",
+    "cycle": "the drive cycle's name (`--cycle`, `--cycle-file`)",
+    "soc0": "initial state of charge, 0-1 (`--soc0`)",
+    "aux_w": "auxiliary load, W (`--aux-w`)",
+    "battery_r_mohm": "the pack's internal resistance, mOhm (`--battery-r-mohm`; the vehicle's own by default)",
+    "idle_loss": "the idle-motor convention, paper or physical (`--idle-loss`)",
+    "controller": "float (the plant's optimiser) or fixed (the Python firmware) (`--controller`)",
+    "tables": "the firmware's table resolution (`--tables`; none for float)",
+    "strategy": "uniform, vnorm or vdclink (`--strategy`)",
+    "energy_kj": "battery energy J over the cycle, kJ",
+    "km_per_kwh": "distance over battery energy, km/kWh",
+    "soc_end": "state of charge at the end, 0-1",
+    "vdc_start_v": "DC-link voltage at the start, V",
+    "vdc_min_v": "lowest DC-link voltage, V",
+    "wheel_traction_kj": "energy delivered at the wheels, kJ",
+    "wheel_braking_kj": "energy recovered at the wheels by regeneration, kJ",
+    "friction_brake_kj": "energy taken by the friction brakes, kJ",
+    "max_speed_error_kmh": "largest gap between the bus and the cycle, km/h",
+    "distance_km": "distance driven, km",
+    "warnings": "the run's warnings, joined by '; ' (empty if none)",
+    "benefit_pct": "km/kWh gain over the uniform run of the same point, % (empty for a point without one)",
+}
 
 
 @dataclass(frozen=True)

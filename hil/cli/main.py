@@ -1,11 +1,4 @@
-"""The `shuttle-hil` command.
-
-Exit codes: 0 success; 1 internal error (a bug; --debug or SHUTTLE_HIL_DEBUG=1 shows the traceback); 2 bad
-input (flag, file, value, a bus that cannot be opened, a missing tool), with a one-line message; 3 the other
-node of a HIL run fell silent or died; 4 a replay did not reproduce the recorded frames; 5 the fault campaign
-saw a torque command beyond its limits; 6 the vcan guest did not boot or its command ran past --timeout
-(`vcan-guest` else exits with its command's status); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
-"""
+"""The `shuttle-hil` command: the verbs in order, the exit codes (`EXIT_MEANINGS`, printed by `--help`)."""
 
 from __future__ import annotations
 
@@ -27,6 +20,24 @@ EXIT_VIOLATION = 5
 EXIT_GUEST = 6
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143  # 128 + SIGTERM, as a shell reports it
+# what each exit code means: `--help`'s epilog and the documentation's exit-code page are made from it
+EXIT_MEANINGS = {
+    EXIT_OK: "success",
+    EXIT_INTERNAL: "internal error (a bug; --debug or SHUTTLE_HIL_DEBUG=1 shows the traceback)",
+    EXIT_BAD_INPUT: "bad input (a flag, a file, a value, a bus that cannot be opened, a log that cannot be written, a "
+    "missing tool), with a one-line message on stderr",
+    EXIT_PEER_LOST: "the other node of a HIL run fell silent or died",
+    EXIT_MISMATCH: "a replay did not reproduce the recorded frames",
+    EXIT_VIOLATION: "the fault campaign saw a torque command beyond the motor's limits",
+    EXIT_GUEST: "the vcan guest did not boot or its command ran past --timeout (`vcan-guest` else exits with its "
+    "command's status)",
+    EXIT_INTERRUPTED: "interrupted (Ctrl-C, SIGINT), the bus log kept up to that point",
+    EXIT_TERMINATED: "terminated (SIGTERM), the bus log kept up to that point",
+}
+DESCRIPTION = (
+    "The traction controller of a four-motor electric bus and its CAN HIL bench: offline runs, the HIL's nodes, "
+    "logs and replay, the fault campaign, sweeps, the report, the firmware's tables and checks."
+)
 PROG = "shuttle-hil"
 # the modules of hil/cli that add verbs, in the order `--help` lists them; each has `register(subparsers)`
 VERB_MODULES = (
@@ -101,7 +112,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description=__doc__, formatter_class=HelpFormatter)
+    epilog = "exit codes:\n" + "\n".join(f"  {code:<4d} {meaning}" for code, meaning in EXIT_MEANINGS.items())
+    parser = _Parser(prog=PROG, description=DESCRIPTION, epilog=epilog, formatter_class=HelpFormatter)
     parser.add_argument("--version", action="version", version=f"{PROG} {version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in VERB_MODULES:  # imported here: each verb module imports this one for the exit codes

@@ -153,6 +153,8 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
     for action in p._actions:
         if action.dest in defaults:
             action.help = f"{action.help} (default: {defaults[action.dest]})"
+        if action.help and action.help.count("`") % 2:  # python-can 4.6's --bus-kwargs leaves its example open
+            action.help += "`"
         if action.dest in ("bitrate", "data_bitrate"):  # python-can takes any int; a rate is at least 1 bit/s
             action.type = positive_int(action.option_strings[-1])
         if action.dest == "timing":  # python-can's action prints what it parsed to stdout (it would corrupt --json)
