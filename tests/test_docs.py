@@ -119,7 +119,9 @@ CHECK_PAGE = """<!doctype html><html><body><pre id="result">running</pre><script
 const pages = %s;
 const frame = document.createElement("iframe");
 document.body.appendChild(frame);
-function load(url) { return new Promise(done => { frame.onload = () => done(frame.contentDocument); frame.src = url; }); }
+function load(url) {
+  return new Promise(done => { frame.onload = () => done(frame.contentDocument); frame.src = url; });
+}
 async function settle(doc) {
   await new Promise(r => setTimeout(r, 50));
   await Promise.all([...doc.images].map(i => i.complete ? 0 : new Promise(r => { i.onload = i.onerror = r; })));
