@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import re
 import shlex
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,7 +63,8 @@ def blocks(page: Path) -> list[Block]:
         end = next((j for j in range(i + 1, len(lines)) if lines[j].strip() == fence), None)
         if end is None:
             raise ValueError(f"{page}:{i + 1}: a code block that is never closed")
-        out.append(Block(page, i + 1, lang or "text", "\n".join(lines[i + 1 : end]) + "\n"))
+        text = textwrap.dedent("\n".join(lines[i + 1 : end]))  # a block inside a list item is indented
+        out.append(Block(page, i + 1, lang or "text", text + "\n"))
         i = end + 1
     return out
 
@@ -119,6 +121,10 @@ def programs(command: str) -> list[list[str]]:
         elif word in (">", ">>", "<", "2>", "2>&1") or re.fullmatch(r"\d?[<>]+.*", word):
             skip = word in (">", ">>", "<", "2>")
         elif not out[-1] and re.fullmatch(r"[A-Z_][A-Z0-9_]*=.*", word):
+            inner = word.split("$(", 1)  # NAME=$(CMD ...): CMD is a program too
+            if len(inner) == 2:
+                out[-1].append(inner[1])
+        elif not out[-1] and word == "sudo":
             continue
         else:
             out[-1].append(word.removeprefix(".venv/bin/"))

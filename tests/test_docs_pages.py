@@ -40,7 +40,9 @@ def _workdir(tmp_path: Path) -> Path:
 def _env(work: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("CAN_", "PYTEST_"))}
     env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
-    env["HOME"] = str(work)  # python-can's ~/.canrc is the page's own
+    # python-can's ~/.canrc is the page's own; the caches (loss maps, builds, numba's) stay the user's
+    env.setdefault("XDG_CACHE_HOME", str(Path.home() / ".cache"))
+    env["HOME"] = str(work)
     return env
 
 

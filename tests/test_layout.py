@@ -1,4 +1,4 @@
-"""The tree keeps its shape: imports run one way, modules stay small, and the README's table is the tree."""
+"""The tree keeps its shape: imports run one way, modules stay small, and the layout page's table is the tree."""
 
 from __future__ import annotations
 
@@ -71,10 +71,14 @@ def test_no_hand_written_module_is_over_400_lines():
     assert not long, f"over {MAX_LINES} lines: {long}"
 
 
-def _readme_table_rows() -> list[str]:
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+LAYOUT_PAGE = ROOT / "docs" / "design" / "layout.md"
+
+
+def _layout_table_rows() -> list[str]:
+    text = LAYOUT_PAGE.read_text(encoding="utf-8")
     start = text.index("| package | holds |")
-    return text[start : text.index("\n\n", start)].splitlines()[2:]
+    end = text.find("\n\n", start)
+    return text[start : end if end >= 0 else len(text)].splitlines()[2:]
 
 
 PATH = re.compile(r"[\w./-]+(\.py|\.dbc|\.sh|\.c|\.h|/)")  # a file or a folder; `vcu.c/.h` is two files
@@ -100,13 +104,13 @@ def _needs_a_row(path: Path) -> bool:
     return not (len(body) <= 1 and all(isinstance(n, ast.Expr) for n in body))
 
 
-def test_readme_table_names_every_module_of_the_tree():
-    named = _named(_readme_table_rows())
+def test_the_layout_table_names_every_module_of_the_tree():
+    named = _named(_layout_table_rows())
     missing = [_rel(p) for p in _modules(*PACKAGES) if _needs_a_row(p) and _rel(p) not in named]
-    assert not missing, f"the README's package table does not name {missing}"
+    assert not missing, f"docs/design/layout.md's package table does not name {missing}"
 
 
-def test_readme_table_names_only_what_is_in_the_tree():
-    paths = {t for t in _named(_readme_table_rows()) if "/" in t}
+def test_the_layout_table_names_only_what_is_in_the_tree():
+    paths = {t for t in _named(_layout_table_rows()) if "/" in t}
     gone = sorted(t for t in paths if not (ROOT / t).exists())
-    assert not gone, f"the README's package table names paths that do not exist: {gone}"
+    assert not gone, f"docs/design/layout.md's package table names paths that do not exist: {gone}"

@@ -7,7 +7,6 @@ import csv
 import json
 import re
 from importlib import resources
-from pathlib import Path
 
 import pytest
 
@@ -75,10 +74,12 @@ def test_vehicle_file_reaches_the_run_and_its_json(capsys, tmp_path):
     assert heavy_kj > 1.1 * shuttle_kj  # 20 % more mass to accelerate on the cycle's first minute
 
 
-def test_the_schema_document_is_the_codes(capsys):
+def test_the_schema_the_command_prints_is_the_codes_and_is_the_documentations_page(capsys):
+    from docs._ext.generated_pages import vehicle_schema_markdown  # the site's page (tests/test_docs.py builds it)
+
     code, out, _ = _run(capsys, "vehicle", "schema")
     assert code == EXIT_OK
-    assert (Path(__file__).parents[1] / "docs" / "vehicle_schema.md").read_text(encoding="utf-8") == out
+    assert vehicle_schema_markdown() == out
     for field in ("mass_kg", "gear_ratio", "internal_resistance_ohm", "soc_derate_band", "kp_per_s", "power_w"):
         assert f"| `{field}` |" in out
 
