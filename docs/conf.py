@@ -28,6 +28,7 @@ smartquotes = False  # code and messages quoted as the program prints them
 html_title = "shuttle-hil"
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
+autodoc_preserve_defaults = True  # `params=DEFAULT`, not its whole repr
 # only the project's own pages are checked (`-b linkcheck`, tests/test_docs.py): no network
 
 os.environ.setdefault("NUMEXPR_MAX_THREADS", str(os.cpu_count()))  # else numexpr logs a line at import
