@@ -114,3 +114,24 @@ def test_the_layout_table_names_only_what_is_in_the_tree():
     paths = {t for t in _named(_layout_table_rows()) if "/" in t}
     gone = sorted(t for t in paths if not (ROOT / t).exists())
     assert not gone, f"docs/design/layout.md's package table names paths that do not exist: {gone}"
+
+
+def test_every_data_file_of_a_package_is_installed_with_it():
+    """`pip install .` (not editable) ships what the code reads at run time: every file of a package's tree that
+    is not Python is matched by `[tool.setuptools.package-data]` (the PIL target's sources were not, and
+    `--controller pil` failed on an installed copy)."""
+    with (ROOT / "pyproject.toml").open("rb") as f:
+        patterns = tomllib.load(f)["tool"]["setuptools"]["package-data"]
+    left_out = []
+    for package in PACKAGES:
+        for path in (ROOT / package).rglob("*"):
+            if path.is_dir() or path.suffix in (".py", ".pyc") or "__pycache__" in path.parts:
+                continue
+            owner = path.parent
+            while owner.relative_to(ROOT).as_posix().replace("/", ".") not in patterns and owner != ROOT / package:
+                owner = owner.parent
+            globs = patterns.get(owner.relative_to(ROOT).as_posix().replace("/", "."), [])
+            if not any(path.relative_to(owner).match(g) and len(path.relative_to(owner).parts) == len(Path(g).parts)
+                       for g in globs):  # fmt: skip
+                left_out.append(_rel(path))
+    assert not left_out, f"not in [tool.setuptools.package-data]: {left_out}"
