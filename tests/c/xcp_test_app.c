@@ -1,0 +1,55 @@
+/* A test application around the XCP slave (tests/test_xcp.py): a measurement area, a calibration segment of
+ * parameters with limits, the identification strings. Addresses as an ECU's map would give them. */
+#include <stddef.h>
+#include <string.h>
+
+#include "xcp.h"
+
+#define MEAS_ADDRESS (0x00010000UL)
+#define CAL_ADDRESS (0x00020000UL)
+#define ID_ADDRESS (0x00030000UL)
+#define CAL_SIZE (64U)
+
+static uint8_t meas[64];
+static uint8_t reference[CAL_SIZE];
+static uint8_t working[CAL_SIZE];
+static const char ids[] = "shuttle-hil test slave" "test_a2l" "EPK 0123456789abcdef" "10ms";
+/* u8 0 [0, 100]; i16 2 [-1000, 1000]; u16 4 [0, 60000]; i32 8 [-100000, 100000]; sixteen u8 16..31 [0, 200];
+ * bytes 1, 6, 7, 12..15 and 32..63 belong to no parameter */
+static xcp_limit_t limits[20] = {
+    {0U, 1U, 0U, 0, 100}, {2U, 2U, 1U, -1000, 1000}, {4U, 2U, 0U, 0, 60000}, {8U, 4U, 1U, -100000, 100000},
+};
+static xcp_region_t regions[2];
+static xcp_map_t map;
+static xcp_t slave;
+
+xcp_t *t_init(uint32_t seed, uint32_t secret_cal, uint32_t secret_daq)
+{
+    uint32_t i;
+    for (i = 0U; i < 16U; i++) {
+        limits[4U + i] = (xcp_limit_t){16U + i, 1U, 0U, 0, 200};
+    }
+    for (i = 0U; i < CAL_SIZE; i++) {
+        reference[i] = (uint8_t)(i < 16U ? 0U : i); /* parameters 0 (in range), table cells 16..31 */
+    }
+    reference[0] = 50U;
+    memcpy(working, reference, sizeof(working));
+    memset(meas, 0, sizeof(meas));
+    regions[0] = (xcp_region_t){MEAS_ADDRESS, sizeof(meas), meas};
+    regions[1] = (xcp_region_t){ID_ADDRESS, sizeof(ids) - 1U, (const uint8_t *)ids};
+    map = (xcp_map_t){
+        CAL_ADDRESS, CAL_SIZE, reference, working, limits, 20U, regions, 2U,
+        {ID_ADDRESS, ID_ADDRESS + 22U, ID_ADDRESS + 30U}, {22U, 8U, 20U}, ID_ADDRESS + 50U, 4U,
+        {secret_cal, secret_daq},
+    };
+    xcp_init(&slave, &map, seed);
+    return &slave;
+}
+
+bool t_command(const can_frame_t *cmd, can_frame_t *res) { return xcp_command(&slave, cmd, res); }
+uint32_t t_event(can_frame_t *out) { return xcp_event(&slave, out); }
+uint8_t t_ecu_page(void) { return xcp_ecu_page(&slave); }
+uint8_t *t_meas(void) { return meas; }
+uint8_t *t_working(void) { return working; }
+uint8_t *t_reference(void) { return reference; }
+uint32_t t_key(uint32_t seed, uint32_t secret) { return xcp_key(seed, secret); }
