@@ -117,6 +117,8 @@ def test_calibration_needs_the_key_and_the_working_page(master, slave):
         (3, b"\x7f", 0x22),  # the high byte alone: 0x7F00 + the low byte 0 = 32512
         (8, (100001).to_bytes(4, "little", signed=True), 0x22),
         (8, (-100000).to_bytes(4, "little", signed=True), None),
+        (12, (-51).to_bytes(1, "little", signed=True), 0x22),  # i8 [-50, 50]
+        (12, (-50).to_bytes(1, "little", signed=True), None),
         (1, b"\x00", 0x24),  # a byte no parameter owns
         (30, b"\xc8\xc8\x00", 0x24),  # two cells and a byte past the table
         (16, bytes([200] * 6), None),

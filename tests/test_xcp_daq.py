@@ -176,9 +176,10 @@ def test_random_frames_on_the_xcp_id_never_write_what_they_may_not(lib, frames, 
         assert lib.t_event(out) <= 24
     working = bytes(lib.t_working().contents)
     assert bytes(lib.t_meas().contents) == meas and bytes(lib.t_reference().contents) == reference
-    owned = {0, 2, 3, 4, 5, *range(8, 12), *range(16, 32)}
+    owned = {0, 2, 3, 4, 5, *range(8, 13), *range(16, 32)}
     assert all(working[i] == reference[i] for i in range(64) if i not in owned)
     assert 0 <= working[0] <= 100
     assert -1000 <= int.from_bytes(working[2:4], "little", signed=True) <= 1000
     assert -100000 <= int.from_bytes(working[8:12], "little", signed=True) <= 100000
+    assert -50 <= int.from_bytes(working[12:13], "little", signed=True) <= 50
     assert all(0 <= b <= 200 for b in working[16:32])

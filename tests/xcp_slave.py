@@ -38,8 +38,6 @@ def build(out: Path) -> ctypes.CDLL:
     so.t_command.restype = ctypes.c_bool
     so.t_event.restype = ctypes.c_uint32
     so.t_ecu_page.restype = ctypes.c_uint8
-    so.t_key.restype = ctypes.c_uint32
-    so.t_key.argtypes = [ctypes.c_uint32, ctypes.c_uint32]
     for name in ("t_meas", "t_working", "t_reference"):
         getattr(so, name).restype = ctypes.POINTER(ctypes.c_uint8 * 64)
     return so

@@ -88,24 +88,24 @@ static uint32_t next_seed(xcp_t *x)
 
 /* The key for a seed: the seed xored with the resource's secret, then a 32-bit integer hash (two multiply-xorshift
  * rounds). It keeps a tool without the secret out; it is not cryptography (the SecOC key store is). */
-uint32_t xcp_key(uint32_t seed, uint32_t secret)
+static uint32_t xcp_key(uint32_t seed, uint32_t secret)
 {
     uint32_t k = seed ^ secret;
-    k = (k ^ (k >> 16U)) * 0x045D9F3BUL;
-    k = (k ^ (k >> 16U)) * 0x045D9F3BUL;
+    k = (k ^ (k >> 16U)) * 0x045D9F3BU;
+    k = (k ^ (k >> 16U)) * 0x045D9F3BU;
     return k ^ (k >> 16U);
 }
 
 static uint32_t crc32(const uint8_t *p, uint32_t n)
 {
-    uint32_t crc = 0xFFFFFFFFUL;
+    uint32_t crc = 0xFFFFFFFFU;
     uint32_t i;
     uint32_t b;
     for (i = 0U; i < n; i++) {
         crc ^= p[i];
         for (b = 0U; b < 8U; b++) {
             uint32_t mask = 0U - (crc & 1U);
-            crc = (crc >> 1U) ^ (0xEDB88320UL & mask);
+            crc = (crc >> 1U) ^ (0xEDB88320U & mask);
         }
     }
     return ~crc;
@@ -120,7 +120,7 @@ void xcp_init(xcp_t *x, const xcp_map_t *map, uint32_t seed_start)
     }
     x->map = map;
     x->protection = XCP_RES_CALPAG | XCP_RES_DAQ;
-    x->seed_state = (seed_start == 0U) ? 0x2545F491UL : seed_start;
+    x->seed_state = (seed_start == 0U) ? 0x2545F491U : seed_start;
     x->ecu_page = XCP_PAGE_REFERENCE;
     x->xcp_page = XCP_PAGE_REFERENCE;
 }

@@ -139,8 +139,6 @@ bool xcp_command(xcp_t *x, const can_frame_t *cmd, can_frame_t *res);
 uint32_t xcp_event(xcp_t *x, can_frame_t *out);
 /* The page the VCU is to read its calibration from (XCP_PAGE_REFERENCE or XCP_PAGE_WORKING). */
 uint8_t xcp_ecu_page(const xcp_t *x);
-/* The tester's side of seed and key, documented in xcp.c: the key UNLOCK expects for a seed. */
-uint32_t xcp_key(uint32_t seed, uint32_t secret);
 
 /* xcp_daq.c: the DAQ commands, called by xcp_command once connected and unlocked (0: answered, else the error
  * code); whether a DAQ list runs; the readable bytes at an address (xcp.c), NULL outside the map */

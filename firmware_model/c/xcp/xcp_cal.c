@@ -20,8 +20,11 @@ static int32_t candidate(const xcp_map_t *m, const xcp_limit_t *lim, uint32_t of
         uint8_t byte = ((at >= offset) && ((at - offset) < n)) ? data[at - offset] : m->working[at];
         raw |= (uint32_t)byte << (8U * b);
     }
-    if ((lim->is_signed != 0U) && (lim->size < 4U) && ((raw >> ((8U * lim->size) - 1U)) != 0U)) {
-        raw |= ~((1UL << (8U * lim->size)) - 1U); /* sign extension */
+    if ((lim->is_signed != 0U) && (lim->size == 1U) && ((raw & 0x80U) != 0U)) {
+        raw |= 0xFFFFFF00U; /* sign extension */
+    }
+    if ((lim->is_signed != 0U) && (lim->size == 2U) && ((raw & 0x8000U) != 0U)) {
+        raw |= 0xFFFF0000U;
     }
     return (int32_t)raw;
 }

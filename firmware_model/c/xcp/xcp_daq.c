@@ -20,8 +20,7 @@
 #define CMD_SET_DAQ_PTR (0xE2U)
 
 #define MODE_TIMESTAMP (0x10U)
-#define STATE_NONE (0U) /* nothing freed yet: ALLOC_DAQ needs FREE_DAQ first */
-#define STATE_FREED (1U)
+#define STATE_FREED (1U) /* 0 before: ALLOC_DAQ needs FREE_DAQ first */
 #define STATE_LISTS (2U)
 #define STATE_ODTS (3U)
 #define STATE_ENTRIES (4U)
@@ -171,7 +170,10 @@ static uint8_t write_daq(xcp_t *x, const can_frame_t *cmd, can_frame_t *res)
         xcp_odt_t *odt = &x->odts[x->lists[x->ptr_list].odt_first + x->ptr_odt];
         xcp_odt_entry_t *e = &x->entries[odt->entry_first + x->ptr_entry];
         const xcp_daq_list_t *list = &x->lists[x->ptr_list];
-        uint32_t stamp = ((x->ptr_odt == 0U) && ((list->mode & MODE_TIMESTAMP) != 0U)) ? XCP_TIMESTAMP_BYTES : 0U;
+        uint32_t stamp = 0U;
+        if ((x->ptr_odt == 0U) && ((list->mode & MODE_TIMESTAMP) != 0U)) {
+            stamp = XCP_TIMESTAMP_BYTES;
+        }
         uint32_t others = odt_bytes(x, odt) - e->size;
         if ((others + size + stamp) > DTO_PAYLOAD) {
             err = XCP_ERR_DAQ_CONFIG; /* the ODT would not fit one frame */
@@ -215,11 +217,11 @@ static uint8_t start_stop(xcp_t *x, const can_frame_t *cmd, can_frame_t *res)
 {
     uint8_t err = 0U;
     uint8_t mode = cmd->data[1];
-    uint32_t i;
     if (cmd->data[0] == CMD_START_STOP_SYNCH) {
         if (mode > 2U) {
             err = XCP_ERR_MODE_NOT_VALID;
         } else {
+            uint32_t i;
             for (i = 0U; i < x->n_lists; i++) {
                 bool hit = (mode == 0U) || (x->lists[i].selected != 0U);
                 if (hit) {
@@ -267,7 +269,7 @@ static uint8_t info(const xcp_t *x, const can_frame_t *cmd, can_frame_t *res)
         res->data[4] = 0U; /* no STIM */
         res->data[5] = (uint8_t)((UNIT_1MS << 4U) | XCP_TIMESTAMP_BYTES);
         res->data[6] = 10U; /* ticks of 1 ms: the 10 ms event's count */
-    } else if (get16(&cmd->data[2]) != XCP_EVENT_10MS) { /* GET_DAQ_EVENT_INFO */
+    } else if ((cmd->data[0] != CMD_GET_DAQ_EVENT_INFO) || (get16(&cmd->data[2]) != XCP_EVENT_10MS)) {
         err = XCP_ERR_OUT_OF_RANGE;
     } else {
         xcp_answer(res, 7U);
@@ -282,7 +284,7 @@ static uint8_t info(const xcp_t *x, const can_frame_t *cmd, can_frame_t *res)
 }
 
 /* the shortest frame of each DAQ command; 0 for one this slave does not have */
-static uint8_t min_length(uint8_t pid)
+static uint8_t daq_min_length(uint8_t pid)
 {
     static const uint8_t need[16] = {6U, 5U, 4U, 1U, 4U, 0U, 1U, 1U, 0U, 0U, 2U, 4U, 0U, 8U, 8U, 6U};
     return need[pid - CMD_ALLOC_ODT_ENTRY];
@@ -292,7 +294,7 @@ uint8_t xcp_daq_command(xcp_t *x, const can_frame_t *cmd, can_frame_t *res)
 {
     uint8_t err = 0U;
     uint8_t pid = cmd->data[0];
-    uint8_t need = min_length(pid);
+    uint8_t need = daq_min_length(pid);
     if (need == 0U) {
         err = XCP_ERR_CMD_UNKNOWN;
     } else if ((uint32_t)cmd->dlc < (uint32_t)need) {
