@@ -18,6 +18,7 @@ from plant.maps import default_map
 from plant.params import DEFAULT
 from plant.simulate import SimResult, simulate
 from tests.once import computed_once
+from tests.xcp_slave import xcp_lib, xcp_slave  # noqa: F401 (fixtures of tests/test_xcp*.py)
 
 # no test times the code (speed is the benchmarks' job, bench/): the first call of a plant kernel compiles or
 # loads it from numba's cache (plant.jit), which hypothesis's default 200 ms deadline would call a failure

@@ -1,36 +1,22 @@
-"""The ECU's XCP slave against pyxcp on python-can's virtual bus: CONNECT and GET_ID, uploads inside the map and
+"""The ECU's XCP xcp_slave against pyxcp on python-can's virtual bus: CONNECT and GET_ID, uploads inside the map and
 nothing outside it, BUILD_CHECKSUM against zlib, seed and key, calibration pages, every parameter's limits, and
 the standard's answers to unknown, early and malformed commands (the harness: tests/xcp_slave.py)."""
 
 from __future__ import annotations
 
-import pytest
-
-pytest.importorskip("pyxcp")
 import zlib
 
 import can
+import pytest
 from pyxcp.master import Master
 from pyxcp.types import XcpResponseError, XcpTimeoutError
 
-from tests.xcp_slave import CAL, IDS, MEAS, SECRETS, Slave, build, config, error_code, key_of
-
-
-@pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    return build(tmp_path_factory.mktemp("xcp") / "libxcp_test.so")
+from tests.xcp_slave import CAL, IDS, MEAS, SECRETS, config, error_code, key_of
 
 
 @pytest.fixture
-def slave(lib, request):
-    node = Slave(lib, f"xcp-{request.node.name}")
-    yield node
-    node.close()
-
-
-@pytest.fixture
-def master(slave):
-    bus = can.Bus(interface="virtual", channel=slave.channel)
+def master(xcp_slave):
+    bus = can.Bus(interface="virtual", channel=xcp_slave.channel)
     with Master("can", config=config(), policy=None, transport_layer_interface=bus) as x:
         x.connect()
         yield x
@@ -45,13 +31,13 @@ def test_connect_says_what_the_slave_is_and_get_id_names_the_a2l_and_the_epk(mas
     assert master.identifier(0) == "shuttle-hil test slave"
     assert master.identifier(1) == "test_a2l"
     assert master.identifier(5) == "EPK 0123456789abcdef"
-    assert master.getId(3).length == 0  # an identification the slave does not have: length 0
+    assert master.getId(3).length == 0  # an identification the xcp_slave does not have: length 0
     status = master.getStatus()
     assert status.resourceProtectionStatus.calpag and status.resourceProtectionStatus.daq  # locked after CONNECT
 
 
-def test_uploads_read_the_map_and_refuse_what_lies_outside_it(master, slave):
-    slave.lib.t_meas().contents[:10] = list(range(1, 11))
+def test_uploads_read_the_map_and_refuse_what_lies_outside_it(master, xcp_slave):
+    xcp_slave.lib.t_meas().contents[:10] = list(range(1, 11))
     assert master.shortUpload(7, MEAS) == bytes(range(1, 8))
     master.setMta(MEAS)
     assert master.upload(3) + master.upload(7) == bytes(range(1, 11))  # the MTA moves on
@@ -65,8 +51,8 @@ def test_uploads_read_the_map_and_refuse_what_lies_outside_it(master, slave):
     assert error_code(e) == 0x22
 
 
-def test_build_checksum_is_zlibs_crc32_of_the_block(master, slave):
-    slave.lib.t_meas().contents[:64] = [(7 * i) & 0xFF for i in range(64)]
+def test_build_checksum_is_zlibs_crc32_of_the_block(master, xcp_slave):
+    xcp_slave.lib.t_meas().contents[:64] = [(7 * i) & 0xFF for i in range(64)]
     master.setMta(MEAS)
     checksum = master.buildChecksum(64)
     assert checksum.checksumType == "XCP_CRC_32"
@@ -77,8 +63,8 @@ def test_build_checksum_is_zlibs_crc32_of_the_block(master, slave):
     assert error_code(e) == 0x24
 
 
-def test_calibration_needs_the_key_and_the_working_page(master, slave):
-    working = slave.lib.t_working().contents
+def test_calibration_needs_the_key_and_the_working_page(master, xcp_slave):
+    working = xcp_slave.lib.t_working().contents
     master.setMta(CAL)
     with pytest.raises(XcpResponseError) as e:
         master.download(b"\x07")
@@ -92,10 +78,10 @@ def test_calibration_needs_the_key_and_the_working_page(master, slave):
     master.setCalPage(0x02, 0, 1)  # XCP access to the working page; the ECU still reads the reference
     master.setMta(CAL)
     master.download(b"\x07")
-    assert working[0] == 7 and slave.lib.t_reference().contents[0] == 50
-    assert master.getCalPage(0x01, 0) == 0 and master.getCalPage(0x02, 0) == 1 and slave.lib.t_ecu_page() == 0
+    assert working[0] == 7 and xcp_slave.lib.t_reference().contents[0] == 50
+    assert master.getCalPage(0x01, 0) == 0 and master.getCalPage(0x02, 0) == 1 and xcp_slave.lib.t_ecu_page() == 0
     master.setCalPage(0x81, 0, 1)  # every segment, ECU access: the VCU now reads the working page
-    assert slave.lib.t_ecu_page() == 1
+    assert xcp_slave.lib.t_ecu_page() == 1
     master.copyCalPage(0, 0, 0, 1)  # reference -> working
     assert working[0] == 50
     with pytest.raises(XcpResponseError) as e:
@@ -126,8 +112,8 @@ def test_calibration_needs_the_key_and_the_working_page(master, slave):
         (60, b"\x00" * 6, 0x24),  # past the segment's end
     ],
 )
-def test_a_download_outside_its_parameters_limits_is_refused_whole(master, slave, offset, data, code):
-    working = slave.lib.t_working().contents
+def test_a_download_outside_its_parameters_limits_is_refused_whole(master, xcp_slave, offset, data, code):
+    working = xcp_slave.lib.t_working().contents
     before = bytes(working)
     master.cond_unlock("calpag")
     master.setCalPage(0x02, 0, 1)
@@ -142,7 +128,7 @@ def test_a_download_outside_its_parameters_limits_is_refused_whole(master, slave
         assert bytes(working) == before  # nothing written
 
 
-def test_a_download_into_the_measurement_area_or_the_identification_is_denied(master, slave):
+def test_a_download_into_the_measurement_area_or_the_identification_is_denied(master, xcp_slave):
     master.cond_unlock("calpag")
     master.setCalPage(0x03, 0, 1)
     for address in (MEAS, IDS, CAL - 1):
@@ -150,10 +136,10 @@ def test_a_download_into_the_measurement_area_or_the_identification_is_denied(ma
         with pytest.raises(XcpResponseError) as e:
             master.download(b"\x00")
         assert error_code(e) == 0x24, hex(address)
-    assert bytes(slave.lib.t_meas().contents) == bytes(64)
+    assert bytes(xcp_slave.lib.t_meas().contents) == bytes(64)
 
 
-def test_a_wrong_key_is_refused_and_ends_the_session(master, slave):
+def test_a_wrong_key_is_refused_and_ends_the_session(master, xcp_slave):
     seed = master.getSeed(0, 1)
     assert seed.length == 4
     with pytest.raises(XcpResponseError) as e:
@@ -165,16 +151,16 @@ def test_a_wrong_key_is_refused_and_ends_the_session(master, slave):
     assert master.getStatus().resourceProtectionStatus.calpag  # locked again
 
 
-def test_the_standards_answers_to_unknown_early_and_malformed_commands(slave):
-    assert slave.command(bytes([0xFD])) is None  # before CONNECT: silence
-    assert slave.command(b"") is None
-    assert slave.command(bytes([0xFF, 0x00]))[:4] == bytes([0xFF, 0x05, 0x80, 0x08])
-    assert slave.command(bytes([0xFC])) == bytes([0xFE, 0x00])  # SYNCH: ERR_CMD_SYNCH
-    assert slave.command(bytes([0xC9])) == bytes([0xFE, 0x20])  # PROGRAM_MAX: ERR_CMD_UNKNOWN
-    assert slave.command(bytes([0xF4, 0x01])) == bytes([0xFE, 0x21])  # SHORT_UPLOAD without its address
-    assert slave.command(bytes([0xF7, 0x04, 1, 2, 3, 4])) == bytes([0xFE, 0x29])  # UNLOCK before GET_SEED
-    assert slave.command(bytes([0xF8, 0x00, 0x10])) == bytes([0xFE, 0x22])  # GET_SEED of PGM: not a resource
-    assert slave.command(bytes([0xD6])) == bytes([0xFE, 0x25])  # FREE_DAQ, DAQ locked
-    assert slave.command(bytes([0xF6, 0, 0, 1, 0, 0, 1, 0])) == bytes([0xFE, 0x22])  # SET_MTA, extension 1
+def test_the_standards_answers_to_unknown_early_and_malformed_commands(xcp_slave):
+    assert xcp_slave.command(bytes([0xFD])) is None  # before CONNECT: silence
+    assert xcp_slave.command(b"") is None
+    assert xcp_slave.command(bytes([0xFF, 0x00]))[:4] == bytes([0xFF, 0x05, 0x80, 0x08])
+    assert xcp_slave.command(bytes([0xFC])) == bytes([0xFE, 0x00])  # SYNCH: ERR_CMD_SYNCH
+    assert xcp_slave.command(bytes([0xC9])) == bytes([0xFE, 0x20])  # PROGRAM_MAX: ERR_CMD_UNKNOWN
+    assert xcp_slave.command(bytes([0xF4, 0x01])) == bytes([0xFE, 0x21])  # SHORT_UPLOAD without its address
+    assert xcp_slave.command(bytes([0xF7, 0x04, 1, 2, 3, 4])) == bytes([0xFE, 0x29])  # UNLOCK before GET_SEED
+    assert xcp_slave.command(bytes([0xF8, 0x00, 0x10])) == bytes([0xFE, 0x22])  # GET_SEED of PGM: not a resource
+    assert xcp_slave.command(bytes([0xD6])) == bytes([0xFE, 0x25])  # FREE_DAQ, DAQ locked
+    assert xcp_slave.command(bytes([0xF6, 0, 0, 1, 0, 0, 1, 0])) == bytes([0xFE, 0x22])  # SET_MTA, extension 1
 
 

@@ -7,11 +7,11 @@ from __future__ import annotations
 import ctypes
 import subprocess
 import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import can
-from pyxcp.config import General, PyXCP, Transport
-from traitlets.config import Config
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CMD_ID, RES_ID = 0x6E0, 0x6E1
@@ -98,8 +98,12 @@ class Slave:
         self.bus.shutdown()
 
 
-def config() -> PyXCP:
-    """pyxcp's configuration for the test slave, built without a file."""
+def config():  # -> pyxcp.config.PyXCP
+    """pyxcp's configuration for the test slave, built without a file (pyxcp imported here: conftest imports
+    this module for its fixtures)."""
+    from pyxcp.config import General, PyXCP, Transport
+    from traitlets.config import Config
+
     c = Config()
     c.Transport.layer = "CAN"
     c.Transport.timeout = 0.5
@@ -118,3 +122,18 @@ def config() -> PyXCP:
 def error_code(excinfo) -> int:
     """The XCP error code of a pytest.raises(XcpResponseError) context."""
     return int(excinfo.value.get_error_code())
+
+
+@pytest.fixture(scope="session")
+def xcp_lib(tmp_path_factory) -> ctypes.CDLL:
+    """The test application with the slave, built once (tests/conftest.py makes it a fixture of every test)."""
+    return build(tmp_path_factory.mktemp("xcp") / "libxcp_test.so")
+
+
+@pytest.fixture
+def xcp_slave(xcp_lib, request) -> Iterator[Slave]:
+    """The slave freshly initialised, on a virtual bus channel of the test's own."""
+    node = Slave(xcp_lib, f"xcp-{request.node.name}")
+    yield node
+    node.close()
+
