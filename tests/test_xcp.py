@@ -1,4 +1,4 @@
-"""The ECU's XCP xcp_slave against pyxcp on python-can's virtual bus: CONNECT and GET_ID, uploads inside the map and
+"""The ECU's XCP slave against pyxcp on python-can's virtual bus: CONNECT and GET_ID, uploads inside the map and
 nothing outside it, BUILD_CHECKSUM against zlib, seed and key, calibration pages, every parameter's limits, and
 the standard's answers to unknown, early and malformed commands (the harness: tests/xcp_slave.py)."""
 
@@ -31,7 +31,7 @@ def test_connect_says_what_the_slave_is_and_get_id_names_the_a2l_and_the_epk(mas
     assert master.identifier(0) == "shuttle-hil test slave"
     assert master.identifier(1) == "test_a2l"
     assert master.identifier(5) == "EPK 0123456789abcdef"
-    assert master.getId(3).length == 0  # an identification the xcp_slave does not have: length 0
+    assert master.getId(3).length == 0  # an identification the slave does not have: length 0
     status = master.getStatus()
     assert status.resourceProtectionStatus.calpag and status.resourceProtectionStatus.daq  # locked after CONNECT
 

@@ -1,4 +1,4 @@
-"""The ECU's XCP xcp_slave's dynamic DAQ against pyxcp (twelve measurements at the 10 ms event, none lost or repeated,
+"""The ECU's XCP slave's dynamic DAQ against pyxcp (twelve measurements at the 10 ms event, none lost or repeated,
 every value and timestamp), the allocation's order and pools with the standard's error codes, and random frames
 that must not write what they may not (hypothesis)."""
 
@@ -132,7 +132,7 @@ _PIDS = [0xFF, 0xFE, 0xFD, 0xFC, 0xFB, 0xFA, 0xF8, 0xF7, 0xF5, 0xF4, 0xF3, 0xF0,
 _ADDRESS = st.sampled_from([MEAS, CAL, IDS, 0, 0xFFFFFFFF]).flatmap(
     lambda base: st.integers(-8, 72).map(lambda off: (base + off) & 0xFFFFFFFF)
 )
-# commands of the xcp_slave with random arguments, SET_MTA near the map's edges, and plain noise
+# commands of the slave with random arguments, SET_MTA near the map's edges, and plain noise
 _FRAME = st.one_of(
     st.binary(min_size=0, max_size=8),
     st.tuples(st.sampled_from(_PIDS), st.binary(max_size=7)).map(lambda t: bytes([t[0]]) + t[1]),
