@@ -22,10 +22,15 @@ def _header(cal: Calibration, what: str, prefix: str = "") -> str:
     return f"\n{prefix}".join(lines)
 
 
-def _c_array(ctype: str, name: str, values: tuple[int, ...] | bytes) -> str:
+# the calibration's tables, in the order of gt_cal_t's members (one page)
+CAL_TABLES = ("gamma_vdclink", "gamma_vnorm", "motoring_limit", "generating_limit", "ocv_soc_raw", "ocv_v_raw")
+
+
+def _c_initializer(name: str, values: tuple[int, ...] | bytes) -> str:
+    """A member of gt_cal_reference's initializer: `.name = {...},`."""
     rows = [", ".join(str(v) for v in values[i : i + _ROW]) for i in range(0, len(values), _ROW)]
-    body = ",\n    ".join(rows)
-    return f"const {ctype} {name}[{len(values)}] = {{\n    {body}\n}};\n"
+    body = ",\n        ".join(rows)
+    return f"    .{name} = {{\n        {body}\n    }},"
 
 
 def c_tables(cal: Calibration) -> tuple[str, str]:
@@ -78,16 +83,19 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         "/* which wheels (FL, FR, RL, RR) have a motor (calib.has_motor) */",
         f"#define GT_HAS_MOTOR_INIT {{{', '.join(str(int(has_motor(cal.motors_per_axle, w))) for w in range(4))}}}",
         "",
-        "/* [speed cell][V_dc cell][demand cell] */",
-        f"extern const uint8_t gt_gamma_vdclink[{len(cal.gamma_vdclink)}];",
-        "/* [speed cell][demand cell], at V_norm */",
-        f"extern const uint8_t gt_gamma_vnorm[{len(cal.gamma_vnorm)}];",
-        "/* [speed node][V_dc node] */",
-        f"extern const uint16_t gt_motoring_limit[{nodes}];",
-        f"extern const uint16_t gt_generating_limit[{nodes}];",
-        "/* open-circuit voltage of the pack (0.01 V) at SOC nodes (0.01 %) */",
-        f"extern const uint16_t gt_ocv_soc_raw[{len(cal.ocv_soc_raw)}];",
-        f"extern const uint16_t gt_ocv_v_raw[{len(cal.ocv_v_raw)}];",
+        "/* The calibration's tables, one page: the reference (gt_cal_reference, in flash); a working copy in RAM",
+        " * has the same layout (vcu_step_with). */",
+        "typedef struct {",
+        f"    uint8_t gamma_vdclink[{len(cal.gamma_vdclink)}]; /* [speed cell][V_dc cell][demand cell] */",
+        f"    uint8_t gamma_vnorm[{len(cal.gamma_vnorm)}]; /* [speed cell][demand cell], at V_norm */",
+        f"    uint16_t motoring_limit[{nodes}]; /* [speed node][V_dc node] */",
+        f"    uint16_t generating_limit[{nodes}];",
+        "    /* open-circuit voltage of the pack (0.01 V) at SOC nodes (0.01 %) */",
+        f"    uint16_t ocv_soc_raw[{len(cal.ocv_soc_raw)}];",
+        f"    uint16_t ocv_v_raw[{len(cal.ocv_v_raw)}];",
+        "} gt_cal_t;",
+        "",
+        "extern const gt_cal_t gt_cal_reference;",
         "",
         "#endif",
         "",
@@ -96,12 +104,10 @@ def c_tables(cal: Calibration) -> tuple[str, str]:
         f"/* {_header(cal, 'gamma_opt tables and torque limits', ' * ')} */",
         '#include "gamma_tables.h"',
         "",
-        _c_array("uint8_t", "gt_gamma_vdclink", cal.gamma_vdclink),
-        _c_array("uint8_t", "gt_gamma_vnorm", cal.gamma_vnorm),
-        _c_array("uint16_t", "gt_motoring_limit", cal.motoring_limit),
-        _c_array("uint16_t", "gt_generating_limit", cal.generating_limit),
-        _c_array("uint16_t", "gt_ocv_soc_raw", cal.ocv_soc_raw),
-        _c_array("uint16_t", "gt_ocv_v_raw", cal.ocv_v_raw),
+        "const gt_cal_t gt_cal_reference = {",
+        *(_c_initializer(name, getattr(cal, name)) for name in CAL_TABLES),
+        "};",
+        "",
     ]
     return "\n".join(h), "\n".join(c)
 

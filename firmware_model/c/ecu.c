@@ -126,7 +126,7 @@ uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
 {
     vcu_outputs_t o;
     uint32_t w;
-    vcu_step(&ecu->vcu, &ecu->inputs, &o);
+    vcu_step_with(&ecu->vcu, &gt_cal_reference, &ecu->inputs, &o); /* the page XCP will switch */
     ecu->inputs.rx_fresh = 0; /* values are held; the next step starts with no fresh bit and no error */
     ecu->inputs.rx_errors = 0;
     for (w = 0U; w < (uint32_t)VCU_WHEELS; w++) { /* tx_map.command_payload: OFF and 0 Nm where no motor is */

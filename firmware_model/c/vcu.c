@@ -81,16 +81,17 @@ static int32_t vdc_offset(int32_t vdc_raw)
     return max_i32(vdc_raw - GT_VDC_ORIGIN_RAW, 0);
 }
 
-static int32_t gamma_lookup(int32_t strategy, int32_t speed_raw, int32_t vdc_raw, int32_t demand_raw)
+static int32_t gamma_lookup(const gt_cal_t *cal, int32_t strategy, int32_t speed_raw, int32_t vdc_raw,
+                            int32_t demand_raw)
 {
     int32_t i = cell_index(speed_raw, GT_SPEED_SHIFT, GT_SPEED_CELLS);
     int32_t k = cell_index(demand_raw, GT_DEMAND_SHIFT, GT_DEMAND_CELLS);
     int32_t gamma = 100; /* uniform: gamma = 0.5 */
     if (strategy == VCU_VDCLINK) {
         int32_t j = cell_index(vdc_offset(vdc_raw), GT_VDC_SHIFT, GT_VDC_CELLS);
-        gamma = (int32_t)gt_gamma_vdclink[(((i * GT_VDC_CELLS) + j) * GT_DEMAND_CELLS) + k];
+        gamma = (int32_t)cal->gamma_vdclink[(((i * GT_VDC_CELLS) + j) * GT_DEMAND_CELLS) + k];
     } else if (strategy == VCU_VNORM) {
-        gamma = (int32_t)gt_gamma_vnorm[(i * GT_DEMAND_CELLS) + k];
+        gamma = (int32_t)cal->gamma_vnorm[(i * GT_DEMAND_CELLS) + k];
     } else {
         /* uniform */
     }
@@ -361,32 +362,32 @@ static int32_t median_speed(const int32_t *speeds)
 }
 
 /* The pack's open-circuit voltage (0.01 V) at a SOC (0.01 %), linear between nodes, flat outside. */
-static int32_t ocv_raw(int32_t soc)
+static int32_t ocv_raw(const gt_cal_t *cal, int32_t soc)
 {
     int32_t result;
-    if (soc <= (int32_t)gt_ocv_soc_raw[0]) {
-        result = (int32_t)gt_ocv_v_raw[0];
-    } else if (soc >= (int32_t)gt_ocv_soc_raw[GT_OCV_NODES - 1]) {
-        result = (int32_t)gt_ocv_v_raw[GT_OCV_NODES - 1];
+    if (soc <= (int32_t)cal->ocv_soc_raw[0]) {
+        result = (int32_t)cal->ocv_v_raw[0];
+    } else if (soc >= (int32_t)cal->ocv_soc_raw[GT_OCV_NODES - 1]) {
+        result = (int32_t)cal->ocv_v_raw[GT_OCV_NODES - 1];
     } else {
         int32_t i = 0;
-        while (soc > (int32_t)gt_ocv_soc_raw[i + 1]) {
+        while (soc > (int32_t)cal->ocv_soc_raw[i + 1]) {
             i++;
         }
         {
-            const int32_t s0 = (int32_t)gt_ocv_soc_raw[i];
-            const int32_t v0 = (int32_t)gt_ocv_v_raw[i];
-            const int32_t dv = (int32_t)gt_ocv_v_raw[i + 1] - v0;
-            result = v0 + ((dv * (soc - s0)) / ((int32_t)gt_ocv_soc_raw[i + 1] - s0));
+            const int32_t s0 = (int32_t)cal->ocv_soc_raw[i];
+            const int32_t v0 = (int32_t)cal->ocv_v_raw[i];
+            const int32_t dv = (int32_t)cal->ocv_v_raw[i + 1] - v0;
+            result = v0 + ((dv * (soc - s0)) / ((int32_t)cal->ocv_soc_raw[i + 1] - s0));
         }
     }
     return result;
 }
 
 /* V_dc within GT_VDC_PLAUSIBILITY_RAW of OCV(SOC) - R I, all three from BMS_STATUS (Eq. 25-26). */
-static int32_t vdc_plausible(int32_t vdc, int32_t current, int32_t soc)
+static int32_t vdc_plausible(const gt_cal_t *cal, int32_t vdc, int32_t current, int32_t soc)
 {
-    const int32_t deviation = vdc - (ocv_raw(soc) - ((current * GT_IR_DROP_Q16) / 65536));
+    const int32_t deviation = vdc - (ocv_raw(cal, soc) - ((current * GT_IR_DROP_Q16) / 65536));
     return ((deviation >= -GT_VDC_PLAUSIBILITY_RAW) && (deviation <= GT_VDC_PLAUSIBILITY_RAW)) ? 1 : 0;
 }
 
@@ -411,7 +412,7 @@ static int32_t is_stale(const vcu_state_t *state, int32_t m)
     return (state->age[m] > timeout_ticks[m]) ? 1 : 0;
 }
 
-static int32_t faults(const vcu_state_t *state, int32_t speed, int32_t *wanted)
+static int32_t faults(const vcu_state_t *state, const gt_cal_t *cal, int32_t speed, int32_t *wanted)
 {
     const vcu_inputs_t *s = &state->store;
     int32_t flags = 0;
@@ -442,7 +443,7 @@ static int32_t faults(const vcu_state_t *state, int32_t speed, int32_t *wanted)
     if ((is_stale(state, VCU_RX_BMS) == 0) && (s->bms_faults != 0)) {
         flags |= VCU_FLT_BATTERY;
     }
-    if ((is_stale(state, VCU_RX_BMS) == 0) && (vdc_plausible(s->bms_voltage, s->bms_current, s->bms_soc) == 0)) {
+    if ((is_stale(state, VCU_RX_BMS) == 0) && (vdc_plausible(cal, s->bms_voltage, s->bms_current, s->bms_soc) == 0)) {
         flags |= VCU_FLT_VDC_PLAUSIBILITY;
     }
     if ((is_stale(state, VCU_RX_DRIVER) != 0) || ((flags & VCU_FLT_BATTERY) != 0) || (bad_inverters >= 2)) {
@@ -476,8 +477,8 @@ static int32_t driving(const vcu_inputs_t *s)
 }
 
 /* targets[4]; returns the override flag, writes the status gamma */
-static int32_t targets_for(const vcu_state_t *state, int32_t speed, int32_t vdc, int32_t motoring, int32_t generating,
-                           int32_t *targets, int32_t *gamma_out)
+static int32_t targets_for(const vcu_state_t *state, const gt_cal_t *cal, int32_t speed, int32_t vdc,
+                           int32_t motoring, int32_t generating, int32_t *targets, int32_t *gamma_out)
 {
     const vcu_inputs_t *s = &state->store;
     int32_t demand = (driving(s) != 0) ? s->drv_torque : 0;
@@ -493,7 +494,7 @@ static int32_t targets_for(const vcu_state_t *state, int32_t speed, int32_t vdc,
         /* zero targets */
     } else if (demand > 0) {
         const int32_t strategy = (state->mode == VCU_DEGRADED) ? VCU_UNIFORM : state->strategy;
-        const int32_t gamma = gamma_lookup(strategy, speed, vdc, demand);
+        const int32_t gamma = gamma_lookup(cal, strategy, speed, vdc, demand);
         int32_t total;
         split = traction(demand, gamma, motoring, s->lim_discharge_power, speed);
         total = split.front + split.rear;
@@ -508,7 +509,7 @@ static int32_t targets_for(const vcu_state_t *state, int32_t speed, int32_t vdc,
     return override;
 }
 
-void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
+void vcu_step_with(vcu_state_t *state, const gt_cal_t *cal, const vcu_inputs_t *in, vcu_outputs_t *out)
 {
     const int32_t range_flag = accept(state, in);
     const vcu_inputs_t *s = &state->store;
@@ -525,19 +526,19 @@ void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
     int32_t moving = 0;
     int32_t w;
     speed = (speed > 0) ? speed : 0;
-    flags = faults(state, speed, &wanted);
+    flags = faults(state, cal, speed, &wanted);
     next_mode(state, wanted);
     /* V_dc only from this step's BMS_STATUS, only if plausible, and lowered by the current's rise since its
      * reading (one that came late in sequence): an older one may be above the sagging link (limits too high) */
     vdc = ((state->age[VCU_RX_BMS] == 0) && ((flags & VCU_FLT_VDC_PLAUSIBILITY) == 0)) ? vdc_now(s)
                                                                                         : GT_VDC_FALLBACK_RAW;
-    motoring = (speed >= GT_MAX_SPEED_RAW) ? 0 : bilinear(gt_motoring_limit, speed, vdc);
-    generating = bilinear(gt_generating_limit, speed, vdc);
+    motoring = (speed >= GT_MAX_SPEED_RAW) ? 0 : bilinear(cal->motoring_limit, speed, vdc);
+    generating = bilinear(cal->generating_limit, speed, vdc);
     if (state->mode != VCU_NORMAL) {
         motoring = (motoring * VCU_DERATE_Q14) / VCU_Q14_ONE;
         generating = (generating * VCU_DERATE_Q14) / VCU_Q14_ONE;
     }
-    override = targets_for(state, speed, vdc, motoring, generating, targets, &gamma);
+    override = targets_for(state, cal, speed, vdc, motoring, generating, targets, &gamma);
     rate = GT_RATE_PER_TICK;
     if (state->mode == VCU_SAFE) {
         rate = GT_SAFE_RAMP_PER_TICK;
@@ -573,4 +574,9 @@ void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
     out->gamma = gamma;
     out->fault_flags = flags;
     out->vdc_used = vdc;
+}
+
+void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out)
+{
+    vcu_step_with(state, &gt_cal_reference, in, out);
 }

@@ -6,6 +6,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "gamma_tables.h"
+
 #define VCU_WHEELS 4
 #define VCU_RX_MESSAGES 7
 
@@ -54,7 +56,10 @@ typedef struct {
 /* false for a strategy that is not UNIFORM, VNORM or VDCLINK: the state is then initialised for UNIFORM and the
  * caller must not run it (ecu_init passes the answer on; the Python model refuses such a strategy) */
 bool vcu_init(vcu_state_t *state, int32_t strategy);
+/* One 10 ms step on the reference calibration (the tables in flash) */
 void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out);
+/* One 10 ms step on the calibration page given: the reference, or a working copy in RAM of the same layout */
+void vcu_step_with(vcu_state_t *state, const gt_cal_t *cal, const vcu_inputs_t *in, vcu_outputs_t *out);
 /* whether wheel (0 FL, 1 FR, 2 RL, 3 RR) has a motor (calib.has_motor) */
 bool vcu_has_motor(int32_t wheel);
 
