@@ -10,21 +10,16 @@ work.
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
 import threading
 import time
 from pathlib import Path
 
 import can
+import numpy as np
 from pyxcp.master import Master
 
 from tests.xcp_slave import CMD_ID, MEAS, RES_ID, Slave, build, config
-
-
-def _percentile(samples: list[float], q: float) -> float:
-    ordered = sorted(samples)
-    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
 def _ping_pong(n: int) -> list[float]:
@@ -73,7 +68,7 @@ def main() -> None:
         slave.close()
     bare = _ping_pong(args.requests)
     for name, samples in (("SHORT_UPLOAD through pyxcp", uploads), ("bare python-can ping-pong", bare)):
-        median, p99 = statistics.median(samples) * 1e3, _percentile(samples, 0.99) * 1e3
+        median, p99 = (float(np.percentile(samples, q)) * 1e3 for q in (50, 99))
         print(f"{name:28s} median {median:.3f} ms, p99 {p99:.3f} ms over {len(samples)} requests")
 
 

@@ -21,7 +21,6 @@ extensions = [
 ]
 source_suffix = {".md": "markdown"}
 exclude_patterns = ["_build"]
-myst_enable_extensions = ["colon_fence", "dollarmath"]
 myst_heading_anchors = 3
 html_theme = "furo"
 smartquotes = False  # code and messages quoted as the program prints them
@@ -30,7 +29,6 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_preserve_defaults = True  # `params=DEFAULT`, not its whole repr
 # only the project's own pages are checked (`-b linkcheck`, tests/test_docs.py): no network
+linkcheck_ignore = [r"https?://.*"]
 
 os.environ.setdefault("NUMEXPR_MAX_THREADS", str(os.cpu_count()))  # else numexpr logs a line at import
-linkcheck_ignore = [r"https?://.*"]
-nitpicky = False

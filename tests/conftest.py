@@ -17,6 +17,7 @@ from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT
 from plant.simulate import SimResult, simulate
+from tests.docs_blocks import BUILD_TIME
 from tests.once import computed_once
 from tests.xcp_slave import xcp_lib, xcp_slave  # noqa: F401 (fixtures of tests/test_xcp*.py)
 
@@ -24,7 +25,6 @@ from tests.xcp_slave import xcp_lib, xcp_slave  # noqa: F401 (fixtures of tests/
 # loads it from numba's cache (plant.jit), which hypothesis's default 200 ms deadline would call a failure
 settings.register_profile("untimed", deadline=None)
 settings.load_profile("untimed")
-DOCS_BUILD_TIME = Path(__file__).resolve().parents[1] / "out" / "docs-build-time.txt"  # tests/test_docs.py's
 _SESSION_START = {}
 
 
@@ -36,8 +36,8 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 
 def pytest_terminal_summary(terminalreporter) -> None:
     """The documentation site's build time, if this run built it (issue: keep it under a minute)."""
-    if DOCS_BUILD_TIME.is_file() and DOCS_BUILD_TIME.stat().st_mtime >= _SESSION_START.get("t", 0.0):
-        took = DOCS_BUILD_TIME.read_text().strip()
+    if BUILD_TIME.is_file() and BUILD_TIME.stat().st_mtime >= _SESSION_START.get("t", 0.0):
+        took = BUILD_TIME.read_text().strip()
         terminalreporter.write_line(f"docs: the site built in {took} s (sphinx-build -W --keep-going)")
 
 

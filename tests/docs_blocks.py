@@ -15,10 +15,16 @@ from __future__ import annotations
 
 import re
 import shlex
+import shutil
 import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)  # the site's pages
+BUILD_TIME = ROOT / "out" / "docs-build-time.txt"  # the site's build time (tests/test_docs.py), for the summary
+BUILTINS = ("cd", "export", "kill", "wait", "set", "exit", "true", "false")  # the shell's, not on PATH
 RUN = ("console", "python")
 CHECKED = ("sh", "bash")
 DATA = ("text", "toml", "ini", "csv", "json", "c", "eval-rst", "toctree", "automodule", "math")
@@ -105,6 +111,11 @@ def output_misses(expected: list[str], output: str) -> str | None:
             return want
         at = found + 1
     return None
+
+
+def installed(program: str, path: str) -> bool:
+    """Whether a command line's program is a shell builtin or on path (a `/` in it: a script of the tree)."""
+    return program in BUILTINS or shutil.which(program, path=path) is not None
 
 
 def programs(command: str) -> list[list[str]]:

@@ -17,14 +17,9 @@ from pathlib import Path
 import pytest
 
 from tests import docs_blocks
-from tests.docs_blocks import CHECKED, DATA, RUN
+from tests.docs_blocks import BUILD_TIME, CHECKED, DATA, DOCS, PAGES, ROOT, RUN
 
-ROOT = Path(__file__).resolve().parents[1]
-DOCS = ROOT / "docs"
-PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)
-BIN = Path(sys.executable).parent
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-BUILD_TIME = ROOT / "out" / "docs-build-time.txt"  # read by conftest's terminal summary
 
 
 def _sphinx(builder: str, out: Path) -> subprocess.CompletedProcess:

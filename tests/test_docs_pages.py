@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import shlex
-import shutil
 import signal
 import subprocess
 import sys
@@ -14,12 +13,10 @@ from pathlib import Path
 import pytest
 
 from tests import docs_blocks
-from tests.docs_blocks import Block, Command
+from tests.docs_blocks import DOCS, PAGES, ROOT, Block, Command
 
-ROOT = Path(__file__).resolve().parents[1]
-DOCS = ROOT / "docs"
-PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)
 BIN = Path(sys.executable).parent
+PATH = f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"  # the installation's programs first
 IN_GUEST = os.environ.get("SHUTTLE_HIL_GUEST") == "1"
 SENTINEL = "@@shuttle-hil-docs rc="
 PAGE_TIMEOUT_S = 1500 if IN_GUEST else 600  # the guest's Python runs 10-30x slower
@@ -39,23 +36,18 @@ def _workdir(tmp_path: Path) -> Path:
 
 def _env(work: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("CAN_", "PYTEST_"))}
-    env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
+    env["PATH"] = PATH
     # python-can's ~/.canrc is the page's own; the caches (loss maps, builds, numba's) stay the user's
     env.setdefault("XDG_CACHE_HOME", str(Path.home() / ".cache"))
     env["HOME"] = str(work)
     return env
 
 
-def _missing_program(commands: list[str], work: Path) -> str | None:
+def _missing_program(commands: list[str]) -> str | None:
     for command in commands:
         for argv in docs_blocks.programs(command):
-            program = argv[0]
-            if "/" in program:
-                continue  # a script of the tree
-            if shutil.which(program, path=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}") is None and program not in (
-                "cd", "export", "kill", "wait", "set", "exit", "true", "false",
-            ):  # fmt: skip
-                return program
+            if "/" not in argv[0] and not docs_blocks.installed(argv[0], PATH):
+                return argv[0]
     return None
 
 
@@ -130,7 +122,7 @@ def _pages_with(guest: bool) -> list[Path]:
 def test_the_pages_commands_and_examples_run_and_print_what_it_shows(page, tmp_path):
     work = _workdir(tmp_path)
     steps = _steps(page, work, guest=False)
-    missing = _missing_program([s for s, _ in steps], work)
+    missing = _missing_program([s for s, _ in steps])
     if missing:
         pytest.skip(f"{page.name} needs {missing}")
     _run_steps(steps, work, str(page.relative_to(ROOT)))
@@ -183,6 +175,4 @@ def test_a_command_shown_for_reference_names_programs_that_exist_and_flags_that_
         elif "/" in program:
             assert (ROOT / program).exists(), f"{where}: {program} is not in the tree"
         else:
-            assert shutil.which(program, path=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}") or program in (
-                "cd", "export",
-            ), f"{where}: {program} is not installed"  # fmt: skip
+            assert docs_blocks.installed(program, PATH), f"{where}: {program} is not installed"

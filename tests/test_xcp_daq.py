@@ -5,7 +5,6 @@ that must not write what they may not (hypothesis)."""
 from __future__ import annotations
 
 import logging
-import threading
 import time
 
 import can
@@ -145,9 +144,7 @@ def test_random_frames_on_the_xcp_id_never_write_what_they_may_not(xcp_lib, fram
     """Whatever arrives (unlocked or not): the measurement area and the reference page never change, the working
     page changes only inside its parameters and every parameter stays within its limits; no frame is answered
     with more than 8 bytes; UBSan (the build's) reports nothing."""
-    xcp_lib.t_init(99, *SECRETS)
-    node = Slave.__new__(Slave)
-    node.lib, node.lock = xcp_lib, threading.Lock()
+    node = Slave(xcp_lib, seed=99)
     meas, reference = bytes(xcp_lib.t_meas().contents), bytes(xcp_lib.t_reference().contents)
     if unlock:
         _unlocked(node, 0x01)

@@ -58,17 +58,19 @@ def seed_n_key(resource: int, seed: bytes) -> bytes:
 
 
 class Slave:
-    """The C slave as a node: command frames in from the bus, answers out; DAQ on `event()`."""
+    """The C slave freshly initialised: `command()` called directly, and on a bus channel if one is given, a node
+    (command frames in from the bus, answers out; DAQ on `event()`)."""
 
-    def __init__(self, lib, channel: str) -> None:
+    def __init__(self, lib, channel: str | None = None, seed: int = 1234) -> None:
         self.lib = lib
         self.lock = threading.Lock()
-        lib.t_init(1234, *SECRETS)
+        lib.t_init(seed, *SECRETS)
         self.channel = channel
-        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.bus = None if channel is None else can.Bus(interface="virtual", channel=channel)
         self.running = True
         self.thread = threading.Thread(target=self._serve, daemon=True)
-        self.thread.start()
+        if self.bus is not None:
+            self.thread.start()
 
     def command(self, data: bytes) -> bytes | None:
         cmd, res = Frame(CMD_ID, len(data)), Frame()
@@ -94,8 +96,9 @@ class Slave:
 
     def close(self) -> None:
         self.running = False
-        self.thread.join()
-        self.bus.shutdown()
+        if self.bus is not None:
+            self.thread.join()
+            self.bus.shutdown()
 
 
 def config():  # -> pyxcp.config.PyXCP

@@ -132,11 +132,7 @@ uint8_t xcp_ecu_page(const xcp_t *x)
 
 static void disconnect(xcp_t *x)
 {
-    uint32_t i;
-    for (i = 0U; i < XCP_DAQ_LISTS; i++) {
-        x->lists[i].running = 0U;
-        x->lists[i].selected = 0U;
-    }
+    xcp_daq_stop(x);
     x->connected = 0U;
     x->seed_resource = 0U;
 }

@@ -151,6 +151,8 @@ bool xcp_inside(uint32_t address, uint32_t size, uint32_t base, uint32_t length)
 uint8_t xcp_download(xcp_t *x, const can_frame_t *cmd, can_frame_t *res);
 uint8_t xcp_cal_page(xcp_t *x, const can_frame_t *cmd, can_frame_t *res);
 bool xcp_daq_running(const xcp_t *x);
+/* every DAQ list stopped and unselected (DISCONNECT, FREE_DAQ), their configuration kept */
+void xcp_daq_stop(xcp_t *x);
 const uint8_t *xcp_bytes(const xcp_t *x, uint32_t address, uint32_t size);
 
 #endif /* XCP_H */

@@ -52,13 +52,18 @@ static uint32_t odt_bytes(const xcp_t *x, const xcp_odt_t *odt)
     return n;
 }
 
-static uint8_t free_daq(xcp_t *x, can_frame_t *res)
+void xcp_daq_stop(xcp_t *x)
 {
     uint32_t i;
     for (i = 0U; i < XCP_DAQ_LISTS; i++) {
         x->lists[i].running = 0U;
         x->lists[i].selected = 0U;
     }
+}
+
+static uint8_t free_daq(xcp_t *x, can_frame_t *res)
+{
+    xcp_daq_stop(x);
     x->n_lists = 0U;
     x->n_odts = 0U;
     x->n_entries = 0U;
