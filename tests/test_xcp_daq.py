@@ -164,3 +164,20 @@ def test_random_frames_on_the_xcp_id_never_write_what_they_may_not(xcp_lib, fram
     assert -100000 <= int.from_bytes(working[8:12], "little", signed=True) <= 100000
     assert -50 <= int.from_bytes(working[12:13], "little", signed=True) <= 50
     assert all(0 <= b <= 200 for b in working[16:32])
+
+
+def test_disconnect_stops_every_daq_list_and_free_daq_frees_them(xcp_slave):
+    _unlocked(xcp_slave, 0x04)
+    for cmd in ((0xD6,), (0xD5, 0, 1, 0), (0xD4, 0, 0, 0, 1), (0xD3, 0, 0, 0, 0, 1), (0xE2, 0, 0, 0, 0, 0),
+                (0xE1, 0xFF, 1, 0, 0, 0, 1, 0), (0xDE, 1, 0, 0)):  # fmt: skip
+        assert _cmd(xcp_slave, *cmd)[0] == 0xFF, cmd
+    out = (Frame * 24)()
+    assert xcp_slave.lib.t_event(out) == 1
+    assert _cmd(xcp_slave, 0xFE) == b"\xff"  # DISCONNECT
+    assert xcp_slave.lib.t_event(out) == 0
+    _unlocked(xcp_slave, 0x04)
+    assert _cmd(xcp_slave, 0xDE, 1, 0, 0)[0] == 0xFF  # the configuration is kept: it starts again
+    assert xcp_slave.lib.t_event(out) == 1
+    assert _cmd(xcp_slave, 0xD6) == b"\xff"  # FREE_DAQ
+    assert xcp_slave.lib.t_event(out) == 0
+    assert _cmd(xcp_slave, 0xDE, 1, 0, 0) == b"\xfe\x22"  # no list left
