@@ -14,7 +14,7 @@ class ConventionError(ValueError):
     """The DBC breaks a rule that the codecs rely on."""
 
 
-TRANSPORT_PROTOCOLS = ("XCP",)
+TRANSPORT_PROTOCOLS = ("XCP", "ISOTP")
 
 
 def _check_transport(m: cantools.database.can.Message, where: str) -> None:

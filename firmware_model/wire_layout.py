@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 fb294d1ff16eba45) by dbc/codegen.py: do not edit."""
+"""GENERATED from dbc/shuttle.dbc (sha256 649465f41d1d7607) by dbc/codegen.py: do not edit."""
 
 from firmware_model.layout import MessageLayout, SignalLayout
 

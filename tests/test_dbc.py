@@ -19,7 +19,7 @@ def test_dbc_loads_strictly_without_a_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         db = cantools.database.load_string(dbc_text(), database_format="dbc", strict=True)
-    assert len(db.messages) == 16  # 12 of the vehicle, 2 of XCP, 2 of the lockstep clock
+    assert len(db.messages) == 19  # 12 of the vehicle, 2 of XCP, 3 of UDS, 2 of the lockstep clock
 
 
 def test_cantools_dump_prints_no_warning():
@@ -126,9 +126,19 @@ def test_xcp_ids_sit_between_the_vehicle_and_the_bench_clear_of_uds():
     assert not {cmd, res} & {0x7DF, 0x7E0, 0x7E8}  # UDS's usual functional, request and response IDs
 
 
+def test_uds_ids_are_the_usual_functional_request_and_response_ones_below_the_bench():
+    functional, request, response = transport_ids("ISOTP")
+    assert (functional, request, response) == (0x7DF, 0x7E0, 0x7E8)  # ISO 15765-4's 11-bit IDs of the first ECU
+    assert max(transport_ids("XCP")) < functional
+    assert response < min(m.frame_id for m in signal_messages() if m.name.startswith("HIL_"))
+
+
+TRANSPORT = ["XCP_CMD", "XCP_RES", "DIAG_FUNCTIONAL", "DIAG_REQUEST", "DIAG_RESPONSE"]
+
+
 def test_transport_messages_are_left_out_of_the_signal_codecs():
-    assert [m.name for m in database().messages if transport_protocol(m)] == ["XCP_CMD", "XCP_RES"]
-    assert {m.name for m in signal_messages()} == {m.name for m in database().messages} - {"XCP_CMD", "XCP_RES"}
+    assert [m.name for m in database().messages if transport_protocol(m)] == TRANSPORT
+    assert {m.name for m in signal_messages()} == {m.name for m in database().messages} - set(TRANSPORT)
 
 
 @pytest.mark.parametrize(

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import ctypes
 import struct
-import threading
-from pathlib import Path
 
 import can
 import numpy as np
@@ -22,12 +20,11 @@ from firmware_model import cal_page, ecu_map, lookup
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import RX_NAMES, VDCLINK, VNORM
 from firmware_model.vcu import Vcu
-from hil.bench.clock import END, START, TICK
-from hil.bench.frames import Transmitter
-from hil.bench.vcu_node import VcuLogic, VcuNode
+from hil.bench.vcu_node import VcuLogic
 from hil.ecu.a2l import a2l_text
 from hil.ecu.host_c import CEcuLogic
 from hil.ecu.xcp_master import pyxcp_config
+from tests.ecu_node import Ecu
 from tests.xcp_slave import error_code, key_of
 
 SECRETS = (0x5348_5554, 0x5445_4C45)  # as docs/design/xcp.md gives them
@@ -49,39 +46,6 @@ def a2l(tmp_path_factory):
     path = tmp_path_factory.mktemp("a2l") / "vcu.a2l"
     path.write_text(a2l_text(CALIBRATION), encoding="latin-1")
     return pya2l.import_a2l(str(path), in_memory=True)
-
-
-class Ecu:
-    """The host C ECU as a node on a virtual bus channel, in lockstep: `step()` sends HIL_TICK and waits for its
-    acknowledgement (no plant: its inputs stay stale, as at power-up)."""
-
-    def __init__(self, lib: Path, channel: str) -> None:
-        self.logic = CEcuLogic(ctypes.CDLL(str(lib)), VDCLINK)
-        self.node = VcuNode(can.Bus(interface="virtual", channel=channel), None, peer_timeout_s=120.0,
-                            logic=self.logic)  # fmt: skip
-        self.bus = can.Bus(interface="virtual", channel=channel)
-        self.tick = Transmitter(TICK)
-        self.thread = threading.Thread(target=self.node.run_lockstep, daemon=True)
-        self.thread.start()
-        self.k = 0
-        self._send(START)
-
-    def _send(self, value: int) -> None:
-        self.bus.send(self.tick.frame([value]))
-        while (msg := self.bus.recv(5.0)) is not None:
-            if msg.arbitration_id == 0x7F1:
-                return
-        raise AssertionError("no HIL_TICK_ACK")
-
-    def step(self) -> None:
-        self._send(self.k)
-        self.k += 1
-
-    def close(self) -> None:
-        self.bus.send(self.tick.frame([END]))
-        self.thread.join(10.0)
-        self.node.bus.shutdown()
-        self.bus.shutdown()
 
 
 @pytest.fixture

@@ -31,6 +31,7 @@ def build(out: Path) -> ctypes.CDLL:
          "-fsanitize=undefined", "-fno-sanitize-recover=undefined", f"-I{c}", f"-I{c / 'xcp'}",
          str(ROOT / "tests" / "c" / "xcp_test_app.c"),
          *(str(c / "xcp" / name) for name in ("xcp.c", "xcp_cal.c", "xcp_daq.c")),
+         str(c / "seed_key.c"), str(c / "crc32.c"),
          "-o", str(out)],
         check=True,
     )  # fmt: skip

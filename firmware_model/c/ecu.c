@@ -57,17 +57,43 @@ static void file(vcu_inputs_t *in, uint32_t frame_id, const int64_t *raw)
     }
 }
 
-bool ecu_init(ecu_t *ecu, int32_t strategy)
+/* power on, or an ECUReset: everything but the counts and the DTC memory */
+static bool start(ecu_t *ecu)
 {
     uint32_t i;
-    bool known;
-    (void)memset(ecu, 0, sizeof(*ecu));
-    known = vcu_init(&ecu->vcu, strategy);
+    const bool known = vcu_init(&ecu->vcu, ecu->boot_strategy);
+    (void)memset(&ecu->inputs, 0, sizeof(ecu->inputs));
+    (void)memset(&ecu->out, 0, sizeof(ecu->out));
+    (void)memset(ecu->tx_counter, 0, sizeof(ecu->tx_counter));
     ecu_xcp_init(ecu);
     for (i = 0U; i < WIRE_MESSAGES; i++) {
         e2e_p01_receiver_init(&ecu->rx[i], wire_messages[i].data_id, (uint8_t)E2E_P01_MAX_DELTA_COUNTER);
     }
+    ecu_diag_init(ecu);
     return known;
+}
+
+bool ecu_init(ecu_t *ecu, int32_t strategy)
+{
+    (void)memset(ecu, 0, sizeof(*ecu));
+    ecu->boot_strategy = strategy;
+    dtc_init(&ecu->dtc);
+    return start(ecu);
+}
+
+bool ecu_restore_nv(ecu_t *ecu, const uint8_t *image, uint32_t size)
+{
+    return dtc_restore(&ecu->dtc, image, size);
+}
+
+const uint8_t *ecu_nv_image(ecu_t *ecu, uint32_t *size)
+{
+    const uint8_t *image = 0;
+    *size = 0U;
+    if (ecu->dtc.dirty != 0U) {
+        image = dtc_image(&ecu->dtc, size);
+    }
+    return image;
 }
 
 /* wire_rx.WireReceiver.receive: identifier, length, E2E (CRC, then alive counter), then the DBC ranges. */
@@ -78,6 +104,9 @@ bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick)
     const int32_t index = standard ? wire_index(frame->id) : -1;
     if (standard && (frame->id == SHUTTLE_WIRE_XCP_CMD_FRAME_ID)) {
         ecu_xcp_command(ecu, frame); /* XCP's own: not a message of signals, neither accepted nor rejected */
+    } else if (standard && ((frame->id == SHUTTLE_WIRE_DIAG_REQUEST_FRAME_ID) ||
+                            (frame->id == SHUTTLE_WIRE_DIAG_FUNCTIONAL_FRAME_ID))) {
+        ecu_diag_frame(ecu, frame, frame->id == SHUTTLE_WIRE_DIAG_FUNCTIONAL_FRAME_ID); /* ISO-TP's, the same */
     } else if (index < 0) {
         reject(ecu, ECU_REJECT_UNKNOWN_ID, 0);
     } else if (frame->dlc != wire_messages[index].dlc) {
@@ -128,18 +157,25 @@ static void transmit(ecu_t *ecu, uint32_t frame_id, const int64_t *payload, uint
 
 bool ecu_reply(ecu_t *ecu, can_frame_t *out)
 {
-    const bool pending = ecu->xcp_pending != 0U;
-    if (pending) {
+    bool any = ecu->xcp_pending != 0U;
+    if (any) {
         *out = ecu->xcp_reply;
         ecu->xcp_pending = 0U;
+    } else {
+        any = ecu_diag_poll(ecu, out);
     }
-    return pending;
+    return any;
 }
 
 uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
 {
     vcu_outputs_t o;
     uint32_t w;
+    uint32_t n;
+    if (ecu->uds.reset_requested != 0U) { /* ECUReset: as at power on, a new operation cycle */
+        (void)start(ecu);
+        dtc_start_cycle(&ecu->dtc);
+    }
     vcu_step_with(&ecu->vcu, ecu_xcp_page(ecu), &ecu->inputs, &o);
     ecu->out = o;
     ecu->inputs.rx_fresh = 0; /* values are held; the next step starts with no fresh bit and no error */
@@ -163,7 +199,8 @@ uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
         transmit(ecu, SHUTTLE_WIRE_VCU_STATUS_FRAME_ID, status, STATUS_SIGNALS, &out[VCU_WHEELS]);
     }
     ecu->counts.steps++;
-    return ECU_CONTROL_FRAMES + ecu_xcp_event(ecu, &out[ECU_CONTROL_FRAMES]);
+    n = ECU_CONTROL_FRAMES + ecu_xcp_event(ecu, &out[ECU_CONTROL_FRAMES]);
+    return n + ecu_diag_step(ecu, &out[n]);
 }
 
 uint32_t ecu_on_tick(ecu_t *ecu, uint32_t tick, can_frame_t *out)

@@ -8,13 +8,17 @@
 #include <stdint.h>
 
 #include "can_frame.h"
+#include "dtc.h"
 #include "e2e_p01.h"
+#include "isotp.h"
 #include "shuttle_wire_glue.h"
+#include "uds.h"
 #include "vcu.h"
 #include "xcp.h"
 
 #define ECU_CONTROL_FRAMES (5U)                          /* four torque commands, VCU_STATUS */
-#define ECU_STEP_FRAMES (ECU_CONTROL_FRAMES + XCP_DAQ_ODTS) /* and at most this many XCP DAQ packets */
+/* and at most this many XCP DAQ packets and ISO-TP frames of a diagnostic response */
+#define ECU_STEP_FRAMES (ECU_CONTROL_FRAMES + XCP_DAQ_ODTS + DIAG_ISOTP_BURST)
 #define ECU_TICK_FRAMES (ECU_STEP_FRAMES + 1U)           /* and HIL_TICK_ACK */
 #define ECU_TICK_START (0xFFFFFFFEU)              /* HIL_TICK(START): answered with its acknowledgement alone */
 #define ECU_TICK_END (0xFFFFFFFFU)                /* HIL_TICK(END): not answered */
@@ -50,16 +54,29 @@ typedef struct {
     xcp_t xcp;
     can_frame_t xcp_reply; /* the answer to the last XCP command, until ecu_reply takes it */
     uint8_t xcp_pending;
+    uint8_t reserved[3];
+    isotp_t isotp;         /* the diagnostic port: ISO-TP, then the UDS server */
+    uds_t uds;
+    uint32_t diag_burst;   /* ISO-TP frames sent in a row */
+    int32_t boot_strategy; /* the strategy of ecu_init: an ECUReset starts on it again */
+    dtc_memory_t dtc;      /* the DTC memory: an ECUReset keeps it (the platform stores its image) */
 } ecu_t;
 
 bool ecu_init(ecu_t *ecu, int32_t strategy); /* false: an unknown strategy (see vcu_init) */
+/* After ecu_init: the DTC memory a non-volatile image holds (false: refused, the memory stays empty) */
+bool ecu_restore_nv(ecu_t *ecu, const uint8_t *image, uint32_t size);
+/* The DTC memory's image, when it changed since the last call (else 0): the platform stores it */
+const uint8_t *ecu_nv_image(ecu_t *ecu, uint32_t *size);
 /* Judge one frame and file an accepted one in the mailbox; true when it was an accepted HIL_TICK (its value in
  * *tick). */
 bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick);
-/* The answer to the XCP command ecu_receive took last, once (false: none, or the slave stays silent). */
+/* The frames to send at once after a frame ecu_receive took, one a call until false: the answer to an XCP
+ * command, or the diagnostic port's (ISO-TP flow control, a response or its next frames). */
 bool ecu_reply(ecu_t *ecu, can_frame_t *out);
-/* One 10 ms step on what has been filed, on the calibration page XCP has the ECU use, then the XCP event: writes
- * ECU_CONTROL_FRAMES frames and the running DAQ lists' packets (at most ECU_STEP_FRAMES), returns their number. */
+/* One 10 ms step on what has been filed, on the calibration page XCP has the ECU use, then the XCP event and
+ * the diagnostics' (DTC monitors, UDS and ISO-TP timers): writes ECU_CONTROL_FRAMES frames, the running DAQ
+ * lists' packets and a diagnostic response's next frames (at most ECU_STEP_FRAMES), returns their number. An
+ * ECUReset answered since the last step resets the ECU first (as at power on; the DTC memory and counts kept). */
 uint32_t ecu_step(ecu_t *ecu, can_frame_t *out);
 /* Lockstep: the answer to HIL_TICK(tick), at most ECU_TICK_FRAMES frames; returns their number. */
 uint32_t ecu_on_tick(ecu_t *ecu, uint32_t tick, can_frame_t *out);
@@ -69,5 +86,11 @@ void ecu_xcp_init(ecu_t *ecu);
 void ecu_xcp_command(ecu_t *ecu, const can_frame_t *cmd);
 uint32_t ecu_xcp_event(ecu_t *ecu, can_frame_t *out);
 const gt_cal_t *ecu_xcp_page(const ecu_t *ecu); /* the page the step reads */
+
+/* ecu_uds.c: the diagnostic port (DIAG_REQUEST, DIAG_FUNCTIONAL in; DIAG_RESPONSE out) */
+void ecu_diag_init(ecu_t *ecu);
+void ecu_diag_frame(ecu_t *ecu, const can_frame_t *frame, bool functional);
+bool ecu_diag_poll(ecu_t *ecu, can_frame_t *out);
+uint32_t ecu_diag_step(ecu_t *ecu, can_frame_t *out);
 
 #endif /* ECU_H */

@@ -10,6 +10,7 @@ behind the interface of `hil.bench.vcu_node.VcuLogic`.
 from __future__ import annotations
 
 import ctypes
+import logging
 import shutil
 import tempfile
 from dataclasses import fields
@@ -25,14 +26,20 @@ from firmware_model.calib import Calibration
 from firmware_model.cint import INT32_MAX, INT32_MIN, sat
 from firmware_model.io import Inputs, Outputs
 from firmware_model.render import c_cal_map, c_config, c_tables, xcp_ids
+from firmware_model.render_diag import c_diag_tables
 from firmware_model.vcu import unknown_strategy
 from hil.bench.frames import frame
 from plant import cache
 
-HAND_WRITTEN = ("vcu.c", "vcu.h", "ecu.c", "ecu.h", "ecu_xcp.c", "can_frame.h")
+log = logging.getLogger(__name__)
+
+HAND_WRITTEN = ("vcu.c", "vcu.h", "ecu.c", "ecu.h", "ecu_xcp.c", "ecu_uds.c", "can_frame.h", "seed_key.c",
+                "seed_key.h", "crc32.c", "crc32.h")  # fmt: skip
 XCP_FILES = ("xcp.c", "xcp_cal.c", "xcp_daq.c", "xcp.h")  # firmware_model/c/xcp, the slave
+UDS_FILES = ("isotp.c", "isotp.h", "uds.c", "uds_dtc.c", "uds.h", "uds_service.h", "dtc.c", "dtc.h")  # c/uds
 VCU_SOURCES = ("vcu.c", "gamma_tables.c")
-ECU_SOURCES = (*VCU_SOURCES, "ecu.c", "ecu_xcp.c", "cal_map.c", "xcp.c", "xcp_cal.c", "xcp_daq.c", *WIRE_SOURCES)
+ECU_SOURCES = (*VCU_SOURCES, "ecu.c", "ecu_xcp.c", "ecu_uds.c", "cal_map.c", "diag_tables.c", "seed_key.c",
+               "crc32.c", *(f for f in (*XCP_FILES, *UDS_FILES) if f.endswith(".c")), *WIRE_SOURCES)  # fmt: skip
 
 
 def write_sources(out_dir: Path, cal: Calibration) -> list[Path]:
@@ -46,8 +53,11 @@ def write_sources(out_dir: Path, cal: Calibration) -> list[Path]:
     map_header, map_source = c_cal_map(cal)
     (out_dir / "cal_map.h").write_text(map_header)
     (out_dir / "cal_map.c").write_text(map_source)
+    diag_header, diag_source = c_diag_tables(cal)
+    (out_dir / "diag_tables.h").write_text(diag_header)
+    (out_dir / "diag_tables.c").write_text(diag_source)
     c_dir = resources.files("firmware_model") / "c"
-    for name in (*HAND_WRITTEN, *(f"xcp/{x}" for x in XCP_FILES)):
+    for name in (*HAND_WRITTEN, *(f"xcp/{x}" for x in XCP_FILES), *(f"uds/{x}" for x in UDS_FILES)):
         with resources.as_file(c_dir / name) as path:
             shutil.copyfile(path, out_dir / Path(name).name)
     used = (out_dir / "vcu.c").read_text() + (out_dir / "ecu.c").read_text()
@@ -102,7 +112,7 @@ COutputs = _struct("COutputs", Outputs)
 STATE_BYTES = 4096  # room for vcu_state_t (a test compiles sizeof against it)
 ECU_STATE_BYTES = 32768  # room for ecu_t (the same test)
 REJECTIONS = 6  # ecu_counts_t.rejected: the reasons of firmware_model.wire_rx.Rejection
-TICK_FRAMES = 30  # ECU_TICK_FRAMES
+TICK_FRAMES = 38  # ECU_TICK_FRAMES
 
 
 class CFrame(ctypes.Structure):
@@ -196,9 +206,12 @@ class CEcuLogic:
     """ecu.c through ctypes, with the interface of `hil.bench.vcu_node.VcuLogic`."""
 
     lockstep = True  # unused: the node calls on_tick only in lockstep
-    tool_ids = transport_ids("XCP")[:1]  # XCP_CMD: the slave's commands, answered through `replies`
+    # XCP_CMD (the slave's commands), DIAG_FUNCTIONAL and DIAG_REQUEST (ISO-TP): answered through `replies`
+    tool_ids = (*transport_ids("XCP")[:1], *transport_ids("ISOTP")[:2])
 
-    def __init__(self, lib: ctypes.CDLL, strategy: int) -> None:
+    def __init__(self, lib: ctypes.CDLL, strategy: int, nv_file: Path | None = None) -> None:
+        """`nv_file`: the DTC memory's non-volatile image, read at start (an image this build refuses leaves the
+        memory empty, with a warning) and written whenever it changes (an emulated flash)."""
         self.lib = lib
         lib.ecu_receive.restype = ctypes.c_bool
         lib.ecu_step.restype = ctypes.c_uint32
@@ -209,6 +222,14 @@ class CEcuLogic:
         if not lib.ecu_init(self._state, ctypes.c_int32(strategy)):
             raise ValueError(unknown_strategy(strategy))
         self.strategy = strategy
+        self.nv_file = nv_file
+        lib.ecu_nv_image.restype = ctypes.c_void_p
+        lib.ecu_restore_nv.restype = ctypes.c_bool
+        if nv_file is not None and nv_file.is_file():
+            image = nv_file.read_bytes()
+            if not lib.ecu_restore_nv(self._state, image, ctypes.c_uint32(len(image))):
+                log.warning("%s: not this build's DTC memory (size, layout or CRC): the memory starts empty", nv_file)
+        self._store_nv()
         self.counts = CCounts.from_buffer(self._state)
         self._frame = CFrame()
         self._tick = ctypes.c_uint32()
@@ -232,17 +253,31 @@ class CEcuLogic:
         return -1
 
     def replies(self) -> list[can.Message]:
-        """The answer to the XCP command `receive` took last (sent at once, outside the step), if any."""
-        if self.lib.ecu_reply(self._state, ctypes.byref(self._frame)):
-            return [from_c_frame(self._frame)]
-        return []
+        """What the ECU sends at once (outside the step) after the tool's frame `receive` took: the XCP answer, or
+        the diagnostic port's frames."""
+        out = []
+        while self.lib.ecu_reply(self._state, ctypes.byref(self._frame)):
+            out.append(from_c_frame(self._frame))
+        self._store_nv()
+        return out
+
+    def _store_nv(self) -> None:
+        """The DTC memory's image to `nv_file` when it changed (written whole, then renamed over the old one)."""
+        size = ctypes.c_uint32()
+        address = self.lib.ecu_nv_image(self._state, ctypes.byref(size))
+        if address and self.nv_file is not None:
+            partial = self.nv_file.with_name(self.nv_file.name + ".partial")
+            partial.write_bytes(ctypes.string_at(address, size.value))
+            partial.replace(self.nv_file)
 
     def step(self) -> list[can.Message]:
         n = self.lib.ecu_step(self._state, self._out)
+        self._store_nv()
         return [from_c_frame(self._out[i]) for i in range(n)]
 
     def on_tick(self, tick: int) -> list[can.Message]:
         n = self.lib.ecu_on_tick(self._state, ctypes.c_uint32(tick), self._out)
+        self._store_nv()
         return [from_c_frame(self._out[i]) for i in range(n)]
 
     def close(self) -> None:

@@ -4,6 +4,9 @@
 
 #include <stddef.h>
 
+#include "crc32.h"
+#include "seed_key.h"
+
 #define PID_RES (0xFFU)
 #define PID_ERR (0xFEU)
 
@@ -72,42 +75,6 @@ const uint8_t *xcp_bytes(const xcp_t *x, const xcp_map_t *m, uint32_t address, u
         }
     }
     return found;
-}
-
-/* xorshift32 (Marsaglia 2003): the seeds' sequence; a seed is not a secret, the key function's secret is */
-static uint32_t next_seed(xcp_t *x)
-{
-    uint32_t s = x->seed_state;
-    s ^= s << 13U;
-    s ^= s >> 17U;
-    s ^= s << 5U;
-    x->seed_state = s;
-    return s;
-}
-
-/* The key for a seed: the seed xored with the resource's secret, then a 32-bit integer hash (two multiply-xorshift
- * rounds). It keeps a tool without the secret out; it is not cryptography (the SecOC key store is). */
-static uint32_t xcp_key(uint32_t seed, uint32_t secret)
-{
-    uint32_t k = seed ^ secret;
-    k = (k ^ (k >> 16U)) * 0x045D9F3BU;
-    k = (k ^ (k >> 16U)) * 0x045D9F3BU;
-    return k ^ (k >> 16U);
-}
-
-static uint32_t crc32(const uint8_t *p, uint32_t n)
-{
-    uint32_t crc = 0xFFFFFFFFU;
-    uint32_t i;
-    uint32_t b;
-    for (i = 0U; i < n; i++) {
-        crc ^= p[i];
-        for (b = 0U; b < 8U; b++) {
-            uint32_t mask = 0U - (crc & 1U);
-            crc = (crc >> 1U) ^ (0xEDB88320U & mask);
-        }
-    }
-    return ~crc;
 }
 
 void xcp_init(xcp_t *x, uint32_t seed_start)
@@ -205,7 +172,7 @@ static uint8_t build_checksum(xcp_t *x, const xcp_map_t *m, const can_frame_t *c
     } else {
         xcp_answer(res, 8U);
         res->data[1] = CHECKSUM_CRC_32;
-        put32(&res->data[4], crc32(src, n));
+        put32(&res->data[4], crc32_ieee(src, n));
         x->mta += n;
     }
     return err;
@@ -220,7 +187,7 @@ static uint8_t get_seed(xcp_t *x, const can_frame_t *cmd, can_frame_t *res)
     } else if ((x->protection & resource) == 0U) {
         xcp_answer(res, 2U); /* already unlocked: seed length 0 */
     } else {
-        x->seed = next_seed(x);
+        x->seed = seed_key_next(&x->seed_state);
         x->seed_resource = resource;
         xcp_answer(res, (uint8_t)(2U + SEED_BYTES));
         res->data[1] = (uint8_t)SEED_BYTES;
@@ -238,7 +205,7 @@ static uint8_t unlock(xcp_t *x, const xcp_map_t *m, const can_frame_t *cmd, can_
         err = XCP_ERR_CMD_SYNTAX;
     } else {
         uint32_t secret = (x->seed_resource == XCP_RES_CALPAG) ? m->secret[0] : m->secret[1];
-        if (get32(&cmd->data[2]) == xcp_key(x->seed, secret)) {
+        if (get32(&cmd->data[2]) == seed_key_key(x->seed, secret)) {
             x->protection &= (uint8_t)~x->seed_resource;
             x->seed_resource = 0U;
             xcp_answer(res, 2U);
