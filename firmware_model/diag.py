@@ -27,7 +27,8 @@ STATUS_AVAILABILITY_MASK = TF | TFTOC | PDTC | CDTC | TNCSLC | TFSLC | TNCTOC
 STATUS_CLEARED = TNCSLC | TNCTOC  # after ClearDiagnosticInformation, and in a memory never written
 
 # debounce (counter-based, AUTOSAR Dem style): the fault detection counter FDC in -128..127; a failed step
-# adds `up` to max(FDC, 0) (jump up), a passed step takes `down` off; failed at +127, passed at -128
+# adds `up` to max(FDC, 0) (jump up), a passed step takes `down` off min(FDC, 0) (jump down); failed at +127,
+# passed at -128
 FDC_FAILED, FDC_PASSED = 127, -128
 AGING_CYCLES = 40  # operation cycles without a failure before a confirmed DTC ages out (its confirmedDTC bit)
 # FTBs (SAE J2012-DA, failure type bytes)
@@ -60,7 +61,7 @@ class Dtc(NamedTuple):
 
 
 _IMMEDIATE = (127, 128)  # the fault word's own timeouts already debounce it: one step sets, one step heals
-_EVENT = (32, 2)  # a rejected frame is an event of one step: four such steps set it, 64 clean ones heal it
+_EVENT = (32, 2)  # a rejected frame is an event of one step: four such steps in a row set it, 64 clean ones heal it
 _RX = "a rejected frame in the step (any message)"
 DTCS = (
     Dtc("U1100", FTB_NONE, config.FLT_DRIVER_STALE, *_IMMEDIATE,

@@ -61,7 +61,7 @@ class DtcMemory:
         for i, d in enumerate(diag.DTCS if setting_on else ()):
             failing = (fault_flags & d.flag) != 0
             f = self.fdc[i]
-            f = min(diag.FDC_FAILED, max(f, 0) + d.up) if failing else max(diag.FDC_PASSED, f - d.down)
+            f = min(diag.FDC_FAILED, max(f, 0) + d.up) if failing else max(diag.FDC_PASSED, min(f, 0) - d.down)
             self.fdc[i] = f
             r = self.records[i]
             before = (r.status, r.occurrence, r.aging, r.stored)

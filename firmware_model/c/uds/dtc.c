@@ -65,7 +65,8 @@ void dtc_start_cycle(dtc_memory_t *m)
     m->dirty = 1U;
 }
 
-/* the counter debounce: jump up to 0 on a failure, then up by `up`; down by `down`; within -128..127 */
+/* the counter debounce: from at least 0 up by `up` on a failure, from at most 0 down by `down` on a pass (jump
+ * up, jump down); within -128..127 */
 static int32_t debounce(int32_t fdc, bool failing, const diag_dtc_t *d)
 {
     int32_t f;
@@ -73,7 +74,7 @@ static int32_t debounce(int32_t fdc, bool failing, const diag_dtc_t *d)
         f = ((fdc > 0) ? fdc : 0) + d->up;
         f = (f > DIAG_FDC_FAILED) ? DIAG_FDC_FAILED : f;
     } else {
-        f = fdc - d->down;
+        f = ((fdc < 0) ? fdc : 0) - d->down;
         f = (f < DIAG_FDC_PASSED) ? DIAG_FDC_PASSED : f;
     }
     return f;
