@@ -121,8 +121,9 @@ class CDtc:
         return bytes(p[: size.value])
 
 
+ALL_FLAGS = (1 << config.N_FAULT_FLAGS) - 1
 flags_st = st.sampled_from([0, config.FLT_CRC, config.FLT_BMS_STALE | config.FLT_CRC, config.FLT_INVERTER,
-                            (1 << config.N_FAULT_FLAGS) - 1]) | st.integers(0, (1 << config.N_FAULT_FLAGS) - 1)  # fmt: skip
+                            ALL_FLAGS]) | st.integers(0, ALL_FLAGS)  # fmt: skip
 action = st.one_of(
     st.tuples(st.just("step"), flags_st, st.tuples(*[st.integers(-(2**31), 2**31 - 1)] * 8), st.booleans()),
     st.tuples(st.just("cycle")),

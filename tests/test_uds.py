@@ -195,7 +195,7 @@ def test_the_extended_session_ends_after_five_seconds_without_a_request(uds, ecu
 
 def test_functional_requests_get_answers_but_none_of_the_quiet_nrcs(ecu, request):
     bus = can.Bus(interface="virtual", channel=f"uds-{request.node.name}")
-    with open_tester(bus, txid=FUNCTIONAL) as (client, conn):
+    with open_tester(bus, txid=FUNCTIONAL) as (_, conn):
         assert raw(conn, b"\x3e\x00") == b"\x7e\x00"
         assert raw(conn, b"\x10\x03")[:2] == b"\x50\x03"
         for quiet in (b"\x22\x12\x34", b"\x31\x01\xff\x00", b"\x10\x02", b"\x11\x05"):  # 0x31, 0x11, 0x12
