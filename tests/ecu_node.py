@@ -21,8 +21,10 @@ ACK_ID = 0x7F1  # HIL_TICK_ACK
 
 
 class Ecu:
-    def __init__(self, lib: Path, channel: str, nv_file: Path | None = None, strategy: int = VDCLINK) -> None:
-        self.logic = CEcuLogic(ctypes.CDLL(str(lib)), strategy, nv_file)
+    """`ecu`: the host C library's path (a CEcuLogic of it is made), or a node logic (the PIL's)."""
+
+    def __init__(self, ecu, channel: str, nv_file: Path | None = None, strategy: int = VDCLINK) -> None:
+        self.logic = CEcuLogic(ctypes.CDLL(str(ecu)), strategy, nv_file) if isinstance(ecu, Path) else ecu
         self.node = VcuNode(can.Bus(interface="virtual", channel=channel), None, peer_timeout_s=120.0,
                             logic=self.logic)  # fmt: skip
         self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
@@ -73,3 +75,4 @@ class Ecu:
         self.thread.join(10.0)
         self.node.bus.shutdown()
         self.bus.shutdown()
+        self.logic.close()

@@ -4,6 +4,9 @@ nothing connected). Expected answers are ISO 14229-1:2020's, written here from t
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import can
 import pytest
 from udsoncan.exceptions import NegativeResponseException
@@ -16,20 +19,56 @@ from tests.uds_tester import FUNCTIONAL, SNAPSHOT_DIDS, key_of, open_tester, raw
 STALE = ["U1100-00", "U0111-00", "U0111-87", "U029A-00", "U029B-00", "U029C-00", "U029D-00"]  # no plant: lost
 
 
-@pytest.fixture
-def ecu(vcu_c, request, tmp_path):
-    e = Ecu(vcu_c, f"uds-{request.node.name}", nv_file=tmp_path / "dtc.nv")
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    if shutil.which("qemu-system-arm") is None or shutil.which("arm-none-eabi-gcc") is None:
+        pytest.skip("needs qemu-system-arm and gcc-arm-none-eabi (.ci/run installs them)")
+    from hil.ecu.target_build import build_firmware
+
+    return build_firmware(CALIBRATION, cache=tmp_path_factory.mktemp("pil"))
+
+
+def _make(kind: str, request, channel: str, nv: Path) -> Ecu:
+    """The host C ECU, or the Cortex-M4 firmware in QEMU (its DTC memory in the file nv either way)."""
+    if kind == "c":
+        return Ecu(request.getfixturevalue("vcu_c"), channel, nv_file=nv)
+    from hil.ecu.pil import PilVcu
+
+    return Ecu(PilVcu(request.getfixturevalue("firmware"), VDCLINK, nv_file=nv).node_logic(), channel)
+
+
+@pytest.fixture(params=["c", "pil"])
+def ecu(request, tmp_path):
+    """Both ECUs, for the flows a tester goes through; the NRC tables run on the host C (the same C)."""
+    e = _make(request.param, request, f"uds-{request.node.name}", tmp_path / "dtc.nv")
     e.run()
     yield e
     e.close()
 
 
 @pytest.fixture
-def uds(ecu, request):
+def c_ecu(vcu_c, request, tmp_path):
+    e = Ecu(vcu_c, f"uds-{request.node.name}", nv_file=tmp_path / "dtc.nv")
+    e.run()
+    yield e
+    e.close()
+
+
+def _tester(request):
     bus = can.Bus(interface="virtual", channel=f"uds-{request.node.name}")
     with open_tester(bus) as pair:
         yield pair
     bus.shutdown()
+
+
+@pytest.fixture
+def c_uds(c_ecu, request):
+    yield from _tester(request)
+
+
+@pytest.fixture
+def uds(ecu, request):
+    yield from _tester(request)
 
 
 def _nrc(call, *args) -> int:
@@ -72,8 +111,8 @@ def test_the_documented_key_unlocks_and_three_wrong_keys_lock_out_for_ten_second
     assert client.request_seed(1).service_data.seed == b"\0\0\0\0"  # unlocked: a zero seed (10.4.1)
 
 
-def test_a_key_without_a_seed_is_a_sequence_error(uds):
-    client, _ = uds
+def test_a_key_without_a_seed_is_a_sequence_error(c_uds):
+    client, _ = c_uds
     client.change_session(3)
     assert _nrc(client.send_key, 2, b"\1\2\3\4") == 0x24
 
@@ -150,8 +189,8 @@ def test_clear_answers_response_pending_then_positive_and_the_dtcs_come_back(uds
         (b"\x3e\x80", None),  # suppressPosRspMsgIndicationBit
     ],
 )
-def test_a_wrong_request_in_the_default_session_gets_its_nrc(uds, request_bytes, response):
-    assert raw(uds[1], request_bytes, timeout_s=0.5 if response is None else 2.0) == response
+def test_a_wrong_request_in_the_default_session_gets_its_nrc(c_uds, request_bytes, response):
+    assert raw(c_uds[1], request_bytes, timeout_s=0.5 if response is None else 2.0) == response
 
 
 @pytest.mark.parametrize(
@@ -170,14 +209,14 @@ def test_a_wrong_request_in_the_default_session_gets_its_nrc(uds, request_bytes,
         (b"\x10\x83", None),
     ],
 )
-def test_a_wrong_request_in_the_extended_session_gets_its_nrc(uds, request_bytes, response):
-    client, conn = uds
+def test_a_wrong_request_in_the_extended_session_gets_its_nrc(c_uds, request_bytes, response):
+    client, conn = c_uds
     client.change_session(3)
     assert raw(conn, request_bytes, timeout_s=0.5 if response is None else 2.0) == response
 
 
-def test_a_write_of_the_wrong_length_unlocked_is_refused_before_its_value(uds):
-    client, conn = uds
+def test_a_write_of_the_wrong_length_unlocked_is_refused_before_its_value(c_uds):
+    client, conn = c_uds
     client.change_session(3)
     client.unlock_security_access(1)
     assert raw(conn, b"\x2e\x01\x06\x01\x00") == b"\x7f\x2e\x13"
@@ -193,7 +232,7 @@ def test_the_extended_session_ends_after_five_seconds_without_a_request(uds, ecu
     assert raw(conn, b"\x27\x01") == b"\x7f\x27\x7f"
 
 
-def test_functional_requests_get_answers_but_none_of_the_quiet_nrcs(ecu, request):
+def test_functional_requests_get_answers_but_none_of_the_quiet_nrcs(c_ecu, request):
     bus = can.Bus(interface="virtual", channel=f"uds-{request.node.name}")
     with open_tester(bus, txid=FUNCTIONAL) as (_, conn):
         assert raw(conn, b"\x3e\x00") == b"\x7e\x00"
@@ -204,10 +243,11 @@ def test_functional_requests_get_answers_but_none_of_the_quiet_nrcs(ecu, request
     bus.shutdown()
 
 
-def test_ecu_reset_restarts_in_the_default_session_keeping_the_dtcs_across_a_power_cycle(vcu_c, request, tmp_path):
+@pytest.mark.parametrize("kind", ["c", "pil"])
+def test_ecu_reset_restarts_in_the_default_session_keeping_the_dtcs_across_a_power_cycle(kind, request, tmp_path):
     channel = f"uds-{request.node.name}"
     nv = tmp_path / "dtc.nv"
-    ecu = Ecu(vcu_c, channel, nv_file=nv)
+    ecu = _make(kind, request, channel, nv)
     bus = can.Bus(interface="virtual", channel=channel)
     with open_tester(bus) as (client, _):
         ecu.step(3)
@@ -218,7 +258,7 @@ def test_ecu_reset_restarts_in_the_default_session_keeping_the_dtcs_across_a_pow
         dtcs = client.get_dtc_by_status_mask(0xFF).service_data.dtcs
         assert [d.id_iso() for d in dtcs][: len(STALE)] == STALE
         ecu.close()
-        ecu = Ecu(vcu_c, channel, nv_file=nv)  # power off and on: the memory read back from its image
+        ecu = _make(kind, request, channel, nv)  # power off and on (QEMU restarted): the memory read back
         kept = client.get_dtc_by_status_mask(0x08).service_data.dtcs
         assert [d.id_iso() for d in kept] == STALE
         assert {d.status.get_byte_as_int() for d in kept} == {0x6D}  # a new cycle: not yet tested, failed before

@@ -1,6 +1,7 @@
 /* The ECU application; see ecu.h.  Integer only; no heap, no library call but memset. */
 #include "ecu.h"
 
+#include <stddef.h>
 #include <string.h>
 
 #include "shuttle_wire.h"
@@ -88,7 +89,7 @@ bool ecu_restore_nv(ecu_t *ecu, const uint8_t *image, uint32_t size)
 
 const uint8_t *ecu_nv_image(ecu_t *ecu, uint32_t *size)
 {
-    const uint8_t *image = 0;
+    const uint8_t *image = NULL;
     *size = 0U;
     if (ecu->dtc.dirty != 0U) {
         image = dtc_image(&ecu->dtc, size);

@@ -43,7 +43,7 @@ typedef struct {
 /* The ECU's state. Its first members, up to `working`, are the XCP measurement area and `working` the calibration
  * segment (ecu_xcp.c: their XCP addresses are CAL_MAP_RAM_ADDRESS plus their offsets, the target's linker puts
  * the state there); no pointer, so that its bytes are all of it (a snapshot). */
-typedef struct {
+typedef struct ecu_s {
     ecu_counts_t counts; /* first: the host reads it from the start of the state */
     vcu_inputs_t inputs; /* the mailbox: raw values held, fresh bits and errors of the coming step */
     vcu_state_t vcu;

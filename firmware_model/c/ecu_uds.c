@@ -6,9 +6,8 @@
 
 #define UDS_SEED_START (0x2F6B3A91U)
 
-bool uds_app_standstill(const void *app)
+bool uds_app_standstill(const ecu_t *ecu)
 {
-    const ecu_t *ecu = (const ecu_t *)app;
     bool still = true;
     uint32_t w;
     for (w = 0U; w < (uint32_t)VCU_WHEELS; w++) {
@@ -18,9 +17,8 @@ bool uds_app_standstill(const void *app)
     return still;
 }
 
-void uds_app_did_words(const void *app, uint32_t index, int32_t *words)
+void uds_app_did_words(const ecu_t *ecu, uint32_t index, int32_t *words)
 {
-    const ecu_t *ecu = (const ecu_t *)app;
     const vcu_inputs_t *s = &ecu->vcu.store;
     uint32_t w;
     if (index == DIAG_DID_CYCLE_TIME) {
@@ -42,9 +40,8 @@ void uds_app_did_words(const void *app, uint32_t index, int32_t *words)
     }
 }
 
-uint8_t uds_app_write_did(void *app, uint32_t index, const int32_t *words)
+uint8_t uds_app_write_did(ecu_t *ecu, uint32_t index, const int32_t *words)
 {
-    ecu_t *ecu = (ecu_t *)app;
     uint8_t nrc = 0x31U; /* requestOutOfRange: not a strategy */
     (void)index;         /* the strategy, the one writable DID */
     if ((words[0] >= 0) && (words[0] <= 2)) {

@@ -73,12 +73,15 @@ def _fifo_parent() -> str | None:
 class QemuEcu:
     """One QEMU running the firmware, and the two FIFOs to it; `close` stops it and removes its directory."""
 
-    def __init__(self, elf: Path, timeout_s: float = PEER_TIMEOUT_S) -> None:
+    def __init__(self, elf: Path, timeout_s: float = PEER_TIMEOUT_S, nv_file: Path | None = None) -> None:
+        """`nv_file`: the emulated flash, kept across QEMU's restarts (the firmware's "dtc.nv" links to it)."""
         qemu = tool("qemu-system-arm", QEMU_PACKAGE)
         self.timeout_s = timeout_s
         self.dir = Path(tempfile.mkdtemp(prefix="shuttle-hil-qemu-", dir=_fifo_parent()))
         self._rx = self._tx = -1
         try:
+            if nv_file is not None:
+                (self.dir / "dtc.nv").symlink_to(nv_file.resolve())
             os.mkfifo(self.dir / "to_ecu")
             os.mkfifo(self.dir / "from_ecu")
             self._rx = os.open(self.dir / "from_ecu", os.O_RDONLY | os.O_NONBLOCK)
@@ -168,13 +171,15 @@ class PilLogic:
     SysTick counts of every request that stepped, in order."""
 
     lockstep = True  # set by the node: under the real-time clock a tick is filed, not answered
-    tool_ids = transport_ids("XCP")[:1]  # XCP_CMD: passed to the firmware at once, its answers in `replies`
+    # XCP_CMD, DIAG_FUNCTIONAL, DIAG_REQUEST: passed to the firmware at once, its answers in `replies`
+    tool_ids = (*transport_ids("XCP")[:1], *transport_ids("ISOTP")[:2])
 
-    def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S) -> None:
-        self.qemu = QemuEcu(firmware.elf, timeout_s)
+    def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S,
+                 nv_file: Path | None = None) -> None:  # fmt: skip
+        self.qemu = QemuEcu(firmware.elf, timeout_s, nv_file)
         self.pending: list[bytes] = []
         self.answer: list[can.Message] = []
-        self.answered: list[can.Message] = []  # the XCP slave's answers to the last XCP command
+        self.answered: list[can.Message] = []  # the tool ports' answers to the last tool frame
         self.command_counts: list[int] = []  # the SysTick counts of each XCP command's request
         self.last_systick = 0
         self.counts: list[int] = []
@@ -216,7 +221,7 @@ class PilLogic:
     def receive(self, msg: can.Message) -> int:
         self.pending.append(_encode(msg))
         if msg.arbitration_id in self.tool_ids and not msg.is_extended_id:
-            self.answered = self._exchange("FILE")[1]  # XCP between steps: answered at once, as on a vehicle
+            self.answered = self._exchange("FILE")[1]  # a tool between steps: answered at once, as on a vehicle
             self.command_counts.append(self.last_systick)
             return -1
         if msg.arbitration_id != TICK.frame_id or msg.is_extended_id:
@@ -225,7 +230,7 @@ class PilLogic:
         return tick
 
     def replies(self) -> list[can.Message]:
-        """The firmware's answer to the XCP command `receive` passed on last, once."""
+        """The firmware's answer to the tool frame `receive` passed on last, once."""
         out, self.answered = self.answered, []
         return out
 
@@ -257,13 +262,15 @@ class PilLogic:
 class PilVcu:
     """A firmware VCU whose node logic is the Cortex-M4 build in QEMU (one QEMU per node)."""
 
-    def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S) -> None:
+    def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S,
+                 nv_file: Path | None = None) -> None:  # fmt: skip
         self.firmware = firmware
         self.strategy = strategy
         self.timeout_s = timeout_s
+        self.nv_file = nv_file  # the DTC memory's emulated flash, shared by this VCU's runs
         self.logics: list[PilLogic] = []  # what the runs of this VCU measured
 
     def node_logic(self) -> PilLogic:
-        logic = PilLogic(self.firmware, self.strategy, self.timeout_s)
+        logic = PilLogic(self.firmware, self.strategy, self.timeout_s, self.nv_file)
         self.logics.append(logic)
         return logic

@@ -27,8 +27,8 @@ from hil.ecu.host_c import a2l_path, write_ecu_sources
 
 TARGET_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-O2", "-ffunction-sections", "-fdata-sections")
 LINK_FLAGS = ("-nostartfiles", "-Wl,--gc-sections", "-Wl,-Tlink.ld")
-TARGET_SOURCES = ("startup.c", "semihost.c", "can_port_semihost.c", "main.c")
-TARGET_FILES = (*TARGET_SOURCES, "startup.h", "semihost.h", "can_port.h", "link.ld")
+TARGET_SOURCES = ("startup.c", "semihost.c", "can_port_semihost.c", "nv_port_semihost.c", "main.c")
+TARGET_FILES = (*TARGET_SOURCES, "startup.h", "semihost.h", "can_port.h", "nv_port.h", "link.ld")
 ARM_PACKAGE = "gcc-arm-none-eabi libnewlib-arm-none-eabi"
 
 

@@ -16,12 +16,14 @@ from typing import NamedTuple
 from dbc.cbuild import STRICT_FLAGS, BuildError, tool
 
 ARM_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-Os")
-# the application (controller, tables, receive/transmit, E2E, the XCP slave) and the PIL target's scheduler and
-# CAN port; not cantools' generated code, nor the reset code and semihosting calls, which are register and ABI
-# level by nature
-CHECKED = ("vcu.c", "gamma_tables.c", "ecu.c", "ecu_xcp.c", "cal_map.c", "xcp.c", "xcp_cal.c", "xcp_daq.c", "e2e_p01.c",
-           "main.c", "can_port_semihost.c")
-GENERATED_API = "shuttle_wire.h"  # cantools' header: its macros are an API, most unused (rule 2.5 not applied)
+# the application (controller, tables, receive/transmit, E2E, the XCP slave, ISO-TP, the UDS server and the DTC
+# memory) and the PIL target's scheduler and CAN port; not cantools' generated code, nor the reset code and
+# semihosting calls, which are register and ABI level by nature
+CHECKED = ("vcu.c", "gamma_tables.c", "ecu.c", "ecu_xcp.c", "ecu_uds.c", "cal_map.c", "diag_tables.c", "seed_key.c",
+           "crc32.c", "xcp.c", "xcp_cal.c", "xcp_daq.c", "isotp.c", "uds.c", "uds_dtc.c", "dtc.c", "e2e_p01.c",
+           "main.c", "can_port_semihost.c")  # fmt: skip
+# generated headers whose macros are an API, most unused (rule 2.5 not applied): cantools' and the diagnostics'
+GENERATED_API = ("shuttle_wire.h", "diag_tables.h")
 
 
 class ObjectSize(NamedTuple):
@@ -59,7 +61,8 @@ def misra_findings(sources: list[Path]) -> dict[str, list[str]]:
     cppcheck = _tool("cppcheck")
     report = _run(
         [cppcheck, "--addon=misra", "--std=c99", "--enable=warning,style,portability", "-q",
-         "--error-exitcode=0", "--template={file}:{line}:{id}", f"--suppress=misra-c2012-2.5:*/{GENERATED_API}",
+         "--error-exitcode=0", "--template={file}:{line}:{id}",
+         *(f"--suppress=misra-c2012-2.5:*/{header}" for header in GENERATED_API),
          *map(str, sources)]
     )  # fmt: skip
     found = collections.defaultdict(list)

@@ -10,6 +10,7 @@
 
 #include "can_port.h"
 #include "ecu.h"
+#include "nv_port.h"
 #include "pil_protocol.h"
 #include "startup.h"
 
@@ -24,9 +25,13 @@ typedef struct {
     can_frame_t frames[PIL_MAX_FRAMES];
 } request_t;
 
+/* the tool ports' answers to a request's frames (an XCP answer, or ISO-TP frames: at most DIAG_ISOTP_BURST in
+ * a row; what finds no room waits in the ECU for the next request), then a step's frames */
+#define REPLY_FRAMES (PIL_MAX_FRAMES + DIAG_ISOTP_BURST + ECU_TICK_FRAMES)
+
 typedef struct {
     pil_reply_t head;
-    can_frame_t frames[PIL_MAX_FRAMES + ECU_TICK_FRAMES]; /* an XCP answer a frame at most, and a step's */
+    can_frame_t frames[REPLY_FRAMES];
 } reply_t;
 
 typedef struct {
@@ -35,6 +40,7 @@ typedef struct {
 } stats_reply_t;
 
 static ecu_t ecu; /* its section, .bss.ecu, the linker puts at the XCP address map's RAM address */
+static uint8_t nv_image[sizeof(dtc_nv_t)];
 static request_t request;
 static reply_t reply;
 
@@ -52,10 +58,10 @@ static uint32_t serve(void)
             if (request.head.command == PIL_LOCKSTEP) {
                 n_step = ecu_on_tick(&ecu, tick, stepped); /* two ticks in one request: the last one's answer */
             }
-        } else if (ecu_reply(&ecu, &reply.frames[n_out])) {
-            n_out++;
         } else {
-            /* filed, or rejected, or an XCP command the slave stays silent to */
+            while ((n_out < (REPLY_FRAMES - ECU_TICK_FRAMES)) && ecu_reply(&ecu, &reply.frames[n_out])) {
+                n_out++; /* an XCP command's answer, the diagnostic port's frames; or nothing */
+            }
         }
     }
     if (request.head.command == PIL_STEP) {
@@ -75,6 +81,16 @@ static uint32_t serve(void)
     }
 #endif
     return n_out;
+}
+
+/* the DTC memory's image to the emulated flash when it changed (a failed write is tried again next time) */
+static void store_nv(void)
+{
+    uint32_t size = 0U;
+    const uint8_t *image = ecu_nv_image(&ecu, &size);
+    if ((image != NULL) && (nv_port_store(image, size) != 0U)) {
+        ecu.dtc.dirty = 1U;
+    }
 }
 
 static void fill_stats(pil_stats_t *s)
@@ -107,6 +123,9 @@ int main(void)
             /* an unknown strategy: the firmware refuses to run and the bench sees its port close */
             running = ecu_init(&ecu, (int32_t)request.head.argument);
             if (running) {
+                /* the DTC memory from the emulated flash: an image this build refuses leaves it empty */
+                (void)ecu_restore_nv(&ecu, nv_image, nv_port_load(nv_image, (uint32_t)sizeof(nv_image)));
+                store_nv();
                 running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
             }
         } else if (command == PIL_STATS) {
@@ -120,6 +139,7 @@ int main(void)
             const uint32_t start = SYST_CVR;
             reply.head.count = serve();
             reply.head.systick = (start - SYST_CVR) & SYST_MASK; /* a down-counter */
+            store_nv(); /* before the answers leave: a ClearDiagnosticInformation is confirmed once stored */
             running = can_port_write(&reply, (uint32_t)(sizeof(reply.head) + (reply.head.count * sizeof(can_frame_t))));
         }
     }

@@ -2,6 +2,7 @@
 #include "semihost.h"
 
 #define SYS_OPEN (0x01)
+#define SYS_CLOSE (0x02)
 #define SYS_WRITE0 (0x04)
 #define SYS_WRITE (0x05)
 #define SYS_READ (0x06)
@@ -20,6 +21,12 @@ int32_t semihost_open(const char *path, uint32_t length, int32_t mode)
 {
     const uint32_t block[3] = {(uint32_t)path, (uint32_t)mode, length};
     return call(SYS_OPEN, block);
+}
+
+int32_t semihost_close(int32_t handle)
+{
+    const uint32_t block[1] = {(uint32_t)handle};
+    return call(SYS_CLOSE, block);
 }
 
 uint32_t semihost_read(int32_t handle, void *buffer, uint32_t length)

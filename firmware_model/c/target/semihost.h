@@ -8,6 +8,7 @@
 #define SEMIHOST_MODE_WB (5)  /* SYS_OPEN mode "wb" */
 
 int32_t semihost_open(const char *path, uint32_t length, int32_t mode);
+int32_t semihost_close(int32_t handle); /* 0, or -1 */
 /* The bytes left unread / unwritten (0: all of them), as the semihosting calls return them. */
 uint32_t semihost_read(int32_t handle, void *buffer, uint32_t length);
 uint32_t semihost_write(int32_t handle, const void *buffer, uint32_t length);

@@ -32,7 +32,8 @@ bool dtc_restore(dtc_memory_t *m, const uint8_t *image, uint32_t size)
     bool valid = false;
     if (size == (uint32_t)sizeof(dtc_nv_t)) {
         dtc_nv_t nv;
-        (void)memcpy(&nv, image, sizeof(nv));
+        uint8_t *bytes = (uint8_t *)&nv; /* the image's bytes, as the platform stored them */
+        (void)memcpy(bytes, image, sizeof(nv));
         valid = (nv.magic == DIAG_NV_MAGIC) && (nv.crc == crc32_ieee(image, CRC_BYTES));
         if (valid) {
             m->nv = nv;
@@ -83,7 +84,8 @@ static int32_t debounce(int32_t fdc, bool failing, const diag_dtc_t *d)
 static void judge(dtc_memory_t *m, uint32_t i, int32_t fdc, const int32_t *conditions)
 {
     dtc_record_t *r = &m->nv.record[i];
-    const dtc_record_t before = *r;
+    const uint32_t before = ((uint32_t)r->status << 24U) | ((uint32_t)r->occurrence << 16U) |
+                            ((uint32_t)r->aging << 8U) | (uint32_t)r->stored;
     uint32_t s = r->status;
     if (fdc == DIAG_FDC_FAILED) {
         if ((s & DIAG_STATUS_TF) == 0U) {
@@ -105,8 +107,8 @@ static void judge(dtc_memory_t *m, uint32_t i, int32_t fdc, const int32_t *condi
         /* not yet a result */
     }
     r->status = (uint8_t)s;
-    if ((r->status != before.status) || (r->occurrence != before.occurrence) || (r->aging != before.aging) ||
-        (r->stored != before.stored)) {
+    if ((((uint32_t)r->status << 24U) | ((uint32_t)r->occurrence << 16U) | ((uint32_t)r->aging << 8U) |
+         (uint32_t)r->stored) != before) {
         m->dirty = 1U;
     }
 }

@@ -17,8 +17,13 @@
 #define STMIN_MAX_MS (0x7FU)
 #define TICK_MS (10U)
 
-enum { RX_IDLE = 0, RX_RECEIVING = 1, RX_COMPLETE = 2 };
-enum { TX_IDLE = 0, TX_FIRST = 1, TX_WAIT_FC = 2, TX_SENDING = 3 };
+#define RX_IDLE (0U)
+#define RX_RECEIVING (1U)
+#define RX_COMPLETE (2U)
+#define TX_IDLE (0U)
+#define TX_FIRST (1U)
+#define TX_WAIT_FC (2U)
+#define TX_SENDING (3U)
 
 void isotp_init(isotp_t *t)
 {

@@ -41,7 +41,7 @@ void uds_put24(uint8_t *p, uint32_t v)
     uds_put16(&p[1], v);
 }
 
-static void put32(uint8_t *p, uint32_t v)
+static void put_be32(uint8_t *p, uint32_t v)
 {
     uds_put16(p, v >> 16U);
     uds_put16(&p[2], v);
@@ -52,7 +52,7 @@ uint32_t uds_get24(const uint8_t *p)
     return ((uint32_t)p[0] << 16U) | ((uint32_t)p[1] << 8U) | (uint32_t)p[2];
 }
 
-static uint32_t get32(const uint8_t *p)
+static uint32_t get_be32(const uint8_t *p)
 {
     return (uds_get24(p) << 8U) | (uint32_t)p[3];
 }
@@ -81,18 +81,16 @@ uint16_t uds_encode_did(uint32_t index, const int32_t *words, uint8_t *out)
     const diag_did_t *d = &diag_dids[index];
     uint16_t len = 0U;
     uint32_t k;
-    if (d->kind == (uint8_t)DIAG_ASCII) {
-        (void)memcpy(out, d->text, d->count);
-        len = d->count;
-    } else {
-        for (k = 0U; k < d->count; k++) {
-            if (d->kind == (uint8_t)DIAG_I32) {
-                put32(&out[len], (uint32_t)words[k]);
-                len = (uint16_t)(len + 4U);
-            } else {
-                out[len] = (uint8_t)words[k];
-                len++;
-            }
+    for (k = 0U; k < d->count; k++) {
+        if (d->kind == (uint8_t)DIAG_ASCII) {
+            out[len] = (uint8_t)d->text[k];
+            len++;
+        } else if (d->kind == (uint8_t)DIAG_I32) {
+            put_be32(&out[len], (uint32_t)words[k]);
+            len = (uint16_t)(len + 4U);
+        } else {
+            out[len] = (uint8_t)words[k];
+            len++;
         }
     }
     return len;
@@ -129,7 +127,7 @@ static uint16_t session_control(uds_t *u, const uint8_t *req, uint16_t n, uint8_
     return len;
 }
 
-static uint16_t ecu_reset(uds_t *u, const void *app, const uint8_t *req, uint16_t n, uint8_t *resp)
+static uint16_t ecu_reset(uds_t *u, const struct ecu_s *app, const uint8_t *req, uint16_t n, uint8_t *resp)
 {
     uint16_t len;
     if (((uint32_t)req[1] & 0x7FU) != HARD_RESET) {
@@ -154,7 +152,7 @@ static uint16_t send_key(uds_t *u, const uint8_t *req, uint8_t *resp)
     uint16_t len;
     if (u->seed_sent == 0U) {
         len = uds_negative(resp, SID_SECURITY, NRC_SEQUENCE_ERROR);
-    } else if (get32(&req[2]) == seed_key_key(u->seed, DIAG_SECURITY_SECRET)) {
+    } else if (get_be32(&req[2]) == seed_key_key(u->seed, DIAG_SECURITY_SECRET)) {
         u->seed_sent = 0U;
         u->unlocked = 1U;
         u->attempts = 0U;
@@ -195,13 +193,13 @@ static uint16_t security_access(uds_t *u, const uint8_t *req, uint16_t n, uint8_
         }
         resp[0] = (uint8_t)(SID_SECURITY + UDS_POSITIVE);
         resp[1] = (uint8_t)REQUEST_SEED;
-        put32(&resp[2], u->seed);
+        put_be32(&resp[2], u->seed);
         len = 6U;
     }
     return len;
 }
 
-static uint16_t read_did(const void *app, const uint8_t *req, uint16_t n, uint8_t *resp)
+static uint16_t read_did(const struct ecu_s *app, const uint8_t *req, uint16_t n, uint8_t *resp)
 {
     uint16_t len = 1U;
     bool any = false;
@@ -242,11 +240,11 @@ static void decode_words(uint32_t index, const uint8_t *data, int32_t *words)
     const diag_did_t *d = &diag_dids[index];
     uint32_t k;
     for (k = 0U; k < d->count; k++) {
-        words[k] = (d->kind == (uint8_t)DIAG_I32) ? (int32_t)get32(&data[k * 4U]) : (int32_t)data[k];
+        words[k] = (d->kind == (uint8_t)DIAG_I32) ? (int32_t)get_be32(&data[k * 4U]) : (int32_t)data[k];
     }
 }
 
-static uint16_t write_did(const uds_t *u, void *app, const uint8_t *req, uint16_t n, uint8_t *resp)
+static uint16_t write_did(const uds_t *u, struct ecu_s *app, const uint8_t *req, uint16_t n, uint8_t *resp)
 {
     const int32_t i = (n >= 4U) ? did_index(((uint32_t)req[1] << 8U) | (uint32_t)req[2]) : -1;
     uint16_t len;
@@ -303,7 +301,8 @@ static bool extended_only(uint32_t sid)
     return (sid == SID_SECURITY) || (sid == SID_WRITE_DID) || (sid == SID_DTC_SETTING);
 }
 
-static uint16_t dispatch(uds_t *u, void *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t n, uint8_t *resp)
+static uint16_t serve(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t n,
+                      uint8_t *resp)
 {
     const uint32_t sid = req[0];
     uint16_t len;
@@ -342,8 +341,8 @@ static bool quiet_when_functional(uint32_t nrc)
            (nrc == NRC_SERVICE_NOT_IN_SESSION);
 }
 
-uint16_t uds_request(uds_t *u, void *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t length, bool functional,
-                     uint8_t *resp)
+uint16_t uds_request(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t length,
+                     bool functional, uint8_t *resp)
 {
     const uint8_t sid = req[0];
     uint16_t len;
@@ -357,7 +356,7 @@ uint16_t uds_request(uds_t *u, void *app, dtc_memory_t *dtc, const uint8_t *req,
     } else if (u->pending_sid != 0U) {
         len = uds_negative(resp, sid, NRC_BUSY_REPEAT);
     } else {
-        len = dispatch(u, app, dtc, req, length, resp);
+        len = serve(u, app, dtc, req, length, resp);
     }
     if (resp[0] == (uint8_t)UDS_NEGATIVE) {
         if (functional && quiet_when_functional(resp[2])) {

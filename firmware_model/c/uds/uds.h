@@ -13,6 +13,8 @@
 #include "diag_tables.h"
 #include "dtc.h"
 
+struct ecu_s; /* the application, opaque here (ecu.h) */
+
 #define UDS_DEFAULT_SESSION (0x01U)
 #define UDS_EXTENDED_SESSION (0x03U)
 
@@ -34,16 +36,16 @@ typedef struct {
 void uds_init(uds_t *u, uint32_t seed_start);
 /* One whole request (functional: it came on the functional ID); the response into resp, at most
  * DIAG_ISOTP_TX_BYTES; returns its length (0: no response). */
-uint16_t uds_request(uds_t *u, void *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t length, bool functional,
-                     uint8_t *resp);
+uint16_t uds_request(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t length,
+                     bool functional, uint8_t *resp);
 /* Each 10 ms step: the S3 and lockout timers; the final answer of a request left pending (returns its length) */
 uint16_t uds_tick(uds_t *u, uint8_t *resp);
 
 /* The application's side (ecu_uds.c) */
-bool uds_app_standstill(const void *app);
+bool uds_app_standstill(const struct ecu_s *app);
 /* The words of numeric data identifier diag_dids[index] (diag_dids[index].count of them) */
-void uds_app_did_words(const void *app, uint32_t index, int32_t *words);
+void uds_app_did_words(const struct ecu_s *app, uint32_t index, int32_t *words);
 /* Write numeric data identifier diag_dids[index] (its words decoded); returns 0 or the NRC refusing it */
-uint8_t uds_app_write_did(void *app, uint32_t index, const int32_t *words);
+uint8_t uds_app_write_did(struct ecu_s *app, uint32_t index, const int32_t *words);
 
 #endif /* UDS_H */

@@ -28,7 +28,7 @@ void uds_put16(uint8_t *p, uint32_t v);
 void uds_put24(uint8_t *p, uint32_t v);
 uint32_t uds_get24(const uint8_t *p);
 
-uint16_t uds_clear_dtc(uds_t *u, dtc_memory_t *dtc, const uint8_t *req, uint16_t n, uint8_t *resp);      /* 0x14 */
+uint16_t uds_clear_dtc(uds_t *u, dtc_memory_t *dtc, const uint8_t *req, uint16_t n, uint8_t *resp); /* 0x14 */
 uint16_t uds_read_dtc(const dtc_memory_t *dtc, const uint8_t *req, uint16_t n, uint8_t *resp);         /* 0x19 */
 uint16_t uds_dtc_setting(uds_t *u, const uint8_t *req, uint16_t n, uint8_t *resp);                     /* 0x85 */
 /* the bytes of a data identifier's value from its words (ascii DIDs: its text) */
