@@ -102,7 +102,8 @@ class Did(NamedTuple):
     name: str
     kind: str  # "ascii", "i32" (big-endian words, `count` of them), "u8"
     count: int  # words of an i32 or u8 DID; characters of an ascii one (its fixed length)
-    scale: float  # physical = raw * scale (unit `unit`)
+    signal: str  # the DBC signal whose raw counts it carries (its scale and unit, the vehicle's wire's), or ""
+    scale: tuple[int, int]  # else: physical = raw * scale[0] / scale[1], in `unit`
     unit: str
     snapshot: bool  # a member of the snapshot record, in this order
     writable: bool  # WriteDataByIdentifier (extended session, unlocked, at standstill)
@@ -115,20 +116,22 @@ class Did(NamedTuple):
 
 ASCII_DID_LENGTH = 32  # identification strings: padded with spaces to this length
 DIDS = (
-    Did(0xF189, "software_version", "ascii", ASCII_DID_LENGTH, 1, "", False, False,
+    Did(0xF189, "software_version", "ascii", ASCII_DID_LENGTH, "", (1, 1), "", False, False,
         "ECU software version number (ISO 14229-1 C.1 F189)"),
-    Did(0xF182, "calibration_id", "ascii", ASCII_DID_LENGTH, 1, "", False, False,
+    Did(0xF182, "calibration_id", "ascii", ASCII_DID_LENGTH, "", (1, 1), "", False, False,
         "application data identification (F182): the calibration's source hash, the XCP EPK"),
-    Did(0xF197, "vehicle_name", "ascii", ASCII_DID_LENGTH, 1, "", False, False,
+    Did(0xF197, "vehicle_name", "ascii", ASCII_DID_LENGTH, "", (1, 1), "", False, False,
         "system name (F197): the vehicle file the calibration comes from"),
-    Did(0x0100, "cycle_time", "i32", 1, 0.01, "s", True, False, "time since the operation cycle began"),
-    Did(0x0101, "wheel_speeds", "i32", 4, 0.25, "rpm", True, False, "Inv_Speed FL, FR, RL, RR as last received"),
-    Did(0x0102, "soc", "i32", 1, 0.01, "%", True, False, "Bms_Soc as last received"),
-    Did(0x0103, "vdc", "i32", 1, 0.01, "V", True, False, "the DC-link voltage the step used (Vcu_VdcUsed)"),
-    Did(0x0104, "driver_demand", "i32", 1, 1, "raw", True, False,
-        "Drv_TorqueDemand as last received (raw counts; the vehicle's wire step)"),
-    Did(0x0105, "vcu_mode", "u8", 1, 1, "", True, False, "Vcu_Mode: 0 NORMAL, 1 DEGRADED, 2 SAFE"),
-    Did(0x0106, "strategy", "u8", 1, 1, "", False, True,
+    Did(0x0100, "cycle_time", "i32", 1, "", (1, 100), "s", True, False, "time since the operation cycle began"),
+    Did(0x0101, "wheel_speeds", "i32", 4, "Inv_MotorSpeed", (1, 1), "", True, False,
+        "Inv_MotorSpeed of FL, FR, RL, RR as last received"),
+    Did(0x0102, "soc", "i32", 1, "Bms_Soc", (1, 1), "", True, False, "Bms_Soc as last received"),
+    Did(0x0103, "vdc", "i32", 1, "Vcu_VdcUsed", (1, 1), "", True, False,
+        "the DC-link voltage the step used (Vcu_VdcUsed)"),
+    Did(0x0104, "driver_demand", "i32", 1, "Drv_TorqueDemand", (1, 1), "", True, False,
+        "Drv_TorqueDemand as last received"),
+    Did(0x0105, "vcu_mode", "u8", 1, "Vcu_Mode", (1, 1), "", True, False, "Vcu_Mode: 0 NORMAL, 1 DEGRADED, 2 SAFE"),
+    Did(0x0106, "strategy", "u8", 1, "Vcu_Strategy", (1, 1), "", False, True,
         "the active split strategy: 0 uniform, 1 vnorm, 2 vdclink (written: from the next step)"),
 )  # fmt: skip
 SNAPSHOT_DIDS = tuple(d for d in DIDS if d.snapshot)

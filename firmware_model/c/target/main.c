@@ -40,7 +40,6 @@ typedef struct {
 } stats_reply_t;
 
 static ecu_t ecu; /* its section, .bss.ecu, the linker puts at the XCP address map's RAM address */
-static uint8_t nv_image[sizeof(dtc_nv_t)];
 static request_t request;
 static reply_t reply;
 
@@ -124,6 +123,7 @@ int main(void)
             running = ecu_init(&ecu, (int32_t)request.head.argument);
             if (running) {
                 /* the DTC memory from the emulated flash: an image this build refuses leaves it empty */
+                static uint8_t nv_image[sizeof(dtc_nv_t)];
                 (void)ecu_restore_nv(&ecu, nv_image, nv_port_load(nv_image, (uint32_t)sizeof(nv_image)));
                 store_nv();
                 running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));

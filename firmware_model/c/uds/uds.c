@@ -301,8 +301,8 @@ static bool extended_only(uint32_t sid)
     return (sid == SID_SECURITY) || (sid == SID_WRITE_DID) || (sid == SID_DTC_SETTING);
 }
 
-static uint16_t serve(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t n,
-                      uint8_t *resp)
+static uint16_t answer(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t n,
+                       uint8_t *resp)
 {
     const uint32_t sid = req[0];
     uint16_t len;
@@ -356,7 +356,7 @@ uint16_t uds_request(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8
     } else if (u->pending_sid != 0U) {
         len = uds_negative(resp, sid, NRC_BUSY_REPEAT);
     } else {
-        len = serve(u, app, dtc, req, length, resp);
+        len = answer(u, app, dtc, req, length, resp);
     }
     if (resp[0] == (uint8_t)UDS_NEGATIVE) {
         if (functional && quiet_when_functional(resp[2])) {
