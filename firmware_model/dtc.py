@@ -109,9 +109,14 @@ class DtcMemory:
         )
         return body + struct.pack("<I", zlib.crc32(body))
 
+    def conditions(self, inp, out) -> tuple[int, ...]:
+        """The snapshot's words after the cycle time, from the step's inputs (the values last received) and
+        outputs: the wheel speeds, SOC, V_dc used, driver demand, mode (the snapshot DIDs, `diag.SNAPSHOT_DIDS`)."""
+        return (*inp.inv_speed, inp.bms_soc, out.vdc_used, inp.drv_torque, out.vcu_mode)
+
     @classmethod
-    def restored(cls, image: bytes) -> DtcMemory:
-        """The memory an NV image holds, a new operation cycle begun (NvError if it is not a valid image)."""
+    def parsed(cls, image: bytes) -> DtcMemory:
+        """The memory an NV image holds, as it stands (NvError if it is not a valid image)."""
         if len(image) != NV_BYTES:
             raise NvError(f"DTC memory image of {len(image)} bytes, not {NV_BYTES}")
         if struct.unpack_from("<I", image)[0] != diag.dtc_nv_magic():
@@ -122,5 +127,11 @@ class DtcMemory:
         for i in range(len(diag.DTCS)):
             *snapshot, status, occurrence, aging, stored = _RECORD.unpack_from(image, 4 + i * RECORD_BYTES)
             memory.records[i] = Record(status, occurrence, aging, stored, tuple(snapshot))
+        return memory
+
+    @classmethod
+    def restored(cls, image: bytes) -> DtcMemory:
+        """The memory an NV image holds, a new operation cycle begun (power on)."""
+        memory = cls.parsed(image)
         memory.start_cycle()
         return memory

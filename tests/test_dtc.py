@@ -159,3 +159,20 @@ def test_the_c_refuses_an_image_of_another_size_layout_or_crc_and_keeps_its_memo
     for bad in (before[:-1], b"\0" * 4 + before[4:], before[:-1] + bytes([before[-1] ^ 1])):
         assert not c.lib.dtc_restore(c.state, bad, ctypes.c_uint32(len(bad)))
         assert c.image() == before
+
+
+@settings(max_examples=20)
+@given(seed=st.integers(0, 2**16))
+def test_the_python_node_and_the_c_ecu_keep_the_same_dtc_memory_through_faulty_traffic(vcu_c, seed):
+    from firmware_model.calibration import CALIBRATION
+    from firmware_model.config import VDCLINK
+    from firmware_model.vcu import Vcu
+    from hil.bench.vcu_node import VcuLogic
+    from hil.ecu.host_c import CEcuLogic
+    from tests.vcu_inputs import frame_steps, lockstep
+
+    python, c = VcuLogic(Vcu(CALIBRATION, VDCLINK)), CEcuLogic(ctypes.CDLL(str(vcu_c)), VDCLINK)
+    steps = frame_steps(seed, 300)
+    assert lockstep(python, steps) == lockstep(c, steps)
+    assert python.dtc_image() == c.dtc_image()
+    assert any(r.status & diag.TFSLC for r in DtcMemory.parsed(c.dtc_image()).records)  # the traffic set some

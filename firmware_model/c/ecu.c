@@ -93,8 +93,14 @@ const uint8_t *ecu_nv_image(ecu_t *ecu, uint32_t *size)
     *size = 0U;
     if (ecu->dtc.dirty != 0U) {
         image = dtc_image(&ecu->dtc, size);
+        ecu->dtc.dirty = 0U;
     }
     return image;
+}
+
+const uint8_t *ecu_dtc_image(ecu_t *ecu, uint32_t *size)
+{
+    return dtc_image(&ecu->dtc, size);
 }
 
 /* wire_rx.WireReceiver.receive: identifier, length, E2E (CRC, then alive counter), then the DBC ranges. */

@@ -65,8 +65,9 @@ typedef struct ecu_s {
 bool ecu_init(ecu_t *ecu, int32_t strategy); /* false: an unknown strategy (see vcu_init) */
 /* After ecu_init: the DTC memory a non-volatile image holds (false: refused, the memory stays empty) */
 bool ecu_restore_nv(ecu_t *ecu, const uint8_t *image, uint32_t size);
-/* The DTC memory's image, when it changed since the last call (else 0): the platform stores it */
+/* The DTC memory's image, when it changed since the last call (else NULL): the platform stores it */
 const uint8_t *ecu_nv_image(ecu_t *ecu, uint32_t *size);
+const uint8_t *ecu_dtc_image(ecu_t *ecu, uint32_t *size); /* the image as it stands (a bench reads it) */
 /* Judge one frame and file an accepted one in the mailbox; true when it was an accepted HIL_TICK (its value in
  * *tick). */
 bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick);

@@ -11,7 +11,7 @@ bool uds_app_standstill(const ecu_t *ecu)
     bool still = true;
     uint32_t w;
     for (w = 0U; w < (uint32_t)VCU_WHEELS; w++) {
-        const int32_t speed = ecu->vcu.store.inv_speed[w];
+        const int32_t speed = ecu->inputs.inv_speed[w];
         still = still && (speed < DIAG_STANDSTILL_SPEED_RAW) && (speed > -DIAG_STANDSTILL_SPEED_RAW);
     }
     return still;
@@ -19,7 +19,7 @@ bool uds_app_standstill(const ecu_t *ecu)
 
 void uds_app_did_words(const ecu_t *ecu, uint32_t index, int32_t *words)
 {
-    const vcu_inputs_t *s = &ecu->vcu.store;
+    const vcu_inputs_t *s = &ecu->inputs; /* the mailbox: the values last received */
     uint32_t w;
     if (index == DIAG_DID_CYCLE_TIME) {
         words[0] = (int32_t)ecu->dtc.cycle_steps;

@@ -15,6 +15,7 @@ import time
 
 import can
 
+from firmware_model.dtc import DtcMemory
 from firmware_model.rx_map import INVERTER_IDS, Mailbox
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, MESSAGES
@@ -36,11 +37,14 @@ class VcuLogic:
         self.commands = [Transmitter(MESSAGES[fid]) for fid in COMMAND_IDS]
         self.status = Transmitter(MESSAGES[STATUS_ID])
         self.ack = Transmitter(TICK_ACK)
+        self.dtc = DtcMemory()  # the ECU's DTC memory (dtc.c's twin), fed by each step's fault word
         self.steps = 0
 
     def step(self) -> list[can.Message]:
         """One 10 ms step on what has arrived: the four commands and VCU_STATUS."""
-        out = self.vcu.step(self.mailbox.take())
+        inp = self.mailbox.take()
+        out = self.vcu.step(inp)
+        self.dtc.step(out.fault_flags, self.dtc.conditions(inp, out))
         self.mailbox.clear()
         frames = [tx.frame(command_payload(out, w, self.present[w])) for w, tx in enumerate(self.commands)]
         frames.append(self.status.frame(status_payload(out)))
@@ -59,6 +63,10 @@ class VcuLogic:
         if tick == END or tick < 0:
             return []
         return [*self.step(), self.ack.frame([tick])]
+
+    def dtc_image(self) -> bytes:
+        """The DTC memory's non-volatile image (`firmware_model.dtc`)."""
+        return self.dtc.nv_bytes()
 
     def close(self) -> None:
         """Nothing to release (a logic with a process behind it stops it here)."""

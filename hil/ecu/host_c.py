@@ -270,6 +270,12 @@ class CEcuLogic:
             partial.write_bytes(ctypes.string_at(address, size.value))
             partial.replace(self.nv_file)
 
+    def dtc_image(self) -> bytes:
+        """The DTC memory's non-volatile image as it stands (`firmware_model.dtc` reads it)."""
+        size = ctypes.c_uint32()
+        self.lib.ecu_dtc_image.restype = ctypes.c_void_p
+        return ctypes.string_at(self.lib.ecu_dtc_image(self._state, ctypes.byref(size)), size.value)
+
     def step(self) -> list[can.Message]:
         n = self.lib.ecu_step(self._state, self._out)
         self._store_nv()

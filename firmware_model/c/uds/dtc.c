@@ -158,7 +158,6 @@ const uint8_t *dtc_image(dtc_memory_t *m, uint32_t *size)
 {
     const uint8_t *bytes = (const uint8_t *)&m->nv;
     m->nv.crc = crc32_ieee(bytes, CRC_BYTES);
-    m->dirty = 0U;
     *size = (uint32_t)sizeof(dtc_nv_t);
     return bytes;
 }

@@ -30,7 +30,7 @@ typedef struct {
     dtc_nv_t nv;
     int32_t fdc[DIAG_DTCS]; /* fault detection counters, -128..127 (RAM only) */
     uint32_t cycle_steps;   /* 10 ms steps since the operation cycle began */
-    uint8_t dirty;          /* the image changed since dtc_image gave it last */
+    uint8_t dirty;          /* the image changed since the platform stored it (ecu_nv_image) */
 } dtc_memory_t;
 
 void dtc_init(dtc_memory_t *m); /* an empty memory (every status DIAG_STATUS_CLEARED), a cycle begun */
@@ -43,7 +43,7 @@ void dtc_start_cycle(dtc_memory_t *m);
 void dtc_step(dtc_memory_t *m, int32_t fault_flags, const int32_t *conditions, bool setting_on);
 bool dtc_clear(dtc_memory_t *m, uint32_t group); /* one DTC, or DTC_ALL_GROUPS; false: no such DTC */
 int32_t dtc_find(uint32_t number);                 /* the index of a 3-byte DTC, -1 if none */
-/* The image (its CRC sealed) and its size; the dirty mark cleared: the platform stores it when dtc_dirty. */
+/* The image (its CRC sealed) and its size */
 const uint8_t *dtc_image(dtc_memory_t *m, uint32_t *size);
 
 #endif /* DTC_H */
