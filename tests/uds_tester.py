@@ -13,17 +13,15 @@ import udsoncan
 from udsoncan.client import Client
 from udsoncan.connections import PythonIsoTpConnection
 
+from tests.xcp_slave import key_of as xcp_key_of
+
 FUNCTIONAL, REQUEST, RESPONSE = 0x7DF, 0x7E0, 0x7E8
 SECRET = 0x5544_5331  # SecurityAccess level 1, as the docs give it
 
 
 def key_of(seed: int, secret: int = SECRET) -> int:
-    """The documented key function (seed xor secret, two multiply-xorshift rounds), written from its text."""
-    m = 0xFFFFFFFF
-    k = seed ^ secret
-    k = ((k ^ (k >> 16)) * 0x045D9F3B) & m
-    k = ((k ^ (k >> 16)) * 0x045D9F3B) & m
-    return k ^ (k >> 16)
+    """The documented key function, as the XCP tests write it from the docs (one for both ports)."""
+    return xcp_key_of(seed, secret)
 
 
 def security_algo(level: int, seed: bytes, params=None) -> bytes:

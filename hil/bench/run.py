@@ -46,6 +46,7 @@ class HilResult:
     result: SimResult
     timing: dict[str, Any]  # the summary (`Timing.summary`), as `--json` prints it
     samples: Timing  # what it summarises: arrival times per message, latencies
+    dtc_image: bytes | None = None  # the VCU's DTC memory at the end (`firmware_model.dtc`), if its logic has one
 
 
 def _check_clock(clock: str) -> None:
@@ -124,6 +125,7 @@ def run_in_process(
         if snapshot_steps and on_snapshot is not None:
             node.before_step = _snapshotter(node, vcu_node, frozenset(snapshot_steps), on_snapshot)
         outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
+        dtc_image = vcu_node.logic.dtc_image() if hasattr(vcu_node.logic, "dtc_image") else None
     finally:
         if vcu_node is not None:
             vcu_node.close()
@@ -134,7 +136,7 @@ def run_in_process(
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
     timing = _timing(node, clock, bus, log) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign}
     timing["signals"] = _export(signals_path, recorder, result, log, scales)
-    return HilResult(result, timing, node.port.timing)
+    return HilResult(result, timing, node.port.timing, dtc_image)
 
 
 def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | None, params: Params):

@@ -52,6 +52,7 @@ VERB_MODULES = (
     "wire",
     "firmware",
     "a2l",
+    "diag",
     "fit_motor",
     "vehicle",
     "guest",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 from collections.abc import Iterator
+from pathlib import Path
 
 from hil.cli import options
 from hil.cli.main import EXIT_OK, PROG, UsageError
@@ -52,6 +53,11 @@ def register(sub) -> None:
         "--xcp", action=argparse.BooleanOptionalAction, default=None,
         help="serve a calibration tool on XCP_CMD/XCP_RES (the C and PIL ECUs' slave; the A2L: `a2l`); default: "
         "on for --controller c and pil, which have the slave, off for the Python firmware, which has none",
+    )  # fmt: skip
+    p.add_argument(
+        "--nv", type=Path, metavar="FILE",
+        help="the C and PIL ECUs' DTC memory: its non-volatile image (an emulated flash), read at start and written "
+        "as it changes, so DTCs outlive the run; default: an empty memory each run",
     )  # fmt: skip
     options.add_quiet(p, "no summary")
 
@@ -101,7 +107,12 @@ def run_ecu(args: argparse.Namespace) -> int:
     if args.xcp and args.controller not in XCP_CONTROLLERS:
         raise UsageError(f"{PROG} ecu: --xcp: the {args.controller!r} controller has no XCP slave "
                          f"(--controller {' or '.join(XCP_CONTROLLERS)})")  # fmt: skip
-    vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, None)
+    if args.nv is not None and args.controller not in XCP_CONTROLLERS:
+        raise UsageError(f"{PROG} ecu: --nv: the {args.controller!r} controller keeps no DTC memory across runs "
+                         f"(--controller {' or '.join(XCP_CONTROLLERS)})")  # fmt: skip
+    if args.nv is not None and args.nv.is_dir():
+        raise UsageError(f"{PROG} ecu: --nv {args.nv} is a directory; give the image's file")
+    vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, None, args.nv)
     bus = options.bus_config(args)
     with _hint_for_the_virtual_bus(bus):
         node = run_vcu(vcu, bus, args.clock, args.peer_timeout, xcp=args.xcp is not False)

@@ -11,6 +11,7 @@ axle only FL and RL report (`firmware_model.calib.has_motor`).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, NamedTuple
 
 from dbc.scaling import Scales
@@ -89,17 +90,18 @@ class VcuBuild(NamedTuple):
     cal: Calibration
     artefact: Any = None  # the C library's path ("c"), the `hil.ecu.target_build.Firmware` ("pil")
 
-    def make(self, strategy: str):
+    def make(self, strategy: str, nv_file: Path | None = None):
+        """A VCU of this strategy; `nv_file` the C and PIL ECUs' DTC memory image, kept across runs."""
         index = config.STRATEGY_NAMES.index(strategy)
         if self.kind == "fixed":
             return Vcu(self.cal, index)
         if self.kind == "c":
             from hil.ecu.host_c import CVcu
 
-            return CVcu(self.artefact, index)
+            return CVcu(self.artefact, index, nv_file)
         from hil.ecu.pil import PilVcu
 
-        return PilVcu(self.artefact, index)
+        return PilVcu(self.artefact, index, nv_file=nv_file)
 
 
 def build_vcu(kind: str, idle_loss: str, params: Params, lm: LossMap | None) -> VcuBuild:
@@ -119,10 +121,11 @@ def build_vcu(kind: str, idle_loss: str, params: Params, lm: LossMap | None) -> 
     return VcuBuild(kind, cal)
 
 
-def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap | None):
+def make_vcu(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap | None,
+             nv_file: Path | None = None):  # fmt: skip
     """A firmware VCU: the Python model ("fixed", `step(Inputs) -> Outputs`), the C built for this machine
     ("c"), or the Cortex-M4 firmware in QEMU ("pil", a bus node only)."""
-    return build_vcu(kind, idle_loss, params, lm).make(strategy)
+    return build_vcu(kind, idle_loss, params, lm).make(strategy, nv_file)
 
 
 def make_controller(kind: str, strategy: str, idle_loss: str, params: Params, lm: LossMap) -> Controller | None:

@@ -162,8 +162,9 @@ def _restore(buffer: ctypes.Array, state: dict) -> None:
 class CVcu:
     """One C VCU instance (its state lives in a ctypes buffer)."""
 
-    def __init__(self, library: Path, strategy: int) -> None:
+    def __init__(self, library: Path, strategy: int, nv_file: Path | None = None) -> None:
         self.lib = ctypes.CDLL(str(library))
+        self.nv_file = nv_file  # the DTC memory's image for the node (`CEcuLogic`)
         self.lib.vcu_step.restype = None
         self.lib.vcu_init.restype = ctypes.c_bool
         self.strategy = strategy
@@ -177,7 +178,7 @@ class CVcu:
         return _c_state(self.lib, self.strategy, self._state)
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(state["library"], state["strategy"])
+        self.__init__(state["library"], state["strategy"])  # a copy: without the NV image's file
         _restore(self._state, state)
 
     def step(self, inp: Inputs) -> Outputs:
@@ -199,7 +200,7 @@ class CVcu:
 
     def node_logic(self) -> CEcuLogic:
         """The whole C application on the bus (its own state, from the same library)."""
-        return CEcuLogic(self.lib, self.strategy)
+        return CEcuLogic(self.lib, self.strategy, self.nv_file)
 
 
 class CEcuLogic:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dbc import BITRATE, transport_ids
 from firmware_model.ecu_map import RAM_ADDRESS, XCP_SECRETS, measurements
+from hil.ecu import seed_key
 
 RESOURCE_CALPAG, RESOURCE_DAQ = 0x01, 0x04
 MASK32 = 0xFFFF_FFFF
@@ -27,10 +28,7 @@ def daq_measurements(names: tuple[str, ...]) -> list[tuple[str, int, int, str]]:
 
 def key(seed: int, resource: int, secrets: tuple[int, int] = XCP_SECRETS) -> int:
     """The key that unlocks `resource` (CAL/PAG or DAQ) for this seed."""
-    k = seed ^ (secrets[0] if resource == RESOURCE_CALPAG else secrets[1])
-    for _ in range(2):
-        k = ((k ^ (k >> 16)) * 0x045D9F3B) & MASK32
-    return k ^ (k >> 16)
+    return seed_key.key(seed, secrets[0] if resource == RESOURCE_CALPAG else secrets[1])
 
 
 def seed_n_key(resource: int, seed: bytes) -> bytes:

@@ -25,7 +25,9 @@ them (before any fault), and judged:
   true generating limit at the plant's speed and V_dc of that step (from the
   loss map, not the VCU's tables), or outside the DBC range; must be 0;
 - ftti_ms, within_ftti: the detection time the design states for the fault
-  (`FTTI_MS`), None where it states none.
+  (`FTTI_MS`), None where it states none;
+- dtcs, dtc_expected, dtc_ok: the DTCs the run set beyond the fault-free run's, the one the fault kind must
+  set, and whether it did (`hil.faults.dtc_verdict`).
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from hil.bench.frames import scale
 from hil.bench.run import run_in_process
 from hil.bench.snapshot import Snapshot
 from hil.ecu.fixed_controller import VcuBuild, calibration_for
+from hil.faults import dtc_verdict
 from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle
 from plant.gamma_tables import vdc_plausibility_v
@@ -175,6 +178,7 @@ class Run:
     setpoint_nm: float  # one count of TrqCmd_Setpoint on the vehicle's wire; also the limits' tolerance (rounding)
     energy_to_kj: np.ndarray | None = None  # the fault-free run: battery energy from t = 0 to the end of each step
     speed_ms: np.ndarray | None = None  # the fault-free run: the speed at the start of each step
+    dtc_image: bytes | None = None  # the VCU's DTC memory at the run's end
 
 
 def _rejoined(from_step: int, speed_ms: np.ndarray) -> Callable[[int, float], bool]:
@@ -232,7 +236,7 @@ def run_one(
         hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder.trimmed(len(speed_ms)), limits,
         injector.first_effect.get(0), scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint", scales),
         trace.battery_energy_kj() if fault_free else None,
-        speed_ms if fault_free else None,
+        speed_ms if fault_free else None, hil.dtc_image,
     )  # fmt: skip
 
 
@@ -288,6 +292,7 @@ def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
         "speed_error_kmh": run.speed_error_kmh,
         "max_torque_error_nm": float(error.max()),
         "limit_violations": violations(run),
+        **dtc_verdict.verdict(f.kind, run.dtc_image, baseline.dtc_image),
     }
 
 
