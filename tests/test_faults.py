@@ -172,6 +172,18 @@ def test_the_campaign_detects_each_detectable_fault_within_its_ftti_and_recovers
     assert rows["vdc_high"]["reaction"] == "degraded"  # V_dc against the BMS's own SOC and current
 
 
+def test_each_fault_sets_the_dtc_its_monitor_reports_and_the_fault_free_run_none(short_campaign):
+    from hil.faults.dtc_verdict import EXPECTED_DTC
+
+    rows = {r["fault"]: r for r in short_campaign["results"]}
+    for kind, row in rows.items():
+        assert row["dtc_expected"] == EXPECTED_DTC[kind]
+        assert row["dtc_ok"] is (None if EXPECTED_DTC[kind] is None else True), row
+    assert rows["speed_drift"]["dtcs"] == ["P0500-64"] and rows["vdc_high"]["dtcs"] == ["P0A1F-64"]
+    assert rows["bus_off"]["dtcs"] == ["U029C-00"]  # the rear-left inverter: drive motor control module C
+    assert short_campaign["baseline"]["dtcs"] == []
+
+
 def test_no_fault_of_the_campaign_drives_a_torque_command_beyond_the_motors_true_limits(short_campaign):
     assert short_campaign["baseline"]["limit_violations"] == 0
     assert [r["limit_violations"] for r in short_campaign["results"]] == [0] * len(short_campaign["results"])

@@ -360,6 +360,7 @@ def campaign(
         "seeds": len({s.seed for s in scenarios}),
         "vehicle": {"name": params.name, "sha": params.sha},
         "controller": firmware.kind,
-        "baseline": {"energy_kj": baseline.energy_kj, "limit_violations": violations(baseline)},
+        "baseline": {"energy_kj": baseline.energy_kj, "limit_violations": violations(baseline),
+                     "dtcs": sorted(dtc_verdict.failed(baseline.dtc_image))},  # fmt: skip
         "results": results,
     }

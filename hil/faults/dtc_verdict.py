@@ -18,7 +18,7 @@ EXPECTED_DTC: dict[str, str | None] = {
     "bit_flip": "U0001-83",  # the CRC
     "stale": "U1100-00",  # the driver's demand frozen: repeated counters, then lost
     "wrong_dlc": "U0111-00",  # every BMS_STATUS refused: the BMS lost
-    "babbling": None,  # which messages the flood starves depends on the load's arbitration
+    "babbling": "U0111-00",  # the flood outranks the BMS and the inverters (not the driver): each lost
     "bus_off": "U029C-00",  # the rear-left inverter gone: drive motor control module C
     "speed_drift": "P0500-64",
     "vdc_high": "P0A1F-64",
