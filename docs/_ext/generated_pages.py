@@ -115,7 +115,36 @@ def xcp_measurements_markdown() -> str:
     return _table(("measurement", "address", "type", "unit", "meaning"), [(f"`{r[0]}`", *r[1:]) for r in rows])
 
 
+def diag_dtcs_markdown() -> str:
+    """The ECU's DTCs (firmware_model/diag.py), with their monitors and debounce."""
+    from firmware_model import config, diag
+
+    flags = {getattr(config, n): n for n in dir(config) if n.startswith("FLT_")}
+    flags |= {config.FLT_INV_STALE0 << w: f"FLT_INV_STALE{w}" for w in range(4)}
+    return _table(("DTC", "3 bytes", "fault word bit (monitor)", "debounce up / down", "meaning"),
+                  [(f"`{d.name}`", f"0x{d.number:06X}", f"{d.flag.bit_length() - 1} `{flags[d.flag]}`",
+                    f"{d.up} / {d.down}", d.text) for d in diag.DTCS])  # fmt: skip
+
+
+def diag_dids_markdown() -> str:
+    """The ECU's data identifiers as the shuttle's description gives them."""
+    import plant.params  # noqa: F401 (before the calibration, as every script does)
+    from firmware_model.calibration import CALIBRATION
+    from hil.ecu.diag_description import description
+
+    rows = []
+    for d in description(CALIBRATION)["dids"]:
+        how = "read, write" if d["writable"] else "read"
+        value = f"{d['count']} x {d['type']}" if d["type"] != "ascii" else f"ascii, {d['bytes']} bytes"
+        scale = "-" if d["type"] == "ascii" else f"{_number(d['scale'])} {d['unit']}".strip()
+        rows.append((f"0x{d['did']:04X}", f"`{d['name']}`", value, scale, "yes" if d["snapshot"] else "", how,
+                     d["text"]))  # fmt: skip
+    return _table(("DID", "name", "value", "scale (shuttle)", "snapshot", "access", "meaning"), rows)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
+    "diag-dtcs": diag_dtcs_markdown,
+    "diag-dids": diag_dids_markdown,
     "dbc": dbc_markdown,
     "xcp-calibration": xcp_calibration_markdown,
     "xcp-measurements": xcp_measurements_markdown,
