@@ -3,10 +3,10 @@
     SHUTTLE_HIL_C_COVERAGE=out/c-coverage .venv/bin/python -m pytest -q    # the tests build their C there
     .venv/bin/python bench/c_coverage.py out/c-coverage --fail-under-line 100
 
-Prints, per file (vcu.c, ecu.c, e2e_p01.c), the lines and branches taken, then every line not run and every
-branch not taken with its source line; exits 1 when the line coverage of any file is below --fail-under-line
-(what .ci/run holds) or its branch coverage below --fail-under-branch. The counts are those of every process
-that loaded the libraries, written when each exits.
+Prints, per file (vcu.c, ecu.c, e2e_p01.c; the diagnostic port's ecu_uds.c, isotp.c, uds.c, uds_dtc.c, dtc.c),
+the lines and branches taken, then every line not run and every branch not taken with its source line; exits 1
+when the line coverage of any file is below --fail-under-line (what .ci/run holds) or its branch coverage below
+--fail-under-branch. The counts are those of every process that loaded the libraries, written when each exits.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-FILES = ("vcu.c", "ecu.c", "e2e_p01.c")
+FILES = ("vcu.c", "ecu.c", "e2e_p01.c", "ecu_uds.c", "isotp.c", "uds.c", "uds_dtc.c", "dtc.c")
 
 
 def _gcovr(root: Path) -> dict:

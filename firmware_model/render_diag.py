@@ -15,6 +15,9 @@ def _c_string(text: str) -> str:
 
 def c_diag_tables(cal: Calibration) -> tuple[str, str]:
     """(diag_tables.h, diag_tables.c) for this calibration (its identification strings)."""
+    wide = [d.name for d in diag.DIDS if d.writable and d.kind != "u8"]
+    if wide:
+        raise ValueError(f"diag.DIDS: {wide[0]} is writable but not u8 (the server writes u8 words only)")
     ids = diag.identification(cal)
     constants = {
         "DIAG_DTCS": f"{len(diag.DTCS)}U",

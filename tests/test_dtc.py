@@ -32,74 +32,6 @@ def test_a_dtcs_three_bytes_read_back_by_udsoncan_as_its_j2012_code(dtc):
     assert UdsDtc(dtc.number).id_iso() == dtc.name
 
 
-def _status(m: DtcMemory, i: int = BMS) -> int:
-    return m.records[i].status
-
-
-def test_status_bits_through_fail_heal_and_operation_cycles_as_annex_d_has_them():
-    m = DtcMemory()
-    assert _status(m) == 0x50  # testNotCompletedSinceLastClear, ...ThisOperationCycle: never tested
-    m.step(config.FLT_BMS_STALE, NOW)
-    assert _status(m) == 0x2F  # TF, TFTOC, pending, confirmed, TFSLC; both "not completed" cleared
-    m.step(0, NOW)
-    assert _status(m) == 0x2E  # passed: TF cleared, the rest stays for the cycle
-    m.start_cycle()
-    assert _status(m) == 0x6C  # TFTOC cleared, TNCTOC set; pending kept (the last cycle failed)
-    m.step(0, NOW)
-    assert _status(m) == 0x2C  # passed this cycle
-    m.start_cycle()
-    assert _status(m) == 0x68 and m.records[BMS].aging == 1  # a cycle passed: not pending, aging by one
-    for _ in range(diag.AGING_CYCLES - 1):
-        m.step(0, NOW)
-        m.start_cycle()
-    assert _status(m) == 0x60 and m.records[BMS].aging == 0  # aged out: no longer confirmed; failed since clear
-    m.step(config.FLT_BMS_STALE, NOW)
-    assert _status(m) == 0x2F and m.records[BMS].occurrence == 2
-    assert m.clear(diag.DTCS[BMS].number) and _status(m) == 0x50 and m.records[BMS].occurrence == 0
-
-
-def test_a_cycle_in_which_the_test_never_completed_neither_ends_pending_nor_ages():
-    m = DtcMemory()
-    m.step(config.FLT_CRC, NOW)  # an event DTC: 32 of 127 after one failed step
-    assert _status(m, CRC) == 0x50 and m.fdc[CRC] == 32
-    for _ in range(3):
-        m.step(config.FLT_CRC, NOW)
-    assert _status(m, CRC) == 0x2F and m.records[CRC].snapshot == (3, *NOW)  # the fourth step, time 3
-    m.start_cycle()
-    m.step(0, NOW)  # -2: not passed yet
-    m.start_cycle()
-    assert _status(m, CRC) == 0x6D and m.records[CRC].aging == 0  # testFailed kept: the last result
-
-
-def test_the_snapshot_is_the_first_detection_since_the_last_clear():
-    m = DtcMemory()
-    m.step(config.FLT_BMS_STALE, NOW)
-    m.step(0, NOW)
-    m.step(config.FLT_BMS_STALE, (9,) * 8)
-    assert m.records[BMS].snapshot == (0, *NOW) and m.records[BMS].occurrence == 2
-    m.clear(0xFFFFFF)
-    m.step(config.FLT_BMS_STALE, (9,) * 8)
-    assert m.records[BMS].snapshot == (3, *(9,) * 8)
-
-
-def test_with_dtc_setting_off_no_result_counts_but_the_time_goes_on():
-    m = DtcMemory()
-    m.step(config.FLT_BMS_STALE, NOW, setting_on=False)
-    assert _status(m) == 0x50 and m.cycle_steps == 1
-
-
-def test_an_nv_image_restores_the_memory_in_a_new_cycle_and_a_bad_one_is_refused():
-    m = DtcMemory()
-    m.step(config.FLT_BMS_STALE, NOW)
-    image = m.nv_bytes()
-    assert len(image) == NV_BYTES and struct.unpack("<I", image[-4:])[0] == zlib.crc32(image[:-4])
-    back = DtcMemory.restored(image)
-    assert _status(back) == 0x6D and back.records[BMS].snapshot == (0, *NOW)  # TF kept, TFTOC off, TNCTOC on
-    for bad, why in [(image[:-1], "bytes"), (b"\0" * 4 + image[4:], "magic"), (image[:-1] + b"\0", "CRC")]:
-        with pytest.raises(NvError, match=why):
-            DtcMemory.restored(bad)
-
-
 class CDtc:
     """dtc.c through ctypes (the ECU library exports it)."""
 
@@ -121,7 +53,108 @@ class CDtc:
         return bytes(p[: size.value])
 
 
+class CModel(CDtc):
+    """dtc.c behind DtcMemory's interface (records parsed from its image; the FDCs and time from its state,
+    after the image: dtc_memory_t's layout)."""
+
+    def step(self, flags: int, conditions: tuple[int, ...], setting_on: bool = True) -> None:
+        super().step(flags, conditions, setting_on)
+
+    def start_cycle(self) -> None:
+        self.lib.dtc_start_cycle(self.state)
+
+    def clear(self, group: int) -> bool:
+        return self.lib.dtc_clear(self.state, ctypes.c_uint32(group))
+
+    @property
+    def records(self):
+        return DtcMemory.parsed(self.image()).records
+
+    @property
+    def fdc(self) -> list[int]:
+        return list(struct.unpack_from(f"<{len(diag.DTCS)}i", self.state.raw, NV_BYTES))
+
+    @property
+    def cycle_steps(self) -> int:
+        return struct.unpack_from("<I", self.state.raw, NV_BYTES + 4 * len(diag.DTCS))[0]
+
+
+@pytest.fixture(params=["python", "c"])
+def memory(request):
+    """The model, or dtc.c: the scenarios below are the standard's, not either's."""
+    return DtcMemory() if request.param == "python" else CModel(ctypes.CDLL(str(request.getfixturevalue("vcu_c"))))
+
+
 ALL_FLAGS = (1 << config.N_FAULT_FLAGS) - 1
+
+def _status(m: DtcMemory, i: int = BMS) -> int:
+    return m.records[i].status
+
+
+def test_status_bits_through_fail_heal_and_operation_cycles_as_annex_d_has_them(memory):
+    m = memory
+    assert _status(m) == 0x50  # testNotCompletedSinceLastClear, ...ThisOperationCycle: never tested
+    m.step(config.FLT_BMS_STALE, NOW)
+    assert _status(m) == 0x2F  # TF, TFTOC, pending, confirmed, TFSLC; both "not completed" cleared
+    m.step(0, NOW)
+    assert _status(m) == 0x2E  # passed: TF cleared, the rest stays for the cycle
+    m.start_cycle()
+    assert _status(m) == 0x6C  # TFTOC cleared, TNCTOC set; pending kept (the last cycle failed)
+    m.step(0, NOW)
+    assert _status(m) == 0x2C  # passed this cycle
+    m.start_cycle()
+    assert _status(m) == 0x68 and m.records[BMS].aging == 1  # a cycle passed: not pending, aging by one
+    for _ in range(diag.AGING_CYCLES - 1):
+        m.step(0, NOW)
+        m.start_cycle()
+    assert _status(m) == 0x60 and m.records[BMS].aging == 0  # aged out: no longer confirmed; failed since clear
+    m.step(config.FLT_BMS_STALE, NOW)
+    assert _status(m) == 0x2F and m.records[BMS].occurrence == 2
+    assert m.clear(diag.DTCS[BMS].number) and _status(m) == 0x50 and m.records[BMS].occurrence == 0
+
+
+def test_a_cycle_in_which_the_test_never_completed_neither_ends_pending_nor_ages(memory):
+    m = memory
+    m.step(config.FLT_CRC, NOW)  # an event DTC: 32 of 127 after one failed step
+    assert _status(m, CRC) == 0x50 and m.fdc[CRC] == 32
+    for _ in range(3):
+        m.step(config.FLT_CRC, NOW)
+    assert _status(m, CRC) == 0x2F and m.records[CRC].snapshot == (3, *NOW)  # the fourth step, time 3
+    m.start_cycle()
+    m.step(0, NOW)  # -2: not passed yet
+    m.start_cycle()
+    assert _status(m, CRC) == 0x6D and m.records[CRC].aging == 0  # testFailed kept: the last result
+
+
+def test_the_snapshot_is_the_first_detection_since_the_last_clear(memory):
+    m = memory
+    m.step(config.FLT_BMS_STALE, NOW)
+    m.step(0, NOW)
+    m.step(config.FLT_BMS_STALE, (9,) * 8)
+    assert m.records[BMS].snapshot == (0, *NOW) and m.records[BMS].occurrence == 2
+    m.clear(0xFFFFFF)
+    m.step(config.FLT_BMS_STALE, (9,) * 8)
+    assert m.records[BMS].snapshot == (3, *(9,) * 8)
+
+
+def test_with_dtc_setting_off_no_result_counts_but_the_time_goes_on(memory):
+    m = memory
+    m.step(config.FLT_BMS_STALE, NOW, setting_on=False)
+    assert _status(m) == 0x50 and m.cycle_steps == 1
+
+
+def test_an_nv_image_restores_the_memory_in_a_new_cycle_and_a_bad_one_is_refused():
+    m = DtcMemory()
+    m.step(config.FLT_BMS_STALE, NOW)
+    image = m.nv_bytes()
+    assert len(image) == NV_BYTES and struct.unpack("<I", image[-4:])[0] == zlib.crc32(image[:-4])
+    back = DtcMemory.restored(image)
+    assert _status(back) == 0x6D and back.records[BMS].snapshot == (0, *NOW)  # TF kept, TFTOC off, TNCTOC on
+    for bad, why in [(image[:-1], "bytes"), (b"\0" * 4 + image[4:], "magic"), (image[:-1] + b"\0", "CRC")]:
+        with pytest.raises(NvError, match=why):
+            DtcMemory.restored(bad)
+
+
 flags_st = st.sampled_from([0, config.FLT_CRC, config.FLT_BMS_STALE | config.FLT_CRC, config.FLT_INVERTER,
                             ALL_FLAGS]) | st.integers(0, ALL_FLAGS)  # fmt: skip
 action = st.one_of(

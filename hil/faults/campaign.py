@@ -361,6 +361,6 @@ def campaign(
         "vehicle": {"name": params.name, "sha": params.sha},
         "controller": firmware.kind,
         "baseline": {"energy_kj": baseline.energy_kj, "limit_violations": violations(baseline),
-                     "dtcs": sorted(dtc_verdict.failed(baseline.dtc_image))},  # fmt: skip
+                     "dtcs": sorted(dtc_verdict.failed(baseline.dtc_image))},
         "results": results,
-    }
+    }  # fmt: skip

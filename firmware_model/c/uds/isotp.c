@@ -153,7 +153,7 @@ bool isotp_receive(isotp_t *t, const can_frame_t *frame, bool functional)
 
 const uint8_t *isotp_request(const isotp_t *t, uint16_t *length)
 {
-    *length = (t->rx_state == (uint8_t)RX_COMPLETE) ? t->rx_length : 0U;
+    *length = t->rx_length;
     return t->rx;
 }
 

@@ -43,7 +43,7 @@ typedef struct {
 } isotp_t;
 
 void isotp_init(isotp_t *t);
-/* A frame on a request ID; true when it completed a request: isotp_request then gives it */
+/* A frame on a request ID; true when it completed a request: isotp_request then gives it (and only then) */
 bool isotp_receive(isotp_t *t, const can_frame_t *frame, bool functional);
 const uint8_t *isotp_request(const isotp_t *t, uint16_t *length);
 /* Start sending a response (a transmission in progress is abandoned); false for an empty or too long one */

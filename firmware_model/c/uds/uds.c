@@ -235,12 +235,12 @@ static uint16_t read_did(const struct ecu_s *app, const uint8_t *req, uint16_t n
     return len;
 }
 
+/* a writable DID's value: u8 words (firmware_model/render_diag.py refuses a writable DID of another kind) */
 static void decode_words(uint32_t index, const uint8_t *data, int32_t *words)
 {
-    const diag_did_t *d = &diag_dids[index];
     uint32_t k;
-    for (k = 0U; k < d->count; k++) {
-        words[k] = (d->kind == (uint8_t)DIAG_I32) ? (int32_t)get_be32(&data[k * 4U]) : (int32_t)data[k];
+    for (k = 0U; k < diag_dids[index].count; k++) {
+        words[k] = (int32_t)data[k];
     }
 }
 
