@@ -156,6 +156,7 @@ def _pil_text(pil: dict) -> str:
         f"{i['worst_step_pct_of_period']:.2f} % of the 10 ms period (budget 1 %: "
         f"{'met' if i['within_budget'] else 'exceeded'})",
         _xcp_text(pil["xcp"]),
+        _uds_text(pil["uds"]),
     ])  # fmt: skip
 
 
@@ -171,4 +172,18 @@ def _xcp_text(x: dict | str) -> str:
         f"  XCP commands between steps ({x['commands']}): mean {x['command_mean']:.0f}, max {x['command_max']} "
         f"instructions; a tool at the bus's full rate ({x['commands_per_step_at_full_bus_rate']:.1f} a step) "
         f"at most {x['command_max'] * x['commands_per_step_at_full_bus_rate']:.0f} a step",
+    ])  # fmt: skip
+
+
+def _uds_text(u: dict | str) -> str:
+    if isinstance(u, str):
+        return f"  UDS: not measured ({u})"
+    d = u["with_tester"]
+    return "\n".join([
+        f"  UDS, a tester reading every DTC before every step ({u['requests']} requests, up to "
+        f"{u['dtcs_per_answer_max']} DTCs an answer): the steps +{u['step_added_mean']:.0f} instructions on "
+        f"average, +{u['step_added_max']} at most; the worst step {d['max']}",
+        f"  UDS frames from the tester ({u['tester_frames']}, {u['tester_frames_per_step']:.1f} a step): mean "
+        f"{u['frame_mean']:.0f}, max {u['frame_max']} instructions; worst step plus its frames at most "
+        f"{u['worst_10ms']} instructions a 10 ms period",
     ])  # fmt: skip

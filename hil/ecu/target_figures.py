@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hil.bench.run import run_in_process
-from hil.ecu.fixed_controller import build_vcu
+from hil.ecu.fixed_controller import VcuBuild, build_vcu
 from hil.ecu.pil import INSTRUCTIONS_PER_COUNT, PilVcu
 from plant.cycle import Cycle
 from plant.maps import LossMap
@@ -86,6 +86,7 @@ def measure(
         "instructions_per_step": step_figures(logic.counts),
     }
     figures["xcp"] = _xcp_cost(cycle, strategy, firmware.make(strategy), params, lm, soc0, logic.counts)
+    figures["uds"] = _uds_cost(cycle, strategy, firmware, params, lm, soc0, logic.counts)
     return figures
 
 
@@ -152,4 +153,59 @@ def _xcp_cost(cycle: Cycle, strategy: str, vcu: PilVcu, params: Params, lm: Loss
         "command_mean": float(commands.mean()) if commands.size else 0.0,
         "command_max": int(commands.max()) if commands.size else 0,
         "commands_per_step_at_full_bus_rate": FULL_RATE_COMMANDS_PER_STEP,
+    }
+
+
+def _uds_cost(cycle: Cycle, strategy: str, build: VcuBuild, params: Params, lm: LossMap, soc0: float,
+              without: list[int]) -> dict[str, Any] | str:
+    """The same run again with a workshop tester on the bus (udsoncan over can-isotp) reading every DTC
+    (ReadDTCInformation 0x02, mask 0xFF: the longest regular answer) before every step: the steps' instructions
+    against the run without, and each of the tester's frames' (its request, its flow control)."""
+    try:
+        from udsoncan.client import Client
+        from udsoncan.connections import PythonIsoTpConnection
+    except ImportError:
+        return "needs udsoncan and can-isotp (pip install 'shuttle-hil[test]')"
+    import can
+    import isotp
+
+    from dbc import transport_ids
+    from hil.bench.bus_config import BusConfig
+    from hil.ecu.diag_description import description
+    from hil.ecu.uds_client import client_config
+
+    bus = BusConfig().resolved().own_channel()
+    tool = can.Bus(interface=bus.interface, channel=bus.channel)
+    _, request, response = transport_ids("ISOTP")
+    address = isotp.Address(isotp.AddressingMode.Normal_11bits, txid=request, rxid=response)
+    conn = PythonIsoTpConnection(isotp.CanStack(tool, address=address, params={"tx_padding": 0xCC}))
+    answers = []
+    vcu = build.make(strategy)
+    try:
+        with Client(conn, config=client_config(description(build.cal))) as client:
+
+            def tester_at(k: int, _speed: float) -> bool:
+                answers.append(len(client.get_dtc_by_status_mask(0xFF).service_data.dtcs))
+                return False
+
+            run_in_process(cycle, strategy, vcu, "pil", params, lm, soc0=soc0, bus=bus, vcu_thread=True,
+                           stop_when=tester_at)  # fmt: skip
+    finally:
+        tool.shutdown()
+    logic = vcu.logics[-1]
+    with_tester = np.asarray(logic.counts[: len(without)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+    added = with_tester - np.asarray(without[: len(with_tester)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+    frames = np.asarray(logic.command_counts, dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+    per_step = frames.size / max(len(answers), 1)
+    return {
+        "requests": len(answers),
+        "dtcs_per_answer_max": max(answers, default=0),
+        "step_added_mean": float(added.mean()),
+        "step_added_max": int(added.max()),
+        "with_tester": step_figures(logic.counts),
+        "tester_frames": int(frames.size),
+        "tester_frames_per_step": per_step,
+        "frame_mean": float(frames.mean()) if frames.size else 0.0,
+        "frame_max": int(frames.max()) if frames.size else 0,
+        "worst_10ms": int(with_tester.max() + per_step * (frames.max() if frames.size else 0)),
     }
