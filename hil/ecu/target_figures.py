@@ -90,6 +90,17 @@ def measure(
     return figures
 
 
+def _tool_run(cycle: Cycle, strategy: str, vcu: PilVcu, params: Params, lm: LossMap, soc0: float, bus,
+              tool_at: Callable[[int, float], bool], without: list[int]):
+    """A PIL run with a tool acting before every step (`tool_at`): its logic, the steps' instructions, what they
+    added to the run `without` (the same inputs, the same path), and the tool's frames' instructions."""
+    run_in_process(cycle, strategy, vcu, "pil", params, lm, soc0=soc0, bus=bus, vcu_thread=True, stop_when=tool_at)
+    logic = vcu.logics[-1]
+    steps = np.asarray(logic.counts[: len(without)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+    added = steps - np.asarray(without[: len(steps)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+    return logic, steps, added, np.asarray(logic.command_counts, dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+
+
 def _xcp_cost(cycle: Cycle, strategy: str, vcu: PilVcu, params: Params, lm: LossMap, soc0: float,
               without: list[int]) -> dict[str, Any] | str:
     """The same run again with a tool on the bus (pyxcp): a DAQ list of `DAQ_LIST`'s measurements on the 10 ms
@@ -135,14 +146,9 @@ def _xcp_cost(cycle: Cycle, strategy: str, vcu: PilVcu, params: Params, lm: Loss
                     x.disconnect()
                 return False
 
-            run_in_process(cycle, strategy, vcu, "pil", params, lm, soc0=soc0, bus=bus, vcu_thread=True,
-                           stop_when=tool_at)  # fmt: skip
+            logic, _, added, commands = _tool_run(cycle, strategy, vcu, params, lm, soc0, bus, tool_at, without)
     finally:
         tool.shutdown()
-    logic = vcu.logics[-1]
-    with_daq = np.asarray(logic.counts[: len(without)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
-    added = with_daq - np.asarray(without[: len(with_daq)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
-    commands = np.asarray(logic.command_counts, dtype=np.int64) * INSTRUCTIONS_PER_COUNT
     return {
         "daq_measurements": len(DAQ_LIST),
         "daq_samples": policy.samples,
@@ -188,14 +194,10 @@ def _uds_cost(cycle: Cycle, strategy: str, build: VcuBuild, params: Params, lm: 
                 answers.append(len(client.get_dtc_by_status_mask(0xFF).service_data.dtcs))
                 return False
 
-            run_in_process(cycle, strategy, vcu, "pil", params, lm, soc0=soc0, bus=bus, vcu_thread=True,
-                           stop_when=tester_at)  # fmt: skip
+            logic, with_tester, added, frames = _tool_run(cycle, strategy, vcu, params, lm, soc0, bus, tester_at,
+                                                          without)  # fmt: skip
     finally:
         tool.shutdown()
-    logic = vcu.logics[-1]
-    with_tester = np.asarray(logic.counts[: len(without)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
-    added = with_tester - np.asarray(without[: len(with_tester)], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
-    frames = np.asarray(logic.command_counts, dtype=np.int64) * INSTRUCTIONS_PER_COUNT
     per_step = frames.size / max(len(answers), 1)
     return {
         "requests": len(answers),
