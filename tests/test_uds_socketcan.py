@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import json
 import subprocess
+import time
 
+import can
 import pytest
 
-from tests.test_socketcan import BUS, PROCESS_TIMEOUT_S, _script
+from tests.test_socketcan import BUS, CHANNEL, PROCESS_TIMEOUT_S, _script
 
 pytestmark = pytest.mark.socketcan
 
@@ -22,8 +24,21 @@ FAILED_BITS = "0x2D"  # testFailed, pendingDTC, confirmedDTC, testFailedSinceLas
 
 
 def _ecu(nv) -> subprocess.Popen:
-    return subprocess.Popen([_script(), "ecu", *BUS, "--controller", "pil", "--nv", str(nv), "--peer-timeout", "600",
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    """`shuttle-hil ecu --controller pil` started, and answering TesterPresent (QEMU up, its port open)."""
+    ecu = subprocess.Popen([_script(), "ecu", *BUS, "--controller", "pil", "--nv", str(nv), "--peer-timeout", "600",
+                            "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    bus = can.Bus(interface="socketcan", channel=CHANNEL)
+    bus.set_filters([{"can_id": 0x7E8, "can_mask": 0x7FF}])
+    give_up = time.monotonic() + PROCESS_TIMEOUT_S
+    try:
+        while True:
+            assert ecu.poll() is None, ecu.communicate()[1]
+            bus.send(can.Message(arbitration_id=0x7E0, data=b"\x02\x3e\x00", is_extended_id=False))
+            if bus.recv(1.0) is not None:
+                return ecu
+            assert time.monotonic() < give_up, "the ECU never answered TesterPresent"
+    finally:
+        bus.shutdown()
 
 
 def _diag(*argv: str):

@@ -101,7 +101,7 @@ def _tester_errors(doc: dict) -> Iterator[None]:
                          f"{r.code_name}") from None  # fmt: skip
     except TimeoutException:
         ids = doc["addressing"]
-        raise PeerLostError(f"{PROG} diag: no answer on 0x{ids['response_id']:03X} to a request on "
+        raise PeerLostError(f"diag: no answer on 0x{ids['response_id']:03X} to a request on "
                             f"0x{ids['request_id']:03X} (is the ECU on this bus?)") from None  # fmt: skip
     except InvalidResponseException as exc:
         raise UsageError(f"{PROG} diag: the ECU's answer does not parse: {exc}") from None
