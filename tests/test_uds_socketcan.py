@@ -19,7 +19,7 @@ from tests.test_socketcan import BUS, CHANNEL, PROCESS_TIMEOUT_S, _script
 pytestmark = pytest.mark.socketcan
 
 FAULTY = ["--interface", "shuttle-faulty", "--channel", "vcan0", "--bus-kwargs", "wrapped_interface=socketcan",
-          "fault=bus_off", "target=INV_RL", "start_s=1.0", "duration_s=2.0"]  # fmt: skip
+          "fault=bus_off", "target=INV_RL", "start_s=3.0", "duration_s=2.0"]  # fmt: skip
 FAILED_BITS = "0x2D"  # testFailed, pendingDTC, confirmedDTC, testFailedSinceLastClear
 
 
@@ -69,7 +69,9 @@ def test_diag_reads_a_scenarios_dtc_from_the_pil_ecu_after_a_power_cycle_clears_
         assert [r["dtc"] for r in rows] == ["U029C-00"]  # drive motor control module C: the rear-left inverter
         row = rows[0]
         assert row["status"] == 0x6C  # pending, confirmed, failed since the clear; a new cycle, not yet tested
-        assert row["snapshot"]["vcu_mode"] == 1 and row["snapshot"]["cycle_time"] > 0  # DEGRADED, mid-run
+        # the step that saw it left NORMAL: DEGRADED, or SAFE when the fault's wall-clock start fell in the run's
+        # first 20 steps (the VCU starts in SAFE; the guest's lockstep pace decides)
+        assert row["snapshot"]["vcu_mode"] in (1, 2) and row["snapshot"]["cycle_time"] > 0
         assert row["extended"] == {"occurrence_counter": 1, "aging_counter": 0}
         assert _diag("--clear-dtc") == {"cleared": "all"}
         assert _diag("--read-dtc", "--mask", FAILED_BITS) == []
