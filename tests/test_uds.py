@@ -146,16 +146,15 @@ def test_with_no_plant_the_lost_nodes_are_confirmed_dtcs_with_their_snapshot_and
     assert [(e.record_number, e.raw_data) for e in extended.extended_data] == [(1, b"\x01"), (2, b"\x00")]
 
 
-def test_clear_answers_response_pending_then_positive_and_the_dtcs_come_back(uds, ecu):
+def test_clear_answers_response_pending_then_positive_once_stored_and_the_dtcs_come_back(uds, ecu):
     client, conn = uds
     ecu.pause()
     ecu.step(2)
     conn.empty_rxqueue()
     conn.send(b"\x14\xff\xff\xff")
-    assert conn.wait_frame(timeout=2.0) == b"\x7f\x14\x78"  # responsePending: the memory is stored at the step
-    assert raw(conn, b"\x3e\x00") == b"\x7f\x3e\x21"  # busyRepeatRequest meanwhile
+    assert conn.wait_frame(timeout=2.0) == b"\x7f\x14\x78"  # responsePending: the memory is being stored
+    assert conn.wait_frame(timeout=2.0) == b"\x54"  # stored (the node's file, the firmware's emulated flash)
     ecu.step()
-    assert conn.wait_frame(timeout=2.0) == b"\x54"
     assert client.get_dtc_by_status_mask(0xFF).service_data.dtcs[0].status.get_byte_as_int() == 0x2F  # again
     ecu.run()
     client.clear_dtc(0x000000 | 0xC11100)  # one DTC, through udsoncan's handling of 0x78

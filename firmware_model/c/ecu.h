@@ -65,8 +65,10 @@ typedef struct ecu_s {
 bool ecu_init(ecu_t *ecu, int32_t strategy); /* false: an unknown strategy (see vcu_init) */
 /* After ecu_init: the DTC memory a non-volatile image holds (false: refused, the memory stays empty) */
 bool ecu_restore_nv(ecu_t *ecu, const uint8_t *image, uint32_t size);
-/* The DTC memory's image, when it changed since the last call (else NULL): the platform stores it */
+/* The DTC memory's image, when it changed since the last call (else NULL): the platform stores it, then says
+ * so (ecu_nv_stored): a ClearDiagnosticInformation answered 0x78 gets its final answer then (ecu_reply) */
 const uint8_t *ecu_nv_image(ecu_t *ecu, uint32_t *size);
+void ecu_nv_stored(ecu_t *ecu);
 const uint8_t *ecu_dtc_image(ecu_t *ecu, uint32_t *size); /* the image as it stands (a bench reads it) */
 /* Judge one frame and file an accepted one in the mailbox; true when it was an accepted HIL_TICK (its value in
  * *tick). */

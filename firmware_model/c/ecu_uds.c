@@ -72,6 +72,16 @@ void ecu_diag_frame(ecu_t *ecu, const can_frame_t *frame, bool functional)
     }
 }
 
+void ecu_nv_stored(ecu_t *ecu)
+{
+    uint8_t resp[DIAG_ISOTP_TX_BYTES];
+    const uint16_t len = uds_stored(&ecu->uds, resp);
+    if (len > 0U) {
+        (void)isotp_send(&ecu->isotp, resp, len);
+        ecu->diag_burst = 0U;
+    }
+}
+
 bool ecu_diag_poll(ecu_t *ecu, can_frame_t *out)
 {
     const bool any = isotp_poll(&ecu->isotp, out, &ecu->diag_burst);
@@ -84,8 +94,6 @@ bool ecu_diag_poll(ecu_t *ecu, can_frame_t *out)
 uint32_t ecu_diag_step(ecu_t *ecu, can_frame_t *out)
 {
     int32_t conditions[DTC_SNAPSHOT_WORDS - 1U];
-    uint8_t resp[DIAG_ISOTP_TX_BYTES];
-    uint16_t len;
     uint32_t n = 0U;
     uint32_t d;
     uint32_t w = 0U;
@@ -94,10 +102,7 @@ uint32_t ecu_diag_step(ecu_t *ecu, can_frame_t *out)
         w += diag_dids[d].count;
     }
     dtc_step(&ecu->dtc, ecu->out.fault_flags, conditions, ecu->uds.dtc_setting_on != 0U);
-    len = uds_tick(&ecu->uds, resp);
-    if (len > 0U) {
-        (void)isotp_send(&ecu->isotp, resp, len);
-    }
+    uds_tick(&ecu->uds);
     isotp_tick(&ecu->isotp);
     ecu->diag_burst = 0U;
     while (ecu_diag_poll(ecu, &out[n])) {

@@ -256,10 +256,14 @@ class CEcuLogic:
     def replies(self) -> list[can.Message]:
         """What the ECU sends at once (outside the step) after the tool's frame `receive` took: the XCP answer, or
         the diagnostic port's frames."""
+        out = self._replies()
+        self._store_nv()
+        return out + self._replies()  # a request that waited on the memory's store (ClearDiagnosticInformation)
+
+    def _replies(self) -> list[can.Message]:
         out = []
         while self.lib.ecu_reply(self._state, ctypes.byref(self._frame)):
             out.append(from_c_frame(self._frame))
-        self._store_nv()
         return out
 
     def _store_nv(self) -> None:
@@ -270,6 +274,7 @@ class CEcuLogic:
             partial = self.nv_file.with_name(self.nv_file.name + ".partial")
             partial.write_bytes(ctypes.string_at(address, size.value))
             partial.replace(self.nv_file)
+        self.lib.ecu_nv_stored(self._state)
 
     def dtc_image(self) -> bytes:
         """The DTC memory's non-volatile image as it stands (`firmware_model.dtc` reads it)."""

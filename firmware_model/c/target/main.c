@@ -82,14 +82,22 @@ static uint32_t serve(void)
     return n_out;
 }
 
-/* the DTC memory's image to the emulated flash when it changed (a failed write is tried again next time) */
-static void store_nv(void)
+/* the DTC memory's image to the emulated flash when it changed (a failed write is tried again next time); once
+ * stored, a request waiting on it is answered (after n frames of the reply; returns the reply's frames) */
+static uint32_t store_nv(uint32_t n)
 {
+    uint32_t n_out = n;
     uint32_t size = 0U;
     const uint8_t *image = ecu_nv_image(&ecu, &size);
     if ((image != NULL) && (nv_port_store(image, size) != 0U)) {
         ecu.dtc.dirty = 1U;
+    } else {
+        ecu_nv_stored(&ecu);
+        while ((n_out < REPLY_FRAMES) && ecu_reply(&ecu, &reply.frames[n_out])) {
+            n_out++;
+        }
     }
+    return n_out;
 }
 
 static void fill_stats(pil_stats_t *s)
@@ -125,7 +133,7 @@ int main(void)
                 /* the DTC memory from the emulated flash: an image this build refuses leaves it empty */
                 static uint8_t nv_image[sizeof(dtc_nv_t)];
                 (void)ecu_restore_nv(&ecu, nv_image, nv_port_load(nv_image, (uint32_t)sizeof(nv_image)));
-                store_nv();
+                (void)store_nv(0U);
                 running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
             }
         } else if (command == PIL_STATS) {
@@ -139,7 +147,7 @@ int main(void)
             const uint32_t start = SYST_CVR;
             reply.head.count = serve();
             reply.head.systick = (start - SYST_CVR) & SYST_MASK; /* a down-counter */
-            store_nv(); /* before the answers leave: a ClearDiagnosticInformation is confirmed once stored */
+            reply.head.count = store_nv(reply.head.count); /* a ClearDiagnosticInformation: answered once stored */
             running = can_port_write(&reply, (uint32_t)(sizeof(reply.head) + (reply.head.count * sizeof(can_frame_t))));
         }
     }

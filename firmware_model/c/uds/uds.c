@@ -370,7 +370,7 @@ uint16_t uds_request(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8
     return len;
 }
 
-uint16_t uds_tick(uds_t *u, uint8_t *resp)
+uint16_t uds_stored(uds_t *u, uint8_t *resp)
 {
     uint16_t len = 0U;
     if (u->pending_sid != 0U) { /* ClearDiagnosticInformation: the memory has been stored since */
@@ -378,6 +378,11 @@ uint16_t uds_tick(uds_t *u, uint8_t *resp)
         u->pending_sid = 0U;
         len = 1U;
     }
+    return len;
+}
+
+void uds_tick(uds_t *u)
+{
     if (u->delay_ticks != 0U) {
         u->delay_ticks--;
     }
@@ -387,5 +392,4 @@ uint16_t uds_tick(uds_t *u, uint8_t *resp)
             enter_session(u, (uint8_t)UDS_DEFAULT_SESSION); /* S3server expired */
         }
     }
-    return len;
 }

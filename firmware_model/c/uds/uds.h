@@ -28,7 +28,7 @@ typedef struct {
     uint8_t seed_sent;     /* a seed given, its key awaited */
     uint8_t attempts;      /* wrong keys since the last good one or the last lockout */
     uint8_t dtc_setting_on;
-    uint8_t pending_sid;   /* a request answered 0x78, its final answer at the next step */
+    uint8_t pending_sid;   /* a request answered 0x78, its final answer once the DTC memory is stored */
     uint8_t reset_requested; /* ECUReset answered: the ECU resets at its next step */
     uint8_t reserved;
 } uds_t;
@@ -38,8 +38,10 @@ void uds_init(uds_t *u, uint32_t seed_start);
  * DIAG_ISOTP_TX_BYTES; returns its length (0: no response). */
 uint16_t uds_request(uds_t *u, struct ecu_s *app, dtc_memory_t *dtc, const uint8_t *req, uint16_t length,
                      bool functional, uint8_t *resp);
-/* Each 10 ms step: the S3 and lockout timers; the final answer of a request left pending (returns its length) */
-uint16_t uds_tick(uds_t *u, uint8_t *resp);
+/* Each 10 ms step: the S3 and lockout timers */
+void uds_tick(uds_t *u);
+/* The platform has stored the DTC memory: the final answer of a request left pending on it (its length, or 0) */
+uint16_t uds_stored(uds_t *u, uint8_t *resp);
 
 /* The application's side (ecu_uds.c) */
 bool uds_app_standstill(const struct ecu_s *app);

@@ -23,7 +23,7 @@ uint16_t uds_clear_dtc(uds_t *u, dtc_memory_t *dtc, const uint8_t *req, uint16_t
     } else if (!dtc_clear(dtc, uds_get24(&req[1]))) {
         len = uds_negative(resp, SID_CLEAR, NRC_OUT_OF_RANGE);
     } else {
-        u->pending_sid = (uint8_t)SID_CLEAR; /* done when the memory is stored: the answer at the next step */
+        u->pending_sid = (uint8_t)SID_CLEAR; /* done when the platform has stored the memory (uds_stored) */
         len = uds_negative(resp, SID_CLEAR, NRC_PENDING);
     }
     return len;
