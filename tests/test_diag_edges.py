@@ -113,3 +113,12 @@ def test_the_entry_points_guard_their_arguments(vcu_c):
     uds = ctypes.create_string_buffer(64)
     lib.uds_init(uds, ctypes.c_uint32(0))
     assert int.from_bytes(uds.raw[4:8], "little") != 0  # a zero seed start would give zero seeds forever
+
+
+def test_a_request_while_the_memory_is_not_yet_stored_is_told_to_repeat(logic):
+    """Between the 0x78 of a clear and the platform's store (here: not yet asked to store), busyRepeatRequest."""
+    logic.receive(_frame(b"\x04\x14\xff\xff\xff"))
+    assert [bytes(f.data[:4]) for f in logic._replies()] == [b"\x03\x7f\x14\x78"]
+    logic.receive(_frame(b"\x02\x3e\x00"))
+    assert [bytes(f.data[:4]) for f in logic._replies()] == [b"\x03\x7f\x3e\x21"]
+    assert [bytes(f.data[:2]) for f in logic.replies()] == [b"\x01\x54"]  # stored: the clear's final answer
