@@ -44,7 +44,7 @@ uint8_t uds_app_write_did(ecu_t *ecu, uint32_t index, const int32_t *words)
 {
     uint8_t nrc = 0x31U; /* requestOutOfRange: not a strategy */
     (void)index;         /* the strategy, the one writable DID */
-    if ((uint32_t)words[0] <= 2U) { /* a u8: never negative */
+    if (vcu_strategy_known(words[0])) {
         ecu->vcu.strategy = words[0];
         nrc = 0U;
     }

@@ -214,10 +214,15 @@ static split_t braking(int32_t demand_raw, int32_t generating, int32_t charge_ra
 
 /* ---- the step (firmware_model/vcu.py) ---- */
 
+bool vcu_strategy_known(int32_t strategy)
+{
+    return (strategy == VCU_UNIFORM) || (strategy == VCU_VNORM) || (strategy == VCU_VDCLINK);
+}
+
 bool vcu_init(vcu_state_t *state, int32_t strategy)
 {
     const vcu_inputs_t zero = {0};
-    const bool known = (strategy == VCU_UNIFORM) || (strategy == VCU_VNORM) || (strategy == VCU_VDCLINK);
+    const bool known = vcu_strategy_known(strategy);
     int32_t m;
     int32_t w;
     state->strategy = known ? strategy : VCU_UNIFORM;

@@ -56,6 +56,7 @@ typedef struct {
 /* false for a strategy that is not UNIFORM, VNORM or VDCLINK: the state is then initialised for UNIFORM and the
  * caller must not run it (ecu_init passes the answer on; the Python model refuses such a strategy) */
 bool vcu_init(vcu_state_t *state, int32_t strategy);
+bool vcu_strategy_known(int32_t strategy); /* UNIFORM, VNORM or VDCLINK */
 /* One 10 ms step on the reference calibration (the tables in flash) */
 void vcu_step(vcu_state_t *state, const vcu_inputs_t *in, vcu_outputs_t *out);
 /* One 10 ms step on the calibration page given: the reference, or a working copy in RAM of the same layout */

@@ -10,6 +10,7 @@ import json
 from collections.abc import Iterator
 from pathlib import Path
 
+from firmware_model.config import STRATEGY_NAMES
 from hil.cli import options
 from hil.cli.main import EXIT_OK, PROG, UsageError
 
@@ -30,7 +31,7 @@ def register(sub) -> None:
     what.add_argument("--clear-dtc", nargs="?", const="all", metavar="DTC",
                       help="clear all DTCs, or one (its code as read, e.g. U0111-00)")  # fmt: skip
     what.add_argument("--read-did", nargs="*", metavar="NAME", help="data identifiers by name (none: all)")
-    what.add_argument("--write-strategy", choices=("uniform", "vnorm", "vdclink"),
+    what.add_argument("--write-strategy", choices=STRATEGY_NAMES,
                       help="the split strategy (extended session, unlocked by seed and key, standstill)")  # fmt: skip
     what.add_argument("--reset", action="store_true", help="ECUReset hardReset (extended session, at standstill)")
     what.add_argument("--describe", type=Path, metavar="FILE", help="write the diagnostic description (JSON)")
@@ -132,7 +133,7 @@ def run_diag(args: argparse.Namespace) -> int:
         elif args.read_did is not None:
             result = uds_client.read_dids(c, doc, args.read_did)
         elif args.write_strategy is not None:
-            uds_client.write_did(c, doc, "strategy", ("uniform", "vnorm", "vdclink").index(args.write_strategy))
+            uds_client.write_did(c, doc, "strategy", STRATEGY_NAMES.index(args.write_strategy))
             result = {"strategy": args.write_strategy}
         else:
             uds_client.hard_reset(c)
