@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import re
 
-from firmware_model import cal_page, config, ecu_map
+from firmware_model import cal_page, config, ecu_map, secoc
 from firmware_model.calib import Calibration, has_motor
 from firmware_model.io import INVERTER_SOURCES, SOURCES
 
@@ -120,6 +120,18 @@ def c_config(used_in: str) -> str:
     lines += [f"#define {k} {v}" for k, v in macros.items() if re.search(rf"\b{k}\b", used_in)]
     lines += ["", "#endif", ""]
     return "\n".join(lines)
+
+
+SECOC_MACROS = ("KEY_BYTES", "PDU_BYTES", "FRESHNESS_OFFSET", "FRESHNESS_BYTES", "MAC_OFFSET", "MAC_BYTES",
+                "FRAME_BYTES", "FRESHNESS_MAX", "CARRIED", "AHEAD_MAX", "WINDOW")  # fmt: skip
+
+
+def c_secoc_profile() -> str:
+    """secoc_profile.h: the SecOC profile of `firmware_model.secoc` as C macros."""
+    lines = ["/* GENERATED from firmware_model/secoc.py by firmware_model/render.py. Do not edit. */",
+             "#ifndef SECOC_PROFILE_H", "#define SECOC_PROFILE_H", ""]  # fmt: skip
+    lines += [f"#define SECOC_{name} ({getattr(secoc, name)}U)" for name in SECOC_MACROS]
+    return "\n".join([*lines, "", "#endif", ""])
 
 
 def xcp_ids(cal: Calibration) -> dict[str, str]:
