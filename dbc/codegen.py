@@ -29,7 +29,7 @@ from pathlib import Path
 import cantools
 from cantools.database.can.c_source import camel_to_snake_case, generate
 
-from dbc import conventions, database, dbc_text, signal_messages
+from dbc import conventions, database, dbc_text, fd, signal_messages
 from firmware_model.e2e import CRC8_TABLE, after_data_id
 
 C_DATABASE = "shuttle_wire"
@@ -79,11 +79,26 @@ def python_layout(db: cantools.database.can.Database) -> str:
                 f'{scale}, "{s.unit or ""}"),'
             )
         lines.append("    ),")
+        lines.append(f"    0x{secoc_data_id(m):04X},")
         lines.append(")")
     lines.append("")
+    lines.append("# the senders of secured messages, each with its key")
+    lines.append(f"SECOC_SENDERS = {secoc_senders(db)!r}")
     lines.append("MESSAGES: dict[int, MessageLayout] = {m.frame_id: m for m in (" + ", ".join(names) + ",)}")
     lines.append("BY_NAME: dict[str, MessageLayout] = {m.name: m for m in MESSAGES.values()}")
     return "\n".join(lines) + "\n"
+
+
+def secoc_data_id(m: cantools.database.can.Message) -> int:
+    """The message's SecOCDataID, 0 when it is not secured."""
+    attrs = m.dbc.attributes if m.dbc else {}
+    return attrs["SecOCDataID"].value if "SecOCDataID" in attrs else 0
+
+
+def secoc_senders(db: cantools.database.can.Database) -> tuple[str, ...]:
+    """The nodes that send secured messages, in the DBC's node order: the key file's names, the C's key index."""
+    senders = {m.senders[0] for m in signal_messages(db) if secoc_data_id(m)}
+    return tuple(n.name for n in db.nodes if n.name in senders)
 
 
 def _crc_expr(data_id: int, dlc: int, byte: str) -> str:
@@ -183,9 +198,13 @@ typedef struct {{
     uint16_t data_id; /* E2EDataID */
     uint8_t dlc;
     uint8_t signals; /* CRC and counter included */
+    uint16_t secoc_data_id; /* SecOCDataID; 0: not secured on the CAN FD bus */
+    uint8_t sender; /* index in the secured senders (WIRE_SECOC_SENDERS: their keys); 0xFF: none */
+    uint8_t reserved;
 }} wire_message_t;
 
 #define WIRE_MESSAGES ({messages}U)
+#define WIRE_SECOC_SENDERS ({senders}U) /* {sender_names} */
 #define WIRE_MAX_SIGNALS ({max_signals}U)
 
 extern const wire_message_t wire_messages[WIRE_MESSAGES]; /* by frame ID, ascending */
@@ -204,7 +223,9 @@ bool wire_in_range(uint32_t frame_id, const int64_t *raw);
 
 def _glue_header(db: cantools.database.can.Database) -> str:
     messages = signal_messages(db)
-    return GLUE_HEADER.format(messages=len(messages), max_signals=max(len(m.signals) for m in messages))
+    senders = secoc_senders(db)
+    return GLUE_HEADER.format(messages=len(messages), max_signals=max(len(m.signals) for m in messages),
+                              senders=len(senders), sender_names=", ".join(senders))  # fmt: skip
 
 
 def _range_checks(m: cantools.database.can.Message) -> list[str]:
@@ -222,8 +243,14 @@ def _range_checks(m: cantools.database.can.Message) -> list[str]:
 
 def _glue(db: cantools.database.can.Database, header: str) -> str:
     messages = sorted(signal_messages(db), key=lambda m: m.frame_id)
+    senders = secoc_senders(db)
+
+    def sender(m: cantools.database.can.Message) -> int:
+        return senders.index(m.senders[0]) if secoc_data_id(m) else 0xFF
+
     table = [
-        f"    {{{m.frame_id}U, 0x{m.dbc.attributes['E2EDataID'].value:04X}U, {m.length}U, {len(m.signals)}U}},"
+        f"    {{{m.frame_id}U, 0x{m.dbc.attributes['E2EDataID'].value:04X}U, {m.length}U, {len(m.signals)}U, "
+        f"0x{secoc_data_id(m):04X}U, {sender(m)}U, 0U}},"
         for m in messages
     ]
     out = [
@@ -331,6 +358,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, help="directory for the C files")
     ap.add_argument("--python-layout", type=Path, help="path of firmware_model/wire_layout.py to rewrite")
     ap.add_argument("--python-codec", type=Path, help="path of firmware_model/wire_codec.py to rewrite")
+    ap.add_argument("--fd-dbc", type=Path, help="path of dbc/shuttle_fd.dbc, the CAN FD variant, to rewrite")
     args = ap.parse_args()
     if args.out:
         for path in write_c(args.out):
@@ -341,6 +369,9 @@ def main() -> None:
     if args.python_codec:
         args.python_codec.write_text(python_codec(database()), encoding="utf-8")
         print(args.python_codec)
+    if args.fd_dbc:
+        args.fd_dbc.write_text(fd.fd_text(dbc_text()), encoding="utf-8")
+        print(args.fd_dbc)
 
 
 if __name__ == "__main__":

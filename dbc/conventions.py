@@ -27,7 +27,23 @@ def _check_transport(m: cantools.database.can.Message, where: str) -> None:
         raise ConventionError(f"{where}: a transport message is 8 bytes on event, without signals")
 
 
+def _check_secoc(db: cantools.database.can.Database) -> None:
+    """SecOCDataIDs: unique, on cyclic messages of signals only (a transport or the bench's clock is not secured)."""
+    seen: dict[int, str] = {}
+    for m in db.messages:
+        attrs = m.dbc.attributes if m.dbc else {}
+        if "SecOCDataID" not in attrs or not attrs["SecOCDataID"].value:
+            continue
+        data_id, where = attrs["SecOCDataID"].value, f"{m.name} (0x{m.frame_id:03X})"
+        if transport_protocol(m) or m.send_type == "OnEvent":
+            raise ConventionError(f"{where}: only cyclic messages of signals are secured (SecOCDataID)")
+        if data_id in seen:
+            raise ConventionError(f"{where}: SecOCDataID 0x{data_id:04X} is {seen[data_id]}'s too")
+        seen[data_id] = m.name
+
+
 def check(db: cantools.database.can.Database) -> None:
+    _check_secoc(db)
     data_ids = set()
     for m in db.messages:
         where = f"{m.name} (0x{m.frame_id:03X})"

@@ -30,6 +30,7 @@ class MessageLayout(NamedTuple):
     data_id: int  # E2E Profile 1 data ID
     sender: str
     signals: tuple[SignalLayout, ...]
+    secoc_data_id: int = 0  # SecOCDataID: 0 when the message is not secured on the CAN FD bus (`dbc.fd`)
 
 
 class Codec(NamedTuple):

@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 649465f41d1d7607) by dbc/codegen.py: do not edit.
+"""GENERATED from dbc/shuttle.dbc (sha256 8c9f11341cd06b4e) by dbc/codegen.py: do not edit.
 
 Straight-line integer pack and unpack per message, with C semantics: a raw value is
 masked to its length before it is shifted in; a signed one is sign-extended by

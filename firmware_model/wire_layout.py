@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 649465f41d1d7607) by dbc/codegen.py: do not edit."""
+"""GENERATED from dbc/shuttle.dbc (sha256 8c9f11341cd06b4e) by dbc/codegen.py: do not edit."""
 
 from firmware_model.layout import MessageLayout, SignalLayout
 
@@ -11,6 +11,7 @@ VCU_TRQ_CMD_FL = MessageLayout(
         SignalLayout("TrqCmd_Mode", 13, 2, False, 0, 2, (1, 1), ""),
         SignalLayout("TrqCmd_Setpoint", 16, 16, True, -20000, 20000, (1, 100), "Nm"),
     ),
+    0x20A0,
 )
 VCU_TRQ_CMD_FR = MessageLayout(
     "VCU_TRQ_CMD_FR", 0x0A1, 4, 10, 0x10A1, "VCU",
@@ -21,6 +22,7 @@ VCU_TRQ_CMD_FR = MessageLayout(
         SignalLayout("TrqCmd_Mode", 13, 2, False, 0, 2, (1, 1), ""),
         SignalLayout("TrqCmd_Setpoint", 16, 16, True, -20000, 20000, (1, 100), "Nm"),
     ),
+    0x20A1,
 )
 VCU_TRQ_CMD_RL = MessageLayout(
     "VCU_TRQ_CMD_RL", 0x0A2, 4, 10, 0x10A2, "VCU",
@@ -31,6 +33,7 @@ VCU_TRQ_CMD_RL = MessageLayout(
         SignalLayout("TrqCmd_Mode", 13, 2, False, 0, 2, (1, 1), ""),
         SignalLayout("TrqCmd_Setpoint", 16, 16, True, -20000, 20000, (1, 100), "Nm"),
     ),
+    0x20A2,
 )
 VCU_TRQ_CMD_RR = MessageLayout(
     "VCU_TRQ_CMD_RR", 0x0A3, 4, 10, 0x10A3, "VCU",
@@ -41,6 +44,7 @@ VCU_TRQ_CMD_RR = MessageLayout(
         SignalLayout("TrqCmd_Mode", 13, 2, False, 0, 2, (1, 1), ""),
         SignalLayout("TrqCmd_Setpoint", 16, 16, True, -20000, 20000, (1, 100), "Nm"),
     ),
+    0x20A3,
 )
 DRIVER_DEMAND = MessageLayout(
     "DRIVER_DEMAND", 0x100, 5, 10, 0x1100, "DRIVER",
@@ -52,6 +56,7 @@ DRIVER_DEMAND = MessageLayout(
         SignalLayout("Drv_TorqueDemand", 16, 16, True, -32000, 32000, (1, 4), "Nm"),
         SignalLayout("Drv_BrakeDemand", 32, 8, False, 0, 200, (1, 2), "%"),
     ),
+    0x2100,
 )
 BMS_STATUS = MessageLayout(
     "BMS_STATUS", 0x110, 8, 10, 0x1110, "BMS",
@@ -66,6 +71,7 @@ BMS_STATUS = MessageLayout(
         SignalLayout("Bms_PackCurrent", 32, 16, True, -15000, 15000, (1, 10), "A"),
         SignalLayout("Bms_Soc", 48, 16, False, 0, 10000, (1, 100), "%"),
     ),
+    0x2110,
 )
 BMS_LIMITS = MessageLayout(
     "BMS_LIMITS", 0x111, 8, 100, 0x1111, "BMS",
@@ -77,6 +83,7 @@ BMS_LIMITS = MessageLayout(
         SignalLayout("BmsLim_DischargeCurrent", 48, 8, False, 0, 250, (4, 1), "A"),
         SignalLayout("BmsLim_ChargeCurrent", 56, 8, False, 0, 250, (4, 1), "A"),
     ),
+    0x2111,
 )
 INV_FL_STATUS = MessageLayout(
     "INV_FL_STATUS", 0x120, 8, 10, 0x1120, "INV_FL",
@@ -89,6 +96,7 @@ INV_FL_STATUS = MessageLayout(
         SignalLayout("Inv_TorqueActual", 32, 16, True, -30000, 30000, (1, 100), "Nm"),
         SignalLayout("Inv_DcCurrent", 48, 16, True, -30000, 30000, (1, 100), "A"),
     ),
+    0x2120,
 )
 INV_FR_STATUS = MessageLayout(
     "INV_FR_STATUS", 0x121, 8, 10, 0x1121, "INV_FR",
@@ -101,6 +109,7 @@ INV_FR_STATUS = MessageLayout(
         SignalLayout("Inv_TorqueActual", 32, 16, True, -30000, 30000, (1, 100), "Nm"),
         SignalLayout("Inv_DcCurrent", 48, 16, True, -30000, 30000, (1, 100), "A"),
     ),
+    0x2121,
 )
 INV_RL_STATUS = MessageLayout(
     "INV_RL_STATUS", 0x122, 8, 10, 0x1122, "INV_RL",
@@ -113,6 +122,7 @@ INV_RL_STATUS = MessageLayout(
         SignalLayout("Inv_TorqueActual", 32, 16, True, -30000, 30000, (1, 100), "Nm"),
         SignalLayout("Inv_DcCurrent", 48, 16, True, -30000, 30000, (1, 100), "A"),
     ),
+    0x2122,
 )
 INV_RR_STATUS = MessageLayout(
     "INV_RR_STATUS", 0x123, 8, 10, 0x1123, "INV_RR",
@@ -125,6 +135,7 @@ INV_RR_STATUS = MessageLayout(
         SignalLayout("Inv_TorqueActual", 32, 16, True, -30000, 30000, (1, 100), "Nm"),
         SignalLayout("Inv_DcCurrent", 48, 16, True, -30000, 30000, (1, 100), "A"),
     ),
+    0x2123,
 )
 VCU_STATUS = MessageLayout(
     "VCU_STATUS", 0x130, 7, 10, 0x1130, "VCU",
@@ -151,6 +162,7 @@ VCU_STATUS = MessageLayout(
         SignalLayout("Vcu_FltVdcImplausible", 38, 1, False, 0, 1, (1, 1), ""),
         SignalLayout("Vcu_VdcUsed", 40, 16, False, 0, 20000, (1, 100), "V"),
     ),
+    0x2130,
 )
 HIL_TICK = MessageLayout(
     "HIL_TICK", 0x7F0, 6, 0, 0x17F0, "HIL",
@@ -159,6 +171,7 @@ HIL_TICK = MessageLayout(
         SignalLayout("Hil_Counter", 8, 4, False, 0, 14, (1, 1), ""),
         SignalLayout("Hil_Tick", 16, 32, False, 0, 4294967295, (1, 1), ""),
     ),
+    0x0000,
 )
 HIL_TICK_ACK = MessageLayout(
     "HIL_TICK_ACK", 0x7F1, 6, 0, 0x17F1, "VCU",
@@ -167,7 +180,10 @@ HIL_TICK_ACK = MessageLayout(
         SignalLayout("HilAck_Counter", 8, 4, False, 0, 14, (1, 1), ""),
         SignalLayout("HilAck_Tick", 16, 32, False, 0, 4294967295, (1, 1), ""),
     ),
+    0x0000,
 )
 
+# the senders of secured messages, each with its key
+SECOC_SENDERS = ('VCU', 'DRIVER', 'BMS', 'INV_FL', 'INV_FR', 'INV_RL', 'INV_RR')
 MESSAGES: dict[int, MessageLayout] = {m.frame_id: m for m in (VCU_TRQ_CMD_FL, VCU_TRQ_CMD_FR, VCU_TRQ_CMD_RL, VCU_TRQ_CMD_RR, DRIVER_DEMAND, BMS_STATUS, BMS_LIMITS, INV_FL_STATUS, INV_FR_STATUS, INV_RL_STATUS, INV_RR_STATUS, VCU_STATUS, HIL_TICK, HIL_TICK_ACK,)}
 BY_NAME: dict[str, MessageLayout] = {m.name: m for m in MESSAGES.values()}
