@@ -27,7 +27,7 @@ RX_NAMES = ("driver", "bms", "limits", "inv_fl", "inv_fr", "inv_rl", "inv_rr")
 TIMEOUT_TICKS = (3, 3, 30, 3, 3, 3, 3)
 
 # rx_errors bits, set by the receive path for the step
-RXERR_CRC, RXERR_COUNTER = 1, 2
+RXERR_CRC, RXERR_COUNTER, RXERR_AUTH = 1, 2, 4  # RXERR_AUTH: a secured frame failed SecOC
 
 # the VCU's fault word; on the wire, bit b is the b-th Vcu_Flt* signal of VCU_STATUS (the DBC)
 FLT_DRIVER_STALE = 1 << 0
@@ -42,7 +42,8 @@ FLT_BATTERY = 1 << 11
 FLT_INVERTER = 1 << 12
 FLT_BRAKE_OVERRIDE = 1 << 13
 FLT_VDC_PLAUSIBILITY = 1 << 14
-N_FAULT_FLAGS = 15
+FLT_AUTH = 1 << 15  # a secured frame failed SecOC (MAC, freshness, form): the CAN FD bus with SecOC only
+N_FAULT_FLAGS = 16
 
 # Driver
 DRV_MODE_DRIVE = 1  # Drv_Mode: NEUTRAL and REVERSE give no torque (reverse is outside this reference)

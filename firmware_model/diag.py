@@ -90,6 +90,9 @@ DTCS = (
         "Brake pedal position / accelerator pedal position incompatible (brake override)"),
     Dtc("P0A1F", FTB_PLAUSIBILITY, config.FLT_VDC_PLAUSIBILITY, *_IMMEDIATE,
         "Battery energy control module: signal plausibility failure (pack voltage against its SOC and current)"),
+    Dtc("U1101", FTB_NONE, config.FLT_AUTH, *_EVENT,
+        f"Secured message failed authentication (SecOC: authenticator, freshness value or form; {_RX}); J2012 "
+        "names no such failure: a manufacturer-controlled code"),
 )  # fmt: skip
 
 # -- Snapshot (freeze frame) and data identifiers ----------------------------------------------------------

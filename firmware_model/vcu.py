@@ -40,6 +40,7 @@ from firmware_model.config import (
     CMD_TORQUE,
     DEGRADED,
     DRV_MODE_DRIVE,
+    FLT_AUTH,
     FLT_BATTERY,
     FLT_BMS_STALE,
     FLT_BRAKE_OVERRIDE,
@@ -60,6 +61,7 @@ from firmware_model.config import (
     RX_DRIVER,
     RX_INV0,
     RX_LIMITS,
+    RXERR_AUTH,
     RXERR_COUNTER,
     RXERR_CRC,
     SAFE,
@@ -256,6 +258,7 @@ class Vcu:
         flags |= range_flag | override
         flags |= FLT_CRC if inp.rx_errors & RXERR_CRC else 0
         flags |= FLT_COUNTER if inp.rx_errors & RXERR_COUNTER else 0
+        flags |= FLT_AUTH if inp.rx_errors & RXERR_AUTH else 0
         moving = any(v != 0 for v in self.setpoint)
         driving = s.drv_ready == 1 and s.drv_mode == DRV_MODE_DRIVE
         enable = 1 if moving or (driving and self.mode != SAFE) else 0

@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 8c9f11341cd06b4e) by dbc/codegen.py: do not edit.
+"""GENERATED from dbc/shuttle.dbc (sha256 378e9a9c787ebe01) by dbc/codegen.py: do not edit.
 
 Straight-line integer pack and unpack per message, with C semantics: a raw value is
 masked to its length before it is shifted in; a signed one is sign-extended by
@@ -369,9 +369,9 @@ def unpack_inv_rr_status(d: bytes) -> list[int] | None:
     return [d[0], w >> 8 & 0xF, inv_state, inv_derate, inv_motor_speed, inv_torque_actual, inv_dc_current]
 
 
-def pack_vcu_status(counter: int, vcu_mode: int, vcu_strategy: int, vcu_gamma: int, vcu_flt_driver_stale: int, vcu_flt_bms_stale: int, vcu_flt_bms_limits_stale: int, vcu_flt_inv_fl_stale: int, vcu_flt_inv_fr_stale: int, vcu_flt_inv_rl_stale: int, vcu_flt_inv_rr_stale: int, vcu_flt_crc_error: int, vcu_flt_counter_error: int, vcu_flt_out_of_range: int, vcu_flt_speed_implausible: int, vcu_flt_battery_fault: int, vcu_flt_inverter_fault: int, vcu_flt_brake_override: int, vcu_flt_vdc_implausible: int, vcu_vdc_used: int) -> bytearray:
+def pack_vcu_status(counter: int, vcu_mode: int, vcu_strategy: int, vcu_gamma: int, vcu_flt_driver_stale: int, vcu_flt_bms_stale: int, vcu_flt_bms_limits_stale: int, vcu_flt_inv_fl_stale: int, vcu_flt_inv_fr_stale: int, vcu_flt_inv_rl_stale: int, vcu_flt_inv_rr_stale: int, vcu_flt_crc_error: int, vcu_flt_counter_error: int, vcu_flt_out_of_range: int, vcu_flt_speed_implausible: int, vcu_flt_battery_fault: int, vcu_flt_inverter_fault: int, vcu_flt_brake_override: int, vcu_flt_vdc_implausible: int, vcu_flt_auth_error: int, vcu_vdc_used: int) -> bytearray:
     """VCU_STATUS: raw payload -> frame, alive counter and CRC filled."""
-    b = ((counter & 0xF) << 8 | (vcu_mode & 0x3) << 12 | (vcu_strategy & 0x3) << 14 | (vcu_gamma & 0xFF) << 16 | (vcu_flt_driver_stale & 0x1) << 24 | (vcu_flt_bms_stale & 0x1) << 25 | (vcu_flt_bms_limits_stale & 0x1) << 26 | (vcu_flt_inv_fl_stale & 0x1) << 27 | (vcu_flt_inv_fr_stale & 0x1) << 28 | (vcu_flt_inv_rl_stale & 0x1) << 29 | (vcu_flt_inv_rr_stale & 0x1) << 30 | (vcu_flt_crc_error & 0x1) << 31 | (vcu_flt_counter_error & 0x1) << 32 | (vcu_flt_out_of_range & 0x1) << 33 | (vcu_flt_speed_implausible & 0x1) << 34 | (vcu_flt_battery_fault & 0x1) << 35 | (vcu_flt_inverter_fault & 0x1) << 36 | (vcu_flt_brake_override & 0x1) << 37 | (vcu_flt_vdc_implausible & 0x1) << 38 | (vcu_vdc_used & 0xFFFF) << 40).to_bytes(7, "little")
+    b = ((counter & 0xF) << 8 | (vcu_mode & 0x3) << 12 | (vcu_strategy & 0x3) << 14 | (vcu_gamma & 0xFF) << 16 | (vcu_flt_driver_stale & 0x1) << 24 | (vcu_flt_bms_stale & 0x1) << 25 | (vcu_flt_bms_limits_stale & 0x1) << 26 | (vcu_flt_inv_fl_stale & 0x1) << 27 | (vcu_flt_inv_fr_stale & 0x1) << 28 | (vcu_flt_inv_rl_stale & 0x1) << 29 | (vcu_flt_inv_rr_stale & 0x1) << 30 | (vcu_flt_crc_error & 0x1) << 31 | (vcu_flt_counter_error & 0x1) << 32 | (vcu_flt_out_of_range & 0x1) << 33 | (vcu_flt_speed_implausible & 0x1) << 34 | (vcu_flt_battery_fault & 0x1) << 35 | (vcu_flt_inverter_fault & 0x1) << 36 | (vcu_flt_brake_override & 0x1) << 37 | (vcu_flt_vdc_implausible & 0x1) << 38 | (vcu_flt_auth_error & 0x1) << 39 | (vcu_vdc_used & 0xFFFF) << 40).to_bytes(7, "little")
     frame = bytearray(b)
     frame[0] = _T[_T[_T[_T[_T[_T[0x11 ^ b[1]] ^ b[2]] ^ b[3]] ^ b[4]] ^ b[5]] ^ b[6]]
     return frame
@@ -409,10 +409,11 @@ def unpack_vcu_status(d: bytes) -> list[int] | None:
     vcu_flt_inverter_fault = w >> 36 & 0x1
     vcu_flt_brake_override = w >> 37 & 0x1
     vcu_flt_vdc_implausible = w >> 38 & 0x1
+    vcu_flt_auth_error = w >> 39 & 0x1
     vcu_vdc_used = w >> 40 & 0xFFFF
     if vcu_vdc_used > 20000:
         return None
-    return [d[0], w >> 8 & 0xF, vcu_mode, vcu_strategy, vcu_gamma, vcu_flt_driver_stale, vcu_flt_bms_stale, vcu_flt_bms_limits_stale, vcu_flt_inv_fl_stale, vcu_flt_inv_fr_stale, vcu_flt_inv_rl_stale, vcu_flt_inv_rr_stale, vcu_flt_crc_error, vcu_flt_counter_error, vcu_flt_out_of_range, vcu_flt_speed_implausible, vcu_flt_battery_fault, vcu_flt_inverter_fault, vcu_flt_brake_override, vcu_flt_vdc_implausible, vcu_vdc_used]
+    return [d[0], w >> 8 & 0xF, vcu_mode, vcu_strategy, vcu_gamma, vcu_flt_driver_stale, vcu_flt_bms_stale, vcu_flt_bms_limits_stale, vcu_flt_inv_fl_stale, vcu_flt_inv_fr_stale, vcu_flt_inv_rl_stale, vcu_flt_inv_rr_stale, vcu_flt_crc_error, vcu_flt_counter_error, vcu_flt_out_of_range, vcu_flt_speed_implausible, vcu_flt_battery_fault, vcu_flt_inverter_fault, vcu_flt_brake_override, vcu_flt_vdc_implausible, vcu_flt_auth_error, vcu_vdc_used]
 
 
 def pack_hil_tick(counter: int, hil_tick: int) -> bytearray:

@@ -1,4 +1,4 @@
-"""GENERATED from dbc/shuttle.dbc (sha256 8c9f11341cd06b4e) by dbc/codegen.py: do not edit."""
+"""GENERATED from dbc/shuttle.dbc (sha256 378e9a9c787ebe01) by dbc/codegen.py: do not edit."""
 
 from firmware_model.layout import MessageLayout, SignalLayout
 
@@ -160,6 +160,7 @@ VCU_STATUS = MessageLayout(
         SignalLayout("Vcu_FltInverterFault", 36, 1, False, 0, 1, (1, 1), ""),
         SignalLayout("Vcu_FltBrakeOverride", 37, 1, False, 0, 1, (1, 1), ""),
         SignalLayout("Vcu_FltVdcImplausible", 38, 1, False, 0, 1, (1, 1), ""),
+        SignalLayout("Vcu_FltAuthError", 39, 1, False, 0, 1, (1, 1), ""),
         SignalLayout("Vcu_VdcUsed", 40, 16, False, 0, 20000, (1, 100), "V"),
     ),
     0x2130,

@@ -566,6 +566,7 @@ void vcu_step_with(vcu_state_t *state, const gt_cal_t *cal, const vcu_inputs_t *
     flags |= range_flag | override;
     flags |= ((in->rx_errors & VCU_RXERR_CRC) != 0) ? VCU_FLT_CRC : 0;
     flags |= ((in->rx_errors & VCU_RXERR_COUNTER) != 0) ? VCU_FLT_COUNTER : 0;
+    flags |= ((in->rx_errors & VCU_RXERR_AUTH) != 0) ? VCU_FLT_AUTH : 0;
     out->enable = 0;
     if ((moving != 0) || ((driving(s) != 0) && (state->mode != VCU_SAFE))) {
         out->enable = 1;
