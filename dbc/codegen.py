@@ -205,6 +205,7 @@ typedef struct {{
 
 #define WIRE_MESSAGES ({messages}U)
 #define WIRE_SECOC_SENDERS ({senders}U) /* {sender_names} */
+#define WIRE_SECOC_SENDER_VCU ({vcu}U) /* the ECU's own key */
 #define WIRE_MAX_SIGNALS ({max_signals}U)
 
 extern const wire_message_t wire_messages[WIRE_MESSAGES]; /* by frame ID, ascending */
@@ -224,8 +225,10 @@ bool wire_in_range(uint32_t frame_id, const int64_t *raw);
 def _glue_header(db: cantools.database.can.Database) -> str:
     messages = signal_messages(db)
     senders = secoc_senders(db)
-    return GLUE_HEADER.format(messages=len(messages), max_signals=max(len(m.signals) for m in messages),
-                              senders=len(senders), sender_names=", ".join(senders))  # fmt: skip
+    return GLUE_HEADER.format(
+        messages=len(messages), max_signals=max(len(m.signals) for m in messages), senders=len(senders),
+        sender_names=", ".join(senders), vcu=senders.index("VCU"),
+    )  # fmt: skip
 
 
 def _range_checks(m: cantools.database.can.Message) -> list[str]:

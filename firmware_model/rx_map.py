@@ -8,7 +8,7 @@ next step and sets its fresh bit; rejections of the step become `rx_errors`.
 
 from __future__ import annotations
 
-from firmware_model.config import RX_BMS, RX_DRIVER, RX_INV0, RX_LIMITS, RXERR_COUNTER, RXERR_CRC
+from firmware_model.config import RX_BMS, RX_DRIVER, RX_INV0, RX_LIMITS, RXERR_AUTH, RXERR_COUNTER, RXERR_CRC
 from firmware_model.io import Inputs
 from firmware_model.layout import MessageLayout
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS
@@ -16,7 +16,8 @@ from firmware_model.wire_rx import Rejection, WireReceiver
 
 INVERTER_IDS = tuple(INV_FL_STATUS.frame_id + w for w in range(4))
 _INV_FIRST, _INV_LAST = INVERTER_IDS[0], INVERTER_IDS[-1]
-_ERRORS = {Rejection.BAD_CRC: RXERR_CRC, Rejection.COUNTER_REPEAT: RXERR_COUNTER, Rejection.COUNTER_JUMP: RXERR_COUNTER}
+_ERRORS = {Rejection.BAD_CRC: RXERR_CRC, Rejection.COUNTER_REPEAT: RXERR_COUNTER, Rejection.COUNTER_JUMP: RXERR_COUNTER,
+           Rejection.AUTHENTICATION: RXERR_AUTH}  # fmt: skip
 
 
 class Mailbox:

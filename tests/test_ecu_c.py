@@ -9,11 +9,15 @@ import pytest
 
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
+from firmware_model.secoc import Verdict
+from firmware_model.secoc_port import FdBus
 from firmware_model.vcu import Vcu
+from firmware_model.wire_layout import SECOC_SENDERS
 from firmware_model.wire_rx import Rejection
+from hil.bench.frames import FRAME_BRS, FRAME_FDF, frame_flags
 from hil.bench.vcu_node import VcuLogic
 from hil.ecu.host_c import CVcu
-from tests.vcu_inputs import frame_steps
+from tests.vcu_inputs import TEST_KEYS, frame_steps, secured_steps
 
 
 def drive(logic, steps) -> list[list[tuple[int, bytes]]]:
@@ -32,19 +36,28 @@ def drive(logic, steps) -> list[list[tuple[int, bytes]]]:
     return answers
 
 
-@pytest.mark.parametrize("strategy", [0, 1, 2])
-def test_the_c_application_answers_seeded_bus_traffic_frame_for_frame_as_the_python_node(vcu_c, strategy):
+@pytest.mark.parametrize(
+    ("strategy", "bus"), [(0, "classical"), (1, "classical"), (2, "classical"), (2, "fd"), (0, "secoc"), (2, "secoc")]
+)
+def test_the_c_application_answers_seeded_bus_traffic_frame_for_frame_as_the_python_node(vcu_c, strategy, bus):
+    fd = {"classical": None, "fd": FdBus(), "secoc": FdBus(TEST_KEYS)}[bus]
     steps = frame_steps(strategy + 100, 3000)
-    python = VcuLogic(Vcu(CALIBRATION, strategy))
-    c = CVcu(vcu_c, strategy).node_logic()
+    if fd is not None:
+        steps = secured_steps(steps, fd.keys, strategy)
+    python = VcuLogic(Vcu(CALIBRATION, strategy), fd)
+    c = CVcu(vcu_c, strategy).node_logic(fd)
     assert drive(c, steps) == drive(python, steps)
     rejected = python.mailbox.receiver.rejected
     assert list(c.counts.rejected) == rejected
     assert c.counts.accepted == python.mailbox.receiver.accepted
     assert c.steps == python.steps
-    # the traffic reaches every rejection and the accepted path, and the ticks are answered
-    assert all(rejected[why] > 0 for why in Rejection)
+    # the traffic reaches every rejection (SecOC's on its bus) and the accepted path, and the ticks are answered
+    assert all(rejected[why] > 0 for why in Rejection if why != Rejection.AUTHENTICATION or bus == "secoc")
     assert python.steps > 2000
+    if fd is not None:
+        assert c.secoc_verdicts() == python.fd.verdicts
+        reached = {Verdict(v) for v, n in enumerate(python.fd.verdicts) if n}
+        assert reached == ({Verdict.AUTHENTIC} if bus == "fd" else set(Verdict))
 
 
 def test_the_c_application_answers_hil_tick_end_with_nothing_and_start_with_its_ack_alone(vcu_c):
@@ -96,8 +109,9 @@ def test_a_valid_frame_of_every_dbc_message_is_accepted_by_the_c_and_the_python_
 
 def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan_and_ubsan(tmp_path):
     """ASan + UBSan on the whole ECU (receive path, mailbox, step, transmit, tick) over seeded bus traffic:
-    damaged, repeated, foreign and CAN FD frames among the plant's; each answer equals the Python node's, and
-    its frames are classical 11-bit ones with nothing set past their length."""
+    damaged, repeated, foreign and CAN FD frames among the plant's, on the classical bus and on the FD bus with
+    SecOC (forged, replayed, flipped); each answer equals the Python node's, and its frames are 11-bit ones,
+    classical or FD with the bit-rate switch, with nothing set past their length."""
     import struct
     import subprocess
 
@@ -105,16 +119,20 @@ def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan
     from tests.sanitize import build_sanitized
 
     exe = build_sanitized("ecu_driver", tmp_path, write_ecu_sources(tmp_path, CALIBRATION))
-    for strategy in (0, 2):
+    for strategy, fd in ((0, None), (2, None), (2, FdBus(TEST_KEYS))):
         frames = [msg for step in frame_steps(strategy + 200, 1500) for msg in step]
-        python, expected, records = VcuLogic(Vcu(CALIBRATION, strategy)), [], []
+        if fd is not None:
+            frames = [msg for step in secured_steps([frames], fd.keys, 7) for msg in step]
+        python, expected, records = VcuLogic(Vcu(CALIBRATION, strategy), fd), [], []
         for msg in frames:
             tick = python.receive(msg)
-            expected.append([(f.arbitration_id, bytes(f.data)) for f in (python.on_tick(tick) if tick >= 0 else [])])
-            data = bytes(msg.data)[:8]  # a CAN FD payload beyond 8 bytes: its length says what it was
-            flags_ide = 1 if msg.is_extended_id else 0
-            records.append(struct.pack("<IBBxx8s", msg.arbitration_id, len(msg.data), flags_ide, data))
-        proc = subprocess.run([str(exe), str(strategy)], input=b"".join(records), capture_output=True, check=False)
+            answer = python.on_tick(tick) if tick >= 0 else []
+            expected.append([(f.arbitration_id, bytes(f.data), f.is_fd) for f in answer])
+            data = bytes(msg.data)[:64]
+            records.append(struct.pack("<IBBxx64s", msg.arbitration_id, len(msg.data), frame_flags(msg), data))
+        args, keys = ([], b"") if fd is None else (["2"], b"".join(fd.keys[s] for s in SECOC_SENDERS))
+        proc = subprocess.run([str(exe), str(strategy), *args], input=keys + b"".join(records), capture_output=True,
+                              check=False)  # fmt: skip
         assert proc.returncode == 0, proc.stderr.decode()[-2000:]
         got, at = [], 0
         for _ in frames:
@@ -122,9 +140,10 @@ def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan
             at += 4
             answer = []
             for _ in range(n):
-                fid, dlc, flags, reserved, data = struct.unpack_from("<IBBH8s", proc.stdout, at)
-                assert (flags, reserved) == (0, 0) and not any(data[dlc:])  # classical 11-bit, nothing else set
-                answer.append((fid, data[:dlc]))
-                at += 16
+                fid, dlc, flags, reserved, data = struct.unpack_from("<IBBH64s", proc.stdout, at)
+                fd_frame = flags == FRAME_FDF | FRAME_BRS  # 11-bit; FD with the bit-rate switch, or classical
+                assert (flags in (0, FRAME_FDF | FRAME_BRS), reserved) == (True, 0) and not any(data[dlc:])
+                answer.append((fid, data[:dlc], fd_frame))
+                at += 72
             got.append(answer)
         assert at == len(proc.stdout) and got == expected

@@ -14,6 +14,7 @@ from firmware_model.calibration import CALIBRATION
 from firmware_model.config import N_RX
 from firmware_model.io import INVERTER_SOURCES, SOURCES, Inputs
 from firmware_model.rx_map import Mailbox
+from firmware_model.secoc_port import SECURED_IDS, SecocPort
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES
 from hil.bench.clock import TICK
@@ -223,6 +224,43 @@ def frame_steps(seed: int, steps: int) -> list[list[can.Message]]:
                 tick_counter = (tick_counter + 1) % 15
             frames.append(_message(TICK_ID, bytes(tick)))
         out.append(frames)
+    return out
+
+
+PLANT_SENDERS = ("DRIVER", "BMS", "INV_FL", "INV_FR", "INV_RL", "INV_RR")
+TEST_KEYS = {sender: bytes([i]) * 16 for i, sender in enumerate(("VCU", *PLANT_SENDERS), start=1)}
+
+
+def secured_steps(steps: list[list[can.Message]], keys: dict[str, bytes] | None, seed: int) -> list[list]:
+    """`frame_steps`' traffic on the CAN FD bus: the plant's secured frames protected by its senders (`keys`;
+    None: no SecOC), now and then a bit flipped in the 20 bytes, a replay of the message's last frame, its
+    classical frame, a frame whose freshness value jumps ahead, or one made with another key."""
+    rng = random.Random(seed)
+    port, wrong = SecocPort(keys, PLANT_SENDERS), SecocPort({s: bytes(16) for s in TEST_KEYS}, PLANT_SENDERS)
+    last: dict[int, bytes] = {}
+    out = []
+    for frames in steps:
+        secured = []
+        for msg in frames:
+            fid = msg.arbitration_id
+            if fid not in SECURED_IDS or msg.is_extended_id or msg.is_fd:
+                secured.append(msg)
+                continue
+            how = rng.random()
+            if how < 0.02:  # classical, where an FD frame belongs
+                secured.append(msg)
+                continue
+            if how < 0.03 and fid in port.senders:
+                port.senders[fid].freshness += rng.choice((40, 5000, 40000))
+            data = bytearray((wrong if how > 0.99 else port).protect(fid, bytes(msg.data)))
+            if 0.03 <= how < 0.06:
+                data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+            elif 0.06 <= how < 0.08 and fid in last:
+                data = bytearray(last[fid])
+            last[fid] = bytes(data)
+            secured.append(can.Message(arbitration_id=fid, data=bytes(data), is_extended_id=False, is_fd=True,
+                                       bitrate_switch=True))  # fmt: skip
+        out.append(secured)
     return out
 
 

@@ -21,7 +21,7 @@ SECRETS = (0x5EC0CA1B, 0x0DA0F00D)
 
 class Frame(ctypes.Structure):
     _fields_ = [("id", ctypes.c_uint32), ("dlc", ctypes.c_uint8), ("flags", ctypes.c_uint8),
-                ("reserved", ctypes.c_uint8 * 2), ("data", ctypes.c_uint8 * 8)]  # fmt: skip
+                ("reserved", ctypes.c_uint8 * 2), ("data", ctypes.c_uint8 * 64)]  # fmt: skip
 
 
 def build(out: Path) -> ctypes.CDLL:

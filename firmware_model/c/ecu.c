@@ -103,7 +103,75 @@ const uint8_t *ecu_dtc_image(ecu_t *ecu, uint32_t *size)
     return dtc_image(&ecu->dtc, size);
 }
 
-/* wire_rx.WireReceiver.receive: identifier, length, E2E (CRC, then alive counter), then the DBC ranges. */
+bool ecu_set_bus(ecu_t *ecu, uint32_t bus, const uint8_t *keys, uint32_t length)
+{
+    bool ok = false;
+    if (bus == (uint32_t)ECU_BUS_FD) {
+        ecu->bus = bus;
+        ok = true;
+    } else if ((bus == (uint32_t)ECU_BUS_FD_SECOC) && (keys != NULL) &&
+               (length == (WIRE_SECOC_SENDERS * SECOC_KEY_BYTES))) {
+        uint32_t i;
+        for (i = 0U; i < WIRE_SECOC_SENDERS; i++) {
+            cmac_init(&ecu->secoc_keys[i], &keys[i * SECOC_KEY_BYTES]);
+        }
+        ecu->bus = bus;
+        ok = true;
+    } else {
+        /* ECU_BUS_CLASSICAL is the state ecu_init leaves; anything else is refused */
+    }
+    return ok;
+}
+
+const uint32_t *ecu_secoc_verdicts(const ecu_t *ecu)
+{
+    return ecu->secoc_verdicts;
+}
+
+/* The classical bytes of an identified message: E2E (CRC, then alive counter), then the DBC ranges. */
+static bool accept(ecu_t *ecu, int32_t index, const can_frame_t *frame, uint32_t *tick)
+{
+    bool is_tick = false;
+    const uint8_t dlc = wire_messages[index].dlc;
+    const e2e_p01_status_t status = e2e_p01_check(&ecu->rx[index], frame->data, dlc);
+    int64_t raw[WIRE_MAX_SIGNALS];
+    if (status == E2E_P01_WRONG_CRC) {
+        reject(ecu, ECU_REJECT_BAD_CRC, VCU_RXERR_CRC);
+    } else if (status == E2E_P01_REPEATED) {
+        reject(ecu, ECU_REJECT_COUNTER_REPEAT, VCU_RXERR_COUNTER);
+    } else if (status == E2E_P01_WRONG_SEQUENCE) {
+        reject(ecu, ECU_REJECT_COUNTER_JUMP, VCU_RXERR_COUNTER);
+    } else if ((wire_unpack(frame->id, frame->data, dlc, raw) != 0) || !wire_in_range(frame->id, raw)) {
+        reject(ecu, ECU_REJECT_OUT_OF_RANGE, 0);
+    } else {
+        ecu->counts.accepted++;
+        file(&ecu->inputs, frame->id, raw);
+        if (frame->id == SHUTTLE_WIRE_HIL_TICK_FRAME_ID) {
+            *tick = (uint32_t)raw[2];
+            is_tick = true;
+        }
+    }
+    return is_tick;
+}
+
+/* secoc_port.SecocPort.check: a secured frame's verdict (AUTHENTIC on the FD bus without SecOC); the ECU's own
+ * messages it does not check, so a frame of one is refused */
+static secoc_verdict_t check(ecu_t *ecu, int32_t index, const can_frame_t *frame)
+{
+    secoc_verdict_t verdict = SECOC_AUTHENTIC;
+    if (ecu->bus == (uint32_t)ECU_BUS_FD_SECOC) {
+        const uint8_t sender = wire_messages[index].sender;
+        verdict = (sender == WIRE_SECOC_SENDER_VCU)
+                      ? SECOC_MAC_FAILED
+                      : secoc_verify(&ecu->secoc_rx[index], &ecu->secoc_keys[sender],
+                                     wire_messages[index].secoc_data_id, frame->data, frame->dlc);
+    }
+    ecu->secoc_verdicts[verdict]++;
+    return verdict;
+}
+
+/* wire_rx.WireReceiver.receive: identifier, length (on the FD bus, a secured message's 20 bytes and SecOC),
+ * then `accept`. */
 bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick)
 {
     bool is_tick = false;
@@ -116,27 +184,18 @@ bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick)
         ecu_diag_frame(ecu, frame, frame->id == SHUTTLE_WIRE_DIAG_FUNCTIONAL_FRAME_ID); /* ISO-TP's, the same */
     } else if (index < 0) {
         reject(ecu, ECU_REJECT_UNKNOWN_ID, 0);
+    } else if ((ecu->bus != (uint32_t)ECU_BUS_CLASSICAL) && (wire_messages[index].secoc_data_id != 0U)) {
+        if (frame->dlc != SECOC_FRAME_BYTES) {
+            reject(ecu, ECU_REJECT_WRONG_DLC, 0);
+        } else if (check(ecu, index, frame) != SECOC_AUTHENTIC) {
+            reject(ecu, ECU_REJECT_AUTHENTICATION, VCU_RXERR_AUTH);
+        } else {
+            is_tick = accept(ecu, index, frame, tick);
+        }
     } else if (frame->dlc != wire_messages[index].dlc) {
         reject(ecu, ECU_REJECT_WRONG_DLC, 0);
     } else {
-        const e2e_p01_status_t status = e2e_p01_check(&ecu->rx[index], frame->data, frame->dlc);
-        int64_t raw[WIRE_MAX_SIGNALS];
-        if (status == E2E_P01_WRONG_CRC) {
-            reject(ecu, ECU_REJECT_BAD_CRC, VCU_RXERR_CRC);
-        } else if (status == E2E_P01_REPEATED) {
-            reject(ecu, ECU_REJECT_COUNTER_REPEAT, VCU_RXERR_COUNTER);
-        } else if (status == E2E_P01_WRONG_SEQUENCE) {
-            reject(ecu, ECU_REJECT_COUNTER_JUMP, VCU_RXERR_COUNTER);
-        } else if ((wire_unpack(frame->id, frame->data, frame->dlc, raw) != 0) || !wire_in_range(frame->id, raw)) {
-            reject(ecu, ECU_REJECT_OUT_OF_RANGE, 0);
-        } else {
-            ecu->counts.accepted++;
-            file(&ecu->inputs, frame->id, raw);
-            if (frame->id == SHUTTLE_WIRE_HIL_TICK_FRAME_ID) {
-                *tick = (uint32_t)raw[2];
-                is_tick = true;
-            }
-        }
+        is_tick = accept(ecu, index, frame, tick);
     }
     return is_tick;
 }
@@ -160,6 +219,14 @@ static void transmit(ecu_t *ecu, uint32_t frame_id, const int64_t *payload, uint
     (void)wire_pack(frame_id, raw, out->data, out->dlc);
     e2e_p01_protect(out->data, out->dlc, wire_messages[index].data_id, counter);
     ecu->tx_counter[index] = e2e_p01_next_counter(counter);
+    if ((ecu->bus != (uint32_t)ECU_BUS_CLASSICAL) && (wire_messages[index].secoc_data_id != 0U)) {
+        out->dlc = (uint8_t)SECOC_FRAME_BYTES; /* SecOC's fields zero: without SecOC, or the value exhausted */
+        out->flags = (uint8_t)(CAN_FRAME_FDF | CAN_FRAME_BRS);
+        if (ecu->bus == (uint32_t)ECU_BUS_FD_SECOC) {
+            (void)secoc_protect(&ecu->secoc_tx[index], &ecu->secoc_keys[WIRE_SECOC_SENDER_VCU],
+                                wire_messages[index].secoc_data_id, out->data);
+        }
+    }
 }
 
 bool ecu_reply(ecu_t *ecu, can_frame_t *out)
@@ -187,6 +254,9 @@ uint32_t ecu_step(ecu_t *ecu, can_frame_t *out)
     ecu->out = o;
     ecu->inputs.rx_fresh = 0; /* values are held; the next step starts with no fresh bit and no error */
     ecu->inputs.rx_errors = 0;
+    for (w = 0U; w < WIRE_MESSAGES; w++) {
+        secoc_rx_step(&ecu->secoc_rx[w]);
+    }
     for (w = 0U; w < (uint32_t)VCU_WHEELS; w++) { /* tx_map.command_payload: OFF and 0 Nm where no motor is */
         const bool motor = vcu_has_motor((int32_t)w);
         const int64_t command[3] = {motor ? o.enable : 0, motor ? o.cmd_mode : VCU_CMD_OFF, motor ? o.setpoint[w] : 0};

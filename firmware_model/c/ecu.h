@@ -11,6 +11,7 @@
 #include "dtc.h"
 #include "e2e_p01.h"
 #include "isotp.h"
+#include "secoc.h"
 #include "shuttle_wire_glue.h"
 #include "uds.h"
 #include "vcu.h"
@@ -31,8 +32,17 @@ typedef enum {
     ECU_REJECT_COUNTER_REPEAT = 3,
     ECU_REJECT_COUNTER_JUMP = 4,
     ECU_REJECT_OUT_OF_RANGE = 5,
-    ECU_REJECTIONS = 6
+    ECU_REJECT_AUTHENTICATION = 6, /* SecOC refused it (ecu_t.secoc_verdicts says why) */
+    ECU_REJECTIONS = 7
 } ecu_rejection_t;
+
+/* The bus the ECU is on (ecu_set_bus): classical CAN; CAN FD, the secured messages as 20-byte FD frames with
+ * SecOC's fields zero and unchecked; CAN FD with SecOC. */
+typedef enum {
+    ECU_BUS_CLASSICAL = 0,
+    ECU_BUS_FD = 1,
+    ECU_BUS_FD_SECOC = 2
+} ecu_bus_t;
 
 typedef struct {
     uint32_t accepted;
@@ -60,9 +70,20 @@ typedef struct ecu_s {
     uint32_t diag_burst;   /* ISO-TP frames sent in a row */
     int32_t boot_strategy; /* the strategy of ecu_init: an ECUReset starts on it again */
     dtc_memory_t dtc;      /* the DTC memory: an ECUReset keeps it (the platform stores its image) */
+    /* the bus and SecOC: an ECUReset keeps them (a freshness value must not go back); the keys last, beyond
+     * the XCP measurement area and calibration segment */
+    uint32_t bus; /* ecu_bus_t */
+    uint32_t secoc_verdicts[SECOC_VERDICTS]; /* the secured frames checked, by verdict */
+    secoc_rx_t secoc_rx[WIRE_MESSAGES];
+    secoc_tx_t secoc_tx[WIRE_MESSAGES];
+    cmac_key_t secoc_keys[WIRE_SECOC_SENDERS];
 } ecu_t;
 
 bool ecu_init(ecu_t *ecu, int32_t strategy); /* false: an unknown strategy (see vcu_init) */
+/* After ecu_init, on the CAN FD bus: ECU_BUS_FD, or ECU_BUS_FD_SECOC with the senders' keys (WIRE_SECOC_SENDERS
+ * of SECOC_KEY_BYTES, in their order: `length` must be all of them). false, the bus unchanged: another value. */
+bool ecu_set_bus(ecu_t *ecu, uint32_t bus, const uint8_t *keys, uint32_t length);
+const uint32_t *ecu_secoc_verdicts(const ecu_t *ecu); /* SECOC_VERDICTS counts, by secoc_verdict_t */
 /* After ecu_init: the DTC memory a non-volatile image holds (false: refused, the memory stays empty) */
 bool ecu_restore_nv(ecu_t *ecu, const uint8_t *image, uint32_t size);
 /* The DTC memory's image, when it changed since the last call (else NULL): the platform stores it, then says

@@ -56,6 +56,17 @@ def accept_only(bus: can.BusABC, frame_ids: tuple[int, ...]) -> frozenset[int]:
     return frozenset(frame_ids)
 
 
+# the ECU's can_frame_t (firmware_model/c/can_frame.h): its flags and room, for the host C and the PIL bridge
+FRAME_IDE, FRAME_FDF, FRAME_BRS = 0x01, 0x04, 0x08  # CAN_FRAME_IDE, CAN_FRAME_FDF, CAN_FRAME_BRS
+MAX_DLEN = 64  # CANFD_MAX_DLEN
+
+
+def frame_flags(msg: can.Message) -> int:
+    """can_frame_t's flags of a python-can frame."""
+    return ((FRAME_IDE if msg.is_extended_id else 0) | (FRAME_FDF if msg.is_fd else 0)
+            | (FRAME_BRS if msg.bitrate_switch else 0))  # fmt: skip
+
+
 class Frame(can.Message):
     """A can.Message whose copy is cheap: python-can's virtual bus deep-copies every frame for every receiver
     through the constructor and its conversions (about a fifth of a lockstep run); this copy sets the same
@@ -74,10 +85,10 @@ class Frame(can.Message):
 _SCALARS = tuple(s for s in can.Message.__slots__ if s not in ("__weakref__", "data"))
 
 
-def frame(frame_id: int, data: bytes | bytearray, timestamp: float = 0.0) -> Frame:
-    """A classical 11-bit data frame."""
-    # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data
-    return Frame(timestamp, frame_id, False, False, False, None, len(data), data)
+def frame(frame_id: int, data: bytes | bytearray, timestamp: float = 0.0, fd: bool = False, brs: bool = False) -> Frame:
+    """An 11-bit data frame: classical, or CAN FD (`fd`) with the bit-rate switch (`brs`)."""
+    # positional: timestamp, ID, extended, remote, error frame, channel, DLC, data, FD, rx, BRS
+    return Frame(timestamp, frame_id, False, False, False, None, len(data), data, fd, False, brs)
 
 
 class Transmitter:

@@ -17,10 +17,12 @@ import can
 
 from firmware_model.dtc import DtcMemory
 from firmware_model.rx_map import INVERTER_IDS, Mailbox
+from firmware_model.secoc_port import SECURED_IDS, FdBus
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, MESSAGES
+from firmware_model.wire_rx import WireReceiver
 from hil.bench.clock import END, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
-from hil.bench.frames import Transmitter, accept_only
+from hil.bench.frames import Transmitter, accept_only, frame
 
 PLANT_IDS = (DRIVER_DEMAND.frame_id, BMS_STATUS.frame_id, BMS_LIMITS.frame_id, *INVERTER_IDS, TICK.frame_id)
 
@@ -30,10 +32,12 @@ class VcuLogic:
 
     lockstep = True  # the node's clock; a logic that answers HIL_TICK itself (the PIL's) reads it
 
-    def __init__(self, vcu) -> None:
+    def __init__(self, vcu, fd: FdBus | None = None) -> None:
+        """`fd`: on the CAN FD bus (with SecOC when it has keys), else classical CAN."""
         self.vcu = vcu
         self.present = getattr(vcu, "present", (True,) * len(COMMAND_IDS))
-        self.mailbox = Mailbox()
+        self.fd = fd.port({"VCU"}) if fd is not None else None
+        self.mailbox = Mailbox(WireReceiver(fd=self.fd))
         self.commands = [Transmitter(MESSAGES[fid]) for fid in COMMAND_IDS]
         self.status = Transmitter(MESSAGES[STATUS_ID])
         self.ack = Transmitter(TICK_ACK)
@@ -49,7 +53,11 @@ class VcuLogic:
         frames = [tx.frame(command_payload(out, w, self.present[w])) for w, tx in enumerate(self.commands)]
         frames.append(self.status.frame(status_payload(out)))
         self.steps += 1
-        return frames
+        if self.fd is None:
+            return frames
+        self.fd.step()
+        return [frame(f.arbitration_id, self.fd.protect(f.arbitration_id, f.data), fd=True, brs=True)
+                if f.arbitration_id in SECURED_IDS else f for f in frames]  # fmt: skip
 
     def receive(self, msg: can.Message) -> int:
         """One frame into the mailbox; the tick number if it was HIL_TICK, else -1."""
@@ -72,10 +80,10 @@ class VcuLogic:
         """Nothing to release (a logic with a process behind it stops it here)."""
 
 
-def logic_for(vcu) -> VcuLogic:
-    """The node logic of a firmware VCU: its own (`node_logic()`), else the Python frame handling around it."""
+def logic_for(vcu, fd: FdBus | None = None) -> VcuLogic:
+    """The node logic of a firmware VCU: its own (`node_logic(fd)`), else the Python frame handling around it."""
     make = getattr(vcu, "node_logic", None)
-    return make() if make is not None else VcuLogic(vcu)
+    return make(fd) if make is not None else VcuLogic(vcu, fd)
 
 
 class VcuNode:
@@ -108,8 +116,8 @@ class VcuNode:
         return -1
 
     def _send(self, frames: list[can.Message]) -> None:
-        for frame in frames:
-            self.bus.send(frame)
+        for msg in frames:
+            self.bus.send(msg)
 
     def poll(self) -> bool:
         """Lockstep in one thread: answer the frames waiting on the bus up to a HIL_TICK, without blocking;

@@ -25,21 +25,26 @@ from dbc.codegen import write_c
 from firmware_model.calib import Calibration
 from firmware_model.cint import INT32_MAX, INT32_MIN, sat
 from firmware_model.io import Inputs, Outputs
-from firmware_model.render import c_cal_map, c_config, c_tables, xcp_ids
+from firmware_model.render import c_cal_map, c_config, c_secoc_profile, c_tables, xcp_ids
 from firmware_model.render_diag import c_diag_tables
+from firmware_model.secoc import Verdict
+from firmware_model.secoc_port import FdBus
 from firmware_model.vcu import unknown_strategy
-from hil.bench.frames import frame
+from firmware_model.wire_layout import SECOC_SENDERS
+from hil.bench.frames import FRAME_BRS, FRAME_FDF, MAX_DLEN, frame, frame_flags
 from plant import cache
 
 log = logging.getLogger(__name__)
 
 HAND_WRITTEN = ("vcu.c", "vcu.h", "ecu.c", "ecu.h", "ecu_xcp.c", "ecu_uds.c", "can_frame.h", "seed_key.c",
                 "seed_key.h", "crc32.c", "crc32.h")  # fmt: skip
+SECOC_FILES = ("aes128.c", "aes128.h", "cmac.c", "cmac.h", "secoc.c", "secoc.h")  # firmware_model/c/secoc
 XCP_FILES = ("xcp.c", "xcp_cal.c", "xcp_daq.c", "xcp.h")  # firmware_model/c/xcp, the slave
 UDS_FILES = ("isotp.c", "isotp.h", "uds.c", "uds_dtc.c", "uds.h", "uds_service.h", "dtc.c", "dtc.h")  # c/uds
 VCU_SOURCES = ("vcu.c", "gamma_tables.c")
 ECU_SOURCES = (*VCU_SOURCES, "ecu.c", "ecu_xcp.c", "ecu_uds.c", "cal_map.c", "diag_tables.c", "seed_key.c",
-               "crc32.c", *(f for f in (*XCP_FILES, *UDS_FILES) if f.endswith(".c")), *WIRE_SOURCES)  # fmt: skip
+               "crc32.c", *(f for f in (*XCP_FILES, *UDS_FILES, *SECOC_FILES) if f.endswith(".c")),
+               *WIRE_SOURCES)  # fmt: skip
 
 
 def write_sources(out_dir: Path, cal: Calibration) -> list[Path]:
@@ -57,7 +62,9 @@ def write_sources(out_dir: Path, cal: Calibration) -> list[Path]:
     (out_dir / "diag_tables.h").write_text(diag_header)
     (out_dir / "diag_tables.c").write_text(diag_source)
     c_dir = resources.files("firmware_model") / "c"
-    for name in (*HAND_WRITTEN, *(f"xcp/{x}" for x in XCP_FILES), *(f"uds/{x}" for x in UDS_FILES)):
+    (out_dir / "secoc_profile.h").write_text(c_secoc_profile())
+    rooms = (*(f"xcp/{x}" for x in XCP_FILES), *(f"uds/{x}" for x in UDS_FILES), *(f"secoc/{x}" for x in SECOC_FILES))
+    for name in (*HAND_WRITTEN, *rooms):
         with resources.as_file(c_dir / name) as path:
             shutil.copyfile(path, out_dir / Path(name).name)
     used = (out_dir / "vcu.c").read_text() + (out_dir / "ecu.c").read_text()
@@ -111,7 +118,7 @@ COutputs = _struct("COutputs", Outputs)
 
 STATE_BYTES = 4096  # room for vcu_state_t (a test compiles sizeof against it)
 ECU_STATE_BYTES = 32768  # room for ecu_t (the same test)
-REJECTIONS = 6  # ecu_counts_t.rejected: the reasons of firmware_model.wire_rx.Rejection
+REJECTIONS = 7  # ecu_counts_t.rejected: the reasons of firmware_model.wire_rx.Rejection
 TICK_FRAMES = 38  # ECU_TICK_FRAMES
 
 
@@ -123,7 +130,7 @@ class CFrame(ctypes.Structure):
         ("dlc", ctypes.c_uint8),
         ("flags", ctypes.c_uint8),
         ("reserved", ctypes.c_uint8 * 2),
-        ("data", ctypes.c_uint8 * 8),
+        ("data", ctypes.c_uint8 * MAX_DLEN),
     ]
 
 
@@ -133,20 +140,25 @@ class CCounts(ctypes.Structure):
     _fields_ = [("accepted", ctypes.c_uint32), ("rejected", ctypes.c_uint32 * REJECTIONS), ("steps", ctypes.c_uint32)]
 
 
-FRAME_IDE = 0x01  # CAN_FRAME_IDE
-
-
 def to_c_frame(msg: can.Message, frame: CFrame) -> None:
-    """A python-can frame into can_frame_t: a payload beyond 8 bytes (CAN FD) keeps its length, which no
-    message has, and its first 8 bytes."""
+    """A python-can frame into can_frame_t: a payload beyond 64 bytes (no CAN frame has one) keeps its length,
+    which no message has, and its first 64 bytes."""
     data = msg.data
     n = len(data)
-    frame.id, frame.dlc, frame.flags = msg.arbitration_id, min(n, 255), FRAME_IDE if msg.is_extended_id else 0
-    ctypes.memmove(frame.data, bytes(data[:8]), min(n, 8))
+    frame.id, frame.dlc, frame.flags = msg.arbitration_id, min(n, 255), frame_flags(msg)
+    ctypes.memmove(frame.data, bytes(data[:MAX_DLEN]), min(n, MAX_DLEN))
 
 
 def from_c_frame(c: CFrame) -> can.Message:
-    return frame(c.id, bytes(c.data[: c.dlc]))
+    return frame(c.id, bytes(c.data[: c.dlc]), fd=bool(c.flags & FRAME_FDF), brs=bool(c.flags & FRAME_BRS))
+
+
+def set_bus(lib: ctypes.CDLL, state: ctypes.Array, fd: FdBus) -> None:
+    """ecu_set_bus: the CAN FD bus, with SecOC and the senders' keys (in `SECOC_SENDERS` order) when `fd` has them."""
+    lib.ecu_set_bus.restype = ctypes.c_bool
+    keys = b"" if fd.keys is None else b"".join(fd.keys[s] for s in SECOC_SENDERS)
+    if not lib.ecu_set_bus(state, ctypes.c_uint32(1 if fd.keys is None else 2), keys, ctypes.c_uint32(len(keys))):
+        raise ValueError("the ECU refused the CAN FD bus's settings")
 
 
 def _c_state(lib: ctypes.CDLL, strategy: int, buffer: ctypes.Array) -> dict:
@@ -198,9 +210,9 @@ class CVcu:
             list(o.setpoint), o.enable, o.cmd_mode, o.vcu_mode, o.strategy, o.gamma, o.fault_flags, o.vdc_used
         )
 
-    def node_logic(self) -> CEcuLogic:
+    def node_logic(self, fd: FdBus | None = None) -> CEcuLogic:
         """The whole C application on the bus (its own state, from the same library)."""
-        return CEcuLogic(self.lib, self.strategy, self.nv_file)
+        return CEcuLogic(self.lib, self.strategy, self.nv_file, fd)
 
 
 class CEcuLogic:
@@ -210,9 +222,10 @@ class CEcuLogic:
     # XCP_CMD (the slave's commands), DIAG_FUNCTIONAL and DIAG_REQUEST (ISO-TP): answered through `replies`
     tool_ids = (*transport_ids("XCP")[:1], *transport_ids("ISOTP")[:2])
 
-    def __init__(self, lib: ctypes.CDLL, strategy: int, nv_file: Path | None = None) -> None:
+    def __init__(self, lib: ctypes.CDLL, strategy: int, nv_file: Path | None = None, fd: FdBus | None = None) -> None:
         """`nv_file`: the DTC memory's non-volatile image, read at start (an image this build refuses leaves the
-        memory empty, with a warning) and written whenever it changes (an emulated flash)."""
+        memory empty, with a warning) and written whenever it changes (an emulated flash). `fd`: on the CAN FD
+        bus (with SecOC when it has keys)."""
         self.lib = lib
         lib.ecu_receive.restype = ctypes.c_bool
         lib.ecu_step.restype = ctypes.c_uint32
@@ -224,6 +237,9 @@ class CEcuLogic:
             raise ValueError(unknown_strategy(strategy))
         self.strategy = strategy
         self.nv_file = nv_file
+        self.fd = fd
+        if fd is not None:
+            set_bus(lib, self._state, fd)
         lib.ecu_nv_image.restype = ctypes.c_void_p
         lib.ecu_restore_nv.restype = ctypes.c_bool
         if nv_file is not None and nv_file.is_file():
@@ -237,11 +253,16 @@ class CEcuLogic:
         self._out = (CFrame * TICK_FRAMES)()
 
     def __getstate__(self) -> dict:
-        return _c_state(self.lib, self.strategy, self._state)
+        return {**_c_state(self.lib, self.strategy, self._state), "fd": self.fd}
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(ctypes.CDLL(state["library"]), state["strategy"])
+        self.__init__(ctypes.CDLL(state["library"]), state["strategy"], fd=state["fd"])
         _restore(self._state, state)
+
+    def secoc_verdicts(self) -> list[int]:
+        """The secured frames the ECU checked, by `firmware_model.secoc.Verdict`."""
+        self.lib.ecu_secoc_verdicts.restype = ctypes.POINTER(ctypes.c_uint32 * len(Verdict))
+        return list(self.lib.ecu_secoc_verdicts(self._state).contents)
 
     @property
     def steps(self) -> int:

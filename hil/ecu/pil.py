@@ -31,7 +31,7 @@ import can
 from dbc import transport_ids
 from dbc.cbuild import tool
 from hil.bench.clock import END, PEER_TIMEOUT_S, START, TICK, PeerLostError
-from hil.bench.frames import frame
+from hil.bench.frames import FRAME_BRS, FRAME_FDF, MAX_DLEN, frame, frame_flags
 from hil.ecu.target_build import PROTOCOL, Firmware, words
 
 QEMU_PACKAGE = "qemu-system-arm"
@@ -43,8 +43,7 @@ COMMANDS = {name: i for i, name in enumerate(PROTOCOL.commands, start=1)}
 REQUEST = struct.Struct(f"<{words(PROTOCOL.request)}I")
 REPLY = struct.Struct(f"<{words(PROTOCOL.reply)}I")
 STATS = struct.Struct(f"<{words(PROTOCOL.stats)}I")
-FRAME = struct.Struct("<IBBxx8s")  # can_frame_t: id, dlc, flags, reserved, data
-IDE = 0x01  # CAN_FRAME_IDE
+FRAME = struct.Struct(f"<IBBxx{MAX_DLEN}s")  # can_frame_t: id, dlc, flags, reserved, data
 ROOM = PROTOCOL.max_frames * FRAME.size
 START_TIMEOUT_S = 30.0  # QEMU up and the firmware's FIFOs open
 
@@ -55,12 +54,12 @@ class FirmwareError(PeerLostError):
 
 def _encode(msg: can.Message) -> bytes:
     data = bytes(msg.data)
-    return FRAME.pack(msg.arbitration_id, min(len(data), 255), IDE if msg.is_extended_id else 0, data[:8])
+    return FRAME.pack(msg.arbitration_id, min(len(data), 255), frame_flags(msg), data[:MAX_DLEN])
 
 
 def _decode(raw: bytes) -> can.Message:
-    fid, dlc, _, data = FRAME.unpack(raw)
-    return frame(fid, data[:dlc])
+    fid, dlc, flags, data = FRAME.unpack(raw)
+    return frame(fid, data[:dlc], fd=bool(flags & FRAME_FDF), brs=bool(flags & FRAME_BRS))
 
 
 def _fifo_parent() -> str | None:
