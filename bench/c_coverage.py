@@ -18,7 +18,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-FILES = ("vcu.c", "ecu.c", "e2e_p01.c", "ecu_uds.c", "isotp.c", "uds.c", "uds_dtc.c", "dtc.c")
+FILES = ("vcu.c", "ecu.c", "e2e_p01.c", "ecu_uds.c", "isotp.c", "uds.c", "uds_dtc.c", "dtc.c", "aes128.c", "cmac.c",
+         "secoc.c")  # fmt: skip
 
 
 def _gcovr(root: Path) -> dict:

@@ -14,6 +14,7 @@ import cantools
 
 DBC_NAME = "shuttle.dbc"
 BITRATE = 500_000
+DATA_BITRATE = 2_000_000  # the CAN FD bus's data phase (BaudrateCANFD; `dbc.fd`)
 
 
 def dbc_text() -> str:

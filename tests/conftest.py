@@ -118,6 +118,14 @@ def wire_c(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def secoc_c(tmp_path_factory):
+    """The ECU's SecOC room (AES-128, CMAC, SecOC) alone, with UBSan (`tests.secoc_c`)."""
+    from tests.secoc_c import SecocC
+
+    return SecocC(*_c_build_dir(tmp_path_factory, "secoc_c"))
+
+
+@pytest.fixture(scope="session")
 def vcu_c(tmp_path_factory):
     """The C VCU (the whole ECU application) with the committed calibration, compiled with the strict flags."""
     from dbc.cbuild import compile_shared

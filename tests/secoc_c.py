@@ -31,11 +31,13 @@ class Tx(ctypes.Structure):
 
 
 class SecocC:
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, extra_flags: tuple[str, ...] = ()) -> None:
+        """Built in `out`, with `extra_flags` last (gcov's)."""
         (out / "secoc_profile.h").write_text(c_secoc_profile())
         so = out / "libsecoc.so"
         cmd = ["gcc", *STRICT_FLAGS, "-O1", "-shared", "-fPIC", "-fsanitize=undefined", "-fno-sanitize-recover=all",
-               f"-I{out}", f"-I{SECOC_DIR}", *(str(SECOC_DIR / s) for s in SOURCES), "-o", str(so)]  # fmt: skip
+               *extra_flags, f"-I{out}", f"-I{SECOC_DIR}", *(str(SECOC_DIR / s) for s in SOURCES),
+               "-o", str(so)]  # fmt: skip
         subprocess.run(cmd, check=True, capture_output=True)
         self.lib = ctypes.CDLL(str(so))
         self.lib.cmac_equal.restype = ctypes.c_bool

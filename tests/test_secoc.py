@@ -23,8 +23,8 @@ DATA_ID = 0x1100
 
 
 @pytest.fixture(scope="module")
-def c(tmp_path_factory: pytest.TempPathFactory) -> SecocC:
-    return SecocC(tmp_path_factory.mktemp("secoc"))
+def c(secoc_c) -> SecocC:
+    return secoc_c
 
 
 def reference_frame(key: bytes, data_id: int, pdu: bytes, freshness: int, carried: int | None = None) -> bytes:

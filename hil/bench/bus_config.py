@@ -3,7 +3,7 @@
 The fields given here (the command line's `-i/-c/-b/--fd/--data-bitrate/--timing/--bus-kwargs`) win;
 python-can's configuration (`~/.canrc`, `~/.can`, `/etc/can.conf`, `CAN_CONFIG`) and environment
 (`CAN_INTERFACE`, `CAN_CHANNEL`, `CAN_BITRATE`) fill every field left out; what is still missing then is
-the bench's default: the in-process virtual bus at the DBC's bit rate.
+the bench's default: the in-process virtual bus at the DBC's bit rate (and, with `--fd`, its data bit rate).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 
 import can
 
-from dbc import BITRATE
+from dbc import BITRATE, DATA_BITRATE
 
 DEFAULT_INTERFACE = "virtual"
 logger = logging.getLogger(__name__)
@@ -55,6 +55,7 @@ class BusConfig:
             raise BusOpenError(f"python-can's bus configuration: {exc}") from None
         interface, channel, bitrate = config.pop("interface"), config.pop("channel", None), config.pop("bitrate", None)
         fd, data_bitrate, timing = config.pop("fd", None), config.pop("data_bitrate", None), config.pop("timing", None)
+        data_bitrate = data_bitrate or (DATA_BITRATE if fd else None)
         return BusConfig(interface, channel, bitrate or BITRATE, fd, data_bitrate, timing, config)
 
     def own_channel(self) -> BusConfig:

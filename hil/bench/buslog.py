@@ -22,6 +22,7 @@ import can
 from can.io.logger import MESSAGE_WRITERS
 
 FORMATS = tuple(sorted(MESSAGE_WRITERS))
+FD_FORMATS = (".asc", ".blf", ".log", ".mf4", ".txt")  # python-can writes (and but .txt reads) FD and BRS in these
 COMPRESSED = ".gz"
 SQLITE_DRAIN_S = 120.0  # the most a .db log's close waits for its writer thread
 INVERT = "invert"  # a filter that matches when the masked identifiers differ (python-can's ID~MASK)
@@ -49,9 +50,14 @@ def log_suffix(path: Path) -> str:
     return suffixes[-2] if suffixes[-1:] == [COMPRESSED] and len(suffixes) >= 2 else path.suffix.lower()
 
 
-def check_log_path(path: Path, flag: str = "--log") -> None:
-    if log_suffix(path) not in FORMATS:
+def check_log_path(path: Path, flag: str = "--log", fd: bool = False) -> None:
+    """A suffix python-can writes; on the CAN FD bus (`fd`) one whose format keeps the FD and BRS flags."""
+    suffix = log_suffix(path)
+    if suffix not in FORMATS:
         raise LogError(f"{flag} {path}: the suffix must be one of {', '.join(FORMATS)} (python-can's), optionally .gz")
+    if fd and suffix not in FD_FORMATS:
+        raise LogError(f"{flag} {path}: python-can's {suffix} keeps no CAN FD flags: on the FD bus use one of "
+                       f"{', '.join(FD_FORMATS)}")  # fmt: skip
 
 
 def start_time_s() -> float:
@@ -101,10 +107,11 @@ def _writer(path: Path, start_s: float) -> can.io.generic.MessageWriter:
 class BusLog:
     def __init__(
         self, path: Path, channel: str = "can0", filters: Sequence[Mapping[str, int | bool]] = (),
-        clock: str = "lockstep", note: str = "",
+        clock: str = "lockstep", note: str = "", fd: bool = False,
     ) -> None:  # fmt: skip
-        """`note`: a line for the header of a format that has one (ASC: an event line beside the clock's)."""
-        check_log_path(path)
+        """`note`: a line for the header of a format that has one (ASC: an event line beside the clock's); `fd`:
+        the CAN FD bus's log (a format that keeps its flags)."""
+        check_log_path(path, fd=fd)
         self.path = path
         self.start_s = start_time_s()
         try:

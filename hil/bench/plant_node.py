@@ -14,6 +14,7 @@ from collections.abc import Callable
 import can
 
 from firmware_model.config import TICK_MS
+from firmware_model.secoc_port import FdBus
 from firmware_model.tx_map import COMMAND_IDS
 from hil.bench.buslog import FrameSink
 from hil.bench.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, VCU_PHASE_S, PeerLostError, Periodic
@@ -45,11 +46,13 @@ class PlantNode:
         start: tuple[PlantState, PlantPort] | None = None,
         until_step: int | None = None,
         stop_when: Callable[[int, float], bool] | None = None,
+        fd: FdBus | None = None,
     ) -> None:
-        """`start`: the plant's state and its port as a snapshot holds them (`hil.bench.snapshot`): the run goes
-        on from that step, without the start handshake (the VCU's node is restored beside it, mid-protocol)."""
+        """`fd`: on the CAN FD bus (with SecOC when it has keys). `start`: the plant's state and its port as a
+        snapshot holds them (`hil.bench.snapshot`): the run goes on from that step, without the start handshake
+        (the VCU's node is restored beside it, mid-protocol)."""
         if start is None:
-            self.port = PlantPort(bus, params, log, wire_fit.scales(params, lm))
+            self.port = PlantPort(bus, params, log, wire_fit.scales(params, lm), fd)
         else:
             self.port = start[1]
             self.port.attach(bus, log)

@@ -18,13 +18,14 @@ import can
 from dbc.scaling import UNIT, Scales
 from firmware_model.calib import has_motor
 from firmware_model.config import CMD_OFF
+from firmware_model.secoc_port import SECURED_IDS, FdBus
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND
 from firmware_model.wire_rx import WireReceiver
 from hil.bench import plant_signals as signals
 from hil.bench.buslog import FrameSink
 from hil.bench.clock import START, TICK, TICK_ACK
-from hil.bench.frames import Transmitter, accept_only
+from hil.bench.frames import Transmitter, accept_only, frame
 from hil.bench.timing import Timing
 from plant.allocation import Allocation, applied
 from plant.battery import BatteryModel
@@ -32,6 +33,7 @@ from plant.params import Params
 from plant.simulate import StepRequest
 
 COMMAND_TIMEOUT_STEPS = 3
+PLANT_SENDERS = ("DRIVER", "BMS", "INV_FL", "INV_FR", "INV_RL", "INV_RR")  # the secured messages' senders here
 
 
 TICK_ID = TICK_ACK.frame_id
@@ -71,8 +73,9 @@ class PlantPort:
         params: Params,
         log: FrameSink | None = None,
         scales: Scales = UNIT,
+        fd: FdBus | None = None,
     ) -> None:
-        """`scales`: the vehicle's wire (`plant.wire_fit.scales`)."""
+        """`scales`: the vehicle's wire (`plant.wire_fit.scales`); `fd`: the CAN FD bus (SecOC with its keys)."""
         self.bus = bus
         self.hears = accept_only(bus, VCU_IDS)  # the VCU's messages and the lockstep acknowledgement
         self.driveline = params.driveline
@@ -83,7 +86,8 @@ class PlantPort:
         self.wheels = [w for w in range(4) if has_motor(params.driveline.motors_per_axle, w)]
         self.inverter_tx = [(w, Transmitter(signals.INVERTERS[w])) for w in self.wheels]
         self.tick_tx = Transmitter(TICK)
-        self.rx = WireReceiver()
+        self.fd = fd.port(PLANT_SENDERS) if fd is not None else None
+        self.rx = WireReceiver(fd=self.fd)
         self.inverters = Inverters(self.signals.setpoint_nm)
         self.gamma = 0.5
         self.strategy = -1  # Vcu_Strategy as last reported
@@ -101,6 +105,9 @@ class PlantPort:
         self.hears = accept_only(bus, VCU_IDS)
 
     def send(self, msg: can.Message) -> None:
+        fid = msg.arbitration_id
+        if self.fd is not None and fid in SECURED_IDS:
+            msg = frame(fid, self.fd.protect(fid, msg.data), fd=True, brs=True)
         self.bus.send(msg)
         self.timing.sent += 1
         self.timing.arrivals[msg.arbitration_id].append(self.t_s)
@@ -110,6 +117,8 @@ class PlantPort:
     def publish(self, r: StepRequest) -> None:
         """The plant's frames of step r: driver, BMS (limits every 10th step), the inverters present."""
         send, plant = self.send, self.signals
+        if self.fd is not None:
+            self.fd.step()
         send(self.tx_driver.frame(plant.driver(r.demand_nm)))
         send(self.tx_bms.frame(plant.bms_status(r.battery)))
         if r.k % signals.LIMITS_EVERY == 0:

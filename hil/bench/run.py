@@ -21,6 +21,7 @@ import can
 
 from dbc.scaling import Scales
 from firmware_model.config import STRATEGY_NAMES
+from firmware_model.secoc_port import FdBus
 from hil.bench.bus_config import BusConfig
 from hil.bench.buslog import BusLog, start_time_s
 from hil.bench.clock import CLOCKS, PEER_TIMEOUT_S, VCU_PHASE_S, realtime_interpreter
@@ -47,6 +48,13 @@ class HilResult:
     timing: dict[str, Any]  # the summary (`Timing.summary`), as `--json` prints it
     samples: Timing  # what it summarises: arrival times per message, latencies
     dtc_image: bytes | None = None  # the VCU's DTC memory at the end (`firmware_model.dtc`), if its logic has one
+
+
+def fd_bus(bus: BusConfig, secoc_keys: Mapping[str, bytes] | None) -> FdBus | None:
+    """The nodes' CAN FD settings for a resolved bus: the FD bus (`--fd`), with SecOC when keys are given."""
+    if secoc_keys is not None and not bus.fd:
+        raise ValueError("SecOC needs the CAN FD bus: give --fd with --secoc (a classical frame has no room for it)")
+    return FdBus(secoc_keys) if bus.fd else None
 
 
 def _check_clock(clock: str) -> None:
@@ -80,6 +88,7 @@ def run_in_process(
     snapshot_steps: Collection[int] = (),
     on_snapshot: Callable[[Snapshot], None] | None = None,
     stop_when: Callable[[int, float], bool] | None = None,
+    secoc_keys: Mapping[str, bytes] | None = None,
 ) -> HilResult:
     """Both nodes in this process, each on its own python-can Bus; the plant's result and the bench's timing.
 
@@ -98,7 +107,8 @@ def run_in_process(
     Snapshots (`hil.bench.snapshot`; lockstep in one thread): `on_snapshot` gets one at the start of each
     step of `snapshot_steps`; from `start` the run goes on from its step (its VCU and state: `vcu` is not
     used), to the end of the cycle or before step `until_step`.  `stop_when(k, speed_ms)` ends any run
-    before step k (`plant.simulate.plant_loop`).
+    before step k (`plant.simulate.plant_loop`). On the CAN FD bus (`bus.fd`) the secured messages are FD
+    frames, authenticated with `secoc_keys` (sender -> key, `hil.bench.secoc_keys`) when given.
     """
     _check_clock(clock)
     if (start is not None or snapshot_steps) and (clock != "lockstep" or vcu_thread):
@@ -106,8 +116,9 @@ def run_in_process(
     aux_w = checked_aux_w(params, soc0, aux_w)
     scales = wire_fit.scales(params, lm)  # the vehicle's wire: one it cannot be carried on is refused here
     bus = (bus or BusConfig()).resolved().own_channel()
+    fd = fd_bus(bus, secoc_keys)
     logger.info("both nodes on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params)
+    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
     keep_trace = keep_trace or signals_path is not None
     plant_bus, vcu_bus = bus.open(), bus.open()
     plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
@@ -115,11 +126,11 @@ def run_in_process(
     vcu_node: VcuNode | None = None
     try:
         restored = start.restore() if start is not None else None
-        vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s, logic=restored[2] if restored else None)
+        vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s, logic=restored[2] if restored else None, fd=fd)
         node = PlantNode(
             plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s,
             None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now, keep_trace,
-            restored[:2] if restored else None, until_step, stop_when,
+            restored[:2] if restored else None, until_step, stop_when, fd,
         )  # fmt: skip
         node.watch = watch
         if snapshot_steps and on_snapshot is not None:
@@ -139,13 +150,13 @@ def run_in_process(
     return HilResult(result, timing, node.port.timing, dtc_image)
 
 
-def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | None, params: Params):
-    """The bus log, the frame recorder for the time series, and what the plant writes its frames to (either,
-    both, or None)."""
+def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | None, params: Params, fd: bool):
+    """The bus log (on the FD bus, in a format that keeps its frames' flags), the frame recorder for the time
+    series, and what the plant writes its frames to (either, both, or None)."""
     if signals_path is not None:
         check_signals_path(signals_path)
     vehicle = f"vehicle {params.name}, sha {params.sha}"
-    log = BusLog(log_path, filters=log_filters, clock=clock, note=vehicle) if log_path is not None else None
+    log = BusLog(log_path, filters=log_filters, clock=clock, note=vehicle, fd=fd) if log_path is not None else None
     recorder = FrameRecorder() if signals_path is not None else None
     sink = Tee(log, recorder) if recorder is not None else log
     return log, recorder, sink
@@ -235,6 +246,7 @@ def run_plant(
     log_filters: Sequence[Mapping[str, Any]] = (),
     watch: Callable[[LiveState], None] | None = None,
     signals_path: Path | None = None,
+    secoc_keys: Mapping[str, bytes] | None = None,
 ) -> HilResult:
     """The plant half of a two-process run; the strategy is what the VCU reports in VCU_STATUS."""
     _check_clock(clock)
@@ -242,14 +254,16 @@ def run_plant(
     aux_w = checked_aux_w(params, soc0, aux_w)
     scales = wire_fit.scales(params, lm)  # the vehicle's wire: one it cannot be carried on is refused here
     bus = bus.resolved()
+    fd = fd_bus(bus, secoc_keys)
     logger.info("plant node on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params)
+    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
     keep_trace = keep_trace or signals_path is not None
     can_bus = bus.open()
     try:
         node = PlantNode(
-            can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s, keep_trace=keep_trace
-        )
+            can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s, keep_trace=keep_trace,
+            fd=fd,
+        )  # fmt: skip
         node.watch = watch
         with realtime_interpreter(clock == "realtime"):
             outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
@@ -264,16 +278,18 @@ def run_plant(
 
 
 def run_vcu(
-    vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S, xcp: bool = True
-) -> VcuNode:
+    vcu, bus: BusConfig, clock: str = "lockstep", peer_timeout_s: float = PEER_TIMEOUT_S, xcp: bool = True,
+    secoc_keys: Mapping[str, bytes] | None = None,
+) -> VcuNode:  # fmt: skip
     """The VCU half of a two-process run, until the plant ends it; the node (its `steps`, `foreign`). Without
     `xcp` a VCU with an XCP slave does not hear XCP_CMD."""
     _check_clock(clock)
     bus = bus.resolved()
+    fd = fd_bus(bus, secoc_keys)
     can_bus = bus.open()
     node: VcuNode | None = None
     try:
-        logic = logic_for(vcu)
+        logic = logic_for(vcu, fd)
         if not xcp:
             logic.tool_ids = ()
         node = VcuNode(can_bus, vcu, peer_timeout_s, logic=logic)

@@ -89,9 +89,10 @@ def logic_for(vcu, fd: FdBus | None = None) -> VcuLogic:
 class VcuNode:
     """`vcu` on the bus through its logic (`logic_for`), or a logic given as it is (restored from a snapshot)."""
 
-    def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S, logic=None) -> None:
+    def __init__(self, bus: can.BusABC, vcu, peer_timeout_s: float = PEER_TIMEOUT_S, logic=None,
+                 fd: FdBus | None = None) -> None:  # fmt: skip
         self.bus = bus
-        self.logic = logic if logic is not None else logic_for(vcu)
+        self.logic = logic if logic is not None else logic_for(vcu, fd)
         # the plant's messages and the lockstep tick; a logic with an XCP slave (the C's) its commands too
         self.tool_ids = tuple(getattr(self.logic, "tool_ids", ()))
         self.hears = accept_only(bus, (*PLANT_IDS, *self.tool_ids))

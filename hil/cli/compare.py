@@ -28,6 +28,7 @@ def register(sub) -> None:
     options.add_bus_args(p)
     options.add_log(p)
     options.add_signals(p)
+    options.add_secoc(p)
     options.add_json(p)
     options.add_quiet(p, "no progress bar, no bus log lines")
 
@@ -41,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     params = options.params(args)
     lm = default_map(params)
     names = STRATEGIES if args.strategy == "all" else (args.strategy,)
+    args.secoc_keys = options.secoc_keys(args)
     hil, offline = compare_runs(
         args, cycle, params, lm, names, args.quiet or args.json, options.bus_config(args), args.clock,
         lambda name: options.log_path(args, name, len(names)),
@@ -86,6 +88,7 @@ def compare_runs(
                 cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
                 bus, clock, logs(name), bar.update, keep_trace=keep_trace, log_filters=filters,
                 watch=None if bar.disable else LiveView(bar), signals_path=options.signals_path(args, name, len(names)),
+                secoc_keys=getattr(args, "secoc_keys", None),
             )  # fmt: skip
             offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, keep_trace=False)
     return hil, offline

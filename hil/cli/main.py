@@ -53,6 +53,7 @@ VERB_MODULES = (
     "firmware",
     "a2l",
     "diag",
+    "secoc",
     "fit_motor",
     "vehicle",
     "guest",

@@ -26,6 +26,7 @@ def register(sub) -> None:
     options.add_cycle_args(p)
     options.add_run_args(p)
     options.add_bus_args(p)
+    options.add_secoc(p)
     options.add_log(p)
     options.add_signals(p)
     p.add_argument(
@@ -46,6 +47,7 @@ def register(sub) -> None:
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
     options.add_vehicle(p)
     options.add_bus_args(p)
+    options.add_secoc(p)
     p.add_argument(
         "--peer-timeout", type=options.positive("--peer-timeout"), default=5.0, help="s of silence = plant lost"
     )
@@ -76,12 +78,13 @@ def run_plant(args: argparse.Namespace) -> int:
     lm = default_map(params)
     steps = cycle.steps(DT_S)
     with tqdm(total=steps, desc="plant", unit="step", unit_scale=True, disable=args.quiet or args.json or None) as bar:
-        bus = options.bus_config(args)
+        bus, keys = options.bus_config(args), options.secoc_keys(args)
         with _hint_for_the_virtual_bus(bus):
             hil = run_plant(
                 cycle, params, lm, args.idle_loss, args.soc0, args.aux_w, bus, args.clock,
                 args.log, bar.update, args.peer_timeout, keep_trace=False, log_filters=args.log_filters or (),
                 watch=None if bar.disable else LiveView(bar), signals_path=options.signals_path(args, "", 1),
+                secoc_keys=keys,
             )  # fmt: skip
     doc = sim_table.as_json({hil.result.strategy: hil.result}) | {"timing": hil.timing}
     if args.json:
@@ -112,10 +115,11 @@ def run_ecu(args: argparse.Namespace) -> int:
                          f"(--controller {' or '.join(XCP_CONTROLLERS)})")  # fmt: skip
     if args.nv is not None and args.nv.is_dir():
         raise UsageError(f"{PROG} ecu: --nv {args.nv} is a directory; give the image's file")
+    keys = options.secoc_keys(args)
     vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, None, args.nv)
     bus = options.bus_config(args)
     with _hint_for_the_virtual_bus(bus):
-        node = run_vcu(vcu, bus, args.clock, args.peer_timeout, xcp=args.xcp is not False)
+        node = run_vcu(vcu, bus, args.clock, args.peer_timeout, xcp=args.xcp is not False, secoc_keys=keys)
     if not args.quiet:
         xcp = "XCP on" if node.tool_ids else "no XCP"
         print(

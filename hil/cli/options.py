@@ -199,6 +199,26 @@ def bus_config(args: argparse.Namespace):
     return BusConfig(**given, kwargs=getattr(args, "bus_kwargs", {}))
 
 
+def add_secoc(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--secoc", type=Path, metavar="KEYFILE",
+        help="with --fd: authenticate the secured messages (AUTOSAR SecOC, AES-128-CMAC) with the senders' keys in "
+        "KEYFILE (TOML, mode 0600; `shuttle-hil secoc-keys` writes one); default: --fd sends them unauthenticated",
+    )  # fmt: skip
+
+
+def secoc_keys(args: argparse.Namespace) -> dict[str, bytes] | None:
+    """--secoc KEYFILE's keys, or None; refused without the CAN FD bus, before any work."""
+    from hil.bench.secoc_keys import load_keys
+
+    path = getattr(args, "secoc", None)
+    if path is None:
+        return None
+    if not bus_config(args).resolved().fd:
+        raise UsageError(f"{PROG}: --secoc needs --fd: a classical CAN frame has no room for SecOC's authenticator")
+    return load_keys(path)
+
+
 def add_log(p: argparse.ArgumentParser) -> None:
     from hil.bench.buslog import FORMATS
 

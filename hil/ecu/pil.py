@@ -30,6 +30,9 @@ import can
 
 from dbc import transport_ids
 from dbc.cbuild import tool
+from firmware_model.secoc_port import FdBus
+from firmware_model.wire_layout import SECOC_SENDERS
+from firmware_model.wire_rx import Rejection
 from hil.bench.clock import END, PEER_TIMEOUT_S, START, TICK, PeerLostError
 from hil.bench.frames import FRAME_BRS, FRAME_FDF, MAX_DLEN, frame, frame_flags
 from hil.ecu.target_build import PROTOCOL, Firmware, words
@@ -174,7 +177,8 @@ class PilLogic:
     tool_ids = (*transport_ids("XCP")[:1], *transport_ids("ISOTP")[:2])
 
     def __init__(self, firmware: Firmware, strategy: int, timeout_s: float = PEER_TIMEOUT_S,
-                 nv_file: Path | None = None) -> None:  # fmt: skip
+                 nv_file: Path | None = None, fd: FdBus | None = None) -> None:  # fmt: skip
+        """`fd`: on the CAN FD bus (with SecOC when it has keys)."""
         self.qemu = QemuEcu(firmware.elf, timeout_s, nv_file)
         self.pending: list[bytes] = []
         self.answer: list[can.Message] = []
@@ -185,6 +189,9 @@ class PilLogic:
         self.final: dict[str, int] | None = None  # `stats()` as the firmware stood when closed
         try:
             self._exchange("INIT", strategy)
+            if fd is not None:
+                keys = b"" if fd.keys is None else b"".join(fd.keys[s] for s in SECOC_SENDERS)
+                self._request("BUS", [], 1 if fd.keys is None else 2, body=keys)
         except BaseException:
             self.qemu.close()
             raise
@@ -205,8 +212,10 @@ class PilLogic:
             pending = pending[limit:]
         return self._request(command, pending, argument)
 
-    def _request(self, command: str, frames: list[bytes], argument: int) -> tuple[int, list[can.Message]]:
-        body = b"".join(frames)  # in room for PIL_MAX_FRAMES: the firmware reads a request in one call
+    def _request(self, command: str, frames: list[bytes], argument: int, body: bytes = b"") -> tuple[int, list]:
+        """One request: its frames (or, with none, the bytes of `body`) in room for PIL_MAX_FRAMES frames (the
+        firmware reads a request in one call)."""
+        body = b"".join(frames) or body
         self.qemu.write(REQUEST.pack(COMMANDS[command], len(frames), argument) + body + bytes(ROOM - len(body)))
         count, has_tick, tick, systick = REPLY.unpack(self.qemu.read(REPLY.size))
         self.last_systick = systick
@@ -242,11 +251,14 @@ class PilLogic:
         return self._exchange("STEP")[1]
 
     def stats(self) -> dict[str, int]:
-        """The firmware's counts: frames accepted and rejected by reason, steps, stack used and its size (bytes)."""
+        """The firmware's counts: frames accepted and rejected by reason, steps, stack used and its size (bytes),
+        the secured frames checked by verdict."""
         self._request("STATS", [], 0)  # a reply with no frames, then the record
         values = STATS.unpack(self.qemu.read(STATS.size))
-        return {"accepted": values[0], "rejected": list(values[1:7]), "steps": values[7],
-                "stack_used_bytes": values[8], "stack_bytes": values[9]}  # fmt: skip
+        n = len(Rejection)
+        return {"accepted": values[0], "rejected": list(values[1 : 1 + n]), "steps": values[1 + n],
+                "stack_used_bytes": values[2 + n], "stack_bytes": values[3 + n],
+                "secoc": list(values[4 + n :])}  # fmt: skip
 
     def close(self) -> None:
         try:
@@ -269,7 +281,7 @@ class PilVcu:
         self.nv_file = nv_file  # the DTC memory's emulated flash, shared by this VCU's runs
         self.logics: list[PilLogic] = []  # what the runs of this VCU measured
 
-    def node_logic(self) -> PilLogic:
-        logic = PilLogic(self.firmware, self.strategy, self.timeout_s, self.nv_file)
+    def node_logic(self, fd: FdBus | None = None) -> PilLogic:
+        logic = PilLogic(self.firmware, self.strategy, self.timeout_s, self.nv_file, fd)
         self.logics.append(logic)
         return logic

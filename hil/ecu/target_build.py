@@ -23,6 +23,8 @@ from typing import NamedTuple
 
 from dbc.cbuild import STRICT_FLAGS, BuildError, sources_digest, tool
 from firmware_model.calib import Calibration
+from firmware_model.secoc import Verdict
+from firmware_model.wire_rx import Rejection
 from hil.ecu.host_c import a2l_path, write_ecu_sources
 
 TARGET_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-O2", "-ffunction-sections", "-fdata-sections")
@@ -34,10 +36,12 @@ ARM_PACKAGE = "gcc-arm-none-eabi libnewlib-arm-none-eabi"
 
 class Protocol(NamedTuple):
     max_frames: int = 64  # frames in one request
-    commands: tuple[str, ...] = ("INIT", "LOCKSTEP", "FILE", "STEP", "STATS", "QUIT")  # numbered from 1
+    # numbered from 1; BUS: the bus (ecu_bus_t) in the argument, the senders' keys the request's first bytes
+    commands: tuple[str, ...] = ("INIT", "LOCKSTEP", "FILE", "STEP", "STATS", "QUIT", "BUS")
     request: tuple[str, ...] = ("command", "count", "argument")
     reply: tuple[str, ...] = ("count", "has_tick", "tick", "systick")
-    stats: tuple[str, ...] = ("accepted", "rejected[6]", "steps", "stack_used", "stack_size")
+    stats: tuple[str, ...] = ("accepted", f"rejected[{len(Rejection)}]", "steps", "stack_used", "stack_size",
+                              f"secoc[{len(Verdict)}]")  # fmt: skip
 
 
 PROTOCOL = Protocol()

@@ -21,7 +21,7 @@ ARM_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-Os")
 # semihosting calls, which are register and ABI level by nature
 CHECKED = ("vcu.c", "gamma_tables.c", "ecu.c", "ecu_xcp.c", "ecu_uds.c", "cal_map.c", "diag_tables.c", "seed_key.c",
            "crc32.c", "xcp.c", "xcp_cal.c", "xcp_daq.c", "isotp.c", "uds.c", "uds_dtc.c", "dtc.c", "e2e_p01.c",
-           "main.c", "can_port_semihost.c", "nv_port_semihost.c")  # fmt: skip
+           "aes128.c", "cmac.c", "secoc.c", "main.c", "can_port_semihost.c", "nv_port_semihost.c")  # fmt: skip
 # generated headers whose macros are an API, most unused (rule 2.5 not applied): cantools' and the diagnostics'
 GENERATED_API = ("shuttle_wire.h", "diag_tables.h")
 

@@ -110,6 +110,9 @@ static void fill_stats(pil_stats_t *s)
     s->steps = ecu.counts.steps;
     s->stack_used = stack_used_bytes();
     s->stack_size = stack_bytes();
+    for (i = 0U; i < (uint32_t)SECOC_VERDICTS; i++) {
+        s->secoc[i] = ecu_secoc_verdicts(&ecu)[i];
+    }
 }
 
 int main(void)
@@ -136,6 +139,11 @@ int main(void)
                 (void)store_nv(0U);
                 running = can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
             }
+        } else if (command == PIL_BUS) {
+            /* the CAN FD bus; its keys the request's first bytes (a refused setting: the port closes) */
+            const uint8_t *keys = (const uint8_t *)request.frames;
+            running = ecu_set_bus(&ecu, request.head.argument, keys, WIRE_SECOC_SENDERS * SECOC_KEY_BYTES) &&
+                      can_port_write(&reply.head, (uint32_t)sizeof(reply.head));
         } else if (command == PIL_STATS) {
             stats_reply_t s;
             s.head = reply.head; /* no frames, no tick */
