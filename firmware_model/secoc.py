@@ -57,9 +57,18 @@ class _Keyed:
     def __init__(self, key: bytes, data_id: int) -> None:
         if len(key) != KEY_BYTES:
             raise ValueError(f"a SecOC key is {KEY_BYTES} bytes, got {len(key)}")
-        self._cmac = cmac.CMAC(algorithms.AES(bytes(key)))
+        self._key = bytes(key)
+        self._cmac = cmac.CMAC(algorithms.AES(self._key))
         self.data_id = data_id
         self.freshness = 0  # the last value sent or accepted
+
+    def __getstate__(self) -> dict:
+        """Picklable (a snapshot, a process pool's task): the CMAC is keyed again from the key."""
+        return {k: v for k, v in self.__dict__.items() if k != "_cmac"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._cmac = cmac.CMAC(algorithms.AES(self._key))
 
     def _mac(self, pdu: bytes, freshness: int) -> bytes:
         c = self._cmac.copy()
@@ -78,9 +87,18 @@ class Sender(_Keyed):
         if self.freshness == FRESHNESS_MAX:
             return None
         self.freshness += 1
+        return self.frame_at(pdu, self.freshness)
+
+    def frame_at(self, pdu: bytes, freshness: int) -> bytes:
+        """The secured frame of a PDU at a given freshness value (the sender's state unchanged)."""
         body = bytes(pdu).ljust(PDU_BYTES, b"\0")
-        carried = (self.freshness % CARRIED).to_bytes(FRESHNESS_BYTES, "little")
-        return body + carried + self._mac(body, self.freshness) + bytes(FRAME_BYTES - MAC_OFFSET - MAC_BYTES)
+        carried = (freshness % CARRIED).to_bytes(FRESHNESS_BYTES, "little")
+        return body + carried + self._mac(body, freshness) + bytes(FRAME_BYTES - MAC_OFFSET - MAC_BYTES)
+
+
+def carried(frame: bytes) -> int:
+    """The freshness value's low bits a secured frame carries."""
+    return int.from_bytes(frame[FRESHNESS_OFFSET : FRESHNESS_OFFSET + FRESHNESS_BYTES], "little")
 
 
 class Receiver(_Keyed):
@@ -98,8 +116,7 @@ class Receiver(_Keyed):
         """The frame's verdict; an AUTHENTIC frame's value becomes the last accepted (its PDU is `frame[:8]`)."""
         if len(frame) != FRAME_BYTES or any(frame[MAC_OFFSET + MAC_BYTES :]):
             return Verdict.MALFORMED
-        carried = int.from_bytes(frame[FRESHNESS_OFFSET : FRESHNESS_OFFSET + FRESHNESS_BYTES], "little")
-        ahead = (carried - self.freshness) % CARRIED
+        ahead = (carried(frame) - self.freshness) % CARRIED
         if ahead == 0 or ahead > AHEAD_MAX:
             return Verdict.REPLAYED
         if ahead > min(WINDOW + self.silent_steps, AHEAD_MAX) or self.freshness + ahead > FRESHNESS_MAX:

@@ -59,7 +59,8 @@ def test_the_a2ls_conversions_are_the_vehicles_dbc_steps(tmp_path):
 def _c_member(name: str) -> str:
     """The ecu_t member a measurement names, written from ecu.h and vcu.h."""
     wheels = {f"_{w}": i for i, w in enumerate(("fl", "fr", "rl", "rr"))}
-    rejections = ("unknown_id", "wrong_dlc", "bad_crc", "counter_repeat", "counter_jump", "out_of_range")
+    rejections = ("unknown_id", "wrong_dlc", "bad_crc", "counter_repeat", "counter_jump", "out_of_range",
+                  "authentication")  # fmt: skip
     prefix, _, rest = name.partition("_")
     if prefix == "counts":
         if rest.startswith("rejected_"):

@@ -261,4 +261,4 @@ def test_before_connect_the_ecu_answers_no_xcp_command_and_files_nothing(vcu_c):
     for command in ((0xFD,), (0xF4, 4, 0, 0, 0, 0, 0, 0x20), (0xF0, 1, 7)):
         assert logic.receive(can.Message(arbitration_id=0x6E0, data=bytes(command), is_extended_id=False)) == -1
         assert logic.replies() == []
-    assert logic.counts.accepted == 0 and list(logic.counts.rejected) == [0] * 6
+    assert logic.counts.accepted == 0 and list(logic.counts.rejected) == [0] * 7

@@ -95,10 +95,10 @@ def test_a_node_in_bus_off_is_silent_for_its_recovery_too_and_other_nodes_are_no
 
 
 def test_a_babbling_node_leaves_the_bus_to_the_highest_priorities_that_fit():
-    winners = _arbitration_winners(0.9)
+    winners = _arbitration_winners(0.9, fd=False)
     assert VCU_TRQ_CMD_FL.frame_id in winners and INV_FL_STATUS.frame_id not in winners
     assert winners == frozenset(sorted(MESSAGES)[: len(winners)])  # a prefix in ID order
-    assert _arbitration_winners(0.0) >= {fid for fid in MESSAGES if fid < 0x7F0}
+    assert _arbitration_winners(0.0, fd=False) >= {fid for fid in MESSAGES if fid < 0x7F0}
 
 
 def test_a_lying_sensor_sends_well_formed_frames_with_the_lie_inside_the_range():

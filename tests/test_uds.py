@@ -137,7 +137,7 @@ def test_with_no_plant_the_lost_nodes_are_confirmed_dtcs_with_their_snapshot_and
     assert {d.status.get_byte_as_int() for d in confirmed} == {0x2F}  # failing now, this cycle, since the clear
     assert client.get_number_of_dtc_by_status_mask(0x08).service_data.dtc_count == len(STALE)
     supported = client.get_supported_dtc().service_data.dtcs
-    assert len(supported) == 15 and supported[0].id_iso() == "U1100-00"
+    assert len(supported) == 16 and supported[0].id_iso() == "U1100-00"
     snapshot = client.get_dtc_snapshot_by_dtc_number(0xC11100, record_number=1).service_data.dtcs[0].snapshots
     assert [s.did for s in snapshot] == list(SNAPSHOT_DIDS)
     values = {s.did: s.data for s in snapshot}

@@ -107,7 +107,7 @@ bool ecu_set_bus(ecu_t *ecu, uint32_t bus, const uint8_t *keys, uint32_t length)
 {
     bool ok = false;
     if (bus == (uint32_t)ECU_BUS_FD) {
-        ecu->bus = bus;
+        ecu->bus = ECU_BUS_FD;
         ok = true;
     } else if ((bus == (uint32_t)ECU_BUS_FD_SECOC) && (keys != NULL) &&
                (length == (WIRE_SECOC_SENDERS * SECOC_KEY_BYTES))) {
@@ -115,7 +115,7 @@ bool ecu_set_bus(ecu_t *ecu, uint32_t bus, const uint8_t *keys, uint32_t length)
         for (i = 0U; i < WIRE_SECOC_SENDERS; i++) {
             cmac_init(&ecu->secoc_keys[i], &keys[i * SECOC_KEY_BYTES]);
         }
-        ecu->bus = bus;
+        ecu->bus = ECU_BUS_FD_SECOC;
         ok = true;
     } else {
         /* ECU_BUS_CLASSICAL is the state ecu_init leaves; anything else is refused */
@@ -129,7 +129,7 @@ const uint32_t *ecu_secoc_verdicts(const ecu_t *ecu)
 }
 
 /* The classical bytes of an identified message: E2E (CRC, then alive counter), then the DBC ranges. */
-static bool accept(ecu_t *ecu, int32_t index, const can_frame_t *frame, uint32_t *tick)
+static bool accept_frame(ecu_t *ecu, int32_t index, const can_frame_t *frame, uint32_t *tick)
 {
     bool is_tick = false;
     const uint8_t dlc = wire_messages[index].dlc;
@@ -159,7 +159,7 @@ static bool accept(ecu_t *ecu, int32_t index, const can_frame_t *frame, uint32_t
 static secoc_verdict_t check(ecu_t *ecu, int32_t index, const can_frame_t *frame)
 {
     secoc_verdict_t verdict = SECOC_AUTHENTIC;
-    if (ecu->bus == (uint32_t)ECU_BUS_FD_SECOC) {
+    if (ecu->bus == ECU_BUS_FD_SECOC) {
         const uint8_t sender = wire_messages[index].sender;
         verdict = (sender == WIRE_SECOC_SENDER_VCU)
                       ? SECOC_MAC_FAILED
@@ -171,7 +171,7 @@ static secoc_verdict_t check(ecu_t *ecu, int32_t index, const can_frame_t *frame
 }
 
 /* wire_rx.WireReceiver.receive: identifier, length (on the FD bus, a secured message's 20 bytes and SecOC),
- * then `accept`. */
+ * then `accept_frame`. */
 bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick)
 {
     bool is_tick = false;
@@ -184,18 +184,18 @@ bool ecu_receive(ecu_t *ecu, const can_frame_t *frame, uint32_t *tick)
         ecu_diag_frame(ecu, frame, frame->id == SHUTTLE_WIRE_DIAG_FUNCTIONAL_FRAME_ID); /* ISO-TP's, the same */
     } else if (index < 0) {
         reject(ecu, ECU_REJECT_UNKNOWN_ID, 0);
-    } else if ((ecu->bus != (uint32_t)ECU_BUS_CLASSICAL) && (wire_messages[index].secoc_data_id != 0U)) {
+    } else if ((ecu->bus != ECU_BUS_CLASSICAL) && (wire_messages[index].secoc_data_id != 0U)) {
         if (frame->dlc != SECOC_FRAME_BYTES) {
             reject(ecu, ECU_REJECT_WRONG_DLC, 0);
         } else if (check(ecu, index, frame) != SECOC_AUTHENTIC) {
             reject(ecu, ECU_REJECT_AUTHENTICATION, VCU_RXERR_AUTH);
         } else {
-            is_tick = accept(ecu, index, frame, tick);
+            is_tick = accept_frame(ecu, index, frame, tick);
         }
     } else if (frame->dlc != wire_messages[index].dlc) {
         reject(ecu, ECU_REJECT_WRONG_DLC, 0);
     } else {
-        is_tick = accept(ecu, index, frame, tick);
+        is_tick = accept_frame(ecu, index, frame, tick);
     }
     return is_tick;
 }
@@ -219,10 +219,10 @@ static void transmit(ecu_t *ecu, uint32_t frame_id, const int64_t *payload, uint
     (void)wire_pack(frame_id, raw, out->data, out->dlc);
     e2e_p01_protect(out->data, out->dlc, wire_messages[index].data_id, counter);
     ecu->tx_counter[index] = e2e_p01_next_counter(counter);
-    if ((ecu->bus != (uint32_t)ECU_BUS_CLASSICAL) && (wire_messages[index].secoc_data_id != 0U)) {
+    if ((ecu->bus != ECU_BUS_CLASSICAL) && (wire_messages[index].secoc_data_id != 0U)) {
         out->dlc = (uint8_t)SECOC_FRAME_BYTES; /* SecOC's fields zero: without SecOC, or the value exhausted */
         out->flags = (uint8_t)(CAN_FRAME_FDF | CAN_FRAME_BRS);
-        if (ecu->bus == (uint32_t)ECU_BUS_FD_SECOC) {
+        if (ecu->bus == ECU_BUS_FD_SECOC) {
             (void)secoc_protect(&ecu->secoc_tx[index], &ecu->secoc_keys[WIRE_SECOC_SENDER_VCU],
                                 wire_messages[index].secoc_data_id, out->data);
         }

@@ -72,7 +72,7 @@ typedef struct ecu_s {
     dtc_memory_t dtc;      /* the DTC memory: an ECUReset keeps it (the platform stores its image) */
     /* the bus and SecOC: an ECUReset keeps them (a freshness value must not go back); the keys last, beyond
      * the XCP measurement area and calibration segment */
-    uint32_t bus; /* ecu_bus_t */
+    ecu_bus_t bus;
     uint32_t secoc_verdicts[SECOC_VERDICTS]; /* the secured frames checked, by verdict */
     secoc_rx_t secoc_rx[WIRE_MESSAGES];
     secoc_tx_t secoc_tx[WIRE_MESSAGES];

@@ -18,6 +18,8 @@ from typing import NamedTuple
 import can
 from can.io.player import MESSAGE_READERS
 
+from firmware_model import secoc
+from firmware_model.secoc_port import SECURED_IDS, FdBus
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
 from firmware_model.wire_layout import MESSAGES
 from firmware_model.wire_rx import WireReceiver
@@ -95,18 +97,27 @@ def _check_candump_lines(path: Path) -> None:
 
 
 def recorded_strategy(frames: list[can.Message]) -> int | None:
-    """Vcu_Strategy of the first valid VCU_STATUS in the log."""
+    """Vcu_Strategy of the first valid VCU_STATUS in the log (on the FD bus, its classical bytes)."""
     rx = WireReceiver()
     for msg in frames:
         if msg.arbitration_id == STATUS_ID:
-            got = rx.receive(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+            data = bytes(msg.data)[: MESSAGES[STATUS_ID].dlc] if msg.is_fd else bytes(msg.data)
+            got = rx.receive(msg.arbitration_id, data, msg.is_extended_id)
             if got is not None:
                 return got[1][3]
     return None
 
 
-def replay(frames: list[can.Message], vcu, limit: int = 20) -> ReplayReport:
-    logic = logic_for(vcu)
+def recorded_bus(frames: list[can.Message]) -> tuple[bool, bool]:
+    """(the log is of the CAN FD bus, its secured frames carry SecOC authenticators)."""
+    secured = [m for m in frames if m.arbitration_id in SECURED_IDS and m.is_fd]
+    mac = slice(secoc.MAC_OFFSET, secoc.MAC_OFFSET + secoc.MAC_BYTES)
+    return bool(secured), any(any(bytes(m.data)[mac]) for m in secured)
+
+
+def replay(frames: list[can.Message], vcu, limit: int = 20, fd: FdBus | None = None) -> ReplayReport:
+    """`fd`: the CAN FD bus the log was recorded on (`recorded_bus`), with the keys it was authenticated with."""
+    logic = logic_for(vcu, fd)
     try:
         return _replay(frames, logic, limit)
     finally:

@@ -146,7 +146,7 @@ def run_in_process(
         vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
     timing = _timing(node, clock, bus, log) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign}
-    timing["signals"] = _export(signals_path, recorder, result, log, scales)
+    timing["signals"] = _export(signals_path, recorder, result, log, scales, fd is not None)
     return HilResult(result, timing, node.port.timing, dtc_image)
 
 
@@ -162,12 +162,13 @@ def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | 
     return log, recorder, sink
 
 
-def _export(path: Path | None, recorder: FrameRecorder | None, result: SimResult, log: BusLog | None, scales: Scales):
+def _export(path: Path | None, recorder: FrameRecorder | None, result: SimResult, log: BusLog | None, scales: Scales,
+            fd: bool):  # fmt: skip
     """The run's time series written (`hil.bench.signal_export`): its path and channel count, or None."""
     if path is None or recorder is None:
         return None
     start_s = log.start_s if log is not None else start_time_s()
-    written = write_signals(path, channels(recorder, result.trace, scales), start_s)
+    written = write_signals(path, channels(recorder, result.trace, scales, fd), start_s)
     logger.info("time series %s: %d channels", path, written)
     return {"path": str(path), "channels": written}
 
@@ -273,7 +274,8 @@ def run_plant(
         can_bus.shutdown()
     strategy = STRATEGY_NAMES[node.port.strategy] if 0 <= node.port.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
-    timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, log, scales)}
+    timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, log, scales,
+                                                                  fd is not None)}  # fmt: skip
     return HilResult(result, timing, node.port.timing)
 
 

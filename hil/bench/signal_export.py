@@ -16,6 +16,7 @@ from pathlib import Path
 import can
 import numpy as np
 
+from dbc.fd import database as fd_database
 from dbc.scaling import UNIT, Scales, database
 from plant.trace import Trace
 
@@ -70,10 +71,11 @@ class Tee:
 Channels = dict[str, list[tuple[str, np.ndarray, np.ndarray, str]]]  # group -> (name, times, values, unit)
 
 
-def channels(recorder: FrameRecorder, trace: Trace | None, scales: Scales = UNIT) -> Channels:
-    """The decoded bus signals per message on the vehicle's wire (frames that do not decode, faulty ones, are left
-    out) and the plant's traces."""
-    db = database(scales)
+def channels(recorder: FrameRecorder, trace: Trace | None, scales: Scales = UNIT, fd: bool = False) -> Channels:
+    """The decoded bus signals per message on the vehicle's wire, or its CAN FD variant's (`fd`: SecOC's freshness
+    too, not its authenticator, a 64-bit field no float carries), frames that do not decode (faulty ones) left
+    out; and the plant's traces."""
+    db = fd_database(scales) if fd else database(scales)
     out: Channels = {}
     for frame_id, frames in sorted(recorder.frames.items()):
         try:
@@ -93,6 +95,7 @@ def channels(recorder: FrameRecorder, trace: Trace | None, scales: Scales = UNIT
         out[message.name] = [
             (f"{message.name}.{s.name}", t, np.asarray([r[s.name] for r in rows], dtype=np.float64), s.unit or "")
             for s in message.signals
+            if not s.name.endswith("_Mac")
         ]
     if trace is not None:
         out["plant"] = [

@@ -18,7 +18,13 @@ def register(sub) -> None:
     )
     options.add_cycle_args(p)
     p.add_argument("--seeds", type=int, default=2, help="seeds per fault: each starts it at its own time (default 2)")
-    p.add_argument("--faults", help="comma-separated fault kinds (default: the whole matrix)")
+    p.add_argument(
+        "--faults",
+        help="comma-separated fault kinds, or `attacks` (a hostile node's forgeries, replays and flood, and a node "
+        "with a wrong key), or `all` (default: every fault of the matrix but the attacks)",
+    )  # fmt: skip
+    p.add_argument("--fd", action="store_true", help="every run on the CAN FD bus (the secured messages as FD frames)")
+    options.add_secoc(p)
     options.add_executor(p)
     options.add_firmware(p)
     options.add_vehicle(p)
@@ -30,18 +36,25 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
+    from firmware_model.secoc_port import FdBus
     from hil.batch.executor import open_executor
     from hil.ecu.fixed_controller import build_vcu
     from hil.faults import campaign
     from hil.report import campaign_table
+
+    known = ", ".join([*campaign.MATRIX, "attacks", "all"])
     if args.faults is not None and not args.faults.strip(" ,"):
-        raise UsageError(f"{PROG}: --faults names no fault (choose from {', '.join(campaign.MATRIX)})")
-    kinds = tuple(k.strip() for k in args.faults.split(",")) if args.faults else tuple(campaign.MATRIX)
+        raise UsageError(f"{PROG}: --faults names no fault (choose from {known})")
+    groups = {"attacks": campaign.ATTACKS, "all": tuple(campaign.MATRIX)}
+    named = [k.strip() for k in args.faults.split(",") if k.strip()] if args.faults else []
+    kinds = tuple(dict.fromkeys(k for n in named for k in groups.get(n, (n,)))) or campaign.FAULTS
     unknown = [k for k in kinds if k not in campaign.MATRIX]
     if unknown:
-        raise UsageError(f"{PROG}: unknown fault '{unknown[0]}' (choose from {', '.join(campaign.MATRIX)})")
+        raise UsageError(f"{PROG}: unknown fault '{unknown[0]}' (choose from {known})")
     if args.seeds < 1:
         raise UsageError(f"{PROG}: --seeds must be at least 1")
+    keys = options.secoc_keys(args)
+    fd = FdBus(keys) if args.fd else None
     cycle = options.load_cycle(args)
     params = options.params(args)
     scenarios = campaign.matrix(cycle, args.seeds, kinds, params)
@@ -51,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
             firmware = build_vcu(args.controller, "paper", params, None)
             report = campaign.campaign(
-                cycle, scenarios, executor, bar.update, firmware, on_retry=options.retry_note, params=params
+                cycle, scenarios, executor, bar.update, firmware, on_retry=options.retry_note, params=params, fd=fd
             )
     finally:
         executor.close()

@@ -236,7 +236,7 @@ def log_path(args: argparse.Namespace, strategy: str, runs: int) -> Path | None:
     if args.log is None:
         return None
     try:
-        check_log_path(args.log)
+        check_log_path(args.log, fd=bool(getattr(args, "fd", None)))  # a bus configured FD elsewhere: BusLog's check
     except LogError as exc:
         raise UsageError(f"{PROG}: {exc}") from None
     return _one_per_run(args.log, strategy, runs)

@@ -24,17 +24,31 @@ def register(sub) -> None:
     options.add_firmware(p)
     p.add_argument("--idle-loss", default="paper", choices=IDLE_LOSS, help="convention of the gamma tables")
     options.add_vehicle(p)
+    p.add_argument(
+        "--secoc", type=Path, metavar="KEYFILE",
+        help="the keys of a log of the CAN FD bus with SecOC (a log of the FD bus is replayed on it: read from the "
+        "log)",
+    )  # fmt: skip
     options.add_json(p)
 
 
 def run(args: argparse.Namespace) -> int:
 
     from firmware_model.config import STRATEGY_NAMES
-    from hil.bench.replay import read_log, recorded_strategy, replay
+    from firmware_model.secoc_port import FdBus
+    from hil.bench.replay import read_log, recorded_bus, recorded_strategy, replay
+    from hil.bench.secoc_keys import load_keys
     from hil.ecu.fixed_controller import make_vcu
 
     params = options.params(args)
     frames = read_log(args.log)
+    fd, authenticated = recorded_bus(frames)
+    if authenticated and args.secoc is None:
+        raise UsageError(f"{PROG} replay: {args.log} is of the CAN FD bus with SecOC: give its keys, --secoc KEYFILE")
+    if args.secoc is not None and not authenticated:
+        raise UsageError(f"{PROG} replay: --secoc: {args.log} has no authenticated frame (a log of "
+                         f"{'the FD bus without SecOC' if fd else 'the classical bus'})")  # fmt: skip
+    bus = FdBus(load_keys(args.secoc) if args.secoc is not None else None) if fd else None
     strategy = args.strategy
     if strategy is None:
         index = recorded_strategy(frames)
@@ -42,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"{PROG} replay: {args.log} has no VCU_STATUS to take the strategy from (give --strategy)")
         strategy = STRATEGY_NAMES[index]
     vcu = make_vcu(args.controller, strategy, args.idle_loss, params, None)
-    report = replay(frames, vcu)
+    report = replay(frames, vcu, fd=bus)
     same = not report.mismatches and report.missing == 0
     if args.json:
         options.print_json({"strategy": strategy, **report._asdict(), "identical": same}, "replay")

@@ -48,15 +48,18 @@ from firmware_model.config import (
     TICK_MS,
     TIMEOUT_TICKS,
 )
+from firmware_model.secoc_port import SECURED_IDS, FdBus
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, fault_word
 from firmware_model.wire_codec import CODECS
-from firmware_model.wire_layout import INV_FL_STATUS, VCU_TRQ_CMD_FL
+from firmware_model.wire_layout import INV_FL_STATUS, MESSAGES, VCU_TRQ_CMD_FL
 from hil.batch.executor import DaskExecutor, Executor, Task
+from hil.bench.bus_config import BusConfig
 from hil.bench.frames import scale
 from hil.bench.run import run_in_process
 from hil.bench.snapshot import Snapshot
 from hil.ecu.fixed_controller import VcuBuild, calibration_for
-from hil.faults import dtc_verdict
+from hil.faults import attack_verdict, dtc_verdict
+from hil.faults.attacks import ATTACKS
 from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import Cycle
 from plant.gamma_tables import vdc_plausibility_v
@@ -87,7 +90,15 @@ MATRIX: dict[str, tuple[str, dict[str, float], float | None]] = {
     "bus_off": ("INV_RL", {}, _TIMEOUT_MS),
     "speed_drift": ("INV_FL_STATUS", {"value": DRIFT_RPM_PER_S}, 1e3 * SPEED_TOLERANCE_RPM / DRIFT_RPM_PER_S + TICK_MS),
     "vdc_high": ("BMS_STATUS", {"value": 10.0}, TICK_MS),  # off OCV(SOC) - R I by more than the band: at once
+    # the attacks (`hil.faults.attacks`; with SecOC each forged or replayed frame is refused in its step)
+    "forged_demand": ("DRIVER_DEMAND", {}, TICK_MS),
+    "forged_limit": ("BMS_LIMITS", {}, TICK_MS),
+    "replay": ("DRIVER_DEMAND", {}, TICK_MS),
+    "freshness_jump": ("DRIVER_DEMAND", {}, TICK_MS),
+    "flood": ("all", {"load": 0.97}, _TIMEOUT_MS),
+    "wrong_key": ("INV_FL", {}, _TIMEOUT_MS),
 }
+FAULTS = tuple(k for k in MATRIX if k not in ATTACKS)  # the default matrix; `ATTACKS` on demand
 VDC_HIGH_BANDS = 2.0  # vdc_high is at least this many of the vehicle's plausibility bands (the bus's is 10.7 V)
 
 
@@ -124,7 +135,7 @@ class Recorder:
         step -= self.first_step
         if not 0 <= step < len(self.mode):
             return
-        raw = CODECS[frame_id].unpack(data)
+        raw = CODECS[frame_id].unpack(data[: MESSAGES[frame_id].dlc] if frame_id in SECURED_IDS else data)
         if raw is None:
             return
         if frame_id == STATUS_ID:
@@ -146,7 +157,7 @@ class RecordingBus(FaultyBus):
 
 
 def matrix(
-    cycle: Cycle, seeds: int, kinds: tuple[str, ...] = tuple(MATRIX), params: Params = DEFAULT
+    cycle: Cycle, seeds: int, kinds: tuple[str, ...] = FAULTS, params: Params = DEFAULT
 ) -> list[Scenario]:
     """Every fault kind times `seeds` seeds on this vehicle; each seed starts the fault at its own moving step of
     the cycle."""
@@ -208,16 +219,18 @@ def run_one(
     snapshot_steps: Collection[int] = (),
     on_snapshot: Callable[[Snapshot], None] | None = None,
     params: Params = DEFAULT,
+    fd: FdBus | None = None,
 ) -> Run:
     """One run of the vehicle's vdclink VCU (the Python model unless `firmware` says otherwise) with this fault:
     the whole cycle, or from the snapshot `start` (whose VCU it runs) until, from step `rejoin[0]` on, it is back
-    on the fault-free speeds `rejoin[1]` (the whole cycle's)."""
+    on the fault-free speeds `rejoin[1]` (the whole cycle's); on the CAN FD bus with `fd` (SecOC with its
+    keys)."""
     lm = lm or default_map(params)
     firmware = firmware or _python_model(params, lm)
     first = start.step if start is not None else 0
     steps = cycle.steps(DT_S) - first
     scales = Scales(*firmware.cal.wire_steps)
-    injector = Injector([fault] if fault else [], seed, first, scales)
+    injector = Injector([fault] if fault else [], seed, first, scales, fd)
     recorder = Recorder(steps, first)
 
     def wrap(bus, node: str):
@@ -227,6 +240,7 @@ def run_one(
     hil = run_in_process(
         cycle, "vdclink", vcu, firmware.kind, params, lm, wrap=wrap, start=start, snapshot_steps=snapshot_steps,
         on_snapshot=on_snapshot, stop_when=_rejoined(*rejoin) if rejoin is not None else None,
+        bus=BusConfig(fd=fd is not None or None), secoc_keys=fd.keys if fd is not None else None,
     )  # fmt: skip
     trace = hil.result.trace
     speed_ms = trace.speed_kmh / 3.6
@@ -250,8 +264,9 @@ def window_end(cycle: Cycle, fault: Fault) -> int:
     return min(fault.end_step + SETTLE_STEPS, cycle.steps(DT_S))
 
 
-def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
-    """The scenario's verdict; `run` covers the whole cycle or a window of it, `baseline` the whole cycle."""
+def judge(scenario: Scenario, run: Run, baseline: Run, secured: bool = False) -> dict[str, Any]:
+    """The scenario's verdict; `run` covers the whole cycle or a window of it, `baseline` the whole cycle;
+    `secured`: on the CAN FD bus with SecOC (the DTCs a fault must set there)."""
     f = scenario.fault
     rec = run.recorder
     lo = rec.first_step
@@ -292,7 +307,8 @@ def judge(scenario: Scenario, run: Run, baseline: Run) -> dict[str, Any]:
         "speed_error_kmh": run.speed_error_kmh,
         "max_torque_error_nm": float(error.max()),
         "limit_violations": violations(run),
-        **dtc_verdict.verdict(f.kind, run.dtc_image, baseline.dtc_image),
+        **dtc_verdict.verdict(f.kind, run.dtc_image, baseline.dtc_image, secured),
+        **attack_verdict.verdict(f, rec, baseline.recorder),
     }
 
 
@@ -308,14 +324,14 @@ def violations(run: Run) -> int:
 
 
 def _scenario(
-    shared: tuple[Cycle, VcuBuild, LossMap, np.ndarray | None, Params], scenario: Scenario,
+    shared: tuple[Cycle, VcuBuild, LossMap, np.ndarray | None, Params, FdBus | None], scenario: Scenario,
     start: Snapshot | None, rejoin_from: int | None,
 ) -> Run:  # fmt: skip
     """One scenario, as an executor's task (`hil.batch.executor`): the shared part (with the fault-free run's
     speeds) is sent once per worker, the task only names its scenario, snapshot and the step it may end from."""
-    cycle, firmware, lm, fault_free_speed_ms, params = shared
+    cycle, firmware, lm, fault_free_speed_ms, params, fd = shared
     rejoin = None if rejoin_from is None else (rejoin_from, fault_free_speed_ms)
-    return run_one(cycle, scenario.fault, scenario.seed, lm, firmware, start, rejoin, params=params)
+    return run_one(cycle, scenario.fault, scenario.seed, lm, firmware, start, rejoin, params=params, fd=fd)
 
 
 def campaign(
@@ -327,10 +343,12 @@ def campaign(
     windowed: bool = True,
     on_retry: Callable[[Task, str], None] | None = None,
     params: Params = DEFAULT,
+    fd: FdBus | None = None,
 ) -> dict[str, Any]:
     """The fault-free run first, here (with the scenarios' snapshots), then every scenario from its snapshot
     (or, not `windowed` or on the Cortex-M4 in QEMU, over the whole cycle) on the executor (default: in this
-    process); judged here, as each comes back, and reported in the scenarios' order."""
+    process); judged here, as each comes back, and reported in the scenarios' order. `fd`: every run on the CAN
+    FD bus (with SecOC when it has keys)."""
     lm = default_map(params)
     firmware = firmware or _python_model(params, lm)
     windowed = windowed and firmware.kind != "pil"  # QEMU's state has no snapshot
@@ -338,7 +356,7 @@ def campaign(
     starts = {s.fault.start_step for s in scenarios} if windowed else set()
     baseline = run_one(
         cycle, None, 0, lm, firmware, snapshot_steps=starts,
-        on_snapshot=lambda snap: snapshots.setdefault(snap.step, snap.lean()), params=params,
+        on_snapshot=lambda snap: snapshots.setdefault(snap.step, snap.lean()), params=params, fd=fd,
     )  # fmt: skip
 
     def task(s: Scenario) -> Task:
@@ -349,9 +367,10 @@ def campaign(
 
     results: list[dict[str, Any] | None] = [None] * len(scenarios)
     executor = executor or Executor(1)
-    shared = (cycle, firmware, lm, baseline.speed_ms, params)
+    shared = (cycle, firmware, lm, baseline.speed_ms, params, fd)
+    secured = fd is not None and fd.keys is not None
     for i, run in executor.run(_scenario, shared, [task(s) for s in scenarios], on_retry):
-        results[i] = judge(scenarios[i], run, baseline)
+        results[i] = judge(scenarios[i], run, baseline, secured)
         if progress is not None:
             progress()
     return {
@@ -360,6 +379,7 @@ def campaign(
         "seeds": len({s.seed for s in scenarios}),
         "vehicle": {"name": params.name, "sha": params.sha},
         "controller": firmware.kind,
+        "bus": "CAN FD with SecOC" if secured else "CAN FD" if fd is not None else "classical CAN",
         "baseline": {"energy_kj": baseline.energy_kj, "limit_violations": violations(baseline),
                      "dtcs": sorted(dtc_verdict.failed(baseline.dtc_image))},
         "results": results,

@@ -22,6 +22,25 @@ EXPECTED_DTC: dict[str, str | None] = {
     "bus_off": "U029C-00",  # the rear-left inverter gone: drive motor control module C
     "speed_drift": "P0500-64",
     "vdc_high": "P0A1F-64",
+    # the attacks (`hil.faults.attacks`): without SecOC nothing is promised (the forgeries are taken, the E2E
+    # counter sees at most the genuine sender's frames repeat); a flood loses every message on any bus
+    "forged_demand": None,
+    "forged_limit": None,
+    "replay": None,
+    "freshness_jump": None,
+    "flood": "U1100-00",
+    "wrong_key": None,
+}
+# on the CAN FD bus with SecOC, where it differs: a frame changed, repeated or late fails SecOC first
+SECOC_DTC: dict[str, str | None] = {
+    "delay": "U1101-00",  # an overtaken frame's freshness value is behind: a replay
+    "duplicate": "U1101-00",
+    "bit_flip": "U1101-00",
+    "forged_demand": "U1101-00",
+    "forged_limit": "U1101-00",
+    "replay": "U1101-00",
+    "freshness_jump": "U1101-00",
+    "wrong_key": "U029A-00",  # the front-left inverter's frames all refused: drive motor control module A lost
 }
 
 
@@ -33,10 +52,10 @@ def failed(image: bytes | None) -> set[str]:
     return {d.name for d, r in zip(diag.DTCS, records, strict=True) if r.status & diag.TFTOC}
 
 
-def verdict(kind: str, image: bytes | None, baseline: bytes | None) -> dict[str, Any]:
-    """dtcs: what the scenario set beyond the fault-free run; dtc_expected and dtc_ok (None: nothing expected,
-    or a VCU without a DTC memory readable by the bench)."""
-    expected = EXPECTED_DTC[kind]
+def verdict(kind: str, image: bytes | None, baseline: bytes | None, secured: bool = False) -> dict[str, Any]:
+    """dtcs: what the scenario set beyond the fault-free run; dtc_expected (on the SecOC bus when `secured`) and
+    dtc_ok (None: nothing expected, or a VCU without a DTC memory readable by the bench)."""
+    expected = SECOC_DTC.get(kind, EXPECTED_DTC[kind]) if secured else EXPECTED_DTC[kind]
     dtcs = sorted(failed(image) - failed(baseline))
     ok = None if expected is None or image is None else expected in dtcs
     return {"dtcs": dtcs, "dtc_expected": expected, "dtc_ok": ok}

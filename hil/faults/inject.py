@@ -26,7 +26,12 @@ The faults (`KINDS`), each on one message ID, one node or all:
   recovery (128 x 11 recessive bits, 2.8 ms at 500 kbit/s: one step more);
 - `speed_drift`: INV_FL's speed reads high by `value` rpm/s since the start
   (within range, CRC valid: a lying sensor);
-- `vdc_high`: BMS_STATUS's pack voltage reads `value` V high (within range).
+- `vdc_high`: BMS_STATUS's pack voltage reads `value` V high (within range);
+- the attacks of `hil.faults.attacks` (a hostile node's frames; a node with a wrong key).
+
+On the CAN FD bus (`fd`) the faults act on the secured frames as they are on the wire (a flipped bit anywhere in
+the 20 bytes; `wrong_dlc` the next shorter CAN FD length), and those of a sender (`stale`, `speed_drift`,
+`vdc_high`) on its classical bytes, which the sender then authenticates as ever (the bench holds its key).
 """
 
 from __future__ import annotations
@@ -38,17 +43,22 @@ from typing import Any
 
 import can
 
-from dbc import BITRATE
-from dbc.busload import worst_case_frame_bits
+from dbc import BITRATE, DATA_BITRATE
+from dbc.busload import fd_worst_case_frame_bits, worst_case_frame_bits
 from dbc.scaling import UNIT, Scales
+from firmware_model import secoc
 from firmware_model.cint import sat
 from firmware_model.config import TICK_MS
+from firmware_model.secoc_port import SECURED_IDS, FdBus
 from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BMS_STATUS, INV_FL_STATUS, MESSAGES
+from firmware_model.wire_layout import BY_NAME as MESSAGES_BY_NAME
 from hil.bench.clock import START, TICK, TICK_ACK
 from hil.bench.frames import scale
+from hil.faults.attacks import ATTACKS, Attacker, wrong_key_frame
 
 KINDS = (
+    *ATTACKS,
     "loss",
     "loss_burst",
     "delay",
@@ -67,6 +77,7 @@ STEP_S = TICK_MS * 1e-3
 BUS_OFF_RECOVERY_STEPS = math.ceil(128 * 11 / BITRATE / STEP_S)
 BABBLE_ID = 0x000
 BABBLE_FRAMES_PER_STEP = 4  # of the flood, put on the bus each step (the rest is its bus load)
+FLOODS = ("babbling", "flood")  # a node that floods, and an attacker that does
 
 
 @dataclass(frozen=True)
@@ -91,8 +102,9 @@ class Fault:
         names = {m.name for m in MESSAGES.values()} | nodes | {"all"}
         if self.target not in names:
             raise ValueError(f"fault {self.kind}: unknown target '{self.target}' (a message, a node or 'all')")
-        if self.kind == "bus_off" and self.target not in nodes:
-            raise ValueError(f"fault bus_off: the target is a node ({', '.join(sorted(nodes))}), not '{self.target}'")
+        if self.kind in ("bus_off", "wrong_key") and self.target not in nodes:
+            known = ", ".join(sorted(nodes))
+            raise ValueError(f"fault {self.kind}: the target is a node ({known}), not '{self.target}'")
 
     @classmethod
     def timed(cls, kind: str, start_s: float, duration_s: float, target: str = "all", **options: Any) -> Fault:
@@ -111,21 +123,29 @@ class Fault:
         layout = MESSAGES.get(frame_id)
         if frame_id in BENCH_IDS or layout is None:
             return False
+        if self.kind == "wrong_key":  # the inverter's frames, and the VCU's commands to it
+            return layout.sender == self.target or layout.name == f"VCU_TRQ_CMD_{self.target.removeprefix('INV_')}"
         return self.target in ("all", layout.name, layout.sender)
 
 
-def _arbitration_winners(load: float) -> frozenset[int]:
-    """The periodic IDs that still fit each 10 ms beside a flood taking `load` of the bus, by priority."""
-    budget = (1.0 - load) * BITRATE * STEP_S
+def _arbitration_winners(load: float, fd: bool) -> frozenset[int]:
+    """The periodic IDs that still fit each 10 ms beside a flood taking `load` of the bus, by priority (on the FD
+    bus, the secured messages' frames as long as their two bit rates make them)."""
+    budget_s = (1.0 - load) * STEP_S
     winners = []
     for fid in sorted(MESSAGES):
         layout = MESSAGES[fid]
         if fid in BENCH_IDS:
             continue
-        per_step = worst_case_frame_bits(layout.dlc) * STEP_S * 1e3 / layout.cycle_ms
-        if per_step > budget:
+        if fd and fid in SECURED_IDS:
+            nominal, data = fd_worst_case_frame_bits(secoc.FRAME_BYTES)
+            frame_s = nominal / BITRATE + data / DATA_BITRATE
+        else:
+            frame_s = worst_case_frame_bits(layout.dlc) / BITRATE
+        per_step_s = frame_s * STEP_S * 1e3 / layout.cycle_ms
+        if per_step_s > budget_s:
             break
-        budget -= per_step
+        budget_s -= per_step_s
         winners.append(fid)
     return frozenset(winners)
 
@@ -143,16 +163,24 @@ class Held:
 class Injector:
     """The fault schedule and its random source, shared by the wrappers of both nodes."""
 
-    def __init__(self, faults: list[Fault], seed: int, first_step: int = 0, scales: Scales = UNIT) -> None:
+    def __init__(
+        self, faults: list[Fault], seed: int, first_step: int = 0, scales: Scales = UNIT, fd: FdBus | None = None
+    ) -> None:
         """`first_step`: the step the run starts with (a run restored from a snapshot, `hil.bench.snapshot`);
-        `scales`: the vehicle's wire (a fault's rpm and volts in its counts)."""
+        `scales`: the vehicle's wire (a fault's rpm and volts in its counts); `fd`: the CAN FD bus (with the
+        senders' keys: a faulty sender still authenticates what it sends)."""
         self.faults = faults
         self.rng = random.Random(seed)
         self.tick = first_step - 1  # the last HIL_TICK the plant sent (before the first: one step before it)
         self.held: list[Held] = []  # delayed frames, in the order they were held
         self.frozen: dict[tuple[int, int], int] = {}  # (fault, frame ID) -> the counter it froze at
         self.first_effect: dict[int, int] = {}  # fault index -> the first step at which it changed a frame
-        self._winners = {f.load: _arbitration_winners(f.load) for f in faults if f.kind == "babbling"}
+        self._winners = {f.load: _arbitration_winners(f.load, fd is not None) for f in faults if f.kind in FLOODS}
+        self.attacker = Attacker(self.rng)
+        self.freshness: dict[int, int] = {}  # each secured message's full freshness value, rebuilt as sent
+        keys = fd.keys if fd is not None else None
+        self._signers = {fid: secoc.Sender(keys[MESSAGES[fid].sender], MESSAGES[fid].secoc_data_id)
+                         for fid in SECURED_IDS} if keys is not None else {}  # fmt: skip
         self._raw_per_rpm = 1.0 / scale(INV_FL_STATUS, "Inv_MotorSpeed", scales)
         self._raw_per_v = 1.0 / scale(BMS_STATUS, "Bms_PackVoltage", scales)
 
@@ -161,6 +189,8 @@ class Injector:
 
     def outgoing(self, msg: can.Message, step: int) -> list[can.Message]:
         """What goes on the bus for one frame a node sends at `step`."""
+        self._track(msg)
+        self.attacker.hear(msg)
         out = [msg]
         for index, fault in enumerate(self.faults):
             if not (fault.acts_at(step) and fault.hits(msg.arbitration_id)):
@@ -173,14 +203,25 @@ class Injector:
             held.overtaken = held.overtaken or any(m.arbitration_id == held.msg.arbitration_id for m in out)
         return out
 
+    def _track(self, msg: can.Message) -> None:
+        """A secured frame's full freshness value, rebuilt from the bits it carries (every frame passes here)."""
+        fid = msg.arbitration_id
+        if fid in SECURED_IDS and msg.is_fd and len(msg.data) == secoc.FRAME_BYTES:
+            last = self.freshness.get(fid, 0)
+            self.freshness[fid] = last + (secoc.carried(bytes(msg.data)) - last) % secoc.CARRIED
+
     def _apply(self, index: int, fault: Fault, msg: can.Message, step: int) -> list[can.Message]:
         kind, rng = fault.kind, self.rng
         if kind == "loss":
             return [] if rng.random() < fault.rate else [msg]
         if kind in ("loss_burst", "bus_off"):
             return []
-        if kind == "babbling":
+        if kind in FLOODS:
             return [msg] if msg.arbitration_id in self._winners[fault.load] else []
+        if kind == "wrong_key":
+            return [wrong_key_frame(msg, self.freshness.get(msg.arbitration_id, 0)) if self._signers else msg]
+        if kind in ATTACKS:  # a hostile node's: its own frames (`attack`), the others' untouched
+            return [msg]
         if kind == "delay":
             if rng.random() < fault.rate:
                 self.held.append(Held(step + fault.delay_steps, msg, index))
@@ -195,14 +236,15 @@ class Injector:
             bit = rng.randrange(8 * len(data))
             data[bit // 8] ^= 1 << (bit % 8)
             return [_copy(msg, data)]
-        if kind == "wrong_dlc":
-            return [_copy(msg, msg.data[:-1])]
+        if kind == "wrong_dlc":  # one byte short; on the FD bus the next shorter FD length
+            return [_copy(msg, msg.data[: _shorter(len(msg.data)) if msg.is_fd else len(msg.data) - 1])]
         return [self._rewrite(index, fault, msg, step)]
 
     def _rewrite(self, index: int, fault: Fault, msg: can.Message, step: int) -> can.Message:
         """A sender whose frame is well formed but wrong: stale (frozen counter) or a lying sensor."""
-        codec = CODECS[msg.arbitration_id]
-        raw = codec.unpack(bytes(msg.data))
+        codec, fid = CODECS[msg.arbitration_id], msg.arbitration_id
+        secured = msg.is_fd and len(msg.data) == secoc.FRAME_BYTES
+        raw = codec.unpack(bytes(msg.data)[: MESSAGES[fid].dlc] if secured else bytes(msg.data))
         if raw is None:
             return msg
         counter, payload = raw[1], raw[2:]
@@ -213,7 +255,12 @@ class Injector:
             payload[2] = _within(INV_FL_STATUS, 4, payload[2] + round(drift_rpm * self._raw_per_rpm))
         elif fault.kind == "vdc_high" and msg.arbitration_id == BMS_STATUS.frame_id:
             payload[4] = _within(BMS_STATUS, 6, payload[4] + round(fault.value * self._raw_per_v))
-        return _copy(msg, codec.pack(counter, *payload))
+        pdu = bytes(codec.pack(counter, *payload))
+        if not secured:
+            return _copy(msg, pdu)
+        signer = self._signers.get(fid)  # the sender authenticates its wrong data; without SecOC, zero fields
+        data = signer.frame_at(pdu, self.freshness[fid]) if signer else (pdu + bytes(secoc.FRAME_BYTES))[:20]
+        return _copy(msg, data)
 
     def release(self, step: int, vcu: bool) -> list[can.Message]:
         """The VCU's (or the plant's) delayed frames due by `step`, in the order they were held."""
@@ -229,9 +276,23 @@ class Injector:
         self.held = keep
         return due
 
+    def attack(self, step: int) -> list[can.Message]:
+        """The hostile node's frames of this step (`hil.faults.attacks`)."""
+        out = []
+        for fault in self.active(step):
+            if fault.kind in ATTACKS:
+                target = MESSAGES_BY_NAME.get(fault.target)
+                frames = self.attacker.frames(fault.kind, target.frame_id if target else -1)
+                if frames:
+                    self.first_effect.setdefault(self.faults.index(fault), step)
+                out += frames
+        for msg in out:
+            self.attacker.hear(msg)  # its own frames are on the bus too (the next counter follows them)
+        return out
+
     def flood(self, step: int) -> list[can.Message]:
         """The babbling node's frames of this step that the log shows."""
-        if not any(f.kind == "babbling" for f in self.active(step)):
+        if not any(f.kind in FLOODS for f in self.active(step)):
             return []
         return [
             can.Message(arbitration_id=BABBLE_ID, is_extended_id=False, data=self.rng.randbytes(8))
@@ -244,7 +305,16 @@ def _changed(before: list[can.Message], after: list[can.Message]) -> bool:
 
 
 def _copy(msg: can.Message, data: bytes | bytearray) -> can.Message:
-    return can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id, is_extended_id=False, data=data)
+    return can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id, is_extended_id=False, data=data,
+                       is_fd=msg.is_fd, bitrate_switch=msg.bitrate_switch)  # fmt: skip
+
+
+FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)  # a CAN FD frame's, by DLC code
+
+
+def _shorter(n: int) -> int:
+    """The next CAN FD length below n bytes."""
+    return max(length for length in FD_LENGTHS if length < n)
 
 
 def _within(layout, signal_index: int, raw: int) -> int:
@@ -271,7 +341,7 @@ class FaultyBus:
         if msg.arbitration_id == TICK.frame_id and self.is_plant:
             tick = CODECS[TICK.frame_id].unpack(bytes(msg.data))
             step = inj.tick + 1
-            for frame in [*inj.release(step, vcu=False), *inj.flood(step)]:
+            for frame in [*inj.release(step, vcu=False), *inj.flood(step), *inj.attack(step)]:
                 inner.send(frame, timeout)
             if tick is not None and tick[2] < START:  # START and END leave the step as it is
                 inj.tick = tick[2]

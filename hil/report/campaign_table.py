@@ -39,20 +39,39 @@ def _dtc(row: dict[str, Any]) -> str:
     return row["dtc_expected"] if row["dtc_ok"] else f"no {row['dtc_expected']}"
 
 
-def table(report: dict[str, Any]) -> str:
+def _beyond(row: dict[str, Any]) -> str:
+    """An attack's commands past the authentic demand's, as its last column (nothing for a fault)."""
+    return "" if row.get("beyond_authentic") is None else f" {row['beyond_authentic']:>8d}"
+
+
+def _part(rows: list[dict[str, Any]]) -> list[str]:
     head = (
-        f"{'fault':<12} {'target':<14} {'seed':>4} {'at s':>7} {'detected':>8} {'ms':>6} {'FTTI':>6} "
+        f"{'fault':<14} {'target':<14} {'seed':>4} {'at s':>7} {'detected':>8} {'ms':>6} {'FTTI':>6} "
         f"{'reaction':<9} {'DTC':<11} {'recov ms':>8} {'energy %':>8} {'v err km/h':>10} {'max dT Nm':>9} "
         f"{'violations':>10}"
     )
-    rows = [
-        f"{r['fault']:<12} {r['target']:<14} {r['seed']:>4} {r['start_s']:>7.2f} {_yes(r['detected']):>8} "
+    out = [
+        f"{r['fault']:<14} {r['target']:<14} {r['seed']:>4} {r['start_s']:>7.2f} {_yes(r['detected']):>8} "
         f"{_ms(r['detection_ms']):>6} {_ms(r['ftti_ms']):>6} {r['reaction']:<9} {_dtc(r):<11} "
         f"{_ms(r['recovery_ms']):>8} "
         f"{r['energy_change_pct']:>+8.2f} {r['speed_error_kmh']:>10.2f} {r['max_torque_error_nm']:>9.2f} "
-        f"{r['limit_violations']:>10d}"
-        for r in report["results"]
+        f"{r['limit_violations']:>10d}{_beyond(r)}"
+        for r in rows
     ]
+    if any(r.get("beyond_authentic") is not None for r in rows):
+        head += f" {'beyond':>8}"
+    return [head, "-" * len(head), *out]
+
+
+def table(report: dict[str, Any]) -> str:
+    """The faults, then the attacks (their `beyond`: commands past the authentic demand's), then the totals."""
+    faults = [r for r in report["results"] if r.get("beyond_authentic") is None]
+    attacks = [r for r in report["results"] if r.get("beyond_authentic") is not None]
+    parts = _part(faults) if faults or not attacks else []
+    if attacks:
+        bus = report.get("bus", "classical CAN")
+        parts += [*([""] if parts else []), f"attacks (a hostile node without the keys; {bus}):",
+                  *_part(attacks)]  # fmt: skip
     base = report["baseline"]
     late = [r for r in report["results"] if r["within_ftti"] is False]
     total = sum(r["limit_violations"] for r in report["results"]) + base["limit_violations"]
@@ -63,4 +82,9 @@ def table(report: dict[str, Any]) -> str:
         f"{len(late)} later than their FTTI, {total} limit violations in all; "
         f"{sum(r['dtc_ok'] for r in judged)} of {len(judged)} set the DTC their fault must set",
     ]
-    return "\n".join([head, "-" * len(head), *rows, "", *foot])
+    if attacks:
+        through = [r for r in attacks if r["beyond_authentic"]]
+        foot.append(f"attacks: {len(attacks) - len(through)} of {len(attacks)} got no torque command past the "
+                    f"authentic demand's" + (f"; through: {', '.join(sorted({r['fault'] for r in through}))}"
+                                              if through else ""))  # fmt: skip
+    return "\n".join([*parts, "", *foot])

@@ -16,7 +16,11 @@ static void double_block(const uint8_t in[AES128_BLOCK_BYTES], uint8_t out[AES12
 
 void cmac_init(cmac_key_t *key, const uint8_t secret[AES128_KEY_BYTES])
 {
-    uint8_t l[AES128_BLOCK_BYTES] = {0U};
+    uint8_t l[AES128_BLOCK_BYTES];
+    uint32_t i;
+    for (i = 0U; i < AES128_BLOCK_BYTES; i++) {
+        l[i] = 0U;
+    }
     aes128_expand(&key->schedule, secret);
     aes128_encrypt(&key->schedule, l, l); /* L = CIPH_K(0^128) */
     double_block(l, key->k1);
@@ -31,9 +35,12 @@ void cmac_tag(const cmac_key_t *key, const uint8_t *message, uint32_t length, ui
     uint32_t last = (blocks - 1U) * AES128_BLOCK_BYTES;
     uint32_t tail = length - last; /* bytes in the last block, 0..16 */
     const uint8_t *subkey = (tail == AES128_BLOCK_BYTES) ? key->k1 : key->k2;
-    uint8_t c[AES128_BLOCK_BYTES] = {0U};
+    uint8_t c[AES128_BLOCK_BYTES];
     uint32_t b;
     uint32_t i;
+    for (i = 0U; i < AES128_BLOCK_BYTES; i++) {
+        c[i] = 0U;
+    }
     for (b = 0U; b < (blocks - 1U); b++) { /* C_i = CIPH_K(C_i-1 xor M_i) */
         for (i = 0U; i < AES128_BLOCK_BYTES; i++) {
             c[i] ^= message[(b * AES128_BLOCK_BYTES) + i];
