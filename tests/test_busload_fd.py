@@ -46,14 +46,33 @@ def counted_bits(frame_id: int, data: bytes) -> tuple[int, int]:
     return nominal + 13, data_phase + 4 + crc + fixed
 
 
+def stuffing_payload(frame_id: int, n: int) -> bytes:
+    """The payload that makes the most stuff bits after this ID and length: each data bit the last bit on the
+    wire (a stuff bit included), so that every run reaches five."""
+    head = [0, *_bits(frame_id, 11), 0, 0, 1, 0, 1, 0, *_bits(FD_LENGTHS.index(n), 4)]
+    last, run = None, 0
+    for bit in head:
+        run, last = (run + 1 if bit == last else 1), bit
+        if run == 5:
+            last, run = 1 - bit, 1
+    out = []
+    for _ in range(8 * n):
+        out.append(last)
+        run += 1
+        if run == 5:
+            last, run = 1 - last, 1
+    return bytes(int("".join(map(str, out[i : i + 8])), 2) for i in range(0, len(out), 8))
+
+
 @pytest.mark.parametrize("n", FD_LENGTHS)
-def test_no_frame_needs_more_bits_than_the_worst_case_and_some_need_all(n):
+def test_no_frame_needs_more_bits_than_the_worst_case_and_some_need_nearly_all(n):
     rng = random.Random(n)
     worst = busload.fd_worst_case_frame_bits(n)
     seen = [counted_bits(rng.randrange(0x800), rng.randbytes(n)) for _ in range(300)]
-    seen += [counted_bits(fid, bytes([fill]) * n) for fid in (0x000, 0x7FF, 0x0F0) for fill in (0x00, 0xFF, 0x0F)]
+    seen += [counted_bits(fid, stuffing_payload(fid, n)) for fid in range(0x800)]
     assert all(nominal <= worst[0] and data <= worst[1] for nominal, data in seen), (worst, max(seen))
-    assert max(data for _, data in seen) >= worst[1] - 3  # the bound is nearly reached by a stuffing-heavy payload
+    # the bound is reached but for what the fixed bits of ESI and DLC allow
+    assert max(data for _, data in seen) >= worst[1] - 2, (worst, max(seen))
 
 
 def test_the_fd_buss_load_bounds_the_load_its_frames_put_on_the_wire(manhattan, loss_map, tmp_path):

@@ -190,6 +190,8 @@ class Run:
     energy_to_kj: np.ndarray | None = None  # the fault-free run: battery energy from t = 0 to the end of each step
     speed_ms: np.ndarray | None = None  # the fault-free run: the speed at the start of each step
     dtc_image: bytes | None = None  # the VCU's DTC memory at the run's end
+    demand_nm: np.ndarray | None = None  # the driver's wheel-torque demand per step of the recorder's
+    wheel_nm: np.ndarray | None = None  # the wheel torque the commands of each step ask for (through the gear)
 
 
 def _rejoined(from_step: int, speed_ms: np.ndarray) -> Callable[[int, float], bool]:
@@ -246,11 +248,15 @@ def run_one(
     speed_ms = trace.speed_kmh / 3.6
     limits = lm.torque_limits_nm(speed_ms * params.motor_rpm_per_ms, trace.v_dc)
     fault_free = start is None and fault is None
+    kept = recorder.trimmed(len(speed_ms))
+    setpoint_nm = scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint", scales)
+    shaft_nm = kept.setpoint * setpoint_nm
+    d = params.driveline  # Eq. 6 per motor: through the gear, its efficiency against the flow of power
+    wheel_nm = (shaft_nm * d.gear_ratio * np.where(shaft_nm >= 0.0, d.gear_efficiency, 1.0 / d.gear_efficiency)).sum(1)
     return Run(
-        hil.result.energy_kj, hil.result.max_speed_error_kmh, recorder.trimmed(len(speed_ms)), limits,
-        injector.first_effect.get(0), scale(VCU_TRQ_CMD_FL, "TrqCmd_Setpoint", scales),
-        trace.battery_energy_kj() if fault_free else None,
-        speed_ms if fault_free else None, hil.dtc_image,
+        hil.result.energy_kj, hil.result.max_speed_error_kmh, kept, limits, injector.first_effect.get(0), setpoint_nm,
+        trace.battery_energy_kj() if fault_free else None, speed_ms if fault_free else None, hil.dtc_image,
+        np.asarray(trace.demand_nm, dtype=np.float64), wheel_nm,
     )  # fmt: skip
 
 
@@ -308,7 +314,7 @@ def judge(scenario: Scenario, run: Run, baseline: Run, secured: bool = False) ->
         "max_torque_error_nm": float(error.max()),
         "limit_violations": violations(run),
         **dtc_verdict.verdict(f.kind, run.dtc_image, baseline.dtc_image, secured),
-        **attack_verdict.verdict(f, rec, baseline.recorder),
+        **attack_verdict.verdict(f, rec.first_step, run.wheel_nm, run.demand_nm, baseline.wheel_nm),
     }
 
 
