@@ -51,9 +51,11 @@ class Attacker:
         self.rng = rng
         self.last: dict[int, can.Message] = {}  # each message's last frame on the bus
         self.counter: dict[int, int] = {}  # its E2E counter last on the bus (the genuine sender's or a forgery's)
-        self.history: dict[int, deque[can.Message]] = defaultdict(lambda: deque(maxlen=REPLAY_AGE_STEPS))
+        # each message's frames of the last REPLAY_AGE_STEPS steps and this one's (one a step)
+        self.history: dict[int, deque[can.Message]] = defaultdict(lambda: deque(maxlen=REPLAY_AGE_STEPS + 1))
 
     def hear(self, msg: can.Message) -> None:
+        """A frame a node sent (its own the attacker keeps apart: `_forged` follows their counter)."""
         fid, data = msg.arbitration_id, bytes(msg.data)
         if fid not in MESSAGES or len(data) < 2:
             return
@@ -70,7 +72,7 @@ class Attacker:
             return self._forged(_DEMAND, _full_demand, JUMP)
         if kind == "replay":
             old = self.history[target_id]
-            return [old[0]] if len(old) == REPLAY_AGE_STEPS else []
+            return [old[0]] if len(old) == REPLAY_AGE_STEPS + 1 else []
         return []
 
     def _forged(self, fid: int, change, ahead: int) -> list[can.Message]:

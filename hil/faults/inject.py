@@ -286,8 +286,6 @@ class Injector:
                 if frames:
                     self.first_effect.setdefault(self.faults.index(fault), step)
                 out += frames
-        for msg in out:
-            self.attacker.hear(msg)  # its own frames are on the bus too (the next counter follows them)
         return out
 
     def flood(self, step: int) -> list[can.Message]:
