@@ -157,6 +157,19 @@ def _pil_text(pil: dict) -> str:
         f"{'met' if i['within_budget'] else 'exceeded'})",
         _xcp_text(pil["xcp"]),
         _uds_text(pil["uds"]),
+        _secoc_text(pil["secoc"]),
+    ])  # fmt: skip
+
+
+def _secoc_text(s: dict) -> str:
+    d = s["with_secoc"]
+    return "\n".join([
+        f"  SecOC on the CAN FD bus (AES-128-CMAC, against the FD bus without it): verify "
+        f"{s['verify_mean']:.0f} instructions a step on average, {s['verify_max']} at most "
+        f"({s['frames_verified_per_step']:.1f} frames a step); generate {s['generate_mean']:.0f}, "
+        f"{s['generate_max']} at most ({s['frames_generated_per_step']:.0f} frames)",
+        f"  with SecOC the worst step {d['max']} instructions, {d['worst_step_pct_of_period']:.2f} % of the period "
+        f"(budget 5 %: {'met' if d['within_budget'] else 'exceeded'}); its state {s['state_ram_bytes']} B of RAM",
     ])  # fmt: skip
 
 

@@ -186,6 +186,8 @@ class PilLogic:
         self.command_counts: list[int] = []  # the SysTick counts of each XCP command's request
         self.last_systick = 0
         self.counts: list[int] = []
+        self.rx_counts: list[int] = []  # of each stepping request's counts, those of its frames' receive path
+        self._rx = 0  # receive-path counts of requests filed since the last step
         self.final: dict[str, int] | None = None  # `stats()` as the firmware stood when closed
         try:
             self._exchange("INIT", strategy)
@@ -217,13 +219,17 @@ class PilLogic:
         firmware reads a request in one call)."""
         body = b"".join(frames) or body
         self.qemu.write(REQUEST.pack(COMMANDS[command], len(frames), argument) + body + bytes(ROOM - len(body)))
-        count, has_tick, tick, systick = REPLY.unpack(self.qemu.read(REPLY.size))
+        count, has_tick, tick, systick, systick_rx = REPLY.unpack(self.qemu.read(REPLY.size))
         self.last_systick = systick
         raw = self.qemu.read(count * FRAME.size) if count else b""
         out = [_decode(raw[i : i + FRAME.size]) for i in range(0, len(raw), FRAME.size)]
         stepped = command == "STEP" or (command == "LOCKSTEP" and has_tick and tick not in (START, END))
         if stepped:
             self.counts.append(systick)
+            self.rx_counts.append(self._rx + systick_rx)  # the step's frames' receive path, filed since the last
+            self._rx = 0
+        else:
+            self._rx += systick_rx
         return (tick if has_tick else -1), out
 
     def receive(self, msg: can.Message) -> int:

@@ -39,7 +39,8 @@ class Protocol(NamedTuple):
     # numbered from 1; BUS: the bus (ecu_bus_t) in the argument, the senders' keys the request's first bytes
     commands: tuple[str, ...] = ("INIT", "LOCKSTEP", "FILE", "STEP", "STATS", "QUIT", "BUS")
     request: tuple[str, ...] = ("command", "count", "argument")
-    reply: tuple[str, ...] = ("count", "has_tick", "tick", "systick")
+    # systick: SysTick counts of the request's work; systick_rx: of that, in the frames' receive path
+    reply: tuple[str, ...] = ("count", "has_tick", "tick", "systick", "systick_rx")
     stats: tuple[str, ...] = ("accepted", f"rejected[{len(Rejection)}]", "steps", "stack_used", "stack_size",
                               f"secoc[{len(Verdict)}]")  # fmt: skip
 

@@ -26,6 +26,7 @@ from plant.params import Params
 CLOCK_HZ = 168_000_000  # the planned ECU's Cortex-M4
 PERIOD_S = 0.01
 BUDGET_FRACTION = 0.01  # the worst step within 1 % of the period: 16,800 cycles
+SECOC_BUDGET_FRACTION = 0.05  # with SecOC on the FD bus: within 5 %, 84,000 cycles
 # Cortex-M4 (ARM DDI 0439): ALU and multiply 1 cycle, a load 2 (1 when pipelined after another), a taken branch
 # 2-4 (pipeline refill), a divide 2-12; integer control code of this kind runs at 1.2-1.5 from zero-wait memory.
 # 1.5 takes the upper end, for flash wait states the accelerator does not hide.
@@ -35,9 +36,9 @@ ASSUMED_CPI = 1.5
 FULL_RATE_COMMANDS_PER_STEP = 500_000 * PERIOD_S / 270
 
 
-def step_figures(counts: list[int]) -> dict[str, Any]:
+def step_figures(counts: list[int], budget_fraction: float = BUDGET_FRACTION) -> dict[str, Any]:
     """Instructions per step (SysTick counts x 40): mean, p99, max and the step that was worst, and what the
-    worst step takes at CLOCK_HZ with ASSUMED_CPI."""
+    worst step takes at CLOCK_HZ with ASSUMED_CPI, against `budget_fraction` of the period."""
     instructions = np.asarray(counts, dtype=np.int64) * INSTRUCTIONS_PER_COUNT
     worst = int(instructions.argmax())
     worst_cycles = float(instructions[worst]) * ASSUMED_CPI
@@ -52,8 +53,8 @@ def step_figures(counts: list[int]) -> dict[str, Any]:
         "clock_hz": CLOCK_HZ,
         "worst_step_us": worst_cycles / CLOCK_HZ * 1e6,
         "worst_step_pct_of_period": 100.0 * worst_cycles / CLOCK_HZ / PERIOD_S,
-        "budget_cycles": int(CLOCK_HZ * PERIOD_S * BUDGET_FRACTION),
-        "within_budget": worst_cycles <= CLOCK_HZ * PERIOD_S * BUDGET_FRACTION,
+        "budget_cycles": int(CLOCK_HZ * PERIOD_S * budget_fraction),
+        "within_budget": worst_cycles <= CLOCK_HZ * PERIOD_S * budget_fraction,
     }
 
 
@@ -87,7 +88,48 @@ def measure(
     }
     figures["xcp"] = _xcp_cost(cycle, strategy, firmware.make(strategy), params, lm, soc0, logic.counts)
     figures["uds"] = _uds_cost(cycle, strategy, firmware, params, lm, soc0, logic.counts)
+    figures["secoc"] = _secoc_cost(cycle, strategy, firmware, params, lm, soc0)
     return figures
+
+
+def _secoc_cost(cycle: Cycle, strategy: str, build: VcuBuild, params: Params, lm: LossMap, soc0: float
+                ) -> dict[str, Any]:  # fmt: skip
+    """The same cycle on the CAN FD bus, without SecOC and with it (fresh random keys): per step, what SecOC's
+    checks added to the frames' receive path (`verify`, SysTick around each ecu_receive, to 40 instructions a
+    frame) and what its authenticators added to the rest of the step (`generate`); the step with SecOC against 5 %
+    of the period; the SecOC state's RAM (ecu_t's members, from their C types)."""
+    import secrets
+
+    from firmware_model.secoc import Verdict
+    from firmware_model.wire_layout import MESSAGES, SECOC_SENDERS
+    from hil.bench.bus_config import BusConfig
+
+    keys = {sender: secrets.token_bytes(16) for sender in SECOC_SENDERS}
+    runs = []
+    for secoc_keys in (None, keys):
+        vcu = build.make(strategy)
+        run_in_process(cycle, strategy, vcu, "pil", params, lm, soc0=soc0, bus=BusConfig(fd=True),
+                       secoc_keys=secoc_keys)  # fmt: skip
+        logic = vcu.logics[-1]
+        n = min(len(logic.counts), len(logic.rx_counts))
+        total = np.asarray(logic.counts[:n], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+        rx = np.asarray(logic.rx_counts[:n], dtype=np.int64) * INSTRUCTIONS_PER_COUNT
+        runs.append((total, rx, logic))
+    (plain, plain_rx, _), (secured, secured_rx, logic) = runs
+    n = min(len(plain), len(secured))
+    verify = secured_rx[:n] - plain_rx[:n]
+    generate = (secured[:n] - secured_rx[:n]) - (plain[:n] - plain_rx[:n])
+    final = logic.final or {}
+    checked = sum(final.get("secoc", [])) / max(n, 1)
+    state_bytes = len(SECOC_SENDERS) * (4 * 44 + 2 * 16) + len(MESSAGES) * (8 + 4) + 4 * len(Verdict) + 4
+    return {
+        "verify_mean": float(verify.mean()), "verify_max": int(verify.max()),
+        "generate_mean": float(generate.mean()), "generate_max": int(generate.max()),
+        "frames_verified_per_step": checked, "frames_generated_per_step": 5.0,
+        "verdicts": final.get("secoc"), "frames_rejected": final.get("rejected"),
+        "with_secoc": step_figures(logic.counts, SECOC_BUDGET_FRACTION),
+        "state_ram_bytes": state_bytes,
+    }  # fmt: skip
 
 
 def _tool_run(cycle: Cycle, strategy: str, vcu: PilVcu, params: Params, lm: LossMap, soc0: float, bus,

@@ -51,7 +51,10 @@ static uint32_t serve(void)
     uint32_t i;
     for (i = 0U; i < request.head.count; i++) {
         uint32_t tick = 0U;
-        if (ecu_receive(&ecu, &request.frames[i], &tick)) {
+        const uint32_t rx_start = SYST_CVR;
+        const bool is_tick = ecu_receive(&ecu, &request.frames[i], &tick);
+        reply.head.systick_rx += (rx_start - SYST_CVR) & SYST_MASK; /* the receive path alone (SecOC's checks) */
+        if (is_tick) {
             reply.head.has_tick = 1U;
             reply.head.tick = tick;
             if (request.head.command == PIL_LOCKSTEP) {
@@ -127,6 +130,7 @@ int main(void)
         reply.head.has_tick = 0U;
         reply.head.tick = 0U;
         reply.head.systick = 0U;
+        reply.head.systick_rx = 0U;
         if ((request.head.count > PIL_MAX_FRAMES) || (command == PIL_QUIT)) {
             running = false;
         } else if (command == PIL_INIT) {
