@@ -13,6 +13,7 @@ import pytest
 from firmware_model.calib import has_motor
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import STRATEGY_NAMES
+from firmware_model.secoc_port import FdBus
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID, command_payload, status_payload
 from firmware_model.vcu import Vcu
 from firmware_model.wire_layout import MESSAGES
@@ -26,7 +27,7 @@ from hil.ecu.pil import FirmwareError, PilVcu
 from hil.ecu.target_build import build_firmware
 from plant.params import DEFAULT
 from tests.test_ecu_c import drive
-from tests.vcu_inputs import PlantFrames, frame_steps, lockstep
+from tests.vcu_inputs import TEST_KEYS, PlantFrames, frame_steps, lockstep, secured_steps
 
 pytestmark = pytest.mark.skipif(
     shutil.which("qemu-system-arm") is None or shutil.which("arm-none-eabi-gcc") is None,
@@ -89,6 +90,21 @@ def test_the_firmware_in_qemu_answers_seeded_wire_traffic_as_the_python_node(fir
     assert pil.final["rejected"] == python.mailbox.receiver.rejected
     assert pil.final["accepted"] == python.mailbox.receiver.accepted
     assert pil.final["steps"] == python.steps
+
+
+@pytest.mark.parametrize("keys", [None, TEST_KEYS], ids=["fd", "secoc"])
+def test_the_firmware_in_qemu_answers_seeded_fd_traffic_as_the_python_node(firmware, keys):
+    """The same traffic on the CAN FD bus, with SecOC's forgeries, replays and flipped bits (tests.vcu_inputs)."""
+    steps = secured_steps(frame_steps(202, 2000), keys, 11)
+    python = VcuLogic(Vcu(CALIBRATION, 2), FdBus(keys))
+    pil = PilVcu(firmware, 2).node_logic(FdBus(keys))
+    try:
+        got = drive(pil, steps)
+    finally:
+        pil.close()
+    assert got == drive(python, steps)
+    assert pil.final["rejected"] == python.mailbox.receiver.rejected
+    assert pil.final["secoc"] == python.fd.verdicts and (keys is None or all(python.fd.verdicts))
 
 
 def test_hil_energy_with_the_firmware_in_qemu_equals_the_python_models(firmware, manhattan, loss_map, tmp_path):
