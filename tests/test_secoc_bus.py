@@ -10,6 +10,8 @@ import can
 import pytest
 from cryptography.hazmat.primitives import cmac
 from cryptography.hazmat.primitives.ciphers import algorithms
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import FLT_AUTH, FLT_DRIVER_STALE, NORMAL, SAFE, VDCLINK
@@ -150,3 +152,42 @@ def test_a_forged_demand_commands_torque_without_secoc_and_is_refused_with_it(vc
             assert demand_raw == honest and _flags(_status(answers[-1])) & FLT_AUTH
         else:  # the finding: the forged 8000 Nm demand is taken, the torque commanded rises past the honest one
             assert sum(demand_raw) > sum(honest) and not _flags(_status(answers[-1])) & FLT_AUTH
+
+
+FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    frames=st.lists(
+        st.one_of(
+            st.tuples(st.just("random"), st.sampled_from(sorted(SECURED_IDS | {0x7FF, 0x123})),
+                      st.sampled_from((*FD_LENGTHS, 19, 21, 65)), st.randoms(use_true_random=False)),
+            st.tuples(st.just("flip"), st.integers(0, 159), st.integers(0, 39)),
+        ),
+        max_size=60,
+    )
+)  # fmt: skip
+def test_no_random_fd_frame_or_flipped_authentic_one_is_accepted_by_the_ecu(vcu_c, frames):
+    """Random frames on the secured IDs (any length, valid FD or not) and authentic frames with one bit flipped, at
+    the C ECU and the Python firmware with SecOC: none accepted, the same counts, never an exception."""
+    plant = _plant_frames(40, TEST_KEYS)
+    authentic = [m for step in plant for m in step if m.arbitration_id in SECURED_IDS]
+    c = CVcu(vcu_c, VDCLINK).node_logic(FdBus(TEST_KEYS))
+    python = VcuLogic(Vcu(CALIBRATION, VDCLINK), FdBus(TEST_KEYS))
+    for item in frames:
+        if item[0] == "random":
+            _, fid, length, rng = item
+            msg = can.Message(arbitration_id=fid, data=rng.randbytes(length), is_fd=length > 8, is_extended_id=False)
+        else:
+            _, bit, pick = item
+            base = authentic[pick % len(authentic)]
+            data = bytearray(base.data)
+            data[bit // 8] ^= 1 << (bit % 8)
+            msg = can.Message(arbitration_id=base.arbitration_id, data=bytes(data), is_fd=True, bitrate_switch=True,
+                              is_extended_id=False)  # fmt: skip
+        for logic in (c, python):
+            assert logic.receive(msg) == -1
+    assert c.counts.accepted == python.mailbox.receiver.accepted == 0
+    assert list(c.counts.rejected) == python.mailbox.receiver.rejected
+    assert c.secoc_verdicts()[0] == python.fd.verdicts[0] == 0  # not one AUTHENTIC verdict

@@ -298,3 +298,38 @@ def test_the_realtime_clock_runs_over_vcan0_and_reports_its_timing(vcan0):
     assert "clock realtime" in done.stdout and "frames sent" in done.stdout and "latency p50" in done.stdout
     if os.environ.get("SHUTTLE_HIL_GUEST"):
         assert "timing is not judged" in done.stderr
+
+
+def test_the_fd_bus_with_secoc_over_vcan0_equals_the_in_process_run_frame_for_frame(vcan0, tmp_path, manhattan,
+                                                                                      loss_map, monkeypatch):
+    """Plant and ECU as two processes on vcan0 as a CAN FD bus (the kernel's CANFD_MTU), SecOC on: the same frames,
+    FD with the bit-rate switch, as the in-process run on the virtual bus."""
+    from firmware_model.secoc_port import SECURED_IDS
+    from hil.bench.bus_config import BusConfig
+    from hil.bench.secoc_keys import load_keys, new_key_file
+
+    keys = tmp_path / "keys.toml"
+    new_key_file(keys)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+    fd = ["--fd", "--secoc", str(keys)]
+    ecu = subprocess.Popen([_script(), "ecu", *BUS, *fd, "--strategy", "vdclink", "--peer-timeout", "120"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    plant = subprocess.Popen([_script(), "plant", *BUS, *fd, "--duration", "2", "--json", "--quiet", "--log",
+                              str(tmp_path / "plant.log"), "--peer-timeout", "120"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
+        _, ecu_err = ecu.communicate(timeout=120)
+    finally:
+        ecu.kill()
+        plant.kill()
+    assert plant.returncode == 0 and ecu.returncode == 0, (err, ecu_err)
+    reference = run_in_process(manhattan.truncated(2.0), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT,
+                               loss_map, bus=BusConfig(fd=True), secoc_keys=load_keys(keys),
+                               log_path=tmp_path / "reference.log")  # fmt: skip
+    assert json.loads(out)["strategies"]["vdclink"]["energy_kj"] == reference.result.energy_kj
+    over_vcan, in_process = _frames(tmp_path / "plant.log"), _frames(tmp_path / "reference.log")
+    assert len(over_vcan) == len(in_process) > 12 * 200
+    for a, b in zip(over_vcan, in_process, strict=True):
+        assert (*_key(a), a.is_fd, a.bitrate_switch) == (*_key(b), b.is_fd, b.bitrate_switch)
+        assert a.is_fd == (a.arbitration_id in SECURED_IDS)
