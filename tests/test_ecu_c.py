@@ -147,3 +147,36 @@ def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan
                 at += 72
             got.append(answer)
         assert at == len(proc.stdout) and got == expected
+
+
+def test_the_ecu_refuses_a_bus_it_does_not_know_or_keys_of_the_wrong_length(vcu_c):
+    import ctypes
+
+    from hil.ecu.host_c import CEcuLogic
+
+    logic = CEcuLogic(CVcu(vcu_c, 2).lib, 2)
+    keys = b"".join(TEST_KEYS[s] for s in SECOC_SENDERS)
+    set_bus = logic.lib.ecu_set_bus
+    for bus, blob in ((0, b""), (3, keys), (2, keys[:-1]), (2, keys + b"\0")):
+        assert not set_bus(logic._state, ctypes.c_uint32(bus), blob, ctypes.c_uint32(len(blob)))
+    assert not set_bus(logic._state, ctypes.c_uint32(2), None, ctypes.c_uint32(len(keys)))
+    with pytest.raises(ValueError, match="refused"):
+        from hil.ecu.host_c import set_bus as configure
+
+        configure(logic.lib, logic._state, FdBus({**TEST_KEYS, "VCU": b"short"}))
+
+
+def test_a_frame_of_the_vcus_own_secured_message_is_refused_on_the_secoc_bus(vcu_c):
+    """The ECU checks no message it sends itself: a 20-byte frame of one (a forger using its ID) fails SecOC."""
+    import can
+
+    from firmware_model.wire_layout import VCU_STATUS
+
+    fd = FdBus(TEST_KEYS)
+    c, python = CVcu(vcu_c, 2).node_logic(fd), VcuLogic(Vcu(CALIBRATION, 2), fd)
+    forged = can.Message(arbitration_id=VCU_STATUS.frame_id, data=bytes(20), is_fd=True, is_extended_id=False)
+    for logic in (c, python):
+        assert logic.receive(forged) == -1
+    why = Rejection.AUTHENTICATION
+    assert c.counts.rejected[why] == python.mailbox.receiver.rejected[why] == 1
+    assert c.secoc_verdicts() == python.fd.verdicts == [0, 1, 0, 0, 0]  # MAC_FAILED

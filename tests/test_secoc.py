@@ -222,3 +222,12 @@ def test_no_frame_the_sender_did_not_authenticate_is_accepted(c, script):
             if rx.verify(frame) == Verdict.AUTHENTIC:
                 assert frame in sent and frame not in accepted
                 accepted.add(frame)
+
+
+def test_after_a_long_silence_the_window_stops_at_half_the_carried_range(c):
+    rx = Both(c)
+    for _ in range(secoc.AHEAD_MAX + 5):  # past the cap: silent_steps stays at AHEAD_MAX
+        rx.step()
+    assert rx.py.silent_steps == rx.rx.silent_steps == secoc.AHEAD_MAX
+    assert rx.verify(reference_frame(KEY, DATA_ID, b"", secoc.AHEAD_MAX + 1)) == Verdict.REPLAYED  # looks behind
+    assert rx.verify(reference_frame(KEY, DATA_ID, b"", secoc.AHEAD_MAX)) == Verdict.AUTHENTIC
