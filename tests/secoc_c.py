@@ -4,6 +4,7 @@ UBSan: the crypto and the SecOC sender/receiver without the rest of the ECU."""
 from __future__ import annotations
 
 import ctypes
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -32,12 +33,15 @@ class Tx(ctypes.Structure):
 
 class SecocC:
     def __init__(self, out: Path, extra_flags: tuple[str, ...] = ()) -> None:
-        """Built in `out`, with `extra_flags` last (gcov's)."""
+        """Built in `out`, with UBSan, or with `extra_flags` last (gcov's) instead."""
         (out / "secoc_profile.h").write_text(c_secoc_profile())
+        for path in SECOC_DIR.iterdir():  # beside the build (gcov's counts name their sources there)
+            shutil.copyfile(path, out / path.name)
         so = out / "libsecoc.so"
-        cmd = ["gcc", *STRICT_FLAGS, "-O1", "-shared", "-fPIC", "-fsanitize=undefined", "-fno-sanitize-recover=all",
-               *extra_flags, f"-I{out}", f"-I{SECOC_DIR}", *(str(SECOC_DIR / s) for s in SOURCES),
-               "-o", str(so)]  # fmt: skip
+        # UBSan, but in a gcov build: its checks' branches are never taken and would count against the C's
+        sanitize = () if extra_flags else ("-fsanitize=undefined", "-fno-sanitize-recover=all")
+        cmd = ["gcc", *STRICT_FLAGS, "-O1", "-shared", "-fPIC", *sanitize, *extra_flags, f"-I{out}",
+               *(str(out / s) for s in SOURCES), "-o", str(so)]  # fmt: skip
         subprocess.run(cmd, check=True, capture_output=True)
         self.lib = ctypes.CDLL(str(so))
         self.lib.cmac_equal.restype = ctypes.c_bool
