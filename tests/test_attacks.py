@@ -127,3 +127,16 @@ def test_without_secoc_the_forged_demand_gets_through_within_the_motors_limits(a
     assert rows["replay"]["beyond_authentic"] > 0  # an old demand, its E2E counter right
     assert not rows["wrong_key"]["detected"]  # no key is checked
     assert all(r["limit_violations"] == 0 for r in rows.values())  # the motors' limits hold whatever came in
+
+
+def test_the_campaigns_table_and_report_give_the_attacks_a_part_of_their_own(attack_campaigns):
+    from hil.report import campaign_table
+    from hil.report.page import _faults_table
+
+    secured, classical = attack_campaigns["secoc"], attack_campaigns["classical"]
+    text = campaign_table.table(secured)
+    assert "attacks (a hostile node without the keys; CAN FD with SecOC):" in text
+    assert text.splitlines()[-1] == "attacks: 6 of 6 got no torque command past the authentic demand's"
+    assert campaign_table.footer(classical)[-1].startswith("attacks: 3 of 6 got no torque command past")
+    html = _faults_table(campaign_table.attacks_of(classical))
+    assert "steps past the authentic demand" in html and "forged_demand" in html

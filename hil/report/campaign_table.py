@@ -65,13 +65,24 @@ def _part(rows: list[dict[str, Any]]) -> list[str]:
 
 def table(report: dict[str, Any]) -> str:
     """The faults, then the attacks (their `beyond`: commands past the authentic demand's), then the totals."""
-    faults = [r for r in report["results"] if r.get("beyond_authentic") is None]
-    attacks = [r for r in report["results"] if r.get("beyond_authentic") is not None]
+    attacks = attacks_of(report)
+    faults = [r for r in report["results"] if r not in attacks]
     parts = _part(faults) if faults or not attacks else []
     if attacks:
         bus = report.get("bus", "classical CAN")
         parts += [*([""] if parts else []), f"attacks (a hostile node without the keys; {bus}):",
                   *_part(attacks)]  # fmt: skip
+    return "\n".join([*parts, "", *footer(report)])
+
+
+def attacks_of(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """The scenarios that were attacks (they have a `beyond_authentic` verdict)."""
+    return [r for r in report["results"] if r.get("beyond_authentic") is not None]
+
+
+def footer(report: dict[str, Any]) -> list[str]:
+    """The campaign's totals, and the attacks' when it had any."""
+    attacks = attacks_of(report)
     base = report["baseline"]
     late = [r for r in report["results"] if r["within_ftti"] is False]
     total = sum(r["limit_violations"] for r in report["results"]) + base["limit_violations"]
@@ -87,4 +98,4 @@ def table(report: dict[str, Any]) -> str:
         foot.append(f"attacks: {len(attacks) - len(through)} of {len(attacks)} got no torque command past the "
                     f"authentic demand's" + (f"; through: {', '.join(sorted({r['fault'] for r in through}))}"
                                               if through else ""))  # fmt: skip
-    return "\n".join([*parts, "", *foot])
+    return foot

@@ -85,25 +85,27 @@ def _figure(name: str, caption: str) -> str:
     return f'<figure><img src="{name}" alt="{html.escape(caption)}"><figcaption>{caption}</figcaption></figure>'
 
 
-def _faults_table(report: dict[str, Any]) -> str:
+def _faults_table(results: list[dict[str, Any]]) -> str:
+    """The scenarios' verdicts; attacks with the commands they got past the authentic demand's."""
     cols = (
         ("fault", "fault"), ("target", "target"), ("seed", "seed"), ("start_s", "at [s]"), ("detected", "detected"),
         ("detection_ms", "detection [ms]"), ("ftti_ms", "FTTI [ms]"), ("within_ftti", "within FTTI"),
         ("reaction", "reaction"), ("recovery_ms", "recovery [ms]"), ("energy_change_pct", "energy [%]"),
         ("speed_error_kmh", "speed error [km/h]"), ("max_torque_error_nm", "max torque error [Nm]"),
-        ("limit_violations", "limit violations"),
+        ("limit_violations", "limit violations"), ("dtcs", "DTCs set"),
+        *((("beyond_authentic", "steps past the authentic demand"),) if results[0].get("beyond_authentic") is not None
+          else ()),
     )  # fmt: skip
-    results = report["results"]
     keys = [k for k, _ in cols]
 
     def bad(i: int, j: int) -> bool:
         r, key = results[i], keys[j]
         return bool(
-            (key == "limit_violations" and r[key]) or (key == "detected" and not r[key])
+            (key in ("limit_violations", "beyond_authentic") and r[key]) or (key == "detected" and not r[key])
             or (key in ("detection_ms", "within_ftti") and r["within_ftti"] is False)
         )  # fmt: skip
 
-    rows = [[r[k] for k in keys] for r in results]
+    rows = [[", ".join(r[k]) if k == "dtcs" else r[k] for k in keys] for r in results]
     return sections.table([label for _, label in cols], rows, bad=bad)
 
 
@@ -189,8 +191,13 @@ def _html(inputs: ReportInputs, volts: tuple[float, ...]) -> str:
         parts += [
             "<h2>Fault campaign</h2>",
             sections.campaign_scope(inputs.faults),
-            f"<p>{html.escape(campaign_table.table(inputs.faults).splitlines()[-1])}.</p>",
-            _faults_table(inputs.faults),
+            *(f"<p>{html.escape(line)}.</p>" for line in campaign_table.footer(inputs.faults)),
         ]
+        attacks = campaign_table.attacks_of(inputs.faults)
+        faults = [r for r in inputs.faults["results"] if r not in attacks]
+        parts += [_faults_table(faults)] if faults else []
+        if attacks:
+            bus = html.escape(inputs.faults.get("bus", "classical CAN"))
+            parts += [f"<h3>Attacks: a hostile node without the keys ({bus})</h3>", _faults_table(attacks)]
     parts += ["<h2>Provenance</h2>", sections.provenance(inputs.version, inputs.command), "</body></html>"]
     return "\n".join(parts)
