@@ -67,6 +67,12 @@ def plant_kernels_compiled():
         subprocess.run([script, "compare", "--duration", "1", "--quiet"], capture_output=True, timeout=900, check=False)
 
 
+@pytest.fixture
+def logs_from_one_epoch(monkeypatch):
+    """The test's logs start at 1970 (SOURCE_DATE_EPOCH=0): two runs' logs then compare line by line."""
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+
+
 @pytest.fixture(scope="session")
 def loss_map():
     return default_map(DEFAULT)

@@ -27,10 +27,7 @@ from plant.simulate import simulate
 SECONDS = 40.0  # past the first start and stop of the cycle
 
 
-@pytest.fixture(autouse=True)
-def _logs_from_one_epoch(monkeypatch):
-    """Every log of this module starts at 1970 (SOURCE_DATE_EPOCH=0): two runs' logs then compare line by line."""
-    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+pytestmark = pytest.mark.usefixtures("logs_from_one_epoch")  # every log of this module starts at 1970
 
 
 @pytest.fixture(scope="module")

@@ -76,17 +76,22 @@ def test_the_firmware_in_qemu_sends_the_python_models_and_the_host_cs_commands_o
     assert pil.final["steps"] == len(steps) - 1 and sum(pil.final["rejected"]) == 0
 
 
-@pytest.mark.parametrize("strategy", [0, 1, 2])
-def test_the_firmware_in_qemu_answers_seeded_wire_traffic_as_the_python_node(firmware, strategy):
-    """Flipped bits, wrong lengths, frozen counters, noise, foreign IDs and damaged ticks (tests.vcu_inputs)."""
-    steps = frame_steps(strategy + 100, 3000)
-    python = VcuLogic(Vcu(CALIBRATION, strategy))
-    pil = PilVcu(firmware, strategy).node_logic()
+def _driven(pil, steps, python):
+    """The PIL logic driven through the steps (then closed: its final counts read), answering as the Python node."""
     try:
         got = drive(pil, steps)
     finally:
         pil.close()
     assert got == drive(python, steps)
+    return pil
+
+
+@pytest.mark.parametrize("strategy", [0, 1, 2])
+def test_the_firmware_in_qemu_answers_seeded_wire_traffic_as_the_python_node(firmware, strategy):
+    """Flipped bits, wrong lengths, frozen counters, noise, foreign IDs and damaged ticks (tests.vcu_inputs)."""
+    steps = frame_steps(strategy + 100, 3000)
+    python = VcuLogic(Vcu(CALIBRATION, strategy))
+    pil = _driven(PilVcu(firmware, strategy).node_logic(), steps, python)
     assert pil.final["rejected"] == python.mailbox.receiver.rejected
     assert pil.final["accepted"] == python.mailbox.receiver.accepted
     assert pil.final["steps"] == python.steps
@@ -97,12 +102,7 @@ def test_the_firmware_in_qemu_answers_seeded_fd_traffic_as_the_python_node(firmw
     """The same traffic on the CAN FD bus, with SecOC's forgeries, replays and flipped bits (tests.vcu_inputs)."""
     steps = secured_steps(frame_steps(202, 2000), keys, 11)
     python = VcuLogic(Vcu(CALIBRATION, 2), FdBus(keys))
-    pil = PilVcu(firmware, 2).node_logic(FdBus(keys))
-    try:
-        got = drive(pil, steps)
-    finally:
-        pil.close()
-    assert got == drive(python, steps)
+    pil = _driven(PilVcu(firmware, 2).node_logic(FdBus(keys)), steps, python)
     assert pil.final["rejected"] == python.mailbox.receiver.rejected
     assert pil.final["secoc"] == python.fd.verdicts and (keys is None or all(python.fd.verdicts))
 

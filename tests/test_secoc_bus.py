@@ -25,15 +25,13 @@ from hil.bench.run import run_in_process
 from hil.bench.vcu_node import VcuLogic
 from hil.ecu.host_c import CVcu
 from plant.params import DEFAULT
-from tests.vcu_inputs import HEALTHY, PLANT_SENDERS, TEST_KEYS, PlantFrames
+from tests.vcu_inputs import HEALTHY, PLANT_SENDERS, TEST_KEYS, PlantFrames, lockstep, lockstep_frames
 
 SECONDS = 30.0
 FD = BusConfig(fd=True)
 
 
-@pytest.fixture(autouse=True)
-def _logs_from_one_epoch(monkeypatch):
-    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+pytestmark = pytest.mark.usefixtures("logs_from_one_epoch")
 
 
 @pytest.fixture(scope="module")
@@ -103,18 +101,6 @@ def _plant_frames(steps: int, keys, forge_from: int | None = None) -> list[list[
     return out
 
 
-def _drive(logic, steps: list[list[can.Message]]) -> list[list[can.Message]]:
-    answers = []
-    for frames in steps:
-        out = []
-        for msg in frames:
-            tick = logic.receive(msg)
-            if tick >= 0:
-                out += logic.on_tick(tick)
-        answers.append(out)
-    return answers
-
-
 def _status(answer: list[can.Message]) -> list[int]:
     msg = next(m for m in answer if m.arbitration_id == VCU_STATUS.frame_id)
     return CODECS[VCU_STATUS.frame_id].unpack(bytes(msg.data)[: VCU_STATUS.dlc])
@@ -129,8 +115,8 @@ def test_a_vcu_with_a_wrong_key_for_the_driver_refuses_its_demand_and_goes_safe(
     steps = _plant_frames(60, TEST_KEYS)
     python = VcuLogic(Vcu(CALIBRATION, VDCLINK), FdBus(wrong))
     c = CVcu(vcu_c, VDCLINK).node_logic(FdBus(wrong))
-    answers = _drive(python, steps)
-    assert [[bytes(m.data) for m in a] for a in _drive(c, steps)] == [[bytes(m.data) for m in a] for a in answers]
+    answers = lockstep_frames(python, steps)
+    assert lockstep(c, steps) == [[(m.arbitration_id, bytes(m.data)) for m in a] for a in answers]
     last = _status(answers[-1])
     assert last[2] == SAFE and _flags(last) & FLT_DRIVER_STALE and _flags(last) & FLT_AUTH
     assert python.mailbox.receiver.rejected[Rejection.AUTHENTICATION] == 60  # every demand, nothing else
@@ -142,7 +128,7 @@ def test_a_forged_demand_commands_torque_without_secoc_and_is_refused_with_it(vc
     keys = TEST_KEYS if secured else None
     steps = _plant_frames(80, keys, forge_from=40)
     for logic in (VcuLogic(Vcu(CALIBRATION, VDCLINK), FdBus(keys)), CVcu(vcu_c, VDCLINK).node_logic(FdBus(keys))):
-        answers = _drive(logic, steps)
+        answers = lockstep_frames(logic, steps)
         assert _status(answers[39])[2] == NORMAL
         demand_raw = [CODECS[fid].unpack(bytes(m.data)[:4])[4] for m in answers[-1]
                       if (fid := m.arbitration_id) in SECURED_IDS and fid < 0x0A4]  # fmt: skip

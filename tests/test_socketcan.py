@@ -84,17 +84,31 @@ class _Candump:
         self._file.close()
 
 
-def _two_processes(plant_args: list[str]) -> tuple[subprocess.Popen, subprocess.Popen]:
-    """`shuttle-hil ecu` and `shuttle-hil plant PLANT_ARGS` over vcan0, started in that order."""
+def _two_processes(plant_args: list[str], both: list[str] = (), seconds: float = SECONDS
+                   ) -> tuple[subprocess.Popen, subprocess.Popen]:  # fmt: skip
+    """`shuttle-hil ecu BOTH` and `shuttle-hil plant BOTH PLANT_ARGS` over vcan0, started in that order."""
     ecu = subprocess.Popen(
-        [_script(), "ecu", *BUS, "--strategy", "vdclink", "--peer-timeout", "120"],
+        [_script(), "ecu", *BUS, *both, "--strategy", "vdclink", "--peer-timeout", "120"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     plant = subprocess.Popen(
-        [_script(), "plant", *BUS, "--duration", str(SECONDS), "--json", "--quiet", *plant_args],
+        [_script(), "plant", *BUS, *both, "--duration", str(seconds), "--json", "--quiet", *plant_args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     return ecu, plant
+
+
+def _finished(ecu: subprocess.Popen, plant: subprocess.Popen) -> str:
+    """The plant's output once both processes ended well (both killed whatever happens)."""
+    try:
+        out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
+        _, ecu_err = ecu.communicate(timeout=120)
+    finally:
+        ecu.kill()
+        plant.kill()
+    assert plant.returncode == 0, err
+    assert ecu.returncode == 0, ecu_err
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -105,15 +119,7 @@ def live_run(vcan0, can_utils, tmp_path_factory, manhattan, loss_map):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("SOURCE_DATE_EPOCH", "0")  # both logs (plant process, in-process reference) start at 1970
         with _Candump(tmp / "candump.log"):
-            ecu, plant = _two_processes(["--log", str(tmp / "plant.log"), "--peer-timeout", "120"])
-            try:
-                out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
-                _, ecu_err = ecu.communicate(timeout=120)
-            finally:
-                ecu.kill()
-                plant.kill()
-        assert plant.returncode == 0, err
-        assert ecu.returncode == 0, ecu_err
+            out = _finished(*_two_processes(["--log", str(tmp / "plant.log"), "--peer-timeout", "120"]))
         reference = run_in_process(
             manhattan.truncated(SECONDS), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map,
             log_path=tmp / "reference.log",
@@ -300,8 +306,9 @@ def test_the_realtime_clock_runs_over_vcan0_and_reports_its_timing(vcan0):
         assert "timing is not judged" in done.stderr
 
 
+@pytest.mark.usefixtures("logs_from_one_epoch")
 def test_the_fd_bus_with_secoc_over_vcan0_equals_the_in_process_run_frame_for_frame(vcan0, tmp_path, manhattan,
-                                                                                      loss_map, monkeypatch):
+                                                                                      loss_map):
     """Plant and ECU as two processes on vcan0 as a CAN FD bus (the kernel's CANFD_MTU), SecOC on: the same frames,
     FD with the bit-rate switch, as the in-process run on the virtual bus."""
     from firmware_model.secoc_port import SECURED_IDS
@@ -310,20 +317,8 @@ def test_the_fd_bus_with_secoc_over_vcan0_equals_the_in_process_run_frame_for_fr
 
     keys = tmp_path / "keys.toml"
     new_key_file(keys)
-    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
-    fd = ["--fd", "--secoc", str(keys)]
-    ecu = subprocess.Popen([_script(), "ecu", *BUS, *fd, "--strategy", "vdclink", "--peer-timeout", "120"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    plant = subprocess.Popen([_script(), "plant", *BUS, *fd, "--duration", "2", "--json", "--quiet", "--log",
-                              str(tmp_path / "plant.log"), "--peer-timeout", "120"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    try:
-        out, err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
-        _, ecu_err = ecu.communicate(timeout=120)
-    finally:
-        ecu.kill()
-        plant.kill()
-    assert plant.returncode == 0 and ecu.returncode == 0, (err, ecu_err)
+    out = _finished(*_two_processes(["--log", str(tmp_path / "plant.log"), "--peer-timeout", "120"],
+                                    ["--fd", "--secoc", str(keys)], seconds=2.0))  # fmt: skip
     reference = run_in_process(manhattan.truncated(2.0), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT,
                                loss_map, bus=BusConfig(fd=True), secoc_keys=load_keys(keys),
                                log_path=tmp_path / "reference.log")  # fmt: skip

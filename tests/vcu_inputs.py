@@ -291,8 +291,8 @@ class PlantFrames:
         return [*frames, self.tick.frame([k])]
 
 
-def lockstep(logic, steps: list[list]) -> list[list[tuple[int, bytes]]]:
-    """The node's answers, tick by tick, after HIL_TICK(START)."""
+def lockstep_frames(logic, steps: list[list]) -> list[list[can.Message]]:
+    """The node's answers as frames, tick by tick, after HIL_TICK(START)."""
     answers = []
     for frames in steps:
         out = []
@@ -300,8 +300,13 @@ def lockstep(logic, steps: list[list]) -> list[list[tuple[int, bytes]]]:
             tick = logic.receive(msg)
             if tick >= 0:
                 out += logic.on_tick(tick)
-        answers.append([(f.arbitration_id, bytes(f.data)) for f in out])
+        answers.append(out)
     return answers
+
+
+def lockstep(logic, steps: list[list]) -> list[list[tuple[int, bytes]]]:
+    """The node's answers, tick by tick, after HIL_TICK(START): (ID, bytes) of each frame."""
+    return [[(f.arbitration_id, bytes(f.data)) for f in out] for out in lockstep_frames(logic, steps)]
 
 
 def in_normal(make, strategy: int):
