@@ -262,3 +262,26 @@ def test_before_connect_the_ecu_answers_no_xcp_command_and_files_nothing(vcu_c):
         assert logic.receive(can.Message(arbitration_id=0x6E0, data=bytes(command), is_extended_id=False)) == -1
         assert logic.replies() == []
     assert logic.counts.accepted == 0 and list(logic.counts.rejected) == [0] * 7
+
+
+def test_no_xcp_upload_reaches_the_secoc_keys_however_the_tool_is_unlocked(master, tmp_path):
+    """The keys sit at the end of ecu_t, beyond the measurement area and the calibration segment: an upload
+    there, or one that runs into them from the state before, is refused (the offsets from gcc, not the map)."""
+    import subprocess
+
+    from hil.ecu.host_c import write_ecu_sources
+
+    write_ecu_sources(tmp_path, CALIBRATION)
+    probe = tmp_path / "probe.c"
+    probe.write_text('#include <stddef.h>\n#include <stdio.h>\n#include "ecu.h"\nint main(void) { '
+                     'printf("%zu %zu\\n", offsetof(ecu_t, secoc_keys), sizeof(ecu_t)); return 0; }\n')  # fmt: skip
+    exe = tmp_path / "probe"
+    subprocess.run(["gcc", f"-I{tmp_path}", "-o", str(exe), str(probe)], check=True, capture_output=True)
+    keys_at, size = map(int, subprocess.check_output([str(exe)], text=True).split())
+    assert ecu_map.cal_address() + cal_page.page_size(cal_page.layout(CALIBRATION)) <= ecu_map.RAM_ADDRESS + keys_at
+    master.cond_unlock("calpag")
+    master.cond_unlock("daq")
+    for where in (keys_at, keys_at + 16, size - 4, keys_at - 4):
+        with pytest.raises(XcpResponseError) as e:
+            master.shortUpload(8, ecu_map.RAM_ADDRESS + where)
+        assert error_code(e) == 0x22, hex(where)  # ERR_OUT_OF_RANGE: no region of the map holds it

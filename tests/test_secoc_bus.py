@@ -177,3 +177,21 @@ def test_no_random_fd_frame_or_flipped_authentic_one_is_accepted_by_the_ecu(vcu_
     assert c.counts.accepted == python.mailbox.receiver.accepted == 0
     assert list(c.counts.rejected) == python.mailbox.receiver.rejected
     assert c.secoc_verdicts()[0] == python.fd.verdicts[0] == 0  # not one AUTHENTIC verdict
+
+
+def test_a_log_of_the_secoc_bus_replays_bit_for_bit_with_its_keys_and_is_refused_without(segment, loss_map,
+                                                                                        tmp_path):
+    from hil.bench.secoc_keys import key_file_text
+    from hil.cli.main import main
+
+    log, keys = tmp_path / "fd.blf", tmp_path / "keys.toml"
+    keys.write_text(key_file_text(TEST_KEYS))
+    keys.chmod(0o600)
+    run_in_process(segment.truncated(5.0), "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map, bus=FD,
+                   secoc_keys=TEST_KEYS, log_path=log)  # fmt: skip
+    assert main(["replay", str(log), "--secoc", str(keys)]) == 0
+    assert main(["replay", str(log)]) == 2  # its authenticators need the keys
+    other = tmp_path / "other.toml"
+    other.write_text(key_file_text({**TEST_KEYS, "VCU": bytes(16)}))
+    other.chmod(0o600)
+    assert main(["replay", str(log), "--secoc", str(other)]) == 4  # another VCU key: every frame differs

@@ -77,11 +77,12 @@ def read_log(path: Path) -> list[can.Message]:
         raise ReplayError(f"{path}: holds no frames in the format its suffix names ({suffix})")
     lengths = {fid: layout.dlc for fid, layout in MESSAGES.items()}
     for i, msg in enumerate(frames, start=1):
-        want = lengths.get(msg.arbitration_id)
+        fd = msg.is_fd and msg.arbitration_id in SECURED_IDS  # the CAN FD bus's frame of it (`dbc.fd`)
+        want = secoc.FRAME_BYTES if fd else lengths.get(msg.arbitration_id)
         if want is not None and not msg.is_extended_id and len(msg.data) != want:
             raise ReplayError(
                 f"{path}: a damaged log: frame {i} (ID 0x{msg.arbitration_id:03X}) has {len(msg.data)} bytes, "
-                f"the DBC's is {want}"
+                f"the {'FD ' if fd else ''}DBC's is {want}"
             )
     return frames
 
