@@ -281,7 +281,8 @@ def test_no_xcp_upload_reaches_the_secoc_keys_however_the_tool_is_unlocked(maste
     assert ecu_map.cal_address() + cal_page.page_size(cal_page.layout(CALIBRATION)) <= ecu_map.RAM_ADDRESS + keys_at
     master.cond_unlock("calpag")
     master.cond_unlock("daq")
-    for where in (keys_at, keys_at + 16, size - 4, keys_at - 4):
+    assert len(master.shortUpload(4, ecu_map.RAM_ADDRESS)) == 4  # the measurement area reads
+    for where in (keys_at, keys_at + 16, size - 4, keys_at - 2):
         with pytest.raises(XcpResponseError) as e:
-            master.shortUpload(8, ecu_map.RAM_ADDRESS + where)
-        assert error_code(e) == 0x22, hex(where)  # ERR_OUT_OF_RANGE: no region of the map holds it
+            master.shortUpload(4, ecu_map.RAM_ADDRESS + where)
+        assert error_code(e) == 0x24, hex(where)  # ERR_ACCESS_DENIED: no region of the map holds it
