@@ -88,6 +88,7 @@ def test_the_flags_refuse_secoc_without_fd_and_a_bad_key_file_in_one_line(tmp_pa
     bad.chmod(0o644)
     for args, error in (
         (("compare", "--duration", "1", "--secoc", str(good)), "--secoc needs --fd"),
+        (("faults", "--faults", "attacks", "--duration", "30", "--secoc", str(good)), "--secoc needs --fd"),
         (("compare", "--duration", "1", "--fd", "--secoc", str(bad)), "readable by others"),
         (("plant", "--duration", "1", "--fd", "--secoc", str(tmp_path / "none.toml")), "No such file"),
         (("compare", "--duration", "1", "--fd", "--log", str(tmp_path / "x.csv")), "keeps no CAN FD flags"),

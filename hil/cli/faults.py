@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{PROG}: unknown fault '{unknown[0]}' (choose from {known})")
     if args.seeds < 1:
         raise UsageError(f"{PROG}: --seeds must be at least 1")
-    keys = options.secoc_keys(args)
+    keys = options.secoc_keys(args, fd=args.fd)  # the campaign's own bus: --fd alone says
     fd = FdBus(keys) if args.fd else None
     cycle = options.load_cycle(args)
     params = options.params(args)

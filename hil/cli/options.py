@@ -207,14 +207,15 @@ def add_secoc(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def secoc_keys(args: argparse.Namespace) -> dict[str, bytes] | None:
-    """--secoc KEYFILE's keys, or None; refused without the CAN FD bus, before any work."""
+def secoc_keys(args: argparse.Namespace, fd: bool | None = None) -> dict[str, bytes] | None:
+    """--secoc KEYFILE's keys, or None; refused without the CAN FD bus (`fd`, else the bus the flags and
+    python-can's configuration give), before any work."""
     from hil.bench.secoc_keys import load_keys
 
     path = getattr(args, "secoc", None)
     if path is None:
         return None
-    if not bus_config(args).resolved().fd:
+    if not (bus_config(args).resolved().fd if fd is None else fd):
         raise UsageError(f"{PROG}: --secoc needs --fd: a classical CAN frame has no room for SecOC's authenticator")
     return load_keys(path)
 
