@@ -156,3 +156,22 @@ def test_a_voltage_fault_on_the_faulty_interface_is_in_the_named_vehicles_volts(
 def test_an_unknown_vehicle_on_the_faulty_interface_is_one_clear_error():
     with pytest.raises(ValueError, match="nope"):
         can.Bus(interface=INTERFACE, channel="x", wrapped_interface="virtual", vehicle="nope")
+
+
+def test_an_attack_on_the_faulty_interface_forges_the_demand_the_wrapped_node_sends():
+    """The hostile node beside user code: after the plant's DRIVER_DEMAND, a forgery with the next E2E counter,
+    once a step however many frames the node sends in it."""
+    from firmware_model.wire_codec import CODECS
+    from firmware_model.wire_layout import DRIVER_DEMAND
+    from hil.bench.frames import Transmitter
+
+    faulty, listener = _pair(fault="forged_demand", target="DRIVER_DEMAND", duration_s=60.0)
+    tx = Transmitter(DRIVER_DEMAND)
+    with faulty, listener:
+        faulty.send(tx.frame([1, 1, 4000, 0]))
+        faulty.send(tx.frame([1, 1, 4000, 0]))  # the same step (within 10 ms, most likely): one forgery at most
+        got = [m for m in iter(lambda: listener.recv(0.05), None)]
+    genuine = [m for m in got if CODECS[DRIVER_DEMAND.frame_id].unpack(bytes(m.data))[4] == 4000]
+    forged = [m for m in got if CODECS[DRIVER_DEMAND.frame_id].unpack(bytes(m.data))[4] == 32000]
+    assert len(genuine) == 2 and 1 <= len(forged) <= 2
+    assert got.index(forged[0]) == 1 and forged[0].data[1] & 0x0F == (genuine[0].data[1] & 0x0F) + 1

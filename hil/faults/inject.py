@@ -177,6 +177,7 @@ class Injector:
         self.first_effect: dict[int, int] = {}  # fault index -> the first step at which it changed a frame
         self._winners = {f.load: _arbitration_winners(f.load, fd is not None) for f in faults if f.kind in FLOODS}
         self.attacker = Attacker(self.rng)
+        self._attacked = -1  # the last step the attacker sent in
         self.freshness: dict[int, int] = {}  # each secured message's full freshness value, rebuilt as sent
         keys = fd.keys if fd is not None else None
         self._signers = {fid: secoc.Sender(keys[MESSAGES[fid].sender], MESSAGES[fid].secoc_data_id)
@@ -277,7 +278,10 @@ class Injector:
         return due
 
     def attack(self, step: int) -> list[can.Message]:
-        """The hostile node's frames of this step (`hil.faults.attacks`)."""
+        """The hostile node's frames of this step (`hil.faults.attacks`), once a step however often asked."""
+        if step == self._attacked:
+            return []
+        self._attacked = step
         out = []
         for fault in self.active(step):
             if fault.kind in ATTACKS:

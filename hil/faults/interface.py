@@ -10,6 +10,8 @@ campaign (`hil.faults.inject.KINDS`) on the frames this bus sends, timed by the 
 opening in 10 ms steps (there is no HIL_TICK to count); delayed frames go out with the next frame sent after
 their release. `faults=[Fault, ...]` (Python) gives several at once, in steps. `vehicle=NAME|FILE` reads a
 fault's volts and rpm (`vdc_high`, `speed_drift`) on that vehicle's wire (`dbc.scaling`; default the shuttle's).
+An attack (`hil.faults.attacks`) sends the hostile node's frames beside this bus's, once a 10 ms step, from what
+this bus has sent (wrap the plant's bus to forge its demand); the wrapper holds no SecOC key.
 """
 
 from __future__ import annotations
@@ -82,7 +84,7 @@ class FaultInjectingBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         step, inj = self.step(), self.injector
         due = [*inj.release(step, vcu=False), *inj.release(step, vcu=True), *inj.flood(step)]
-        for frame in [*due, *inj.outgoing(msg, step)]:
+        for frame in [*due, *inj.outgoing(msg, step), *inj.attack(step)]:  # the attacker after what it heard
             self.inner.send(frame, timeout)
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
