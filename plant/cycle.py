@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 import re
+import stat
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -123,10 +124,24 @@ def parse(text: str, name: str) -> Cycle:
     return Cycle(name, arr[:, 0].copy(), arr[:, 1].copy())
 
 
+MAX_FILE_BYTES = 64 << 20  # a cycle file: 10 hours at 10 Hz is a few MB; beyond this it is not one
+
+
 def load_file(path: str | Path) -> Cycle:
+    """A cycle from a regular file of at most MAX_FILE_BYTES (a device, a FIFO or a directory is refused before it
+    is opened, so /dev/zero is not read forever)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        info = p.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise CycleError(f"cycle file {p}: not a regular file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise CycleError(f"cycle file {p}: {info.st_size} bytes, more than a cycle ({MAX_FILE_BYTES} at most)")
+        with p.open("rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise CycleError(f"cycle file {p}: more than a cycle ({MAX_FILE_BYTES} bytes at most)")
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise CycleError(f"cycle file not found: {p}") from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -57,6 +57,23 @@ def test_a_bad_cycle_file_is_one_line_with_exit_2(capsys, tmp_path, content, nee
         assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and needle in err, err
 
 
+def test_what_is_not_a_regular_cycle_file_or_is_too_big_is_refused_without_reading_it(capsys, tmp_path):
+    """/dev/zero was read until the machine ran out of memory (issue 32): a device, a FIFO, a directory or a file
+    bigger than any cycle is refused before it is read."""
+    import os
+
+    from plant.cycle import MAX_FILE_BYTES
+
+    fifo, big = tmp_path / "fifo", tmp_path / "big.csv"
+    os.mkfifo(fifo)
+    with big.open("wb") as f:
+        f.truncate(MAX_FILE_BYTES + 1)  # sparse: no disk used
+    for path, needle in (("/dev/zero", "not a regular file"), (fifo, "not a regular file"),
+                         (tmp_path, "not a regular file"), (big, "more than a cycle")):  # fmt: skip
+        code, _out, err = _run(capsys, "sim", "--cycle-file", str(path))
+        assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and needle in err, err
+
+
 def test_a_cycle_file_with_a_byte_order_mark_is_read(capsys, tmp_path):  # D18
     path = tmp_path / "cycle.csv"
     path.write_text("\ufefftime_s,speed_kmh\n0,0\n5,10\n10,0\n", encoding="utf-8")
