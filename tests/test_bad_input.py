@@ -32,6 +32,9 @@ def _run(capsys, *argv: str) -> tuple[int, str, str]:
         (["sim", "--battery-r-mohm", "1e6", "--duration", "5"], "--battery-r-mohm must be within"),  # D21
         (["sim", "--duration", "0.005"], "at least one step"),  # D13, D17
         (["compare", "--duration", "0.001"], "at least one step"),
+        (["sweep", "--soc0", "0:1:1e-320"], "has more than 100000 values"),  # issue 32: an infinite count
+        (["sweep", "--aux-w", "0:1e308:1e-10"], "has more than 100000 values"),
+        (["sweep", "--soc0", "0:1:0.000001"], "has more than 100000 values"),
     ],
 )
 def test_a_bad_flag_is_one_line_naming_it_with_exit_2(capsys, argv, needle):

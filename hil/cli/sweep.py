@@ -53,9 +53,10 @@ def numbers(flag: str, text: str) -> list[float]:
             start, stop, step = (float(x) for x in text.split(":"))
             if not (math.isfinite(start) and math.isfinite(stop) and step > 0 and stop >= start):
                 raise ValueError
-            n = math.floor((stop - start) / step + 1e-9) + 1
-            if n > MAX_POINTS:
-                raise UsageError(f"{PROG}: {flag} {text} has {n} values (at most {MAX_POINTS})")
+            span = (stop - start) / step  # inf for a step that is too small: a count no int holds
+            if not math.isfinite(span) or span >= MAX_POINTS:
+                raise UsageError(f"{PROG}: {flag} {text} has more than {MAX_POINTS} values")
+            n = math.floor(span + 1e-9) + 1
             return [round(start + i * step, 12) for i in range(n)]
         values = [float(x) for x in text.split(",")]
     except ValueError:
