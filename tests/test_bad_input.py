@@ -29,7 +29,8 @@ def _run(capsys, *argv: str) -> tuple[int, str, str]:
         (["maps", "--out", "  "], "--out must name a directory"),
         (["plant", "--peer-timeout", "-1"], "--peer-timeout must be positive"),  # D22
         (["ecu", "--peer-timeout", "0"], "--peer-timeout must be positive"),
-        (["sim", "--battery-r-mohm", "1e6", "--duration", "5"], "--battery-r-mohm must be within"),  # D21
+        (["sim", "--battery-r-mohm", "1e6", "--duration", "5"], "--battery-r-mohm must be more than 0"),  # D21
+        (["sim", "--battery-r-mohm", "0", "--duration", "5"], "more than 0 and at most 1000 mOhm (a pack has"),
         (["sim", "--duration", "0.005"], "at least one step"),  # D13, D17
         (["compare", "--duration", "0.001"], "at least one step"),
         (["sweep", "--soc0", "0:1:1e-320"], "has more than 100000 values"),  # issue 32: an infinite count

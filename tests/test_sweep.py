@@ -78,7 +78,7 @@ def test_the_table_is_one_row_a_run_in_csv_and_in_parquet_alike_with_the_documen
         ("--strategy", "uniform,best", "--strategy must name some of uniform, vnorm, vdclink"),
         ("--controller", "c", "--controller must name some of float, fixed"),
         ("--cycle", "paris", "--cycle must name some of manhattan"),
-        ("--battery-r-mohm", "0,10", "--battery-r-mohm must be within 0..1000 mOhm"),
+        ("--battery-r-mohm", "0,10", "--battery-r-mohm must be more than 0 and at most 1000 mOhm"),
         ("--out", "table.xlsx", "--out must end in .csv or .parquet"),
         ("--aux-w", "1:2", "--aux-w must be A,B,... or START:STOP:STEP"),
     ],

@@ -129,8 +129,8 @@ def checked_battery_r_mohm(r_mohm: float) -> float:
     """A pack resistance a run can use (`--battery-r-mohm`, of `sim` and the like or of the sweep), else one line."""
     if not 0 < r_mohm <= MAX_BATTERY_R_MOHM:
         raise UsageError(
-            f"{PROG}: --battery-r-mohm must be within 0..{MAX_BATTERY_R_MOHM:g} mOhm (more and the pack cannot carry"
-            f" the bus), got {r_mohm:g}"
+            f"{PROG}: --battery-r-mohm must be more than 0 and at most {MAX_BATTERY_R_MOHM:g} mOhm (a pack has some "
+            f"resistance; more and it cannot carry the bus), got {r_mohm:g}"
         )
     return r_mohm
 
