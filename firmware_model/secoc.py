@@ -34,6 +34,7 @@ AHEAD_MAX = CARRIED // 2 - 1  # a carried value more than this ahead is taken as
 # A frame may be WINDOW values ahead of the last accepted, plus one per receiver step since: a sender's value
 # cannot move faster than one per frame, and it sends at most one frame of a message per 10 ms step.
 WINDOW = 16
+FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)  # a CAN FD frame's payloads, by DLC code
 
 
 class Verdict(IntEnum):
@@ -94,6 +95,12 @@ class Sender(_Keyed):
         body = bytes(pdu).ljust(PDU_BYTES, b"\0")
         carried = (freshness % CARRIED).to_bytes(FRESHNESS_BYTES, "little")
         return body + carried + self._mac(body, freshness) + bytes(FRAME_BYTES - MAC_OFFSET - MAC_BYTES)
+
+
+def unauthenticated(pdu: bytes) -> bytes:
+    """A secured frame of a PDU with its freshness and authenticator zero (no key, or the value exhausted):
+    receivers with SecOC refuse it, those without take it."""
+    return bytes(pdu).ljust(FRAME_BYTES, b"\0")
 
 
 def carried(frame: bytes) -> int:

@@ -16,7 +16,6 @@ from firmware_model.secoc import Verdict
 from firmware_model.wire_layout import MESSAGES
 
 SECURED_IDS = frozenset(fid for fid, m in MESSAGES.items() if m.secoc_data_id)
-_ZEROS = bytes(secoc.FRAME_BYTES)
 
 
 class FdBus(NamedTuple):
@@ -26,6 +25,15 @@ class FdBus(NamedTuple):
 
     def port(self, sends: Collection[str]) -> SecocPort:
         return SecocPort(self.keys, sends)
+
+    @property
+    def ecu_bus(self) -> int:
+        """The ECU's ecu_bus_t for this bus: 1 CAN FD, 2 CAN FD with SecOC."""
+        return 1 if self.keys is None else 2
+
+    def key_bytes(self, senders: Collection[str]) -> bytes:
+        """The keys as the ECU takes them (ecu_set_bus): each sender's 16 bytes in `senders`' order (none without)."""
+        return b"" if self.keys is None else b"".join(self.keys[s] for s in senders)
 
 
 class SecocPort:
@@ -57,7 +65,7 @@ class SecocPort:
             return pdu
         sender = self.senders.get(frame_id)
         frame = sender.protect(pdu) if sender is not None else None
-        return frame if frame is not None else (bytes(pdu) + _ZEROS)[: secoc.FRAME_BYTES]
+        return frame if frame is not None else secoc.unauthenticated(pdu)
 
     def check(self, frame_id: int, data: bytes) -> Verdict:
         """A secured frame of the right length: its verdict (AUTHENTIC without keys: nothing is checked)."""

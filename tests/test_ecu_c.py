@@ -130,7 +130,7 @@ def test_the_c_application_has_no_memory_error_or_undefined_behaviour_under_asan
             expected.append([(f.arbitration_id, bytes(f.data), f.is_fd) for f in answer])
             data = bytes(msg.data)[:64]
             records.append(struct.pack("<IBBxx64s", msg.arbitration_id, len(msg.data), frame_flags(msg), data))
-        args, keys = ([], b"") if fd is None else (["2"], b"".join(fd.keys[s] for s in SECOC_SENDERS))
+        args, keys = ([], b"") if fd is None else (["2"], fd.key_bytes(SECOC_SENDERS))
         proc = subprocess.run([str(exe), str(strategy), *args], input=keys + b"".join(records), capture_output=True,
                               check=False)  # fmt: skip
         assert proc.returncode == 0, proc.stderr.decode()[-2000:]

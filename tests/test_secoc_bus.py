@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import FLT_AUTH, FLT_DRIVER_STALE, NORMAL, SAFE, VDCLINK
+from firmware_model.secoc import FD_LENGTHS
 from firmware_model.secoc_port import SECURED_IDS, FdBus, SecocPort
 from firmware_model.vcu import Vcu
 from firmware_model.wire_codec import CODECS
@@ -140,7 +141,6 @@ def test_a_forged_demand_commands_torque_without_secoc_and_is_refused_with_it(vc
             assert sum(demand_raw) > sum(honest) and not _flags(_status(answers[-1])) & FLT_AUTH
 
 
-FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
 
 
 @settings(max_examples=150, deadline=None)

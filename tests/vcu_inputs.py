@@ -19,6 +19,7 @@ from firmware_model.wire_codec import CODECS
 from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, INV_FL_STATUS, MESSAGES
 from hil.bench.clock import TICK
 from hil.bench.frames import Transmitter
+from hil.bench.plant_port import PLANT_SENDERS
 
 # Every message fresh, the driver in DRIVE asking 2000 Nm at the wheels, 82 V at 20 % SOC, 1000 rpm: NORMAL.
 # The pack gives the auxiliary load's 4.9 A (400 W at 82 V), the inverters nothing yet.
@@ -227,7 +228,6 @@ def frame_steps(seed: int, steps: int) -> list[list[can.Message]]:
     return out
 
 
-PLANT_SENDERS = ("DRIVER", "BMS", "INV_FL", "INV_FR", "INV_RL", "INV_RR")
 TEST_KEYS = {sender: bytes([i]) * 16 for i, sender in enumerate(("VCU", *PLANT_SENDERS), start=1)}
 
 

@@ -156,8 +156,8 @@ def from_c_frame(c: CFrame) -> can.Message:
 def set_bus(lib: ctypes.CDLL, state: ctypes.Array, fd: FdBus) -> None:
     """ecu_set_bus: the CAN FD bus, with SecOC and the senders' keys (in `SECOC_SENDERS` order) when `fd` has them."""
     lib.ecu_set_bus.restype = ctypes.c_bool
-    keys = b"" if fd.keys is None else b"".join(fd.keys[s] for s in SECOC_SENDERS)
-    if not lib.ecu_set_bus(state, ctypes.c_uint32(1 if fd.keys is None else 2), keys, ctypes.c_uint32(len(keys))):
+    keys = fd.key_bytes(SECOC_SENDERS)
+    if not lib.ecu_set_bus(state, ctypes.c_uint32(fd.ecu_bus), keys, ctypes.c_uint32(len(keys))):
         raise ValueError("the ECU refused the CAN FD bus's settings")
 
 

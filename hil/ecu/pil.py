@@ -192,8 +192,7 @@ class PilLogic:
         try:
             self._exchange("INIT", strategy)
             if fd is not None:
-                keys = b"" if fd.keys is None else b"".join(fd.keys[s] for s in SECOC_SENDERS)
-                self._request("BUS", [], 1 if fd.keys is None else 2, body=keys)
+                self._request("BUS", [], fd.ecu_bus, body=fd.key_bytes(SECOC_SENDERS))
         except BaseException:
             self.qemu.close()
             raise

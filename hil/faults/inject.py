@@ -260,7 +260,7 @@ class Injector:
         if not secured:
             return _copy(msg, pdu)
         signer = self._signers.get(fid)  # the sender authenticates its wrong data; without SecOC, zero fields
-        data = signer.frame_at(pdu, self.freshness[fid]) if signer else (pdu + bytes(secoc.FRAME_BYTES))[:20]
+        data = signer.frame_at(pdu, self.freshness[fid]) if signer else secoc.unauthenticated(pdu)
         return _copy(msg, data)
 
     def release(self, step: int, vcu: bool) -> list[can.Message]:
@@ -311,12 +311,9 @@ def _copy(msg: can.Message, data: bytes | bytearray) -> can.Message:
                        is_fd=msg.is_fd, bitrate_switch=msg.bitrate_switch)  # fmt: skip
 
 
-FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)  # a CAN FD frame's, by DLC code
-
-
 def _shorter(n: int) -> int:
     """The next CAN FD length below n bytes."""
-    return max(length for length in FD_LENGTHS if length < n)
+    return max(length for length in secoc.FD_LENGTHS if length < n)
 
 
 def _within(layout, signal_index: int, raw: int) -> int:
