@@ -23,6 +23,7 @@ from pyxcp.daq_stim import DaqList
 from pyxcp.master import Master
 from pyxcp.types import XcpTimeoutError
 
+from dbc import transport_ids
 from firmware_model import cal_page, ecu_map
 from firmware_model.calibration import CALIBRATION
 from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
@@ -92,8 +93,11 @@ def test_pyxcp_reads_calibrates_and_measures_the_pil_ecu_over_vcan0(vcan0, can_u
                                 "--peer-timeout", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         plant = None
         try:
-            tool_bus = can.Bus(interface="socketcan", channel=CHANNEL)
-            # the tool's socket may hold 8 MB: the guest's Python reads it 10-30x slower than the wire fills it
+            # the tool hears the slave's ID alone (the kernel filters the rest of the bus, as a tool's CAN
+            # adapter does): with every frame of the run in its queue, the guest's Python fell behind and an answer
+            # came later than the timeout (a CI run); the socket may hold 8 MB for the DAQ packets' bursts
+            tool_bus = can.Bus(interface="socketcan", channel=CHANNEL,
+                               can_filters=[{"can_id": transport_ids("XCP")[1], "can_mask": 0x7FF}])  # fmt: skip
             tool_bus.socket.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, 8 << 20)
             with Master("can", config=pyxcp_config("socketcan", CHANNEL, TIMEOUT_S), policy=policy,
                         transport_layer_interface=tool_bus) as x:
