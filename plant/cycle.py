@@ -86,8 +86,9 @@ class Cycle:
         return np.interp(np.arange(n + 1) * dt_s, self.time_s, self.speed_kmh) / 3.6
 
 
-def _number(cell: str) -> float:
-    """A decimal number as a CSV writes it (Python's float() would also take '1_0' as 10)."""
+def decimal(cell: str) -> float:
+    """A decimal number as a CSV or a user writes it (Python's float() would also take '1_0' as 10); else
+    ValueError."""
     if not NUMBER.fullmatch(cell.strip()):
         raise ValueError(cell)
     return float(cell)
@@ -105,7 +106,7 @@ def parse(text: str, name: str) -> Cycle:
         if len(row) != 2:
             raise CycleError(f"{name}:{line_no}: expected 2 columns, got {len(row)}")
         try:
-            t, v = _number(row[0]), _number(row[1])
+            t, v = decimal(row[0]), decimal(row[1])
         except ValueError:
             raise CycleError(f"{name}:{line_no}: not a number: '{','.join(row)}'") from None
         if not (math.isfinite(t) and math.isfinite(v)):

@@ -36,6 +36,19 @@ def _run(capsys, *argv: str) -> tuple[int, str, str]:
         (["sweep", "--soc0", "0:1:1e-320"], "has more than 100000 values"),  # issue 32: an infinite count
         (["sweep", "--aux-w", "0:1e308:1e-10"], "has more than 100000 values"),
         (["sweep", "--soc0", "0:1:0.000001"], "has more than 100000 values"),
+        (["sweep", "--cycle", "", "--out", "x.csv"], "the sweep has no cycle"),  # issue 32: an IndexError
+        (["sweep", "--cycle", ""], "the sweep has no cycle"),  # and "0 runs" without --out
+        (["sim", "--aux-w", "1_00", "--duration", "1"], "--aux-w must be a number, got '1_00'"),  # float() takes it
+        (["sweep", "--aux-w", "1_00", "--duration", "30"], "--aux-w must be A,B,..."),
+        (["sweep", "--soc0", "0.2:0.3:1_0"], "--soc0 must be A,B,..."),
+        (["compare", "--filter", "1_00:7FC", "--duration", "1"], "--filter must be ID:MASK or ID~MASK in hex"),
+        (["compare", "--filter", "100:7_FC", "--duration", "1"], "--filter must be ID:MASK or ID~MASK in hex"),
+        (["compare", "--log", "r.mf4.gz", "--duration", "1"], "cannot write .mf4 through gzip"),  # an OSError
+        (["sweep", "--duration", "5"], "manhattan's 5 s drive 0 km"),  # an empty table, without a word
+        (["sweep", "--duration", "30", "--tables", "coarse-x2"], "is the fixed controller's"),  # silently ignored
+        (["sweep", "--duration", "30", "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"], "give one of them"),
+        (["sweep", "--duration", "30", "--out", "no/such/dir/x.csv"], "no directory no/such/dir to write into"),
+        (["sweep", "--duration", "30", "--figure", "no/such/dir/f.png"], "no directory no/such/dir"),
     ],
 )
 def test_a_bad_flag_is_one_line_naming_it_with_exit_2(capsys, argv, needle):
@@ -208,3 +221,28 @@ def test_replay_of_a_file_with_an_unknown_suffix_names_the_formats(capsys, tmp_p
 def test_a_cycle_longer_than_the_bound_is_refused_when_it_is_made():  # D16: before any step is run
     with pytest.raises(CycleError, match="more than the"):
         Cycle("long", np.array([0.0, MAX_DURATION_S + 1.0]), np.array([0.0, 10.0]))
+
+
+@pytest.mark.parametrize("flag", ["--out", "--figure", "--signals"])
+def test_an_output_that_is_a_directory_is_refused_before_any_run_and_nothing_is_written(capsys, tmp_path, flag):
+    target = tmp_path / {"--out": "t.csv", "--figure": "f.png", "--signals": "s.csv"}[flag]
+    target.mkdir()
+    verb = "compare" if flag == "--signals" else "sweep"
+    log = tmp_path / "r.asc"  # compare's per-strategy logs: none may be left behind
+    extra = ["--log", str(log)] if verb == "compare" else ["--out", str(tmp_path / "rows.csv")]
+    code, out, err = _run(capsys, verb, "--duration", "30", flag, str(target), *(extra if flag != "--out" else []))
+    assert code == EXIT_BAD_INPUT and f"{target} is a directory" in err and len(err.strip().splitlines()) == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [target.name] and not out  # no run: no progress, no rows
+
+
+def test_a_quiet_sweep_still_prints_its_result(capsys):
+    code, out, _ = _run(capsys, "sweep", "--duration", "30", "--workers", "1", "--quiet")
+    assert code == 0 and out.startswith("3 runs; km/kWh benefit") and "vdclink" in out
+
+
+@pytest.mark.parametrize("epoch", ["99999999999999999", "-5", "253402300800"])
+def test_a_source_date_epoch_no_log_can_hold_is_one_line_before_any_work(capsys, tmp_path, monkeypatch, epoch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", epoch)  # numpy's f2py failed on the first with an OSError
+    code, _out, err = _run(capsys, "compare", "--log", str(tmp_path / "r.blf"), "--duration", "1")
+    assert code == EXIT_BAD_INPUT and "SOURCE_DATE_EPOCH must be within 0..253402300799" in err, err
+    assert len(err.strip().splitlines()) == 1 and not list(tmp_path.iterdir())

@@ -24,6 +24,8 @@ from can.io.logger import MESSAGE_WRITERS
 FORMATS = tuple(sorted(MESSAGE_WRITERS))
 FD_FORMATS = (".asc", ".blf", ".log", ".mf4", ".txt")  # python-can writes (and but .txt reads) FD and BRS in these
 COMPRESSED = ".gz"
+UNCOMPRESSIBLE = (".blf", ".db", ".mf4")  # python-can refuses .blf.gz and .db.gz; an MDF writer seeks back
+LAST_EPOCH_S = 253_402_300_799  # 9999-12-31 23:59:59 UTC: the last time a log's date (and the OS) can hold
 SQLITE_DRAIN_S = 120.0  # the most a .db log's close waits for its writer thread
 INVERT = "invert"  # a filter that matches when the masked identifiers differ (python-can's ID~MASK)
 _CLOCK_NOTE = {
@@ -55,6 +57,10 @@ def check_log_path(path: Path, flag: str = "--log", fd: bool = False) -> None:
     suffix = log_suffix(path)
     if suffix not in FORMATS:
         raise LogError(f"{flag} {path}: the suffix must be one of {', '.join(FORMATS)} (python-can's), optionally .gz")
+    if path.suffix.lower() == COMPRESSED and suffix in UNCOMPRESSIBLE:
+        gzipped = ", ".join(f + COMPRESSED for f in FORMATS if f not in UNCOMPRESSIBLE)
+        raise LogError(f"{flag} {path}: python-can cannot write {suffix} through gzip: drop the .gz (compressed "
+                       f"formats: {gzipped})")  # fmt: skip
     if fd and suffix not in FD_FORMATS:
         raise LogError(f"{flag} {path}: python-can's {suffix} keeps no CAN FD flags: on the FD bus use one of "
                        f"{', '.join(FD_FORMATS)}")  # fmt: skip
@@ -66,9 +72,12 @@ def start_time_s() -> float:
     if epoch is None:
         return time.time()
     try:
-        return float(int(epoch))
+        seconds = int(epoch)
     except ValueError:
         raise LogError(f"SOURCE_DATE_EPOCH must be whole seconds since 1970, got '{epoch}'") from None
+    if not 0 <= seconds <= LAST_EPOCH_S:
+        raise LogError(f"SOURCE_DATE_EPOCH must be within 0..{LAST_EPOCH_S} (1970 to 9999), got '{epoch}'")
+    return float(seconds)
 
 
 def matches(frame_id: int, filters: Sequence[Mapping[str, int | bool]]) -> bool:

@@ -35,6 +35,8 @@ def check_signals_path(path: Path) -> None:
     """Before the run: a known suffix, and a directory to write into (not found out after a long run)."""
     if path.suffix.lower() not in FORMATS:
         raise SignalExportError(f"--signals {path}: the suffix must be one of {', '.join(FORMATS)}")
+    if path.is_dir():
+        raise SignalExportError(f"--signals {path} is a directory (name a file)")
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir() or not os.access(folder, os.W_OK):
         raise SignalExportError(f"--signals {path}: no directory {folder} to write into")

@@ -78,6 +78,7 @@ def compare_runs(
 
     steps = cycle.steps(DT_S)
     filters = getattr(args, "log_filters", None) or ()  # the report's runs have no --filter
+    signals = {name: options.signals_path(args, name, len(names)) for name in names}  # checked before any run
     hil, offline = {}, {}
     with tqdm(
         total=steps * len(names), desc="HIL", unit="step", unit_scale=True, disable=True if quiet else None
@@ -87,7 +88,7 @@ def compare_runs(
             hil[name] = run_in_process(
                 cycle, name, vcu, args.controller, params, lm, args.idle_loss, args.soc0, args.aux_w,
                 bus, clock, logs(name), bar.update, keep_trace=keep_trace, log_filters=filters,
-                watch=None if bar.disable else LiveView(bar), signals_path=options.signals_path(args, name, len(names)),
+                watch=None if bar.disable else LiveView(bar), signals_path=signals[name],
                 secoc_keys=getattr(args, "secoc_keys", None),
             )  # fmt: skip
             offline[name] = simulate(cycle, name, args.idle_loss, args.soc0, args.aux_w, params, lm, keep_trace=False)

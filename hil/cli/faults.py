@@ -37,7 +37,6 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from firmware_model.secoc_port import FdBus
-    from hil.batch.executor import open_executor
     from hil.ecu.fixed_controller import build_vcu
     from hil.faults import campaign
     from hil.report import campaign_table
@@ -59,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     params = options.params(args)
     scenarios = campaign.matrix(cycle, args.seeds, kinds, params)
     quiet = args.quiet or args.json
-    executor = open_executor(args.scheduler, args.workers)
+    executor = options.executor(args)
     try:
         with tqdm(total=len(scenarios), desc="faults", unit="run", disable=True if quiet else None) as bar:
             firmware = build_vcu(args.controller, "paper", params, None)

@@ -26,7 +26,8 @@ EXIT_MEANINGS = {
     EXIT_INTERNAL: "internal error (a bug; --debug or SHUTTLE_HIL_DEBUG=1 shows the traceback)",
     EXIT_BAD_INPUT: "bad input (a flag, a file, a value, a bus that cannot be opened, a log that cannot be written, a "
     "missing tool), with a one-line message on stderr",
-    EXIT_PEER_LOST: "the other node of a HIL run fell silent or died",
+    EXIT_PEER_LOST: "a peer was lost: the other node of a HIL run fell silent or died, or the Dask scheduler "
+    "(--scheduler) could not be reached or went away",
     EXIT_MISMATCH: "a replay did not reproduce the recorded frames",
     EXIT_VIOLATION: "the fault campaign saw a torque command beyond the motor's limits",
     EXIT_GUEST: "the vcan guest did not boot or its command ran past --timeout (`vcan-guest` else exits with its "
@@ -164,6 +165,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.command_line = (PROG, *(sys.argv[1:] if argv is None else argv))  # the report's provenance
         debug = debug or args.debug
         handler = _log_to_stderr(2 if args.debug else args.verbose)
+        if "SOURCE_DATE_EPOCH" in os.environ:  # checked before numpy's f2py reads it (and fails on a huge one)
+            from hil.bench.buslog import start_time_s
+
+            start_time_s()
         return args.func(args)
     except Terminated:
         print(f"{PROG}: terminated", file=sys.stderr)

@@ -7,6 +7,7 @@ import contextlib
 import io
 import json
 import math
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -15,6 +16,7 @@ from typing import Any, TypeVar
 from hil.cli.main import PROG, HelpFormatter, UsageError, add_verbosity
 
 T = TypeVar("T")
+HEX = re.compile(r"(0[xX])?[0-9A-Fa-f]{1,8}")  # python-can's can.logger takes 0x too
 MAX_BATTERY_R_MOHM = 1000.0  # 1 Ohm: at the pack's lowest OCV, 73 V, it gives 1.3 kW at most
 
 
@@ -43,13 +45,20 @@ def _parsed(kind: str, convert: Callable[[str], T], noun: str, ok: Callable[[T],
     return parse
 
 
+def decimal(text: str) -> float:
+    """A number as written in decimal (float() would take '1_00' as 100: the cycle files' rule, `plant.cycle`)."""
+    from plant.cycle import decimal as parse
+
+    return parse(text)
+
+
 def finite(kind: str) -> Callable[[str], float]:
-    return _parsed(kind, float, "a number", math.isfinite, "finite")
+    return _parsed(kind, decimal, "a number", math.isfinite, "finite")
 
 
 def positive(kind: str) -> Callable[[str], float]:
     """A finite number > 0 (a timeout)."""
-    return _parsed(kind, float, "a number", lambda v: math.isfinite(v) and v > 0, "positive")
+    return _parsed(kind, decimal, "a number", lambda v: math.isfinite(v) and v > 0, "positive")
 
 
 def positive_int(kind: str) -> Callable[[str], int]:
@@ -182,7 +191,10 @@ def _can_filter(text: str) -> dict[str, int]:
     try:
         if sep is None:
             raise ValueError
-        can_id, can_mask = (int(part, 16) for part in text.split(sep))
+        parts = text.split(sep)
+        if len(parts) != 2 or not all(HEX.fullmatch(part) for part in parts):  # int(x, 16) takes '1_00', '0x7FC'
+            raise ValueError
+        can_id, can_mask = (int(part, 16) for part in parts)
     except ValueError:
         raise argparse.ArgumentTypeError(f"--filter must be ID:MASK or ID~MASK in hex, got '{text}'") from None
     if not (0 <= can_id < 1 << 29 and 0 <= can_mask < 1 << 29):
@@ -309,6 +321,18 @@ def add_json(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def output_file(flag: str, path: Path) -> Path:
+    """An output file checked before any work: not a directory, in a directory that exists and may be written."""
+    import os
+
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise UsageError(f"{PROG}: {flag} {path} is a directory (name a file)")
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise UsageError(f"{PROG}: {flag} {path}: no directory {folder} to write into")
+    return path
+
+
 def writing(verb: str, out: Path, write: Callable[[], T]) -> T:
     """Run `write`; a file-system error is the user's: one line naming the directory."""
     try:
@@ -353,16 +377,27 @@ def _scheduler(text: str) -> str:
 
 def add_executor(p: argparse.ArgumentParser) -> None:
     """Where a batch runs (`hil.batch.executor`): a local pool of --workers processes, or a Dask cluster."""
-    import os
-
     p.add_argument(
-        "--workers", type=positive_int("--workers"), default=os.cpu_count() or 1,
+        "--workers", type=positive_int("--workers"),
         help="local processes (default: one per core; 1: this process)",
     )  # fmt: skip
     p.add_argument(
         "--scheduler", type=_scheduler, metavar="tcp://HOST:PORT",
         help="run the batch on this Dask scheduler's workers instead (they import this installation)",
     )  # fmt: skip
+
+
+def executor(args: argparse.Namespace):
+    """The executor --scheduler and --workers name (`hil.batch.executor.open_executor`); both given is refused:
+    a Dask cluster has the workers it has."""
+    import os
+
+    from hil.batch.executor import open_executor
+
+    if args.scheduler and args.workers is not None:
+        raise UsageError(f"{PROG}: --workers sizes a local pool; with --scheduler the cluster's workers run the "
+                         "batch: give one of them")  # fmt: skip
+    return open_executor(args.scheduler, args.workers or os.cpu_count() or 1)
 
 
 def retry_note(task, why: str) -> None:

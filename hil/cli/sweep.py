@@ -32,9 +32,11 @@ def register(sub) -> None:
     )  # fmt: skip
     p.add_argument("--aux-w", help="auxiliary loads in W (list or range; default: each vehicle's)")
     p.add_argument("--battery-r-mohm", help="pack resistances in mOhm (list or range; default: each vehicle's)")
-    p.add_argument("--idle-loss", default="paper", help="conventions: paper, physical or both, comma-separated")
+    p.add_argument("--idle-loss", default="paper",
+                   help="conventions, comma-separated: paper, physical or paper,physical (default paper)")  # fmt: skip
     p.add_argument("--strategy", default="uniform,vnorm,vdclink", help="strategies, comma-separated (default all)")
-    p.add_argument("--controller", default="float", help="float, fixed or both, comma-separated (default float)")
+    p.add_argument("--controller", default="float",
+                   help="controllers, comma-separated: float, fixed or float,fixed (default float)")  # fmt: skip
     p.add_argument(
         "--tables", default="shipped",
         help="the fixed controller's table resolutions, comma-separated: shipped, demand-64nm, "
@@ -50,7 +52,7 @@ def numbers(flag: str, text: str) -> list[float]:
     """`A,B,...` or `START:STOP:STEP` (STOP included when the steps reach it); every value finite."""
     try:
         if ":" in text:
-            start, stop, step = (float(x) for x in text.split(":"))
+            start, stop, step = (options.decimal(x) for x in text.split(":"))
             if not (math.isfinite(start) and math.isfinite(stop) and step > 0 and stop >= start):
                 raise ValueError
             span = (stop - start) / step  # inf for a step that is too small: a count no int holds
@@ -58,7 +60,7 @@ def numbers(flag: str, text: str) -> list[float]:
                 raise UsageError(f"{PROG}: {flag} {text} has more than {MAX_POINTS} values")
             n = math.floor(span + 1e-9) + 1
             return [round(start + i * step, 12) for i in range(n)]
-        values = [float(x) for x in text.split(",")]
+        values = [options.decimal(x) for x in text.split(",")]
     except ValueError:
         raise UsageError(f"{PROG}: {flag} must be A,B,... or START:STOP:STEP with STEP > 0, got '{text}'") from None
     if not all(math.isfinite(v) for v in values):
@@ -94,6 +96,12 @@ def _grid(args: argparse.Namespace):
     for path in args.cycle_file:
         c = cycle.load_file(path).truncated(args.duration)
         cycles[c.name] = c
+    if not cycles:
+        raise UsageError(f"{PROG}: the sweep has no cycle: --cycle '' names none and no --cycle-file is given")
+    for c in cycles.values():
+        if c.distance_km <= 0.0:
+            raise UsageError(f"{PROG}: {c.name}'s {c.duration_s:g} s drive 0 km: no km/kWh to compare (a longer "
+                             "--duration)")  # fmt: skip
     soc0 = numbers("--soc0", args.soc0)
     aux = None if args.aux_w is None else numbers("--aux-w", args.aux_w)
     resistances = None if args.battery_r_mohm is None else numbers("--battery-r-mohm", args.battery_r_mohm)
@@ -112,6 +120,8 @@ def _grid(args: argparse.Namespace):
             checked_aux_w(worst, s, 0.0)
         for a in grid.loads_w(name):
             checked_aux_w(worst, min(soc0), a)
+    if "fixed" not in grid.controller and grid.tables != ["shipped"]:
+        raise UsageError(f"{PROG}: --tables {args.tables} is the fixed controller's: add --controller fixed")
     n = len(vehicles) * len(cycles) * len(soc0) * len(aux or [0]) * len(resistances or [0])
     n *= len(grid.idle_loss) * len(grid.controller)
     if n * len(grid.strategy) * len(grid.tables) > MAX_POINTS:
@@ -123,15 +133,17 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from hil.batch import sweep
-    from hil.batch.executor import open_executor
     from hil.report import sweep_table
 
     if args.out is not None and args.out.suffix.lower() not in sweep_table.FORMATS:
         raise UsageError(f"{PROG}: --out must end in {' or '.join(sweep_table.FORMATS)}, got '{args.out}'")
     if args.figure is not None and args.figure.suffix.lower() != ".png":
         raise UsageError(f"{PROG}: --figure must end in .png, got '{args.figure}'")
+    for flag, path in (("--out", args.out), ("--figure", args.figure)):
+        if path is not None:
+            options.output_file(flag, path)  # before any run, so that a refusal writes nothing
     grid = _grid(args)
-    executor = open_executor(args.scheduler, args.workers)
+    executor = options.executor(args)
     try:
         total = len(grid.points())
         with tqdm(total=total, desc="sweep", unit="run", disable=True if args.quiet else None) as bar:
@@ -142,6 +154,5 @@ def run(args: argparse.Namespace) -> int:
         options.writing("sweep", args.out.parent, lambda: sweep_table.write(rows, args.out))
     if args.figure is not None:
         options.writing("sweep", args.figure.parent, lambda: sweep_table.benefit_figure(rows, args.figure))
-    if not args.quiet:
-        print(sweep_table.summary(rows))
+    print(sweep_table.summary(rows))  # --quiet silences the progress bar, not the result
     return EXIT_OK
