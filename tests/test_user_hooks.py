@@ -129,6 +129,16 @@ def test_the_pytest_plugin_gives_users_a_bench_fixture_and_its_options(tmp_path)
     assert "--hil-interface" in helped.stdout and "--hil-channel" in helped.stdout
 
 
+def test_an_interface_python_can_does_not_know_stops_the_plugins_run_at_its_start(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--hil-interface", "virtul",
+         str(ROOT / "examples" / "test_my_vcu.py")], capture_output=True, text=True, cwd=tmp_path, check=False,
+        timeout=600,
+    )  # fmt: skip
+    assert done.returncode == pytest.ExitCode.USAGE_ERROR, done.stdout + done.stderr
+    assert "--hil-interface 'virtul' is not a python-can interface" in done.stderr and "passed" not in done.stdout
+
+
 def test_the_example_script_runs(tmp_path):
     done = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "bench_api.py")], capture_output=True, text=True, cwd=tmp_path,
