@@ -246,3 +246,15 @@ def test_a_source_date_epoch_no_log_can_hold_is_one_line_before_any_work(capsys,
     code, _out, err = _run(capsys, "compare", "--log", str(tmp_path / "r.blf"), "--duration", "1")
     assert code == EXIT_BAD_INPUT and "SOURCE_DATE_EPOCH must be within 0..253402300799" in err, err
     assert len(err.strip().splitlines()) == 1 and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("verb", ["sim", "compare"])
+def test_the_papers_whole_cycle_figures_are_not_set_beside_part_of_the_cycle(capsys, verb):
+    code, out, _ = _run(capsys, verb, "--duration", "30", "--strategy", "vdclink", "--quiet")
+    assert code == 0 and "2380.6" not in out and "paper, Table 6" not in out  # the whole cycle's figures
+    assert "The paper's Table 6 is not shown: it is the whole cycle's (1089 s); this run drove its first 30 s." in out
+
+
+def test_the_papers_figures_stand_beside_the_whole_cycle(capsys):
+    code, out, _ = _run(capsys, "sim", "--strategy", "vdclink", "--quiet")
+    assert code == 0 and "paper, Table 6" in out and "2380.6" in out and "is not shown" not in out

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from hil.bench.run import HilResult
-from hil.report.sim_table import as_json, benefit_pct, beside_the_paper, pct
+from hil.report.sim_table import as_json, benefit_pct, beside_the_paper, paper_note, pct
 from plant import paper
 from plant.simulate import SimResult
 
@@ -47,7 +47,7 @@ def table(hil: dict[str, HilResult], offline: dict[str, SimResult]) -> str:
             p_j, p_kmkwh, p_benefit = paper.TABLE6[name]
             line += f"|{p_j:>9.1f}{p_kmkwh:>8.2f}{pct(p_benefit):>10}"
         lines.append(line)
-    return "\n".join([*lines, "", *timing_lines(hil)])
+    return "\n".join([*lines, *paper_note(r0), "", *timing_lines(hil)])
 
 
 def timing_lines(hil: dict[str, HilResult]) -> list[str]:

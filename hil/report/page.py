@@ -16,7 +16,7 @@ from hil.bench.timing import Timing
 from hil.report import campaign_table, run_figures, sections, sweep_table
 from hil.report.compare_table import timing_lines
 from hil.report.map_figures import efficiency_figure, gamma_figure
-from hil.report.sim_table import beside_the_paper
+from hil.report.sim_table import beside_the_paper, paper_note, paper_run
 from plant.efficiency_maps import efficiency_maps, gamma_maps, gamma_voltages
 from plant.maps import LossMap
 from plant.params import Params
@@ -151,7 +151,8 @@ def _html(inputs: ReportInputs, volts: tuple[float, ...]) -> str:
         "DBC's frames.</p>",
         "<h2>Energy over the cycle (Table 6)</h2>",
         sections.table6(inputs.hil, inputs.offline, paper_too),
-        *(["<h3>The paper's Table 6 contradicts itself</h3>", sections.contradiction()] if paper_too else []),
+        *[f"<p class='note'>{html.escape(line)}</p>" for line in paper_note(r0)],
+        *(["<h3>The paper's Table 6 contradicts itself</h3>", sections.contradiction()] if paper_run(r0) else []),
         "<h2>Motor efficiency maps (Fig. 5)</h2>",
         _figure("fig5_efficiency.png", f"Motor efficiency over speed and torque at {shown} DC link."),
         "<h2>gamma_opt (Fig. 11)</h2>",

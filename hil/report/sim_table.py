@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from plant import paper
+from plant.params import DT_S
 from plant.simulate import SimResult
 
 
@@ -46,9 +47,28 @@ def pct(x: float | None) -> str:
     return "-" if x is None else f"{x:+.1f} %"
 
 
-def beside_the_paper(first: SimResult) -> bool:
-    """Table 6 is the paper's shuttle on the Manhattan cycle: its figures stand beside that run only."""
+def paper_run(first: SimResult) -> bool:
+    """The paper's shuttle on the Manhattan cycle (whole or part)."""
     return first.vehicle == "shuttle" and first.cycle == "manhattan"
+
+
+def _whole_cycle_steps() -> int:
+    from plant.cycle import load_shipped
+
+    return load_shipped("manhattan").steps(DT_S)
+
+
+def beside_the_paper(first: SimResult) -> bool:
+    """Table 6 is the paper's shuttle over the whole Manhattan cycle: its figures stand beside that run only."""
+    return paper_run(first) and first.figures.steps >= _whole_cycle_steps()
+
+
+def paper_note(first: SimResult) -> list[str]:
+    """Why Table 6 is not beside the paper's shuttle on part of its cycle (a line, or none)."""
+    if not paper_run(first) or beside_the_paper(first):
+        return []
+    return [f"The paper's Table 6 is not shown: it is the whole cycle's ({_whole_cycle_steps() * DT_S:g} s); this "
+            f"run drove its first {first.figures.steps * DT_S:g} s."]  # fmt: skip
 
 
 def table(results: dict[str, SimResult]) -> str:
@@ -75,7 +95,7 @@ def table(results: dict[str, SimResult]) -> str:
             line += f" |{p_j:>9.1f}{p_kmkwh:>8.2f}{pct(p_benefit):>9}{paper.implied_energy_kj(p_kmkwh):>11.1f}"
         lines.append(line)
     bound = lossless_motor_km_per_kwh(first)
-    lines += ["", "J is battery-terminal energy."]
+    lines += ["", "J is battery-terminal energy.", *paper_note(first)]
     if paper_too:
         lines += [
             "'J implied' is the paper's km/kWh turned back into kJ over 3.32 km:",
