@@ -105,6 +105,36 @@ def test_a_bad_python_can_configuration_is_one_line(capsys, monkeypatch):
     assert len(err.strip().splitlines()) == 1 and "Unknown interface type" in err, err
 
 
+@pytest.mark.parametrize("rate", ["abc", "0", "-5", "1.5"])
+def test_a_bit_rate_from_the_environment_or_a_file_that_is_no_whole_number_is_one_line(capsys, monkeypatch, tmp_path,
+                                                                                       rate):  # fmt: skip
+    monkeypatch.setenv("CAN_BITRATE", rate)  # accepted, and printed as "bitrate": "abc" (issue 32)
+    assert main(["compare", *SHORT]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "must be a whole number of bit/s above 0, got '" in err, err
+    monkeypatch.delenv("CAN_BITRATE")
+    (tmp_path / ".canrc").write_text(f"[default]\nbitrate = {rate}\n")
+    assert main(["compare", *SHORT]) == EXIT_BAD_INPUT and "whole number of bit/s" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("interface = virtual\n", "File contains no section headers"),
+        ("[default]\ninterface\n", "line 2 is not KEY = VALUE"),
+        ("[default]\ninterface = virtual\n[default]\n", "section 'default' already exists"),
+        (b"\xa9\x00\xff[default]", "not a text file (UTF-8)"),
+    ],
+)
+def test_a_config_file_python_can_cannot_read_is_one_line_naming_it(capsys, tmp_path, text, needle):
+    rc = tmp_path / ".canrc"
+    rc.write_bytes(text if isinstance(text, bytes) else text.encode())
+    for flags in ([], ["-i", "virtual"]):  # read even when the flags name the interface: python-can reads it
+        assert main(["compare", *SHORT, *flags]) == EXIT_BAD_INPUT
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and f"configuration file {rc}" in err and needle in err, err
+
+
 def test_log_filters_keep_only_the_named_frames_and_do_not_change_the_run(capsys, tmp_path):
     whole, only = tmp_path / "all.log", tmp_path / "only.log"
     a = _compare_json(capsys, "--log", str(whole))

@@ -8,7 +8,9 @@ the bench's default: the in-process virtual bus at the DBC's bit rate (and, with
 
 from __future__ import annotations
 
+import configparser
 import logging
+import os
 import uuid
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -24,6 +26,43 @@ logger = logging.getLogger(__name__)
 
 class BusOpenError(RuntimeError):
     """The interface or channel cannot be opened; the message says which and why."""
+
+
+def _file_config() -> dict[str, str]:
+    """python-can's configuration files' [default] section; a file it cannot parse is named in one line."""
+    try:
+        return can.util.load_file_config()
+    except configparser.Error as exc:
+        first = str(exc).splitlines()[0].rstrip(".")
+        if isinstance(exc, configparser.ParsingError) and not isinstance(exc, configparser.MissingSectionHeaderError):
+            line, text = exc.errors[0]
+            first = f"line {line} is not KEY = VALUE: {text}"
+        raise BusOpenError(f"python-can's configuration file {getattr(exc, 'source', '')}: {first}") from None
+    except UnicodeDecodeError:
+        bad = next((p for p in map(os.path.expanduser, can.util.CONFIG_FILES) if not _utf8(p)), "?")
+        raise BusOpenError(f"python-can's configuration file {bad}: not a text file (UTF-8)") from None
+
+
+def _utf8(path: str) -> bool:
+    try:
+        with open(path, encoding="utf-8") as f:
+            f.read()
+    except UnicodeDecodeError:
+        return False
+    except OSError:
+        return True  # absent or unreadable: python-can skips it
+    return True
+
+
+def _bit_rate(name: str, value: Any) -> int:
+    """A bit rate from any source: a whole number of bit/s above 0."""
+    if isinstance(value, float) and value.is_integer():  # python-can reads CAN_BITRATE=1.5e5 as 150000.0
+        value = int(value)
+    text = str(value).strip()
+    if not (text.isdigit() and int(text) > 0):
+        source = "CAN_BITRATE, a configuration file or --bus-kwargs" if name == "bitrate" else "the configuration"
+        raise BusOpenError(f"{name} ({source}) must be a whole number of bit/s above 0, got '{value}'")
+    return int(text)
 
 
 @dataclass(frozen=True)
@@ -46,13 +85,17 @@ class BusConfig:
     def resolved(self) -> BusConfig:
         """Every field filled: given, else python-can's configuration or environment, else the default."""
         given = self._given()
+        file_config = _file_config()  # checked even when the flags name everything: python-can reads it anyway
         if "interface" not in given:
-            found = {**can.util.load_file_config(), **can.util.load_environment_config()}.get("interface")
+            found = {**file_config, **can.util.load_environment_config()}.get("interface")
             given["interface"] = found or DEFAULT_INTERFACE
         try:
             config = dict(can.util.load_config(config=given))
         except (can.CanInterfaceNotImplementedError, ValueError, TypeError) as exc:
             raise BusOpenError(f"python-can's bus configuration: {exc}") from None
+        for name in ("bitrate", "data_bitrate"):  # python-can passes a file's or CAN_BITRATE's text on as it is
+            if config.get(name) is not None:
+                config[name] = _bit_rate(name, config[name])
         interface, channel, bitrate = config.pop("interface"), config.pop("channel", None), config.pop("bitrate", None)
         fd, data_bitrate, timing = config.pop("fd", None), config.pop("data_bitrate", None), config.pop("timing", None)
         data_bitrate = data_bitrate or (DATA_BITRATE if fd else None)
