@@ -6,20 +6,26 @@ classes around them (`BatteryModel`, `MapSlice`, `FloatController`, ...) call th
 (debugging, coverage, mutation testing).
 
 numba's disk cache checks only the file of the function it compiled, not the files of the kernels it calls;
-so the cache lives in a directory named by a hash of every plant module: an edit anywhere compiles afresh.
+so the cache lives in a directory named by a hash of every plant module: an edit anywhere compiles afresh. A
+cache file numba cannot read is a miss (one warning naming it), not an error in every later run.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import logging
 import os
+import pickle
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
 import numba
+from numba.core import caching
 
 F = TypeVar("F", bound=Callable)
+logger = logging.getLogger(__name__)
 
 
 def _cache_dir() -> str:
@@ -39,6 +45,28 @@ if not os.environ.get("NUMBA_CACHE_DIR"):  # the user's choice wins
 if not os.environ.get("NUMBA_CPU_NAME"):
     numba.config.CPU_NAME = "generic"
     numba.config.CPU_FEATURES = ""
+
+
+def _tolerant(load: Callable) -> Callable:
+    """numba's cache read, with a file it cannot unpickle (truncated, junk: a killed writer, a full disk) taken
+    as a miss: one warning naming it, the file removed, the kernel compiled again and cached afresh (numba
+    itself raises, and every later run with it)."""
+
+    def read(cache_file, *args):
+        try:
+            return load(cache_file, *args)
+        except (EOFError, pickle.UnpicklingError, ValueError, TypeError, AttributeError, IndexError) as exc:
+            index = cache_file._index_path
+            logger.warning("numba's cache %s is unreadable (%s): compiled again", index, type(exc).__name__)
+            with contextlib.suppress(OSError):
+                os.remove(index)
+            return {} if load.__name__ == "_load_index" else None
+
+    return read
+
+
+caching.IndexDataCacheFile._load_index = _tolerant(caching.IndexDataCacheFile._load_index)
+caching.IndexDataCacheFile.load = _tolerant(caching.IndexDataCacheFile.load)
 
 
 def plain(record: tuple) -> tuple:
