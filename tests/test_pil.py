@@ -7,6 +7,10 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
 
 import pytest
 
@@ -23,8 +27,9 @@ from hil.bench.run import run_in_process
 from hil.bench.vcu_node import VcuLogic
 from hil.cli.main import main
 from hil.ecu.host_c import CVcu
-from hil.ecu.pil import FirmwareError, PilVcu
+from hil.ecu.pil import OWNER, QEMU_DIR_PREFIX, FirmwareError, PilVcu, remove_stale_dirs
 from hil.ecu.target_build import build_firmware
+from plant.cache import CacheError
 from plant.params import DEFAULT
 from tests.test_ecu_c import drive
 from tests.vcu_inputs import TEST_KEYS, PlantFrames, frame_steps, lockstep, secured_steps
@@ -139,6 +144,83 @@ def test_a_firmware_that_stops_answering_is_reported_and_its_qemu_stopped(manhat
         run_in_process(manhattan.truncated(10.0), "vdclink", vcu, "pil", DEFAULT, loss_map, peer_timeout_s=3.0)
     qemu = vcu.logics[0].qemu
     assert qemu.proc.poll() is not None and not qemu.dir.exists()
+
+
+def test_a_stale_qemu_directory_is_removed_only_when_its_bench_is_gone(tmp_path):
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    dead, alive, unowned = (tmp_path / f"{QEMU_DIR_PREFIX}{n}" for n in ("dead", "alive", "unowned"))
+    for folder, pid in ((dead, gone.pid), (alive, os.getpid()), (unowned, None)):
+        folder.mkdir()
+        (folder / "to_ecu").write_bytes(b"")
+        if pid is not None:
+            (folder / OWNER).write_text(str(pid))
+    assert remove_stale_dirs(tmp_path) == [dead]
+    assert not dead.exists() and alive.exists() and unowned.exists()
+
+
+def test_a_sigkilled_pil_node_leaves_no_qemu_and_the_next_run_removes_its_directory():
+    """SIGKILL runs no cleanup: the firmware's QEMU ends on its port's end of file; its directory (the FIFOs,
+    the console) stays until the next PIL run starts."""
+    ecu = subprocess.Popen([sys.executable, "-m", "hil.cli", "ecu", "--controller", "pil", "--peer-timeout", "120"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    parent = Path("/dev/shm") if os.access("/dev/shm", os.W_OK) else Path(tempfile.gettempdir())
+    deadline = time.monotonic() + 600  # the firmware from the cache, built there on a miss
+    mine = []
+    while not mine:
+        assert ecu.poll() is None and time.monotonic() < deadline, ecu.stderr.read() if ecu.poll() else "no QEMU"
+        mine = [d for d in parent.glob(f"{QEMU_DIR_PREFIX}*") if (d / OWNER).exists()
+                and (d / OWNER).read_text() == str(ecu.pid)]  # fmt: skip
+        time.sleep(0.2)
+    qemu = [p for p in Path("/proc").glob("[0-9]*") if _cwd(p) == mine[0]]
+    assert qemu, "no QEMU runs in the node's directory"
+    ecu.kill()
+    ecu.wait()
+    deadline = time.monotonic() + 30
+    while (qemu[0] / "stat").exists() and _state(qemu[0]) != "Z":
+        assert time.monotonic() < deadline, "the killed node's QEMU still runs"
+        time.sleep(0.1)
+    assert mine[0].exists()  # nothing ran to remove it
+    assert mine[0] in remove_stale_dirs(parent) and not mine[0].exists()  # what the next QemuEcu does first
+
+
+def _cwd(proc: Path) -> Path | None:
+    try:
+        return Path(os.readlink(proc / "cwd"))
+    except OSError:
+        return None
+
+
+def _state(proc: Path) -> str:
+    try:
+        return (proc / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return "X"
+
+
+@pytest.mark.parametrize("damage", ["junk with its checksum", "the elf a directory", "the folder a file"])
+def test_a_cached_firmware_that_is_no_firmware_is_rebuilt_and_leaves_no_part_file(tmp_path, damage):
+    first = build_firmware(CALIBRATION, cache=tmp_path)
+    good, home = first.elf.read_bytes(), first.elf.parent
+    if damage == "junk with its checksum":  # arm-none-eabi-size refused it: an internal error
+        first.elf.write_bytes(b"junk")
+        (home / "ecu.elf.sha256").write_text(hashlib.sha256(b"junk").hexdigest())
+    elif damage == "the elf a directory":
+        first.elf.unlink()
+        first.elf.mkdir()
+    else:
+        shutil.rmtree(home)
+        home.write_text("")
+    again = build_firmware(CALIBRATION, cache=tmp_path)
+    assert again.elf == first.elf and again.elf.read_bytes() == good and again.flash_bytes == first.flash_bytes
+    assert sorted(p.name for p in home.iterdir() if p.name.startswith("ecu.elf")) == ["ecu.elf", "ecu.elf.sha256"]
+
+
+def test_a_firmware_cache_that_cannot_be_written_is_one_line(tmp_path, monkeypatch):
+    (tmp_path / "shuttle-hil").write_text("a file where the cache's folder goes")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    with pytest.raises(CacheError, match=r"cannot write the firmware cache .*: Not a directory"):
+        build_firmware(CALIBRATION)
 
 
 def test_a_corrupt_cached_firmware_is_rebuilt(tmp_path):

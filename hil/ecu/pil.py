@@ -72,16 +72,41 @@ def _fifo_parent() -> str | None:
     return shm if os.path.isdir(shm) and os.access(shm, os.W_OK | os.X_OK) else None
 
 
+QEMU_DIR_PREFIX = "shuttle-hil-qemu-"
+OWNER = "owner.pid"  # in each QEMU directory: the bench process's pid
+
+
+def remove_stale_dirs(parent: Path) -> list[Path]:
+    """The QEMU directories under `parent` whose bench process is gone (killed with SIGKILL: no `close` ran),
+    removed; returns them. A directory without its owner file is another version's or being made: kept."""
+    removed = []
+    for folder in parent.glob(f"{QEMU_DIR_PREFIX}*"):
+        try:
+            pid = int((folder / OWNER).read_text())
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+        except (OSError, ValueError):
+            continue  # no owner file (yet), or a process of another user: not ours to judge
+    return removed
+
+
 class QemuEcu:
-    """One QEMU running the firmware, and the two FIFOs to it; `close` stops it and removes its directory."""
+    """One QEMU running the firmware, and the two FIFOs to it; `close` stops it and removes its directory. A
+    bench killed before `close` leaves its directory; the next QemuEcu removes it (`remove_stale_dirs`), and its
+    QEMU, whose CAN port then reads end-of-file, ends itself."""
 
     def __init__(self, elf: Path, timeout_s: float = PEER_TIMEOUT_S, nv_file: Path | None = None) -> None:
         """`nv_file`: the emulated flash, kept across QEMU's restarts (the firmware's "dtc.nv" links to it)."""
         qemu = tool("qemu-system-arm", QEMU_PACKAGE)
         self.timeout_s = timeout_s
-        self.dir = Path(tempfile.mkdtemp(prefix="shuttle-hil-qemu-", dir=_fifo_parent()))
+        parent = Path(_fifo_parent() or tempfile.gettempdir())
+        remove_stale_dirs(parent)
+        self.dir = Path(tempfile.mkdtemp(prefix=QEMU_DIR_PREFIX, dir=parent))
         self._rx = self._tx = -1
         try:
+            (self.dir / OWNER).write_text(str(os.getpid()))
             if nv_file is not None:
                 (self.dir / "dtc.nv").symlink_to(nv_file.resolve())
             os.mkfifo(self.dir / "to_ecu")

@@ -17,6 +17,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
@@ -26,6 +27,7 @@ from firmware_model.calib import Calibration
 from firmware_model.secoc import Verdict
 from firmware_model.wire_rx import Rejection
 from hil.ecu.host_c import a2l_path, write_ecu_sources
+from plant.cache import CacheError
 
 TARGET_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-O2", "-ffunction-sections", "-fdata-sections")
 LINK_FLAGS = ("-nostartfiles", "-Wl,--gc-sections", "-Wl,-Tlink.ld")
@@ -93,10 +95,13 @@ def write_target_sources(out_dir: Path, cal: Calibration) -> list[Path]:
     return [*sources, *(out_dir / name for name in TARGET_SOURCES)]
 
 
-def _sizes(elf: Path) -> Firmware:
+def _sizes(elf: Path) -> Firmware | None:
+    """The ELF's sizes; None for a file that is no firmware (arm-none-eabi-size refuses it, or it has no code)."""
     size = tool("arm-none-eabi-size", ARM_PACKAGE)
-    out = subprocess.run([size, "-A", str(elf)], capture_output=True, text=True, check=True).stdout
-    sections = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)\s+\d+", out, re.M)}
+    run = subprocess.run([size, "-A", str(elf)], capture_output=True, text=True, check=False)
+    sections = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)\s+\d+", run.stdout, re.M)}
+    if run.returncode != 0 or not sections.get(".text"):
+        return None
     flash = sum(sections.get(s, 0) for s in (".text", ".ARM.exidx", ".data", ".xcp_id"))
     stack = sections.get(".stack", 0)
     return Firmware(elf, flash, sections.get(".data", 0) + sections.get(".bss", 0) + stack, stack)
@@ -120,21 +125,44 @@ def build_firmware(
         home = (cache or cache_root()) / digest
         elf, check = home / "ecu.elf", home / "ecu.elf.sha256"
         if elf.is_file() and check.is_file() and hashlib.sha256(elf.read_bytes()).hexdigest() == check.read_text():
-            return _sizes(elf)
+            found = _sizes(elf)
+            if found is not None:
+                return found  # else junk whose checksum was written beside it: built again
         out = src / "ecu.elf"
         cmd = [gcc, *STRICT_FLAGS, *TARGET_FLAGS, *(f"-D{d}" for d in defines), f"-I{src}", *LINK_FLAGS, "-o",
                str(out), *map(str, sources)]  # fmt: skip
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=src)
         if proc.returncode != 0:
             raise BuildError("the Cortex-M4 build failed:\n" + "\n".join(proc.stderr.splitlines()[:20]))
-        home.mkdir(parents=True, exist_ok=True)
         a2l = a2l_path(src, cal)
-        for path, write in (
-            (home / a2l.name, lambda t: shutil.copyfile(a2l, t)),  # the A2L beside the firmware
-            (elf, lambda t: shutil.copyfile(out, t)),
-            (check, lambda t: t.write_text(hashlib.sha256(out.read_bytes()).hexdigest())),
-        ):
-            part = path.with_name(f"{path.name}.{os.getpid()}")  # then renamed: concurrent builds never mix
+        _store(home, ((home / a2l.name, lambda t: shutil.copyfile(a2l, t)),  # the A2L beside the firmware
+                      (elf, lambda t: shutil.copyfile(out, t)),
+                      (check, lambda t: t.write_text(hashlib.sha256(out.read_bytes()).hexdigest()))))  # fmt: skip
+    built = _sizes(elf)
+    if built is None:
+        raise BuildError(f"the Cortex-M4 build wrote {elf}, which arm-none-eabi-size does not read as firmware")
+    return built
+
+
+def _store(home: Path, files: tuple[tuple[Path, Callable[[Path], object]], ...]) -> None:
+    """Each file written beside its place, then renamed onto it (concurrent builds never mix); what stands in
+    the way (a file where the directory goes, a directory where a file goes) is our cache's: removed. A cache
+    that cannot be written is one line (exit 2)."""
+    part = None
+    try:
+        if home.exists() and not home.is_dir():
+            home.unlink()
+        home.mkdir(parents=True, exist_ok=True)
+        for path, write in files:
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            part = path.with_name(f"{path.name}.{os.getpid()}")
             write(part)
-            os.replace(part, path)  # fmt: skip
-    return _sizes(elf)
+            os.replace(part, path)
+            part = None
+    except OSError as exc:
+        why = exc.strerror or exc
+        raise CacheError(f"cannot write the firmware cache {home}: {why} (set XDG_CACHE_HOME)") from None
+    finally:
+        if part is not None:
+            part.unlink(missing_ok=True)
