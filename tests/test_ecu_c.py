@@ -4,9 +4,12 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import pytest
 
+from bench.fuzz_corpus import ecu_input, harness_keys
+from dbc import transport_ids
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs
 from firmware_model.secoc import Verdict
@@ -180,3 +183,24 @@ def test_a_frame_of_the_vcus_own_secured_message_is_refused_on_the_secoc_bus(vcu
     why = Rejection.AUTHENTICATION
     assert c.counts.rejected[why] == python.mailbox.receiver.rejected[why] == 1
     assert c.secoc_verdicts() == python.fd.verdicts == [0, 1, 0, 0, 0]  # MAC_FAILED
+
+
+def test_the_c_application_answers_the_fuzzers_corpus_frame_for_frame_as_the_python_node(vcu_c):
+    """Differential fuzzing, offline: every input of the ecu harness's corpus (tests/fuzz/corpus/ecu: the bench's
+    traffic and what fuzzing added) into the C and the Python node, without the tools' frames (XCP, UDS: the
+    Python node has neither)."""
+    tools = {*transport_ids("XCP"), *transport_ids("ISOTP")}
+    compared = 0
+    for path in sorted((Path(__file__).parent / "fuzz" / "corpus" / "ecu").iterdir()):
+        config, frames = ecu_input(path.read_bytes())
+        strategy, bus = (config >> 2) & 3, config & 3
+        if strategy == 3 or config & 0x30:  # an unknown strategy; a tool logged in first
+            continue
+        fd = {1: FdBus(), 2: FdBus(harness_keys())}.get(bus)
+        steps = [[m for m in frames if m.arbitration_id not in tools]]
+        python = VcuLogic(Vcu(CALIBRATION, strategy), fd)
+        c = CVcu(vcu_c, strategy).node_logic(fd)
+        assert drive(c, steps) == drive(python, steps), path.name
+        assert list(c.counts.rejected) == python.mailbox.receiver.rejected, path.name
+        compared += 1
+    assert compared >= 10

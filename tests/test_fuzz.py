@@ -1,0 +1,72 @@
+"""The ECU C's fuzz harnesses (tests/fuzz/, run by bench/fuzz.py) in CI: each built with libFuzzer, ASan and
+UBSan, its committed corpus and regression inputs run clean, a short fuzzing budget finding nothing; and each
+harness's invariants shown to catch a bug planted in the C it fuzzes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from bench import fuzz
+
+WHY_NOT = fuzz.missing()
+pytestmark = pytest.mark.skipif(WHY_NOT is not None, reason=WHY_NOT or "")
+
+BUDGET_S = 20.0  # of fuzzing per harness in CI; bench/fuzz.py runs them for hours
+PLANT_BUDGET_S = 120.0  # the most a planted bug may take to be found (it stops at the finding)
+
+_UNPACK_FL = "const uint8_t *src_p,\n    size_t size)\n{\n    uint16_t trq_cmd_setpoint;\n\n    "  # cantools' code
+# one bug per harness, in the C it fuzzes: (file, the text, the bug)
+PLANTED = {
+    "ecu": ("vcu.c", "int32_t value = min_i32(targets[w], previous + rate);", "int32_t value = targets[w];"),
+    "wire": ("shuttle_wire.c", _UNPACK_FL + "if (size < 4u) {", _UNPACK_FL + "if (size < 1u) {"),  # reads past
+    "e2e": ("e2e_p01.c", "(delta <= rx->max_delta)", "(delta <= (rx->max_delta + 1U))"),
+    "xcp": ("xcp_cal.c", "if ((v < lim->min) || (v > lim->max)) {", "if (v < lim->min) {"),
+    "isotp": ("isotp.c", "!= (uint32_t)t->rx_sn) {", "== 16U) {"),
+    "secoc": ("secoc.c", "&frame[SECOC_MAC_OFFSET], SECOC_MAC_BYTES)", "&frame[SECOC_MAC_OFFSET], 1U)"),
+}
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Callable[[str], Path]:
+    """Each harness built once for this module's tests (as it is committed)."""
+    cache: dict[str, Path] = {}
+
+    def get(harness: str) -> Path:
+        if harness not in cache:
+            cache[harness] = fuzz.build(harness, tmp_path_factory.mktemp(f"fuzz-{harness}"))
+        return cache[harness]
+
+    return get
+
+
+@pytest.mark.parametrize("harness", fuzz.HARNESSES)
+def test_fuzzing_each_harness_from_its_corpus_finds_no_crash_and_breaks_no_invariant(harness, built, tmp_path):
+    result = fuzz.fuzz(harness, BUDGET_S, tmp_path, exe=built(harness))
+    assert result.finding is None, (result.finding, result.artifact)
+    assert result.executions > 100 and 0 < result.edges <= result.edges_total
+
+
+@pytest.mark.parametrize("harness", fuzz.HARNESSES)
+def test_every_committed_seed_and_regression_input_runs_clean(harness, built):
+    exe = built(harness)
+    inputs = sorted((fuzz.CORPUS_DIR / harness).iterdir()) + fuzz.regressions(harness)
+    assert inputs, f"tests/fuzz/corpus/{harness} is empty: python -m bench.fuzz --seed-corpus"
+    run = fuzz.replay(exe, inputs)
+    assert run.returncode == 0, run.stderr[-2000:]
+
+
+@pytest.mark.parametrize("harness", fuzz.HARNESSES)
+def test_a_bug_planted_in_the_c_a_harness_fuzzes_is_found(harness, tmp_path):
+    name, text, bug = PLANTED[harness]
+
+    def plant(sources: Path) -> None:
+        source = sources / name
+        code = source.read_text()
+        assert text in code, f"{name} no longer has {text!r}: plant another bug"
+        source.write_text(code.replace(text, bug, 1))
+
+    result = fuzz.fuzz(harness, PLANT_BUDGET_S, tmp_path, patch=plant)
+    assert result.finding is not None, f"{harness}: {result.executions} executions found no trace of {bug!r}"
