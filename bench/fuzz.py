@@ -131,8 +131,9 @@ def regressions(harness: str) -> list[Path]:
 
 
 def replay(exe: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
-    """Each input run once (libFuzzer given files): rc 0 when none fails."""
-    return subprocess.run([str(exe), *map(str, inputs)], capture_output=True, text=True, check=False)
+    """Each input run once (libFuzzer given files): rc 0 when none fails (a failing one is written beside exe)."""
+    return subprocess.run([str(exe), f"-artifact_prefix={exe.parent}/", *map(str, inputs)], capture_output=True,
+                          text=True, check=False)  # fmt: skip
 
 
 def _stat(text: str, name: str) -> int:
