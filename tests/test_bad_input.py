@@ -254,7 +254,3 @@ def test_the_papers_whole_cycle_figures_are_not_set_beside_part_of_the_cycle(cap
     assert code == 0 and "2380.6" not in out and "paper, Table 6" not in out  # the whole cycle's figures
     assert "The paper's Table 6 is not shown: it is the whole cycle's (1089 s); this run drove its first 30 s." in out
 
-
-def test_the_papers_figures_stand_beside_the_whole_cycle(capsys):
-    code, out, _ = _run(capsys, "sim", "--strategy", "vdclink", "--quiet")
-    assert code == 0 and "paper, Table 6" in out and "2380.6" in out and "is not shown" not in out

@@ -102,8 +102,8 @@ def test_aux_load_zero_raises_km_per_kwh(capsys):
 
 
 def test_sim_table_shows_the_papers_figures_beside_the_model(capsys):
-    code, out, _ = _run(capsys, "sim", "--duration", "30", "--quiet")
-    assert code == 0 and "2609.6" in out and "+6.0 %" in out
+    code, out, _ = _run(capsys, "sim", "--quiet")  # the whole cycle: Table 6's
+    assert code == 0 and "2609.6" in out and "+6.0 %" in out and "is not shown" not in out
 
 
 def test_sizing_prints_both_tables(capsys):

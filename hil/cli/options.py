@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from hil.cli.main import PROG, HelpFormatter, UsageError, add_verbosity
+from plant.cycle import decimal  # a number as written in decimal: float() would take '1_00' as 100
 
 T = TypeVar("T")
 HEX = re.compile(r"(0[xX])?[0-9A-Fa-f]{1,8}")  # python-can's can.logger takes 0x too
@@ -43,13 +44,6 @@ def _parsed(kind: str, convert: Callable[[str], T], noun: str, ok: Callable[[T],
         return value
 
     return parse
-
-
-def decimal(text: str) -> float:
-    """A number as written in decimal (float() would take '1_00' as 100: the cycle files' rule, `plant.cycle`)."""
-    from plant.cycle import decimal as parse
-
-    return parse(text)
 
 
 def finite(kind: str) -> Callable[[str], float]:

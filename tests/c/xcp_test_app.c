@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "xcp.h"
+#include "xcp_test_limits.h"
 
 #define MEAS_ADDRESS (0x00010000UL)
 #define CAL_ADDRESS (0x00020000UL)
@@ -14,12 +15,6 @@ static uint8_t meas[64];
 static uint8_t reference[CAL_SIZE];
 static uint8_t working[CAL_SIZE];
 static const char ids[] = "shuttle-hil test slave" "test_a2l" "EPK 0123456789abcdef" "10ms";
-/* u8 0 [0, 100]; i16 2 [-1000, 1000]; u16 4 [0, 60000]; i32 8 [-100000, 100000]; i8 12 [-50, 50]; sixteen u8
- * 16..31 [0, 200]; bytes 1, 6, 7, 13..15 and 32..63 belong to no parameter */
-static const xcp_limit_t limits[6] = {
-    {0U, 1U, 1U, 0U, 0, 100}, {2U, 1U, 2U, 1U, -1000, 1000}, {4U, 1U, 2U, 0U, 0, 60000},
-    {8U, 1U, 4U, 1U, -100000, 100000}, {12U, 1U, 1U, 1U, -50, 50}, {16U, 16U, 1U, 0U, 0, 200},
-};
 static xcp_region_t regions[2];
 static xcp_map_t map;
 static xcp_t slave;
@@ -36,7 +31,7 @@ xcp_t *t_init(uint32_t seed, uint32_t secret_cal, uint32_t secret_daq)
     regions[0] = (xcp_region_t){MEAS_ADDRESS, sizeof(meas), meas};
     regions[1] = (xcp_region_t){ID_ADDRESS, sizeof(ids) - 1U, (const uint8_t *)ids};
     map = (xcp_map_t){
-        CAL_ADDRESS, CAL_SIZE, reference, working, limits, 6U, regions, 2U,
+        CAL_ADDRESS, CAL_SIZE, reference, working, limits, XCP_TEST_N_LIMITS, regions, 2U,
         {ID_ADDRESS, ID_ADDRESS + 22U, ID_ADDRESS + 30U}, {22U, 8U, 20U}, ID_ADDRESS + 50U, 4U,
         {secret_cal, secret_daq},
     };

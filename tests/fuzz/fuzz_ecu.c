@@ -18,6 +18,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fuzz_check.h"
+
 #include "cal_map.h"
 #include "diag_tables.h"
 #include "ecu.h"
@@ -34,15 +36,6 @@ static ecu_t ecu;
 static can_frame_t out[ECU_TICK_FRAMES];
 static int32_t previous[VCU_WHEELS];
 
-/* an invariant: broken, it is a finding (the line on stderr, then abort() for libFuzzer's report) */
-#define check(ok) check_at((ok) != 0, __LINE__)
-static void check_at(bool ok, int line)
-{
-    if (!ok) {
-        (void)fprintf(stderr, "invariant broken: %s:%d\n", __FILE__, line);
-        abort();
-    }
-}
 
 static int32_t field(const uint8_t *page, const xcp_limit_t *l, uint32_t k)
 {

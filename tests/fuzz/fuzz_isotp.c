@@ -13,6 +13,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fuzz_check.h"
+
 #include "isotp.h"
 
 static isotp_t server;
@@ -38,15 +40,6 @@ static struct {
     uint8_t bytes[DIAG_ISOTP_TX_BYTES];
 } tester;
 
-/* an invariant: broken, it is a finding (the line on stderr, then abort() for libFuzzer's report) */
-#define check(ok) check_at((ok) != 0, __LINE__)
-static void check_at(bool ok, int line)
-{
-    if (!ok) {
-        (void)fprintf(stderr, "invariant broken: %s:%d\n", __FILE__, line);
-        abort();
-    }
-}
 
 /* the model's verdict on a request frame: 1 when it completes a request */
 static int model_receive(const uint8_t *d, uint32_t dlc, int functional)

@@ -12,6 +12,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fuzz_check.h"
+
 #include "secoc.h"
 
 #define HISTORY (64U)
@@ -23,15 +25,6 @@ static struct {
 } kept[HISTORY];
 static uint32_t n_kept;
 
-/* an invariant: broken, it is a finding (the line on stderr, then abort() for libFuzzer's report) */
-#define check(ok) check_at((ok) != 0, __LINE__)
-static void check_at(bool ok, int line)
-{
-    if (!ok) {
-        (void)fprintf(stderr, "invariant broken: %s:%d\n", __FILE__, line);
-        abort();
-    }
-}
 
 /* the freshness value of the sender's frame equal to this one, 0 if it made none */
 static uint32_t made(const uint8_t *frame, uint32_t length)

@@ -11,17 +11,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fuzz_check.h"
+
 #include "shuttle_wire_glue.h"
 
-/* an invariant: broken, it is a finding (the line on stderr, then abort() for libFuzzer's report) */
-#define check(ok) check_at((ok) != 0, __LINE__)
-static void check_at(bool ok, int line)
-{
-    if (!ok) {
-        (void)fprintf(stderr, "invariant broken: %s:%d\n", __FILE__, line);
-        abort();
-    }
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {

@@ -13,8 +13,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fuzz_check.h"
+
 #include "seed_key.h"
 #include "xcp.h"
+#include "../c/xcp_test_limits.h" /* the test slave's parameters */
 
 #define PART (64U)
 #define MEAS_ADDRESS (0x00010000UL)
@@ -27,25 +30,12 @@
 /* guard | measurements | guard | reference | guard | working | guard | identification | guard */
 static uint8_t arena[9U * PART];
 static uint8_t before[sizeof arena];
-static const xcp_limit_t limits[6] = {
-    {0U, 1U, 1U, 0U, 0, 100}, {2U, 1U, 2U, 1U, -1000, 1000}, {4U, 1U, 2U, 0U, 0, 60000},
-    {8U, 1U, 4U, 1U, -100000, 100000}, {12U, 1U, 1U, 1U, -50, 50}, {16U, 16U, 1U, 0U, 0, 200},
-};
 static xcp_region_t regions[2];
 static xcp_map_t map;
 static xcp_t slave;
 
 static uint8_t *part(uint32_t k) { return &arena[k * PART]; }
 
-/* an invariant: broken, it is a finding (the line on stderr, then abort() for libFuzzer's report) */
-#define check(ok) check_at((ok) != 0, __LINE__)
-static void check_at(bool ok, int line)
-{
-    if (!ok) {
-        (void)fprintf(stderr, "invariant broken: %s:%d\n", __FILE__, line);
-        abort();
-    }
-}
 
 static int32_t value(const uint8_t *page, const xcp_limit_t *l, uint32_t k)
 {
@@ -66,7 +56,7 @@ static void check_memory(void)
     uint8_t covered[PART] = {0};
     uint32_t i;
     uint32_t k;
-    for (i = 0U; i < 6U; i++) {
+    for (i = 0U; i < XCP_TEST_N_LIMITS; i++) {
         for (k = 0U; k < limits[i].count; k++) {
             const int32_t v = value(working, &limits[i], k);
             check((v >= limits[i].min) && (v <= limits[i].max));
@@ -135,7 +125,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     regions[0] = (xcp_region_t){MEAS_ADDRESS, PART, part(1U)};
     regions[1] = (xcp_region_t){ID_ADDRESS, (uint32_t)sizeof ids - 1U, part(7U)};
     map = (xcp_map_t){
-        CAL_ADDRESS, PART, part(3U), part(5U), limits, 6U, regions, 2U,
+        CAL_ADDRESS, PART, part(3U), part(5U), limits, XCP_TEST_N_LIMITS, regions, 2U,
         {ID_ADDRESS, ID_ADDRESS + 12U, ID_ADDRESS + 20U}, {12U, 8U, 20U}, ID_ADDRESS + 40U, 4U,
         {SECRET_CAL, SECRET_DAQ},
     };
