@@ -124,8 +124,10 @@ def test_faults_touch_only_their_target_and_never_the_bench_tick():
 
 @pytest.mark.parametrize(
     "bad",
-    [{"kind": "melt"}, {"target": "INV_XX"}, {"steps": 0}, {"rate": 1.5}, {"kind": "bus_off", "target": "BMS_STATUS"}],
-    ids=["kind", "target", "steps", "rate", "bus_off_of_a_message"],
+    [{"kind": "melt"}, {"target": "INV_XX"}, {"steps": 0}, {"rate": 1.5}, {"kind": "bus_off", "target": "BMS_STATUS"},
+     {"kind": "stall", "target": "VCU"}, {"kind": "stall", "target": "VCU", "value": float("nan")},
+     {"kind": "stall", "target": "all", "value": 0.1}],
+    ids=["kind", "target", "steps", "rate", "bus_off_of_a_message", "stall_of_no_time", "stall_nan", "stall_of_all"],
 )
 def test_a_malformed_fault_is_refused_with_its_reason(bad):
     spec = {"kind": "loss", "start_step": 0, "steps": 5, "target": "all"} | bad

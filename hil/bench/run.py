@@ -145,7 +145,9 @@ def run_in_process(
         plant_bus.shutdown()
         vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
-    timing = _timing(node, clock, bus, log) | {"vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign}
+    timing = _timing(node, clock, bus, log) | {
+        "vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign, "vcu_deadline_misses": vcu_node.misses,
+    }  # fmt: skip
     timing["signals"] = _export(signals_path, recorder, result, log, scales, fd is not None)
     return HilResult(result, timing, node.port.timing, dtc_image)
 

@@ -98,6 +98,7 @@ class VcuNode:
         self.hears = accept_only(bus, (*PLANT_IDS, *self.tool_ids))
         self.peer_timeout_s = peer_timeout_s
         self.foreign = 0  # frames of IDs the node does not hear that reached it (socketcan: 0, filtered in the kernel)
+        self.misses = 0  # real time: the 10 ms deadlines the node was past (`Periodic.wait`)
 
     @property
     def steps(self) -> int:
@@ -172,3 +173,4 @@ class VcuNode:
                 raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
             self._send(self.logic.step())
             clock.wait()
+            self.misses = clock.misses

@@ -94,7 +94,7 @@ def run_plant(args: argparse.Namespace) -> int:
         print(
             f"plant: {r.cycle}, {r.distance_km:.3f} km, VCU strategy '{r.strategy}': {r.energy_kj:.1f} kJ, "
             f"{r.km_per_kwh:.3f} km/kWh; {hil.timing['frames_sent']} frames sent, "
-            f"{hil.timing['frames_received']} received"
+            f"{hil.timing['frames_received']} received; {hil.timing['deadline_misses']} deadline misses"
         )
     options.print_logs([hil.timing], "plant", args.quiet)
     options.print_warnings(doc["warnings"], "plant")
@@ -122,9 +122,10 @@ def run_ecu(args: argparse.Namespace) -> int:
         node = run_vcu(vcu, bus, args.clock, args.peer_timeout, xcp=args.xcp is not False, secoc_keys=keys)
     if not args.quiet:
         xcp = "XCP on" if node.tool_ids else "no XCP"
+        misses = f"; {node.misses} deadline misses" if args.clock == "realtime" else ""
         print(
             f"ecu: {node.steps} steps, strategy '{args.strategy}', controller '{args.controller}', {xcp}; "
-            f"{node.foreign} frames of other IDs reached the node"
+            f"{node.foreign} frames of other IDs reached the node{misses}"
         )
     return EXIT_OK
 

@@ -27,6 +27,9 @@ The faults (`KINDS`), each on one message ID, one node or all:
 - `speed_drift`: INV_FL's speed reads high by `value` rpm/s since the start
   (within range, CRC valid: a lying sensor);
 - `vdc_high`: BMS_STATUS's pack voltage reads `value` V high (within range);
+- `stall`: a node late: in each step of the fault the first frame it sends is held up `value` s (its thread
+  sleeps in `send`: an overrun past the 10 ms period, or beyond the peer's timeout a hung node); the frames
+  themselves are untouched;
 - the attacks of `hil.faults.attacks` (a hostile node's frames; a node with a wrong key).
 
 On the CAN FD bus (`fd`) the faults act on the secured frames as they are on the wire (a flipped bit anywhere in
@@ -38,6 +41,7 @@ from __future__ import annotations
 
 import math
 import random
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,6 +74,7 @@ KINDS = (
     "bus_off",
     "speed_drift",
     "vdc_high",
+    "stall",
 )
 BENCH_IDS = (TICK.frame_id, TICK_ACK.frame_id)
 STEP_S = TICK_MS * 1e-3
@@ -78,6 +83,7 @@ BUS_OFF_RECOVERY_STEPS = math.ceil(128 * 11 / BITRATE / STEP_S)
 BABBLE_ID = 0x000
 BABBLE_FRAMES_PER_STEP = 4  # of the flood, put on the bus each step (the rest is its bus load)
 FLOODS = ("babbling", "flood")  # a node that floods, and an attacker that does
+STALL_MAX_S = 3600.0
 
 
 @dataclass(frozen=True)
@@ -89,7 +95,7 @@ class Fault:
     rate: float = 1.0
     delay_steps: int = 2
     load: float = 0.9  # babbling: the share of the bus the flood takes
-    value: float = 0.0  # speed_drift: rpm/s; vdc_high: V
+    value: float = 0.0  # speed_drift: rpm/s; vdc_high: V; stall: s
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -102,7 +108,10 @@ class Fault:
         names = {m.name for m in MESSAGES.values()} | nodes | {"all"}
         if self.target not in names:
             raise ValueError(f"fault {self.kind}: unknown target '{self.target}' (a message, a node or 'all')")
-        if self.kind in ("bus_off", "wrong_key") and self.target not in nodes:
+        if self.kind == "stall" and not 0.0 < self.value <= STALL_MAX_S:
+            raise ValueError(f"fault stall: value (the s a step is held up) must be within 0..{STALL_MAX_S:g}, "
+                             f"got {self.value}")  # fmt: skip
+        if self.kind in ("bus_off", "wrong_key", "stall") and self.target not in nodes:
             known = ", ".join(sorted(nodes))
             raise ValueError(f"fault {self.kind}: the target is a node ({known}), not '{self.target}'")
 
@@ -178,6 +187,7 @@ class Injector:
         self._winners = {f.load: _arbitration_winners(f.load, fd is not None) for f in faults if f.kind in FLOODS}
         self.attacker = Attacker(self.rng)
         self._attacked = -1  # the last step the attacker sent in
+        self._stalled: set[tuple[int, int]] = set()  # (fault index, step) a node was held up in
         self.freshness: dict[int, int] = {}  # each secured message's full freshness value, rebuilt as sent
         keys = fd.keys if fd is not None else None
         self._signers = {fid: secoc.Sender(keys[MESSAGES[fid].sender], MESSAGES[fid].secoc_data_id)
@@ -187,6 +197,18 @@ class Injector:
 
     def active(self, step: int) -> list[Fault]:
         return [f for f in self.faults if f.acts_at(step)]
+
+    def stall_s(self, msg: can.Message, step: int) -> float:
+        """How long the node sending `msg` at `step` is held up before it goes out: a stall's `value` at the
+        node's first frame of each step of the fault, else 0."""
+        held_s = 0.0
+        for index, fault in enumerate(self.faults):
+            if fault.kind == "stall" and fault.acts_at(step) and fault.hits(msg.arbitration_id):
+                if (index, step) not in self._stalled:
+                    self._stalled.add((index, step))
+                    self.first_effect.setdefault(index, step)
+                    held_s += fault.value
+        return held_s
 
     def outgoing(self, msg: can.Message, step: int) -> list[can.Message]:
         """What goes on the bus for one frame a node sends at `step`."""
@@ -221,7 +243,7 @@ class Injector:
             return [msg] if msg.arbitration_id in self._winners[fault.load] else []
         if kind == "wrong_key":
             return [wrong_key_frame(msg, self.freshness.get(msg.arbitration_id, 0)) if self._signers else msg]
-        if kind in ATTACKS:  # a hostile node's: its own frames (`attack`), the others' untouched
+        if kind in ATTACKS or kind == "stall":  # a hostile node's frames (`attack`); a late node's (`stall_s`)
             return [msg]
         if kind == "delay":
             if rng.random() < fault.rate:
@@ -352,6 +374,7 @@ class FaultyBus:
             inner.send(msg, timeout)
             return
         step = inj.tick + 1 if self.is_plant else inj.tick
+        time.sleep(inj.stall_s(msg, step))
         for frame in inj.outgoing(msg, step):
             inner.send(frame, timeout)
 
