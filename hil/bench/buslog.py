@@ -5,6 +5,13 @@ Time stamps are wall-clock times: the run's start (or `SOURCE_DATE_EPOCH`, when 
 same from run to run) plus the bench's time of each frame: simulated time under the lockstep clock,
 monotonic time since the start in real time.  The ASC header says which.  `close` is called however the
 run ends, so an interrupted run keeps its log up to that point.
+
+Flush policy: the log is handed to the operating system every `FLUSH_EVERY_S` of wall-clock time, after a whole
+frame (a text log's buffer, a .gz stream's deflate state by a sync flush, a .blf's container of the frames so
+far and its header), so that a run killed without its cleanup (SIGKILL, the OOM killer) loses at most that much
+of its log; `hil.bench.log_read` reads such a log up to its last whole frame.  Two formats cannot be flushed
+so: .mf4 (asammdf writes the whole file when it is closed: a killed run leaves it empty) and .db (python-can's
+writer thread commits at most every 5 s or 500 frames, and lags behind a fast lockstep run).
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ COMPRESSED = ".gz"
 UNCOMPRESSIBLE = (".blf", ".db", ".mf4")  # python-can refuses .blf.gz and .db.gz; an MDF writer seeks back
 LAST_EPOCH_S = 253_402_300_799  # 9999-12-31 23:59:59 UTC: the last time a log's date (and the OS) can hold
 SQLITE_DRAIN_S = 120.0  # the most a .db log's close waits for its writer thread
+FLUSH_EVERY_S = 0.1  # wall clock between two flushes of the log to the operating system
 INVERT = "invert"  # a filter that matches when the masked identifiers differ (python-can's ID~MASK)
 _CLOCK_NOTE = {
     "lockstep": "lockstep clock: time stamps are simulated time from the run's wall-clock start",
@@ -123,6 +131,7 @@ class BusLog:
         check_log_path(path, fd=fd)
         self.path = path
         self.start_s = start_time_s()
+        self.start_mono = time.monotonic()  # the same instant on the monotonic clock (real time counts from it)
         try:
             self.writer = _writer(path, self.start_s)
         except OSError as exc:
@@ -136,6 +145,7 @@ class BusLog:
         self.channel = channel
         self.filters = tuple(filters)
         self.frames = 0
+        self._flush_at = time.monotonic() + FLUSH_EVERY_S
 
     def write(self, msg: can.Message, t_s: float, is_rx: bool) -> None:
         """One frame at the bench's time `t_s` (s from the run's start), unless the filters leave it out."""
@@ -145,6 +155,22 @@ class BusLog:
         out.timestamp, out.is_rx, out.channel = self.start_s + t_s, is_rx, self.channel
         self.writer.on_message_received(out)
         self.frames += 1
+        if (now := time.monotonic()) >= self._flush_at:
+            self._flush_at = now + FLUSH_EVERY_S
+            self.flush()
+
+    def flush(self) -> None:
+        """What has been written so far handed to the operating system, where a format allows it."""
+        writer = self.writer
+        if isinstance(writer, can.BLFWriter):  # python-can's own steps of its `stop`, before it (BLF has no flush):
+            writer._flush()  # the frames so far as a container, and the header with the log's start time and size
+            end = writer.file.tell()  # so far (else a killed run's log would have no time base for its frames)
+            writer.file.seek(0)
+            writer._write_header(end)
+            writer.file.seek(end)
+        file = getattr(writer, "file", None)
+        if file is not None and not isinstance(writer, can.MF4Writer):
+            file.flush()  # a text or binary file; a gzip file flushes its deflate stream (Z_SYNC_FLUSH)
 
     def close(self) -> None:
         if isinstance(self.writer, can.SqliteWriter):

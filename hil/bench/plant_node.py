@@ -69,6 +69,7 @@ class PlantNode:
         self._to_kmh = 3.6 / params.motor_rpm_per_ms
         self._cycle = cycle
         self._v_ref_kmh = None  # the cycle's speed per step, resampled for the watcher's first sample only
+        self.time_origin: float | None = None  # real time: the monotonic s frames are stamped from (else its start)
 
     def _handshake(self) -> None:
         """Repeat HIL_TICK(START) until the VCU answers, so that it misses no frame of step 0."""
@@ -148,9 +149,10 @@ class PlantNode:
         if start is not None:
             time.sleep(max(start - time.monotonic(), 0.0))
         heard = time.monotonic()
+        origin = clock.start if self.time_origin is None else self.time_origin  # the log's start: wall-clock stamps
         try:
             while True:
-                port.t_s = time.monotonic() - clock.start
+                port.t_s = time.monotonic() - origin
                 port.publish(request)
                 published = time.perf_counter()
                 deadline = clock.next_deadline()
@@ -166,7 +168,7 @@ class PlantNode:
                             break
                         continue
                     heard = time.monotonic()
-                    port.t_s = heard - clock.start
+                    port.t_s = heard - origin
                     port.received(msg)
                     if msg.arbitration_id == COMMAND_IDS[-1]:
                         last_command = time.perf_counter()

@@ -118,7 +118,7 @@ def run_in_process(
     bus = (bus or BusConfig()).resolved().own_channel()
     fd = fd_bus(bus, secoc_keys)
     logger.info("both nodes on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
+    log, recorder, sink, origin = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
     keep_trace = keep_trace or signals_path is not None
     plant_bus, vcu_bus = bus.open(), bus.open()
     plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
@@ -132,7 +132,7 @@ def run_in_process(
             None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now, keep_trace,
             restored[:2] if restored else None, until_step, stop_when, fd,
         )  # fmt: skip
-        node.watch = watch
+        node.watch, node.time_origin = watch, origin[1]
         if snapshot_steps and on_snapshot is not None:
             node.before_step = _snapshotter(node, vcu_node, frozenset(snapshot_steps), on_snapshot)
         outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
@@ -148,28 +148,29 @@ def run_in_process(
     timing = _timing(node, clock, bus, log) | {
         "vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign, "vcu_deadline_misses": vcu_node.misses,
     }  # fmt: skip
-    timing["signals"] = _export(signals_path, recorder, result, log, scales, fd is not None)
+    timing["signals"] = _export(signals_path, recorder, result, origin[0], scales, fd is not None)
     return HilResult(result, timing, node.port.timing, dtc_image)
 
 
 def _sinks(log_path: Path | None, log_filters, clock: str, signals_path: Path | None, params: Params, fd: bool):
     """The bus log (on the FD bus, in a format that keeps its frames' flags), the frame recorder for the time
-    series, and what the plant writes its frames to (either, both, or None)."""
+    series, what the plant writes its frames to (either, both, or None), and the run's start as (wall-clock,
+    monotonic) s: what a frame's bench time is counted from."""
     if signals_path is not None:
         check_signals_path(signals_path)
     vehicle = f"vehicle {params.name}, sha {params.sha}"
     log = BusLog(log_path, filters=log_filters, clock=clock, note=vehicle, fd=fd) if log_path is not None else None
     recorder = FrameRecorder() if signals_path is not None else None
     sink = Tee(log, recorder) if recorder is not None else log
-    return log, recorder, sink
+    origin = (log.start_s, log.start_mono) if log is not None else (start_time_s(), time.monotonic())
+    return log, recorder, sink, origin
 
 
-def _export(path: Path | None, recorder: FrameRecorder | None, result: SimResult, log: BusLog | None, scales: Scales,
+def _export(path: Path | None, recorder: FrameRecorder | None, result: SimResult, start_s: float, scales: Scales,
             fd: bool):  # fmt: skip
     """The run's time series written (`hil.bench.signal_export`): its path and channel count, or None."""
     if path is None or recorder is None:
         return None
-    start_s = log.start_s if log is not None else start_time_s()
     written = write_signals(path, channels(recorder, result.trace, scales, fd), start_s)
     logger.info("time series %s: %d channels", path, written)
     return {"path": str(path), "channels": written}
@@ -259,7 +260,7 @@ def run_plant(
     bus = bus.resolved()
     fd = fd_bus(bus, secoc_keys)
     logger.info("plant node on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log, recorder, sink = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
+    log, recorder, sink, origin = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
     keep_trace = keep_trace or signals_path is not None
     can_bus = bus.open()
     try:
@@ -267,7 +268,7 @@ def run_plant(
             can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s, keep_trace=keep_trace,
             fd=fd,
         )  # fmt: skip
-        node.watch = watch
+        node.watch, node.time_origin = watch, origin[1]
         with realtime_interpreter(clock == "realtime"):
             outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
     finally:
@@ -276,7 +277,7 @@ def run_plant(
         can_bus.shutdown()
     strategy = STRATEGY_NAMES[node.port.strategy] if 0 <= node.port.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
-    timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, log, scales,
+    timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, origin[0], scales,
                                                                   fd is not None)}  # fmt: skip
     return HilResult(result, timing, node.port.timing)
 

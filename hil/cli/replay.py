@@ -36,12 +36,13 @@ def run(args: argparse.Namespace) -> int:
 
     from firmware_model.config import STRATEGY_NAMES
     from firmware_model.secoc_port import FdBus
-    from hil.bench.replay import read_log, recorded_bus, recorded_strategy, replay
+    from hil.bench.log_read import read_log
+    from hil.bench.replay import recorded_bus, recorded_strategy, replay
     from hil.bench.secoc_keys import load_keys
     from hil.ecu.fixed_controller import make_vcu
 
     params = options.params(args)
-    frames = read_log(args.log)
+    frames, torn = read_log(args.log)
     fd, authenticated = recorded_bus(frames)
     if authenticated and args.secoc is None:
         raise UsageError(f"{PROG} replay: {args.log} is of the CAN FD bus with SecOC: give its keys, --secoc KEYFILE")
@@ -59,14 +60,17 @@ def run(args: argparse.Namespace) -> int:
     report = replay(frames, vcu, fd=bus)
     same = not report.mismatches and report.missing == 0
     if args.json:
-        options.print_json({"strategy": strategy, **report._asdict(), "identical": same}, "replay")
+        options.print_json({"strategy": strategy, **report._asdict(), "torn": torn, "identical": same}, "replay")
     else:
         verdict = "identical" if same else f"{len(report.mismatches)}+ differ, {report.missing} missing"
         print(
             f"replay of {args.log}: {report.steps} steps, strategy '{strategy}', controller '{args.controller}': "
             f"{report.frames_compared} VCU frames compared, {verdict}"
             + (f"; the last {report.unanswered} ticks went unanswered (the VCU was lost)" if report.unanswered else "")
+            + ("; the log ends before the run's end (no HIL_TICK END)" if report.cut else "")
         )
+        if torn is not None:
+            print(f"  {args.log}: {torn}: read up to its last whole frame (a writer killed before it closed the log)")
         for m in report.mismatches[:5]:
             print(f"  frame {m.index} (step {m.step}): recorded {m.recorded}, replayed {m.replayed}")
     return EXIT_OK if same else EXIT_MISMATCH

@@ -1,0 +1,121 @@
+"""A bus log read back for `replay`: python-can's reader of its suffix, a damaged file one line, and the tail of a
+log whose writer was killed read up to its last whole frame.
+
+A run killed without its cleanup (SIGKILL, the machine's OOM killer) leaves its log as the writer last flushed it
+(`hil.bench.buslog.FLUSH_EVERY_S`): a text log (.asc .csv .log .trc) may end in the middle of a line, a .gz one
+in the middle of its deflate stream, a .blf one with its header never finalised and its last container cut. Such
+a tail is cut off at the last whole frame and reported (`LogRead.torn`), not taken as a frame and not an error;
+anything else a reader cannot parse is a damaged log.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+import zlib
+from pathlib import Path
+from typing import NamedTuple
+
+import can
+from can.io.player import MESSAGE_READERS
+
+from firmware_model import secoc
+from firmware_model.secoc_port import SECURED_IDS
+from firmware_model.wire_layout import MESSAGES
+from hil.bench.buslog import COMPRESSED, log_suffix
+
+READ_FORMATS = tuple(sorted(MESSAGE_READERS))
+TEXT_FORMATS = (".asc", ".csv", ".log", ".trc")  # a frame per line, each line ended by its writer
+CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
+
+
+class ReplayError(ValueError):
+    """The log cannot be read or holds no lockstep run."""
+
+
+class LogRead(NamedTuple):
+    frames: list[can.Message]
+    torn: str | None  # how the log's tail was cut short (a killed writer), or None for a whole log
+
+
+def read_log(path: Path) -> LogRead:
+    """The frames of a bus log, by its suffix; a file that is not one is a one-line ReplayError."""
+    if not path.exists():
+        raise ReplayError(f"{path}: no such file")
+    if not path.is_file():
+        raise ReplayError(f"{path}: not a file")
+    suffix = log_suffix(path)
+    if suffix not in READ_FORMATS:
+        formats = ", ".join(READ_FORMATS)
+        raise ReplayError(f"{path}: the suffix must be one of {formats} (python-can's readers), optionally .gz")
+    torn = None
+    try:
+        if suffix in TEXT_FORMATS:
+            text, torn = _text(path)
+            if suffix == ".log":
+                _check_candump_lines(path, text)
+            absolute = {"relative_timestamp": False} if suffix == ".asc" else {}  # the wall-clock stamps written
+            frames = list(MESSAGE_READERS[suffix](io.StringIO(text), **absolute))
+        else:
+            frames = list(can.LogReader(str(path)))
+            torn = _blf_torn(path) if suffix == ".blf" else None
+    except ReplayError:
+        raise
+    except Exception as exc:  # a third-party parser on untrusted bytes: anything it raises means a damaged file
+        raise ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {exc}") from None
+    if not frames:
+        raise ReplayError(f"{path}: holds no frames in the format its suffix names ({suffix})")
+    _check_lengths(path, frames)
+    return LogRead(frames, torn)
+
+
+def _text(path: Path) -> tuple[str, str | None]:
+    """A text log's lines up to its last whole one (gunzipped as far as its stream goes) and how it was torn."""
+    data = path.read_bytes()
+    torn = None
+    if path.suffix.lower() == COMPRESSED:
+        inflate = zlib.decompressobj(wbits=zlib.MAX_WBITS | 16)  # the gzip wrapper
+        try:
+            data = inflate.decompress(data)
+        except zlib.error as exc:
+            raise ReplayError(f"{path}: cannot read the log: a damaged gzip stream: {exc}") from None
+        if not inflate.eof:
+            torn = "its gzip stream ends unfinished"
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ReplayError(f"{path}: cannot read the log: not UTF-8 text at byte {exc.start}") from None
+    if text and not text.endswith("\n"):
+        cut = text.rfind("\n") + 1
+        torn = f"its last line is cut ({len(text) - cut} bytes left out)" + (f"; {torn}" if torn else "")
+        text = text[:cut]
+    return text, torn
+
+
+def _blf_torn(path: Path) -> str | None:
+    """A BLF whose header's size is not the file's: its writer never finished it."""
+    reader = can.BLFReader(str(path))  # its header, as python-can reads it
+    stated = reader.file_size
+    reader.stop()
+    actual = path.stat().st_size
+    if stated == actual:
+        return None
+    return f"its header was never finalised (size {stated}, file {actual} bytes)"
+
+
+def _check_candump_lines(path: Path, text: str) -> None:
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        if line.strip() and not CANDUMP_LINE.fullmatch(line.strip()):
+            raise ReplayError(f"{path}:{line_no}: not a candump log line: '{line.strip()[:60]}'")
+
+
+def _check_lengths(path: Path, frames: list[can.Message]) -> None:
+    lengths = {fid: layout.dlc for fid, layout in MESSAGES.items()}
+    for i, msg in enumerate(frames, start=1):
+        fd = msg.is_fd and msg.arbitration_id in SECURED_IDS  # the CAN FD bus's frame of it (`dbc.fd`)
+        want = secoc.FRAME_BYTES if fd else lengths.get(msg.arbitration_id)
+        if want is not None and not msg.is_extended_id and len(msg.data) != want:
+            raise ReplayError(
+                f"{path}: a damaged log: frame {i} (ID 0x{msg.arbitration_id:03X}) has {len(msg.data)} bytes, "
+                f"the {'FD ' if fd else ''}DBC's is {want}"
+            )
