@@ -141,10 +141,27 @@ def _damaged(tmp_path, name: str, text: str | bytes):
     return path
 
 
+def _short_frame(log: str) -> str:
+    """The log with its 20th line's payload one byte short (a whole line, not the DBC's length)."""
+    lines = log.splitlines(keepends=True)
+    head, data = lines[20].rstrip("\n").rsplit("#", 1)
+    payload, *flags = data.split(" ")
+    lines[20] = f"{head}#{payload[:-2]}{' ' if flags else ''}{' '.join(flags)}\n"
+    return "".join(lines)
+
+
+def test_a_log_cut_inside_its_last_line_replays_up_to_its_last_whole_frame_and_says_so(capsys, tmp_path, short_log):
+    text = short_log.read_text()  # D4, since issue 32: a torn tail is a killed writer's, not a damaged log
+    path = _damaged(tmp_path, "cut.log", text[: text.rindex("#") + 7])
+    code, out, err = _run(capsys, "replay", str(path))
+    assert code == 0 and not err and "identical" in out
+    assert "its last line is cut" in out and "read up to its last whole frame" in out
+
+
 @pytest.mark.parametrize(
     ("name", "make", "needle"),
-    [  # D4: cut inside the last frame line; D19: a garbage line; D20: candump text named .asc; D15: not a BLF
-        ("cut.log", lambda log: log[: log.rindex("#") + 7], "a damaged log: frame"),
+    [  # D19: a garbage line; D20: candump text named .asc; D15: not a BLF; short: a frame not the DBC's length
+        ("short.log", _short_frame, "a damaged log: frame"),
         ("garbage.log", lambda log: log + "this is not a frame\n", "not a candump log line"),
         ("named.asc", lambda log: log, "holds no frames in the format its suffix names (.asc)"),
         ("text.blf", lambda log: log, "cannot read the log"),

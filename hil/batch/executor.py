@@ -7,7 +7,8 @@ needs (the loss map, the firmware build, the cycle), built once by the caller
 and shipped once to each worker (the pool's initializer; Dask: scattered to
 every worker), not once per task.  `run` yields (index, result) as tasks
 finish.  A task that raises is reported (`on_retry`) and run once more; if it
-fails again the batch stops with `TaskFailedError`, which names the task.  An
+fails again the batch stops with `TaskFailedError`, which names the task.  A Dask worker lost mid-task has its
+tasks run again elsewhere by the scheduler; a lost scheduler stops the batch with `ClusterError`.  An
 interruption (Ctrl-C, SIGTERM as `hil.cli.main.Terminated`) cancels what has
 not run: the pool's processes are stopped, the cluster's tasks cancelled.
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import logging
 import multiprocessing
 import signal
 import sys
@@ -172,6 +174,9 @@ class DaskExecutor:
             self.client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
             raise ClusterError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+        self.scheduler = scheduler
+        # a lost scheduler: the client logs its reconnection attempts, then cancels every future; `run` says so
+        logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
 
     def close(self) -> None:
         self.client.close()
@@ -195,6 +200,9 @@ class DaskExecutor:
         try:
             for future in pending:
                 i, retried = index.pop(future.key)
+                if future.status == "cancelled":  # not by this loop: the client lost its scheduler
+                    raise ClusterError(f"lost the Dask scheduler {self.scheduler} in the middle of the batch "
+                                       f"({tasks[i].label} was not finished)")  # fmt: skip
                 if future.status == "finished":
                     yield i, future.result()
                     futures.remove(future)

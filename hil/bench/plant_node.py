@@ -53,6 +53,7 @@ class PlantNode:
         (the VCU's node is restored beside it, mid-protocol)."""
         if start is None:
             self.port = PlantPort(bus, params, log, wire_fit.scales(params, lm), fd)
+            self.port.timing.keep_samples = keep_trace  # a streamed run keeps its timing's sums, not its samples
         else:
             self.port = start[1]
             self.port.attach(bus, log)
@@ -101,7 +102,7 @@ class PlantNode:
                 port.send(port.tick_tx.frame([request.k]))
                 sent = time.perf_counter()
                 self._await_ack(request.k)
-                port.timing.latency_s.append(time.perf_counter() - sent)
+                port.timing.latency_taken(time.perf_counter() - sent)
                 if progress is not None:
                     progress()
                 if self.watch is not None:
@@ -173,7 +174,7 @@ class PlantNode:
                     if msg.arbitration_id == COMMAND_IDS[-1]:
                         last_command = time.perf_counter()
                 if last_command is not None:  # the VCU keeps its own phase: a period without a command is
-                    port.timing.latency_s.append(last_command - published)  # counted as a late command
+                    port.timing.latency_taken(last_command - published)  # counted as a late command
                 if time.monotonic() - heard > self.peer_timeout_s:
                     raise PeerLostError(f"plant node: no frame from the VCU for {self.peer_timeout_s:.1f} s")
                 if progress is not None:

@@ -110,7 +110,7 @@ class PlantPort:
             msg = frame(fid, self.fd.protect(fid, msg.data), fd=True, brs=True)
         self.bus.send(msg)
         self.timing.sent += 1
-        self.timing.arrivals[msg.arbitration_id].append(self.t_s)
+        self.timing.arrived(msg.arbitration_id, self.t_s)
         if self.log is not None:
             self.log.write(msg, self.t_s, is_rx=False)
 
@@ -146,7 +146,7 @@ class PlantPort:
             timing.rejected[why] = timing.rejected.get(why, 0) + 1
             return None
         raw = got[1]
-        timing.arrivals[fid].append(self.t_s)
+        timing.arrived(fid, self.t_s)
         if fid in COMMAND_IDS:
             self.inverters.command(fid - COMMAND_IDS[0], raw)
         elif fid == STATUS_ID:

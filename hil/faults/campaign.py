@@ -1,15 +1,12 @@
 """The reliability campaign: the fault matrix times seeds over a cycle, lockstep, in a process pool.
 
-Each scenario is one HIL run (virtual bus, lockstep, Python firmware, vdclink)
-with one fault from `hil.faults.inject`, against the same cycle without a fault.
-The fault-free run goes first, in this process, and takes a snapshot (`hil.bench.snapshot`) at
-every scenario's start; each scenario then runs from its snapshot over its
-window only: the fault's steps, `SETTLE_STEPS` after them, and on until the
-vehicle is back on the fault-free run's trajectory (its speed within
-`REJOIN_KMH` for `REJOIN_STEPS` in a row), from where the rest of the cycle
-costs what it costs without the fault.  `windowed=False` runs the whole cycle
-from t = 0, as the campaign first did (the same verdicts and energies,
-tests/test_faults.py).  The VCU's frames of the run are recorded as it sends
+Each scenario is one HIL run (virtual bus, lockstep, Python firmware, vdclink) with one fault from
+`hil.faults.inject`, against the same cycle without a fault. The fault-free run goes first, in this process, and
+takes a snapshot (`hil.bench.snapshot`) at every scenario's start; each scenario then runs from its snapshot over
+its window only: the fault's steps, `SETTLE_STEPS` after them, and on until the vehicle is back on the fault-free
+run's trajectory (its speed within `REJOIN_KMH` for `REJOIN_STEPS` in a row), from where the rest of the cycle
+costs what it costs without the fault.  `windowed=False` runs the whole cycle from t = 0, as the campaign first
+did (the same verdicts and energies, tests/test_faults.py).  The VCU's frames of the run are recorded as it sends
 them (before any fault), and judged:
 - detected, detection_ms: from the fault's onset (the first step at which it
   changed a frame) to the VCU_STATUS that reports a fault flag or a mode other
@@ -33,7 +30,7 @@ them (before any fault), and judged:
 from __future__ import annotations
 
 import random
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -113,6 +110,11 @@ def _sized(kind: str, params: dict[str, float], vehicle: Params) -> dict[str, fl
 class Scenario:
     fault: Fault
     seed: int
+
+
+def label(s: Scenario) -> str:
+    """What a report, a retry note and a journal call the scenario."""
+    return f"{s.fault.kind} seed {s.seed}"
 
 
 class Recorder:
@@ -350,11 +352,14 @@ def campaign(
     on_retry: Callable[[Task, str], None] | None = None,
     params: Params = DEFAULT,
     fd: FdBus | None = None,
+    done: Mapping[int, dict[str, Any]] | None = None,
+    on_result: Callable[[int, dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """The fault-free run first, here (with the scenarios' snapshots), then every scenario from its snapshot
     (or, not `windowed` or on the Cortex-M4 in QEMU, over the whole cycle) on the executor (default: in this
-    process); judged here, as each comes back, and reported in the scenarios' order. `fd`: every run on the CAN
-    FD bus (with SecOC when it has keys)."""
+    process); judged here, as each comes back (`on_result(i, verdict)`), and reported in the scenarios' order.
+    `fd`: every run on the CAN FD bus (with SecOC when it has keys). `done`: the verdicts of scenarios already
+    run, by index (a resumed campaign, `hil.batch.journal`): not run again."""
     lm = default_map(params)
     firmware = firmware or _python_model(params, lm)
     windowed = windowed and firmware.kind != "pil"  # QEMU's state has no snapshot
@@ -365,18 +370,21 @@ def campaign(
         on_snapshot=lambda snap: snapshots.setdefault(snap.step, snap.lean()), params=params, fd=fd,
     )  # fmt: skip
 
-    def task(s: Scenario) -> Task:
-        label = f"{s.fault.kind} seed {s.seed}"
-        if not windowed:
-            return Task(label, (s, None, None))
-        return Task(label, (s, snapshots[s.fault.start_step], window_end(cycle, s.fault)))
+    def task(s: Scenario) -> Task:  # windowed: from its snapshot to where it may end; else the whole cycle
+        return Task(label(s), (s, snapshots[s.fault.start_step], window_end(cycle, s.fault)) if windowed
+                    else (s, None, None))  # fmt: skip
 
-    results: list[dict[str, Any] | None] = [None] * len(scenarios)
+    done = done or {}
+    results: list[dict[str, Any] | None] = [done.get(i) for i in range(len(scenarios))]
     executor = executor or Executor(1)
     shared = (cycle, firmware, lm, baseline.speed_ms, params, fd)
     secured = fd is not None and fd.keys is not None
-    for i, run in executor.run(_scenario, shared, [task(s) for s in scenarios], on_retry):
+    todo = [i for i in range(len(scenarios)) if i not in done]
+    for j, run in executor.run(_scenario, shared, [task(scenarios[i]) for i in todo], on_retry):
+        i = todo[j]
         results[i] = judge(scenarios[i], run, baseline, secured)
+        if on_result is not None:
+            on_result(i, results[i])
         if progress is not None:
             progress()
     return {

@@ -1,0 +1,116 @@
+"""A batch's journal: each task's result appended to a JSON Lines file as it finishes (`--out FILE`), so that a
+batch stopped midway (a lost Dask scheduler, a kill, Ctrl-C) keeps what it finished, and read back (`--resume
+FILE`) so that a rerun runs only the rest.
+
+Line 1 is the header, `{"journal": KIND, "batch": {...}}`: what decides the batch's tasks and their results
+(its cycle, vehicle, controller, bus, and every task's label in order). Each further line is one finished task,
+`{"index": I, "label": "...", "result": {...}}`, handed to the operating system as it is written. Resuming, the
+header must be this batch's (else one line says what differs); a torn last line (a writer killed mid-line) is left
+out and written again; a task's line whose label is not the batch's I-th is a damaged journal.
+"""
+
+from __future__ import annotations
+
+import json
+import stat
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+MAX_BYTES = 256 * 1024 * 1024  # a journal larger than this is not one the bench wrote
+
+
+class JournalError(ValueError):
+    """A journal that cannot be resumed from; the message says which file and why."""
+
+
+def _normal(value: Any) -> Any:
+    """As JSON reads it back (tuples are lists), so that a header compares equal to the one read."""
+    return json.loads(json.dumps(value))
+
+
+class Journal:
+    """The journal of one batch at `path`: new (`resume` False: any file there is replaced) or resumed."""
+
+    def __init__(self, path: Path, kind: str, batch: Mapping[str, Any], labels: Sequence[str], resume: bool) -> None:
+        self.path = path
+        self.header = {"journal": kind, "batch": _normal({**batch, "tasks": list(labels)})}
+        self.done: dict[int, Any] = _read(path, self.header, list(labels)) if resume else {}
+        self._file: IO[str] = _open(path, resume)
+        if not resume:
+            self._line(self.header)
+
+    def add(self, index: int, label: str, result: Any) -> None:
+        """One finished task, on disk before the next."""
+        self._line({"index": index, "label": label, "result": result})
+        self.done[index] = _normal(result)
+
+    def _line(self, doc: Mapping[str, Any]) -> None:
+        self._file.write(json.dumps(doc, separators=(",", ":")) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _open(path: Path, resume: bool) -> IO[str]:
+    try:
+        if resume:
+            _drop_torn_line(path)
+        return path.open("a" if resume else "w", encoding="utf-8")
+    except OSError as exc:
+        raise JournalError(f"{path}: cannot write the journal: {exc.strerror}") from None
+
+
+def _drop_torn_line(path: Path) -> None:
+    """A last line without its newline (its writer killed mid-line) cut off, to be written again."""
+    with path.open("rb+") as f:
+        data = f.read()
+        if data and not data.endswith(b"\n"):
+            f.truncate(data.rfind(b"\n") + 1)
+
+
+def _read(path: Path, header: dict[str, Any], labels: list[str]) -> dict[int, Any]:
+    """The results a journal holds, by task index; a file that is not this batch's journal is one line."""
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise JournalError(f"--resume {path}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise JournalError(f"--resume {path}: not a regular file")
+    if info.st_size > MAX_BYTES:
+        raise JournalError(f"--resume {path}: {info.st_size} bytes, more than a journal holds ({MAX_BYTES})")
+    with path.open("rb") as f:
+        data = f.read(MAX_BYTES + 1)
+    whole = data.split(b"\n")[:-1]  # what follows the last newline is a torn line: written again
+    if not whole:
+        raise JournalError(f"--resume {path}: empty (no header line)")
+    first = _parse(path, 1, whole[0])
+    if first.get("journal") != header["journal"]:
+        raise JournalError(f"--resume {path}: not a {header['journal']} journal")
+    if first.get("batch") != header["batch"]:
+        theirs, ours = first.get("batch") or {}, header["batch"]
+        differs = sorted(k for k in {*theirs, *ours} if theirs.get(k) != ours.get(k))
+        raise JournalError(f"--resume {path}: another batch's journal (its {', '.join(differs)} differ from this "
+                           "command's)")  # fmt: skip
+    done: dict[int, Any] = {}
+    for line_no, raw in enumerate(whole[1:], start=2):
+        entry = _parse(path, line_no, raw)
+        index = entry.get("index")
+        if not isinstance(index, int) or not 0 <= index < len(labels) or entry.get("label") != labels[index]:
+            raise JournalError(f"--resume {path}:{line_no}: not a task of this batch")
+        if "result" not in entry:
+            raise JournalError(f"--resume {path}:{line_no}: a task without its result")
+        done.setdefault(index, entry["result"])
+    return done
+
+
+def _parse(path: Path, line_no: int, raw: bytes) -> dict[str, Any]:
+    try:
+        doc = json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise JournalError(f"--resume {path}:{line_no}: not a JSON line ({exc})") from None
+    if not isinstance(doc, dict):
+        raise JournalError(f"--resume {path}:{line_no}: not a JSON object")
+    return doc
+
