@@ -3,9 +3,11 @@
 
 Each run starts `shuttle-hil compare --strategy uniform --log bus.SUFFIX --quiet` with faulthandler on, waits a
 random 0.3-6 s (from the start: imports, loading and the run itself are all hit), sends SIGTERM and waits for the
-exit. A run not ended `--late` s after the signal gets SIGABRT, on which faulthandler writes every thread's stack
-to its stderr; that stderr is kept. Runs that end with anything but 143 and the one line "terminated", or with an
-"Exception ignored" report (a Terminated raised inside a finaliser and lost there), are printed with their stderr.
+exit (a signal before `main` installs its handler, during the imports, ends the process at once by the default
+action: counted apart). A run not ended `--late` s after the signal gets SIGABRT, on which faulthandler writes
+every thread's stack to its stderr; that stderr is kept. Runs that end with anything but 143 and the one line
+"terminated", or with an "Exception ignored" report (a Terminated raised inside a finaliser and lost there), are
+printed with their stderr.
 `--load K` keeps K busy-looping processes beside it. Prints the exit times' median and maximum, and the outliers.
 """
 
@@ -56,19 +58,22 @@ def main() -> None:
     args = ap.parse_args()
     rng = random.Random(args.seed)
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.load)]
-    exits, odd = [], []
+    exits, odd, early = [], [], 0
     try:
         for i in range(args.runs):
             took_s, code, err, at_s = one_run(rng, args.late, args.clock, args.log)
             exits.append(took_s)
-            if code != 143 or err.strip() != EXPECTED:
+            if code == -signal.SIGTERM and not err.strip():  # before `main` took SIGTERM: the default action
+                early += 1  # ends the process at once, while it imports (it holds nothing yet)
+            elif code != 143 or err.strip() != EXPECTED:
                 odd.append((i, at_s, took_s, code, err))
                 print(f"run {i}: SIGTERM at {at_s:.2f} s, exit {code} after {took_s:.2f} s:\n{err}", flush=True)
     finally:
         for hog in hogs:
             hog.kill()
     print(f"{args.runs} runs ({args.clock}, {args.log}, load {args.load}): exit after SIGTERM median "
-          f"{statistics.median(exits):.3f} s, max {max(exits):.3f} s; {len(odd)} odd")  # fmt: skip
+          f"{statistics.median(exits):.3f} s, max {max(exits):.3f} s; {early} during start-up (default action); "
+          f"{len(odd)} odd")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -37,7 +37,8 @@ def repeated(cycle: Cycle, hours: float) -> Cycle:
     n = int(np.ceil(span_s / cycle.duration_s))
     t = np.concatenate([cycle.time_s[:-1] + i * cycle.duration_s for i in range(n)] + [[n * cycle.duration_s]])
     v = np.concatenate([cycle.speed_kmh[:-1]] * n + [cycle.speed_kmh[-1:]])
-    return Cycle(f"{cycle.name} x{n}", t, v).truncated(span_s)
+    keep = t < span_s  # cut at the span before the cycle is made (it refuses more than the bound)
+    return Cycle(f"{cycle.name} x{n}", np.append(t[keep], span_s), np.append(v[keep], np.interp(span_s, t, v)))
 
 
 def rss_mb() -> tuple[float, float]:

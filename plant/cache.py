@@ -56,6 +56,8 @@ def cached(kind: str, name: str, build: Callable[[], T], save: Callable[[T, Path
         try:
             return load(path)
         except Exception as exc:  # a truncated or foreign file: build it again
+            if isinstance(exc, SystemError) and isinstance(exc.__cause__, KeyboardInterrupt):
+                raise  # Ctrl-C or SIGTERM inside the unpickler (`hil.bench.signals.interrupted`): not a bad file
             LOG.info("cache entry %s unreadable (%s): building it again", path, exc)
     value = build()
     tmp = None

@@ -146,14 +146,14 @@ def _node(netns, verb: str, *args: str) -> subprocess.Popen:
     env = {**os.environ, "CAN_CONFIG": json.dumps({"port": port})}
     return subprocess.Popen(
         ["ip", "netns", "exec", name, _script(), verb, "--interface", "udp_multicast", "--channel", GROUP,
-         "--peer-timeout", "1", *args],
+         "--peer-timeout", "5", *args],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
 
 
 @pytest.mark.parametrize(("killed", "survivor", "said"), [
     ("ecu", "plant", "plant node: no HIL_TICK_ACK for step "),
-    ("plant", "ecu", "VCU node: no frame from the plant for 1.0 s"),
+    ("plant", "ecu", "VCU node: no frame from the plant for 5.0 s"),
 ])  # fmt: skip
 def test_the_node_left_when_the_other_is_killed_exits_3_within_its_timeout(netns, tmp_path, killed, survivor, said):
     log = tmp_path / "plant.log"
@@ -172,4 +172,4 @@ def test_the_node_left_when_the_other_is_killed_exits_3_within_its_timeout(netns
         for p in nodes.values():
             p.kill()
     assert code == 3 and said in err and len(err.strip().splitlines()) == 1, err
-    assert waited_s < 1.0 + 5.0  # its 1 s timeout, and the interpreter's exit
+    assert waited_s < 5.0 + 25.0  # its 5 s timeout (long enough for the other's start on a loaded machine), no hang

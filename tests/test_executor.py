@@ -44,6 +44,11 @@ def sleeps(shared: object, seconds: float) -> float:
     return seconds
 
 
+def interrupted_in_c(shared: object, x: int) -> int:
+    """What CPython raises when a signal's handler ran inside a C extension that then returned a result."""
+    raise SystemError("CPUDispatcher(<function f>) returned a result with an exception set") from KeyboardInterrupt()
+
+
 TASKS = [Task(f"x={x}", (x,)) for x in range(7)]
 
 
@@ -154,3 +159,10 @@ def test_an_interrupted_campaign_exits_130_and_leaves_no_process_behind():
         time.sleep(0.1)
     left = {pid: Path(f"/proc/{pid}/cmdline").read_bytes()[:100] for pid in _session_processes(proc.pid)}
     assert left == {}
+
+
+def test_an_interruption_a_c_extension_wrapped_is_passed_on_not_retried():
+    notes = []
+    with pytest.raises(SystemError) as raised:
+        list(Executor(1).run(interrupted_in_c, None, TASKS[:2], on_retry=lambda task, why: notes.append(why)))
+    assert isinstance(raised.value.__cause__, KeyboardInterrupt) and notes == []

@@ -182,6 +182,24 @@ def test_an_interrupted_or_terminated_run_says_so_and_keeps_its_log(tmp_path, si
         assert log.read_text().endswith("\n")
 
 
+@pytest.mark.parametrize(("raised", "code", "said"), [(True, 143, "terminated"), (False, 130, "interrupted")])
+def test_a_signal_that_a_c_extension_wrapped_as_system_error_is_still_the_signal(monkeypatch, capsys, raised, code,
+                                                                                  said):  # fmt: skip
+    """bench/sigterm_stress.py found it: SIGTERM's handler run inside numba's dispatcher, which returned anyway;
+    CPython then raises SystemError("... returned a result with an exception set") from the handler's exception."""
+    from hil.cli import compare
+    from hil.cli.main import Terminated, main
+
+    def dispatcher(args):
+        raise SystemError("CPUDispatcher(<function _slice_at>) returned a result with an exception set") from (
+            Terminated() if raised else KeyboardInterrupt()
+        )
+
+    monkeypatch.setattr(compare, "run", dispatcher)
+    assert main(["compare", "--quiet"]) == code
+    assert capsys.readouterr().err == f"shuttle-hil: {said}\n"
+
+
 @pytest.mark.parametrize(("suffix", "controller"), [(".log", "fixed"), (".asc", "c")])
 def test_replay_reproduces_the_recorded_commands_bit_for_bit(segment, loss_map, tmp_path, capsys, suffix, controller):
     from hil.cli.main import main

@@ -84,14 +84,14 @@ def test_a_vcu_late_for_some_periods_under_the_real_time_clock_is_counted_and_th
 def _node(netns, verb: str, stalled: bool, *args: str) -> subprocess.Popen:
     name, port = netns
     env = {**os.environ, "CAN_CONFIG": json.dumps({"port": port})}
-    if stalled:  # the node's own frames held up 4 s, from 2 s after it opened its bus (past the handshake)
+    if stalled:  # the node's own frames held up 12 s, from 6 s after it opened its bus (past the handshake)
         target = "VCU" if verb == "ecu" else "DRIVER"
         bus = ["--interface", "shuttle-faulty", "--channel", GROUP, "--bus-kwargs", "wrapped_interface=udp_multicast",
-               "fault=stall", f"target={target}", "start_s=2", "duration_s=0.01", "value=4"]  # fmt: skip
+               "fault=stall", f"target={target}", "start_s=6", "duration_s=0.01", "value=12"]  # fmt: skip
     else:
         bus = ["--interface", "udp_multicast", "--channel", GROUP]
     return subprocess.Popen(
-        ["ip", "netns", "exec", name, _script(), verb, *bus, "--peer-timeout", "1", *args],
+        ["ip", "netns", "exec", name, _script(), verb, *bus, "--peer-timeout", "5", *args],  # 5 s: either starts late
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
 
@@ -112,12 +112,12 @@ def test_an_ecu_stalled_past_the_plants_timeout_makes_the_plant_exit_3_naming_th
     (ecu_rc, ecu_err), (plant_rc, plant_err) = _both(netns, "ecu")
     assert plant_rc == 3, plant_err
     assert plant_err.startswith("shuttle-hil: error: plant node: no HIL_TICK_ACK for step ")
-    assert plant_err.rstrip().endswith("within 1.0 s") and len(plant_err.strip().splitlines()) == 1
-    assert ecu_rc == 3 and "VCU node: no frame from the plant for 1.0 s" in ecu_err  # the plant is gone
+    assert plant_err.rstrip().endswith("within 5.0 s") and len(plant_err.strip().splitlines()) == 1
+    assert ecu_rc == 3 and "VCU node: no frame from the plant for 5.0 s" in ecu_err  # the plant is gone
 
 
 def test_a_plant_stalled_past_the_ecus_timeout_makes_the_ecu_exit_3(netns):
     (ecu_rc, ecu_err), (plant_rc, plant_err) = _both(netns, "plant")
     assert ecu_rc == 3, ecu_err
-    assert ecu_err.strip() == "shuttle-hil: error: VCU node: no frame from the plant for 1.0 s"
+    assert ecu_err.strip() == "shuttle-hil: error: VCU node: no frame from the plant for 5.0 s"
     assert plant_rc == 3 and "no HIL_TICK_ACK for step" in plant_err  # the ECU is gone when the plant wakes

@@ -15,17 +15,17 @@ not run: the pool's processes are stopped, the cluster's tasks cancelled.
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import logging
 import multiprocessing
 import signal
 import sys
-import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
+
+from hil.bench.signals import STOP_SIGNALS, deferred, interrupted
 
 Fn = Callable[..., Any]
 
@@ -73,10 +73,14 @@ class Executor:
             try:
                 result = fn(shared, *task.args)
             except Exception as exc:
+                if interrupted(exc):
+                    raise
                 _report(on_retry, task, exc)
                 try:
                     result = fn(shared, *task.args)
                 except Exception as again:
+                    if interrupted(again):
+                        raise
                     raise TaskFailedError(f"{task.label} failed twice: {_why(again)}") from None
             yield i, result
 
@@ -86,7 +90,7 @@ class Executor:
         )  # no idle worker
         running: dict[Future, tuple[int, bool]] = {}
         try:
-            with _signals_deferred():
+            with deferred():
                 for i, task in enumerate(tasks):
                     running[pool.submit(_call, *task.args)] = (i, False)
             while running:
@@ -100,7 +104,7 @@ class Executor:
                         raise TaskFailedError(f"{tasks[i].label} failed twice: {_why(exc)}")
                     else:
                         _report(on_retry, tasks[i], exc)
-                        with _signals_deferred():
+                        with deferred():
                             running[pool.submit(_call, *tasks[i].args)] = (i, True)
         except BaseException:
             for future in running:
@@ -110,31 +114,6 @@ class Executor:
             raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
-
-
-_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-@contextlib.contextmanager
-def _signals_deferred() -> Iterator[None]:
-    """Ctrl-C and SIGTERM held while the pool starts its processes, then delivered to this process's own
-    handlers: a process half started is never left behind.  The processes start with both blocked (a
-    thread's mask is inherited), so the terminal's Ctrl-C, sent to the whole process group, reaches only this
-    process, which stops them; `_init_worker` unblocks SIGTERM."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught: list[int] = []
-    handlers = {sig: signal.signal(sig, lambda signum, frame: caught.append(signum)) for sig in _STOP_SIGNALS}
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
-        for sig in dict.fromkeys(caught):
-            signal.raise_signal(sig)
 
 
 def _report(on_retry, task: Task, exc: BaseException) -> None:
@@ -151,7 +130,7 @@ def _init_worker(fn: Fn, shared: Any) -> None:
     it also ends when the parent does, however the parent ends."""
     global _WORKER
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     if sys.platform == "linux":
         ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     _WORKER = (fn, shared)

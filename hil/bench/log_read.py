@@ -23,6 +23,7 @@ from firmware_model import secoc
 from firmware_model.secoc_port import SECURED_IDS
 from firmware_model.wire_layout import MESSAGES
 from hil.bench.buslog import COMPRESSED, log_suffix
+from hil.bench.signals import interrupted
 
 READ_FORMATS = tuple(sorted(MESSAGE_READERS))
 TEXT_FORMATS = (".asc", ".csv", ".log", ".trc")  # a frame per line, each line ended by its writer
@@ -62,6 +63,8 @@ def read_log(path: Path) -> LogRead:
     except ReplayError:
         raise
     except Exception as exc:  # a third-party parser on untrusted bytes: anything it raises means a damaged file
+        if interrupted(exc):
+            raise  # but Ctrl-C or SIGTERM inside a C reader
         raise ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {exc}") from None
     if not frames:
         raise ReplayError(f"{path}: holds no frames in the format its suffix names ({suffix})")

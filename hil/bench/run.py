@@ -9,6 +9,7 @@ in a thread of its own;
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -29,6 +30,7 @@ from hil.bench.live import LiveState
 from hil.bench.plant_node import PlantNode
 from hil.bench.signal_export import FrameRecorder, Tee, channels, check_signals_path
 from hil.bench.signal_export import write as write_signals
+from hil.bench.signals import deferred
 from hil.bench.snapshot import Snapshot, SnapshotError, take
 from hil.bench.timing import Timing
 from hil.bench.vcu_node import VcuNode, logic_for
@@ -118,15 +120,19 @@ def run_in_process(
     bus = (bus or BusConfig()).resolved().own_channel()
     fd = fd_bus(bus, secoc_keys)
     logger.info("both nodes on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log, recorder, sink, origin = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
     keep_trace = keep_trace or signals_path is not None
-    plant_bus, vcu_bus = bus.open(), bus.open()
-    plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
     lockstep = clock == "lockstep"
-    vcu_node: VcuNode | None = None
-    try:
+    with contextlib.ExitStack() as held:  # released however the run ends, in the reverse order
+        with deferred():  # a signal while they are acquired comes once they are held
+            log, recorder, sink, origin = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
+            if sink is not None:
+                held.callback(sink.close)
+            plant_bus = held.enter_context(bus.open())
+            vcu_bus = held.enter_context(bus.open())
+        plant_io, vcu_io = (wrap(plant_bus, "plant"), wrap(vcu_bus, "vcu")) if wrap else (plant_bus, vcu_bus)
         restored = start.restore() if start is not None else None
         vcu_node = VcuNode(vcu_io, vcu, peer_timeout_s, logic=restored[2] if restored else None, fd=fd)
+        held.callback(vcu_node.close)
         node = PlantNode(
             plant_io, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s,
             None if vcu_thread else vcu_node.poll if lockstep else vcu_node.step_now, keep_trace,
@@ -137,13 +143,6 @@ def run_in_process(
             node.before_step = _snapshotter(node, vcu_node, frozenset(snapshot_steps), on_snapshot)
         outcome = _run_both(node, vcu_node, lockstep, vcu_thread, progress, peer_timeout_s)
         dtc_image = vcu_node.logic.dtc_image() if hasattr(vcu_node.logic, "dtc_image") else None
-    finally:
-        if vcu_node is not None:
-            vcu_node.close()
-        if sink is not None:
-            sink.close()
-        plant_bus.shutdown()
-        vcu_bus.shutdown()
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
     timing = _timing(node, clock, bus, log) | {
         "vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign, "vcu_deadline_misses": vcu_node.misses,
@@ -260,10 +259,13 @@ def run_plant(
     bus = bus.resolved()
     fd = fd_bus(bus, secoc_keys)
     logger.info("plant node on %s channel %s at %d bit/s, %s clock", bus.interface, bus.channel, bus.bitrate, clock)
-    log, recorder, sink, origin = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
     keep_trace = keep_trace or signals_path is not None
-    can_bus = bus.open()
-    try:
+    with contextlib.ExitStack() as held:
+        with deferred():
+            log, recorder, sink, origin = _sinks(log_path, log_filters, clock, signals_path, params, fd is not None)
+            if sink is not None:
+                held.callback(sink.close)
+            can_bus = held.enter_context(bus.open())
         node = PlantNode(
             can_bus, cycle, params, lm, idle_loss == "paper", aux_w, soc0, sink, peer_timeout_s, keep_trace=keep_trace,
             fd=fd,
@@ -271,10 +273,6 @@ def run_plant(
         node.watch, node.time_origin = watch, origin[1]
         with realtime_interpreter(clock == "realtime"):
             outcome = (node.run_lockstep if clock == "lockstep" else node.run_realtime)(progress)
-    finally:
-        if sink is not None:
-            sink.close()
-        can_bus.shutdown()
     strategy = STRATEGY_NAMES[node.port.strategy] if 0 <= node.port.strategy < len(STRATEGY_NAMES) else "unknown"
     result = make_result(cycle, strategy, idle_loss, "remote", aux_w, soc0, params, outcome)
     timing = _timing(node, clock, bus, log) | {"signals": _export(signals_path, recorder, result, origin[0], scales,
@@ -291,17 +289,14 @@ def run_vcu(
     _check_clock(clock)
     bus = bus.resolved()
     fd = fd_bus(bus, secoc_keys)
-    can_bus = bus.open()
-    node: VcuNode | None = None
-    try:
-        logic = logic_for(vcu, fd)
+    with contextlib.ExitStack() as held:
+        with deferred():
+            can_bus = held.enter_context(bus.open())
+        logic = logic_for(vcu, fd)  # the firmware's process, if it has one (PIL), stopped by `close`
+        held.callback(logic.close)
         if not xcp:
             logic.tool_ids = ()
         node = VcuNode(can_bus, vcu, peer_timeout_s, logic=logic)
         with realtime_interpreter(clock == "realtime"):
             node.run_lockstep() if clock == "lockstep" else node.run_realtime()
-    finally:
-        if node is not None:
-            node.close()
-        can_bus.shutdown()
     return node

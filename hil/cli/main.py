@@ -148,12 +148,22 @@ def _log_to_stderr(verbosity: int) -> logging.Handler | None:
     return handler
 
 
+def _internal(exc: Exception, debug: bool) -> int:
+    """A bug: one line, unless the developer asks for the traceback."""
+    if debug:
+        raise exc
+    print(f"{PROG}: internal error: {type(exc).__name__}: {exc} (--debug or SHUTTLE_HIL_DEBUG=1: the traceback)",
+          file=sys.stderr)  # fmt: skip
+    return EXIT_INTERNAL
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from dbc.cbuild import ToolMissingError
     from hil.batch.executor import ClusterError, TaskFailedError
     from hil.bench.bus_config import BusOpenError
     from hil.bench.clock import PeerLostError
     from hil.bench.replay import ReplayError
+    from hil.bench.signals import interrupted
     from plant.cycle import CycleError
 
     in_main_thread = threading.current_thread() is threading.main_thread()
@@ -173,6 +183,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Terminated:
         print(f"{PROG}: terminated", file=sys.stderr)
         return EXIT_TERMINATED
+    except SystemError as exc:  # Ctrl-C or SIGTERM wrapped by a C extension (`signals.interrupted`), or a bug
+        if not interrupted(exc):
+            return _internal(exc, debug)
+        terminated = isinstance(exc.__cause__, Terminated)
+        print(f"{PROG}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except (PeerLostError, ClusterError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_PEER_LOST
@@ -190,13 +206,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except Exception as exc:  # a bug: one line, unless the developer asks for the traceback
-        if debug:
-            raise
-        print(
-            f"{PROG}: internal error: {type(exc).__name__}: {exc} (--debug or SHUTTLE_HIL_DEBUG=1: the traceback)",
-            file=sys.stderr,
-        )
-        return EXIT_INTERNAL
+        return _internal(exc, debug)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
