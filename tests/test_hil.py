@@ -200,6 +200,47 @@ def test_a_signal_that_a_c_extension_wrapped_as_system_error_is_still_the_signal
     assert capsys.readouterr().err == f"shuttle-hil: {said}\n"
 
 
+def _lost_sigterm() -> None:
+    """SIGTERM's handler run inside a callback that ignores exceptions (llvmlite's, while numba compiles)."""
+    from hil.bench import signals
+
+    try:
+        signals.terminate()
+    except signals.Terminated:
+        pass  # "Exception ignored on calling ctypes callback function"
+
+
+def test_a_sigterm_whose_exception_was_lost_still_ends_the_run_at_the_next_step(segment, loss_map):
+    from hil.bench import signals
+
+    steps = []
+
+    def progress() -> None:
+        steps.append(1)
+        if len(steps) == 100:
+            _lost_sigterm()
+
+    try:
+        with pytest.raises(signals.Terminated):
+            _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), progress=progress)
+    finally:
+        signals.reset()
+    assert len(steps) == 100  # the VCU's step 100 ended it, before the plant's next
+
+
+def test_an_error_after_a_lost_sigterm_is_reported_as_the_sigterm(monkeypatch, capsys):
+    from hil.cli import compare
+    from hil.cli.main import main
+
+    def compiles(args):
+        _lost_sigterm()
+        raise RuntimeError("no compiled object yet for <Library '_draw'>")  # what numba raised next
+
+    monkeypatch.setattr(compare, "run", compiles)
+    assert main(["compare", "--quiet"]) == 143
+    assert capsys.readouterr().err == "shuttle-hil: terminated\n"
+
+
 @pytest.mark.parametrize(("suffix", "controller"), [(".log", "fixed"), (".asc", "c")])
 def test_replay_reproduces_the_recorded_commands_bit_for_bit(segment, loss_map, tmp_path, capsys, suffix, controller):
     from hil.cli.main import main

@@ -9,7 +9,7 @@ every worker), not once per task.  `run` yields (index, result) as tasks
 finish.  A task that raises is reported (`on_retry`) and run once more; if it
 fails again the batch stops with `TaskFailedError`, which names the task.  A Dask worker lost mid-task has its
 tasks run again elsewhere by the scheduler; a lost scheduler stops the batch with `ClusterError`.  An
-interruption (Ctrl-C, SIGTERM as `hil.cli.main.Terminated`) cancels what has
+interruption (Ctrl-C, SIGTERM as `hil.bench.signals.Terminated`) cancels what has
 not run: the pool's processes are stopped, the cluster's tasks cancelled.
 """
 

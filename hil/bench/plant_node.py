@@ -20,6 +20,7 @@ from hil.bench.buslog import FrameSink
 from hil.bench.clock import END, HELLO_EVERY_S, PEER_TIMEOUT_S, START, VCU_PHASE_S, PeerLostError, Periodic
 from hil.bench.live import EVERY_S, LiveState
 from hil.bench.plant_port import PlantPort
+from hil.bench.signals import check
 from plant import wire_fit
 from plant.cycle import Cycle
 from plant.maps import LossMap
@@ -103,6 +104,7 @@ class PlantNode:
                 sent = time.perf_counter()
                 self._await_ack(request.k)
                 port.timing.latency_taken(time.perf_counter() - sent)
+                check()  # a SIGTERM whose exception an extension lost ends the run here
                 if progress is not None:
                     progress()
                 if self.watch is not None:
@@ -177,6 +179,7 @@ class PlantNode:
                     port.timing.latency_taken(last_command - published)  # counted as a late command
                 if time.monotonic() - heard > self.peer_timeout_s:
                     raise PeerLostError(f"plant node: no frame from the VCU for {self.peer_timeout_s:.1f} s")
+                check()
                 if progress is not None:
                     progress()
                 if self.watch is not None:

@@ -1,5 +1,8 @@
 """Ctrl-C and SIGTERM where resources are acquired and where C extensions run: held while a block acquires what
-it must release (`deferred`), and told apart from a failure when an extension wrapped them (`interrupted`)."""
+it must release (`deferred`), told apart from a failure when an extension wrapped them (`interrupted`), and
+SIGTERM remembered (`terminate`), so that one whose exception an extension lost (raised inside a callback that
+ignores exceptions: llvmlite's, while numba compiles) still ends the run at its next step (`check`) and is
+reported as SIGTERM whatever error follows (`terminated`)."""
 
 from __future__ import annotations
 
@@ -7,8 +10,36 @@ import contextlib
 import signal
 import threading
 from collections.abc import Iterator
+from typing import NoReturn
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_TERMINATED: list[bool] = []  # SIGTERM came (in this process, since `reset`)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, as Ctrl-C is: every `finally` runs, so a bus log is flushed and
+    closed and a guest or a worker pool is stopped."""
+
+
+def terminate() -> NoReturn:
+    """SIGTERM's handler's part: remember it, and raise Terminated where the program is."""
+    _TERMINATED.append(True)
+    raise Terminated
+
+
+def terminated() -> bool:
+    return bool(_TERMINATED)
+
+
+def reset() -> None:
+    """A command's start (`hil.cli.main.main`, which may run several times in one process)."""
+    _TERMINATED.clear()
+
+
+def check() -> None:
+    """At a step's end: a SIGTERM whose exception was lost raised again, here where nothing swallows it."""
+    if _TERMINATED:
+        raise Terminated
 
 
 @contextlib.contextmanager

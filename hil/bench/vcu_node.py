@@ -23,6 +23,7 @@ from firmware_model.wire_layout import BMS_LIMITS, BMS_STATUS, DRIVER_DEMAND, ME
 from firmware_model.wire_rx import WireReceiver
 from hil.bench.clock import END, PEER_TIMEOUT_S, START, TICK, TICK_ACK, PeerLostError, Periodic
 from hil.bench.frames import Transmitter, accept_only, frame
+from hil.bench.signals import check
 
 PLANT_IDS = (DRIVER_DEMAND.frame_id, BMS_STATUS.frame_id, BMS_LIMITS.frame_id, *INVERTER_IDS, TICK.frame_id)
 
@@ -153,6 +154,7 @@ class VcuNode:
                 return
             if tick != -1:
                 self._send(self.logic.on_tick(tick))
+                check()  # a SIGTERM whose exception an extension lost ends the node here
 
     def run_realtime(self, period_s: float = 0.01, start: float | None = None) -> None:
         self.logic.lockstep = False
@@ -172,5 +174,6 @@ class VcuNode:
             if time.monotonic() - heard > self.peer_timeout_s:
                 raise PeerLostError(f"VCU node: no frame from the plant for {self.peer_timeout_s:.1f} s")
             self._send(self.logic.step())
+            check()
             clock.wait()
             self.misses = clock.misses

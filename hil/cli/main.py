@@ -11,6 +11,9 @@ import sys
 import threading
 from collections.abc import Sequence
 
+from hil.bench import signals
+from hil.bench.signals import Terminated
+
 EXIT_OK = 0
 EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
@@ -65,11 +68,6 @@ class UsageError(Exception):
     """Bad input from the user; printed as one line, exit 2."""
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is, as Ctrl-C is: every `finally` runs, so a bus log is flushed and
-    closed and a guest or a worker pool is stopped."""
-
-
 TERMINATION_GRACE_S = 15.0  # what the `finally` blocks may take after SIGTERM before the process ends anyway
 
 
@@ -84,7 +82,7 @@ def _terminated(signum, frame) -> None:
     watchdog = threading.Timer(TERMINATION_GRACE_S, end_now)
     watchdog.daemon = True
     watchdog.start()
-    raise Terminated
+    signals.terminate()
 
 
 def version() -> str:
@@ -163,9 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from hil.bench.bus_config import BusOpenError
     from hil.bench.clock import PeerLostError
     from hil.bench.replay import ReplayError
-    from hil.bench.signals import interrupted
     from plant.cycle import CycleError
 
+    signals.reset()
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminated) if in_main_thread else None
     debug = bool(os.environ.get("SHUTTLE_HIL_DEBUG"))
@@ -184,9 +182,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: terminated", file=sys.stderr)
         return EXIT_TERMINATED
     except SystemError as exc:  # Ctrl-C or SIGTERM wrapped by a C extension (`signals.interrupted`), or a bug
-        if not interrupted(exc):
+        if not (signals.interrupted(exc) or signals.terminated()):
             return _internal(exc, debug)
-        terminated = isinstance(exc.__cause__, Terminated)
+        terminated = signals.terminated() or isinstance(exc.__cause__, Terminated)
         print(f"{PROG}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
         return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except (PeerLostError, ClusterError) as exc:
@@ -206,6 +204,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except Exception as exc:  # a bug: one line, unless the developer asks for the traceback
+        if signals.terminated():  # ... or what followed a SIGTERM whose exception was lost (`hil.bench.signals`)
+            print(f"{PROG}: terminated", file=sys.stderr)
+            return EXIT_TERMINATED
         return _internal(exc, debug)
     finally:
         if previous is not None:
