@@ -5,13 +5,14 @@ One HIL run in this process (both nodes, virtual bus, vdclink) over the Manhatta
 cycle bound is 10 h), from SOC 0.95, the plant's traces streamed into the run's figures (`keep_trace=False`), the
 bus logged to a temporary file. At 1, 10 and 60 minutes of cycle and every hour after it prints the resident
 memory (now and peak), the wall time and the log's size; at the end the frames logged and (candump) the size
-they predict. Real time also prints the clock's drift (the phase of the plant's sends on their 10 ms grid, the
-last 1000 steps against the first 1000) and the deadlines missed.
+they predict. Real time also prints the clock's drift (the phase of the plant's step ends on their 10 ms grid,
+the last 1000 steps against the first 1000) and the deadlines missed.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import resource
 import tempfile
 import time
@@ -22,13 +23,13 @@ import numpy as np
 from firmware_model.calibration import CALIBRATION
 from firmware_model.config import VDCLINK
 from firmware_model.vcu import Vcu
-from firmware_model.wire_layout import DRIVER_DEMAND
 from hil.bench.run import run_in_process
 from plant.cycle import MAX_DURATION_S, Cycle, load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT, DT_S
 
 MARKS_MIN = (1, 10, 60)
+PHASE_STEPS = 1000  # real time: the steps at each end whose phase on the 10 ms grid is compared
 
 
 def repeated(cycle: Cycle, hours: float) -> Cycle:
@@ -74,6 +75,8 @@ def main() -> None:
     marks = sorted({*MARKS_MIN, *range(120, int(cycle.duration_s / 60) + 1, 60)})
     steps_at = {round(m * 60 / DT_S): m for m in marks}
     state = {"k": 0, "wall0": time.monotonic()}
+    first: list[float] = []  # real time: the monotonic time of the plant's first and last steps (their phase)
+    last: collections.deque[float] = collections.deque(maxlen=PHASE_STEPS)
     print(f"{cycle.name}: {cycle.duration_s / 3600:.2f} h of cycle, {args.clock}, log {args.log}; "
           f"RSS at start {rss_mb()[0]:.0f} MB")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
@@ -81,6 +84,9 @@ def main() -> None:
 
         def progress() -> None:
             state["k"] += 1
+            if state["k"] <= PHASE_STEPS:
+                first.append(time.monotonic())
+            last.append(time.monotonic())
             minute = steps_at.get(state["k"])
             if minute is not None:
                 now, peak = rss_mb()
@@ -98,12 +104,12 @@ def main() -> None:
             line += f" (predicted {predicted_bytes(frames, log) / 1e6:.1f} MB)"
         print(line)
         if args.clock == "realtime":
-            t = np.asarray(hil.samples.arrivals[DRIVER_DEMAND.frame_id])
-            phase = (t - t[0] + DT_S / 2) % DT_S - DT_S / 2  # each step's send time off its 10 ms grid
-            drift_ms = (np.median(phase[-1000:]) - np.median(phase[:1000])) * 1e3
-            print(f"clock: {len(t)} plant steps over {t[-1] - t[0]:.1f} s, phase drift last vs first 1000 steps "
-                  f"{drift_ms:+.3f} ms; {hil.timing['deadline_misses']} plant deadline misses, VCU "
-                  f"{hil.timing['vcu_deadline_misses']}")  # fmt: skip
+            t0 = first[0]
+            phase = [(np.asarray(ts) - t0 + DT_S / 2) % DT_S - DT_S / 2 for ts in (first, last)]  # off the grid
+            drift_ms = (np.median(phase[1]) - np.median(phase[0])) * 1e3
+            print(f"clock: {state['k']} plant steps over {last[-1] - t0:.1f} s, phase drift of the last "
+                  f"{PHASE_STEPS} steps' ends against the first's {drift_ms:+.3f} ms; "
+                  f"{hil.timing['deadline_misses']} deadline misses")  # fmt: skip
 
 
 if __name__ == "__main__":

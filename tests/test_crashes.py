@@ -25,6 +25,7 @@ from tests.test_executor import _session_processes
 from tests.test_hil_transports import GROUP, _script
 
 BIN = Path(sys.executable).parent
+_WALL_CLOCK = {k: v for k, v in os.environ.items() if k != "SOURCE_DATE_EPOCH"}  # real-time stamps: wall time
 TORN = (".log", ".asc", ".trc", ".csv", ".log.gz", ".asc.gz", ".blf")
 
 
@@ -60,6 +61,24 @@ def test_a_log_cut_at_any_byte_reads_as_a_prefix_of_the_whole_one_and_says_it_is
     assert _frames(part) == _frames(full)[: len(part)]  # whole frames only: none cut short, none made up
 
 
+def test_a_blf_cut_inside_any_object_header_reads_up_to_its_last_whole_frame(whole_logs, tmp_path):
+    import struct
+
+    data = whole_logs[".blf"].read_bytes()
+    full, _ = read_log(whole_logs[".blf"])
+    at, cuts = struct.unpack_from("<I", data, 4)[0], []  # the file header's size; objects follow, each "LOBJ"
+    while at + 16 <= len(data):
+        size = struct.unpack_from("<I", data, at + 8)[0]
+        cuts += [at + 8, at + 16 + 8]  # inside the object's base header, and inside what follows it
+        at += size + size % 4
+    assert len(cuts) >= 6  # a few containers
+    for i, cut in enumerate(cuts[2:]):  # cut inside the first object there is no whole frame yet: an error
+        part_path = tmp_path / f"cut{i}.blf"
+        part_path.write_bytes(data[:cut])
+        part, torn = read_log(part_path)
+        assert torn is not None and _frames(part) == _frames(full)[: len(part)]
+
+
 def test_a_log_damaged_in_the_middle_is_still_an_error(whole_logs, tmp_path):
     text = gzip.decompress(whole_logs[".log.gz"].read_bytes()).decode()
     lines = text.splitlines(keepends=True)
@@ -70,8 +89,9 @@ def test_a_log_damaged_in_the_middle_is_still_an_error(whole_logs, tmp_path):
         read_log(bad)
 
 
-def _started(cmd: list[str], ready) -> subprocess.Popen:
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True)
+def _started(cmd: list[str], ready, env: dict[str, str] | None = None) -> subprocess.Popen:
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True,
+                            env=env)  # fmt: skip
     deadline = time.monotonic() + 120
     while not ready(proc) and time.monotonic() < deadline:
         if proc.poll() is not None:
@@ -121,7 +141,7 @@ def test_a_killed_real_time_run_loses_at_most_a_few_flush_periods_of_its_log(tmp
     log = tmp_path / f"bus{suffix}"
     cmd = [BIN / "shuttle-hil", "compare", "--strategy", "uniform", "--clock", "realtime", "--log", str(log),
            "--quiet"]  # fmt: skip
-    proc = _started(cmd, lambda p: log.exists() and log.stat().st_size > 0)
+    proc = _started(cmd, lambda p: log.exists() and log.stat().st_size > 0, _WALL_CLOCK)
     time.sleep(3.0)
     killed_at = time.time()
     assert _killed(proc) == {}

@@ -225,7 +225,7 @@ def test_a_sigterm_whose_exception_was_lost_still_ends_the_run_at_the_next_step(
             _run(segment, loss_map, Vcu(CALIBRATION, VDCLINK), progress=progress)
     finally:
         signals.reset()
-    assert len(steps) == 100  # the VCU's step 100 ended it, before the plant's next
+    assert len(steps) == 100  # the plant's check at the next step ended it
 
 
 def test_an_error_after_a_lost_sigterm_is_reported_as_the_sigterm(monkeypatch, capsys):

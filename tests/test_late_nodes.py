@@ -62,9 +62,9 @@ def test_a_plant_stalled_past_the_peer_timeout_under_the_lockstep_clock_is_repor
 
 def test_a_vcu_late_for_some_periods_under_the_real_time_clock_is_counted_and_the_run_goes_on(manhattan, loss_map):
     cycle = manhattan.truncated(5.0)
-    # from 1 s to 3 s of the bus's clock (it starts when the bus opens, before the kernels load): whenever the
-    # run starts on a loaded machine, some of its steps fall in the window
-    stall = {"fault": "stall", "target": "VCU", "start_s": 1.0, "duration_s": 2.0, "value": 0.025}
+    # every VCU step from 0.5 s of the bus's clock on (it starts when the bus opens, before the kernels load,
+    # however long that takes on a loaded machine) held up 25 ms, once in each step the VCU reaches
+    stall = {"fault": "stall", "target": "VCU", "start_s": 0.5, "duration_s": 60.0, "value": 0.025}
     bus = BusConfig("shuttle-faulty", f"late-{uuid.uuid4().hex[:8]}", kwargs={"wrapped_interface": "virtual", **stall})
     run = run_in_process(
         cycle, "vdclink", Vcu(CALIBRATION, VDCLINK), "fixed", DEFAULT, loss_map, bus=bus, clock="realtime",

@@ -58,7 +58,7 @@ def test_a_streamed_run_keeps_no_timing_samples_and_sums_them_up_as_a_run_that_k
     }
 
 
-def test_a_short_soak_reports_flat_memory_and_the_log_size_its_frames_predict():
+def test_a_short_soak_reports_its_memory_and_the_log_size_its_frames_predict():
     out = subprocess.run(
         [sys.executable, "-m", "bench.soak", "--hours", "0.05"], capture_output=True, text=True, timeout=600,
         check=True,

@@ -88,8 +88,10 @@ def _read(path: Path, header: dict[str, Any], labels: list[str]) -> dict[int, An
     first = _parse(path, 1, whole[0])
     if first.get("journal") != header["journal"]:
         raise JournalError(f"--resume {path}: not a {header['journal']} journal")
-    if first.get("batch") != header["batch"]:
-        theirs, ours = first.get("batch") or {}, header["batch"]
+    if not isinstance(first.get("batch"), dict):
+        raise JournalError(f"--resume {path}:1: a header without its batch")
+    if first["batch"] != header["batch"]:
+        theirs, ours = first["batch"], header["batch"]
         differs = sorted(k for k in {*theirs, *ours} if theirs.get(k) != ours.get(k))
         raise JournalError(f"--resume {path}: another batch's journal (its {', '.join(differs)} differ from this "
                            "command's)")  # fmt: skip
@@ -99,8 +101,8 @@ def _read(path: Path, header: dict[str, Any], labels: list[str]) -> dict[int, An
         index = entry.get("index")
         if not isinstance(index, int) or not 0 <= index < len(labels) or entry.get("label") != labels[index]:
             raise JournalError(f"--resume {path}:{line_no}: not a task of this batch")
-        if "result" not in entry:
-            raise JournalError(f"--resume {path}:{line_no}: a task without its result")
+        if not isinstance(entry.get("result"), dict):
+            raise JournalError(f"--resume {path}:{line_no}: a task without its result (an object)")
         done.setdefault(index, entry["result"])
     return done
 

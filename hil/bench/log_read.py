@@ -3,7 +3,7 @@ log whose writer was killed read up to its last whole frame.
 
 A run killed without its cleanup (SIGKILL, the machine's OOM killer) leaves its log as the writer last flushed it
 (`hil.bench.buslog.FLUSH_EVERY_S`): a text log (.asc .csv .log .trc) may end in the middle of a line, a .gz one
-in the middle of its deflate stream, a .blf one with its header never finalised and its last container cut. Such
+in the middle of its deflate stream, a .blf one with its last object cut or its header's size not the file's. Such
 a tail is cut off at the last whole frame and reported (`LogRead.torn`), not taken as a frame and not an error;
 anything else a reader cannot parse is a damaged log.
 """
@@ -57,9 +57,10 @@ def read_log(path: Path) -> LogRead:
                 _check_candump_lines(path, text)
             absolute = {"relative_timestamp": False} if suffix == ".asc" else {}  # the wall-clock stamps written
             frames = list(MESSAGE_READERS[suffix](io.StringIO(text), **absolute))
+        elif suffix == ".blf":
+            frames, torn = _blf(path)
         else:
             frames = list(can.LogReader(str(path)))
-            torn = _blf_torn(path) if suffix == ".blf" else None
     except ReplayError:
         raise
     except Exception as exc:  # a third-party parser on untrusted bytes: anything it raises means a damaged file
@@ -95,15 +96,24 @@ def _text(path: Path) -> tuple[str, str | None]:
     return text, torn
 
 
-def _blf_torn(path: Path) -> str | None:
-    """A BLF whose header's size is not the file's: its writer never finished it."""
-    reader = can.BLFReader(str(path))  # its header, as python-can reads it
-    stated = reader.file_size
-    reader.stop()
+def _blf(path: Path) -> tuple[list[can.Message], str | None]:
+    """A BLF's frames, and how it was torn: its last object cut (python-can's reader fails on it at the end of
+    the file; anywhere else it is a damaged log), or its header's size not the file's (the writer's last flush
+    was not its close)."""
     actual = path.stat().st_size
-    if stated == actual:
-        return None
-    return f"its header was never finalised (size {stated}, file {actual} bytes)"
+    reader = can.BLFReader(str(path))
+    frames: list[can.Message] = []
+    try:
+        frames.extend(reader)
+    except Exception as exc:
+        if interrupted(exc) or reader.file.tell() < actual:  # not at its end: a damaged log (the caller's line)
+            raise
+        return frames, "its last object is cut"
+    finally:
+        reader.stop()
+    if reader.file_size != actual:
+        return frames, f"its header states {reader.file_size} bytes, the file has {actual}"
+    return frames, None
 
 
 def _check_candump_lines(path: Path, text: str) -> None:

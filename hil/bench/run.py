@@ -145,7 +145,9 @@ def run_in_process(
         dtc_image = vcu_node.logic.dtc_image() if hasattr(vcu_node.logic, "dtc_image") else None
     result = make_result(cycle, strategy, idle_loss, controller_name, aux_w, soc0, params, outcome)
     timing = _timing(node, clock, bus, log) | {
-        "vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign, "vcu_deadline_misses": vcu_node.misses,
+        "vcu_steps": vcu_node.steps, "vcu_frames_foreign": vcu_node.foreign,
+        # real time with the VCU in a thread of its own, its clock's misses; else it steps when the plant calls
+        "vcu_deadline_misses": vcu_node.misses if vcu_thread and not lockstep else None,
     }  # fmt: skip
     timing["signals"] = _export(signals_path, recorder, result, origin[0], scales, fd is not None)
     return HilResult(result, timing, node.port.timing, dtc_image)

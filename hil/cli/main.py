@@ -146,6 +146,11 @@ def _log_to_stderr(verbosity: int) -> logging.Handler | None:
     return handler
 
 
+def _said_terminated() -> int:
+    print(f"{PROG}: terminated", file=sys.stderr)
+    return EXIT_TERMINATED
+
+
 def _internal(exc: Exception, debug: bool) -> int:
     """A bug: one line, unless the developer asks for the traceback."""
     if debug:
@@ -179,8 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             start_time_s()
         return args.func(args)
     except Terminated:
-        print(f"{PROG}: terminated", file=sys.stderr)
-        return EXIT_TERMINATED
+        return _said_terminated()
     except SystemError as exc:  # Ctrl-C or SIGTERM wrapped by a C extension (`signals.interrupted`), or a bug
         if not (signals.interrupted(exc) or signals.terminated()):
             return _internal(exc, debug)
@@ -188,27 +192,35 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
         return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except (PeerLostError, ClusterError) as exc:
+        if signals.terminated():  # what followed a SIGTERM whose exception was lost (`hil.bench.signals`)
+            return _said_terminated()
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_PEER_LOST
     except TaskFailedError as exc:  # a batch's task failed twice: named, the batch stopped
+        if signals.terminated():  # what followed a SIGTERM whose exception was lost (`hil.bench.signals`)
+            return _said_terminated()
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_INTERNAL
     except (UsageError, CycleError, ValueError, BusOpenError, ReplayError, ToolMissingError) as exc:
+        if signals.terminated():  # what followed a SIGTERM whose exception was lost (`hil.bench.signals`)
+            return _said_terminated()
         text = str(exc)
         print(text if text.startswith(PROG) else f"{PROG}: error: {text}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        if signals.terminated():  # what followed a SIGTERM whose exception was lost (`hil.bench.signals`)
+            return _said_terminated()
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader went away (`| head`): nothing left to say to it
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except Exception as exc:  # a bug: one line, unless the developer asks for the traceback
-        if signals.terminated():  # ... or what followed a SIGTERM whose exception was lost (`hil.bench.signals`)
-            print(f"{PROG}: terminated", file=sys.stderr)
-            return EXIT_TERMINATED
+        if signals.terminated():
+            return _said_terminated()
         return _internal(exc, debug)
     finally:
+        signals.reset()  # the next command (or a library call) in this process starts without it
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
         if handler is not None:

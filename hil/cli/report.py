@@ -136,8 +136,8 @@ def _realtime_samples(args: argparse.Namespace, cycle, params, lm):
     vcu = make_vcu(args.controller, "vdclink", args.idle_loss, params, lm)
     rt = run_in_process(
         cycle.truncated(args.realtime), "vdclink", vcu, args.controller, params, lm, args.idle_loss,
-        args.soc0, args.aux_w, clock="realtime", keep_trace=False,
-    )  # fmt: skip
+        args.soc0, args.aux_w, clock="realtime",
+    )  # fmt: skip (its trace kept: a streamed run keeps no timing samples for the figure)
     return rt.samples
 
 

@@ -187,7 +187,7 @@ class Injector:
         self._winners = {f.load: _arbitration_winners(f.load, fd is not None) for f in faults if f.kind in FLOODS}
         self.attacker = Attacker(self.rng)
         self._attacked = -1  # the last step the attacker sent in
-        self._stalled: set[tuple[int, int]] = set()  # (fault index, step) a node was held up in
+        self._stalled: dict[int, int] = {}  # stall fault index -> the last step it held its node up in
         self.freshness: dict[int, int] = {}  # each secured message's full freshness value, rebuilt as sent
         keys = fd.keys if fd is not None else None
         self._signers = {fid: secoc.Sender(keys[MESSAGES[fid].sender], MESSAGES[fid].secoc_data_id)
@@ -204,11 +204,17 @@ class Injector:
         held_s = 0.0
         for index, fault in enumerate(self.faults):
             if fault.kind == "stall" and fault.acts_at(step) and fault.hits(msg.arbitration_id):
-                if (index, step) not in self._stalled:
-                    self._stalled.add((index, step))
+                if self._stalled.get(index, -1) < step:
+                    self._stalled[index] = step
                     self.first_effect.setdefault(index, step)
                     held_s += fault.value
         return held_s
+
+    def stalled_to(self, step: int) -> None:
+        """A clock that ran on while the node slept (`shuttle-faulty`'s steps are wall-clock ones): the steps
+        the sleep took are the stalled step's, not new ones to be held up in."""
+        for index in self._stalled:
+            self._stalled[index] = max(self._stalled[index], step)
 
     def outgoing(self, msg: can.Message, step: int) -> list[can.Message]:
         """What goes on the bus for one frame a node sends at `step`."""
@@ -374,7 +380,8 @@ class FaultyBus:
             inner.send(msg, timeout)
             return
         step = inj.tick + 1 if self.is_plant else inj.tick
-        time.sleep(inj.stall_s(msg, step))
+        if held_s := inj.stall_s(msg, step):
+            time.sleep(held_s)
         for frame in inj.outgoing(msg, step):
             inner.send(frame, timeout)
 

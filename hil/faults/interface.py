@@ -83,7 +83,10 @@ class FaultInjectingBus(can.BusABC):
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         step, inj = self.step(), self.injector
-        time.sleep(inj.stall_s(msg, step))  # a late node (`stall`): the step counted before it sleeps
+        if held_s := inj.stall_s(msg, step):  # a late node (`stall`): once in each step it reaches
+            time.sleep(held_s)
+            step = self.step()
+            inj.stalled_to(step)
         due = [*inj.release(step, vcu=False), *inj.release(step, vcu=True), *inj.flood(step)]
         for frame in [*due, *inj.outgoing(msg, step), *inj.attack(step)]:  # the attacker after what it heard
             self.inner.send(frame, timeout)
