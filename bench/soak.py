@@ -99,7 +99,9 @@ def main() -> None:
             progress=progress, keep_trace=False,
         )  # fmt: skip
         frames, size = hil.timing["log"]["frames"], log.stat().st_size
-        line = f"done: {hil.result.distance_km:.1f} km, {frames} frames logged, {size / 1e6:.1f} MB"
+        now, peak = rss_mb()
+        line = (f"done: RSS {now:.1f} MB (peak {peak:.1f}); {hil.result.distance_km:.1f} km, {frames} frames logged, "
+                f"{size / 1e6:.1f} MB")  # fmt: skip
         if args.log == ".log":
             line += f" (predicted {predicted_bytes(frames, log) / 1e6:.1f} MB)"
         print(line)

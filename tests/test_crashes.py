@@ -64,8 +64,17 @@ def test_a_log_cut_at_any_byte_reads_as_a_prefix_of_the_whole_one_and_says_it_is
 def test_a_blf_cut_inside_any_object_header_reads_up_to_its_last_whole_frame(whole_logs, tmp_path):
     import struct
 
-    data = whole_logs[".blf"].read_bytes()
-    full, _ = read_log(whole_logs[".blf"])
+    from hil.bench.buslog import BusLog
+
+    blf = tmp_path / "many.blf"  # the lockstep log again, flushed every 500 frames: containers to cut into
+    log = BusLog(blf)
+    for i, msg in enumerate(read_log(whole_logs[".log"])[0]):
+        log.write(msg, msg.timestamp - log.start_s, msg.is_rx)
+        if i % 500 == 499:
+            log.flush()
+    log.close()
+    data = blf.read_bytes()
+    full, _ = read_log(blf)
     at, cuts = struct.unpack_from("<I", data, 4)[0], []  # the file header's size; objects follow, each "LOBJ"
     while at + 16 <= len(data):
         size = struct.unpack_from("<I", data, at + 8)[0]

@@ -122,6 +122,7 @@ def _report(on_retry, task: Task, exc: BaseException) -> None:
 
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
+MAX_CANCELS = 3  # a task the Dask cluster cancels (its shared data lost with a worker) is submitted again this often
 _WORKER: tuple[Fn, Any] | None = None  # a pool worker's batch function and shared data
 
 
@@ -166,11 +167,12 @@ class DaskExecutor:
         from distributed import as_completed
 
         client = self.client
-        [shared_future] = client.scatter([shared], broadcast=True, hash=False)  # once to every worker
+        shared_ref = client.scatter([shared], broadcast=True, hash=False)  # once to every worker
         index: dict[str, tuple[int, bool]] = {}
+        cancels = [0] * len(tasks)
 
         def submit(i: int, retried: bool):
-            future = client.submit(fn, shared_future, *tasks[i].args, pure=False)
+            future = client.submit(fn, shared_ref[0], *tasks[i].args, pure=False)
             index[future.key] = (i, retried)
             return future
 
@@ -179,9 +181,20 @@ class DaskExecutor:
         try:
             for future in pending:
                 i, retried = index.pop(future.key)
-                if future.status == "cancelled":  # not by this loop: the client lost its scheduler
+                if future.status == "cancelled" and client.status != "running":  # the client lost its scheduler
                     raise ClusterError(f"lost the Dask scheduler {self.scheduler} in the middle of the batch "
                                        f"({tasks[i].label} was not finished)")  # fmt: skip
+                if future.status == "cancelled":  # by the cluster: a worker lost with the shared data it held
+                    cancels[i] += 1
+                    if cancels[i] > MAX_CANCELS:
+                        raise ClusterError(f"the Dask cluster cancelled {tasks[i].label} {cancels[i]} times")
+                    if shared_ref[0].status != "finished":  # scattered again, to the workers there are now
+                        shared_ref[:] = client.scatter([shared], broadcast=True, hash=False)
+                    futures.remove(future)
+                    again = submit(i, retried)
+                    futures.append(again)
+                    pending.add(again)
+                    continue
                 if future.status == "finished":
                     yield i, future.result()
                     futures.remove(future)
@@ -198,7 +211,7 @@ class DaskExecutor:
             client.cancel(futures)
             raise
         finally:
-            client.cancel([shared_future])
+            client.cancel(shared_ref)
 
 
 def open_executor(scheduler: str | None, workers: int) -> Executor | DaskExecutor:
