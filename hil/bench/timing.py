@@ -6,7 +6,7 @@ monotonic wall-clock times.  Cycle times are checked against the DBC's
 GenMsgCycleTime with a +-10 % tolerance.
 
 Memory stays flat however long the run: each message's cycle times and the latencies are summed up as they come
-(count, sum, maximum, late and within-tolerance counts, and a histogram in 1 us bins, from which the summary's
+(count, first and last, maximum, late and within-tolerance counts, a histogram in 1 us bins, whence the summary's
 percentiles are read to the microsecond). The samples themselves (`arrivals`, `latency_s`, for a report's
 figures) are kept unless `keep_samples` is off (a run that streams its traces, `keep_trace=False`).
 """
@@ -23,18 +23,16 @@ BIN_S = 1e-6  # the histograms' bin: percentiles to the microsecond
 
 
 class Histogram:
-    """Counts of values in BIN_S bins, with their sum and maximum: percentiles without the samples."""
+    """Counts of values in BIN_S bins, with their maximum: percentiles without the samples."""
 
     def __init__(self) -> None:
         self.bins: Counter[int] = Counter()
         self.n = 0
-        self.total = 0.0
         self.max = float("-inf")
 
     def add(self, value_s: float) -> None:
         self.bins[round(value_s / BIN_S)] += 1
         self.n += 1
-        self.total += value_s
         self.max = max(self.max, value_s)
 
     def percentile_s(self, q: float) -> float:
@@ -80,7 +78,6 @@ class Timing:
         self.arrivals: dict[int, list[float]] = defaultdict(list)  # frame ID -> times (with `keep_samples`)
         self.latency_s: list[float] = []  # (with `keep_samples`)
         self.cycles: dict[int, Cycles | None] = {}  # frame ID -> its cycle times summed up (None: no cycle time)
-        self.counts: Counter[int] = Counter()  # frame ID -> frames arrived
         self.latency = Histogram()
         self.deadline_misses = 0
         self.sent = 0
@@ -90,7 +87,6 @@ class Timing:
 
     def arrived(self, frame_id: int, t_s: float) -> None:
         """A frame sent or received at `t_s`."""
-        self.counts[frame_id] += 1
         cycles = self.cycles.get(frame_id)
         if cycles is None:
             layout = MESSAGES.get(frame_id)
