@@ -99,7 +99,7 @@ def _node(netns, verb: str, stalled: bool, *args: str) -> subprocess.Popen:
 def _both(netns, stalled: str) -> tuple[tuple[int, str], tuple[int, str]]:
     """(exit code, stderr) of the ECU and the plant, one of them stalled past the other's timeout."""
     ecu = _node(netns, "ecu", stalled == "ecu", "--quiet")
-    plant = _node(netns, "plant", stalled == "plant", "--duration", "60", "--quiet")
+    plant = _node(netns, "plant", stalled == "plant", "--quiet")  # the whole cycle: still running at 6 s
     try:
         out = [(p.wait(timeout=120), p.communicate()[1]) for p in (ecu, plant)]
     finally:
