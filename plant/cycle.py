@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import re
 import stat
@@ -60,6 +61,12 @@ class Cycle:
     @property
     def duration_s(self) -> float:
         return float(self.time_s[-1])
+
+    @property
+    def sha(self) -> str:
+        """The first 16 hex digits of the SHA-256 of its samples (float64): the trace as a run drove it."""
+        t, v = np.asarray(self.time_s, dtype="<f8"), np.asarray(self.speed_kmh, dtype="<f8")
+        return hashlib.sha256(t.tobytes() + v.tobytes()).hexdigest()[:16]
 
     @property
     def distance_km(self) -> float:

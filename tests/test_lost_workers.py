@@ -135,12 +135,10 @@ def test_the_journal_of_another_campaign_is_refused_naming_what_differs(tmp_path
     assert "another batch's journal (its tasks differ from this command's)" in capsys.readouterr().err
 
 
-def test_a_scheduler_lost_mid_campaign_is_one_line_keeps_the_verdicts_so_far_and_resume_finishes(
-    whole_campaign, tmp_path, capsys
-):
+def _with_the_scheduler_killed(args: list[str], journal: Path) -> int:
+    """`args` on a one-worker cluster whose scheduler is SIGKILLed once the journal holds one result."""
     from distributed import Client
 
-    journal = tmp_path / "j.jsonl"
     with local_cluster(1) as address:
         with Client(address, timeout=30, set_as_default=False) as client:
             scheduler_pid = client.run_on_scheduler(os.getpid)
@@ -148,19 +146,44 @@ def test_a_scheduler_lost_mid_campaign_is_one_line_keeps_the_verdicts_so_far_and
         def kill_when_one_is_kept() -> None:
             deadline = time.monotonic() + 300
             while time.monotonic() < deadline:
-                if journal.exists() and journal.read_text().count("\n") >= 2:  # the header and one verdict
+                if journal.exists() and journal.read_text().count("\n") >= 2:  # the header and one result
                     os.kill(scheduler_pid, signal.SIGKILL)
                     return
                 time.sleep(0.05)
 
         killer = threading.Thread(target=kill_when_one_is_kept, daemon=True)
         killer.start()
-        code = main([*CAMPAIGN, "--scheduler", address, "--out", str(journal)])
+        code = main([*args, "--scheduler", address])
         killer.join(30)
+    return code
+
+
+def test_a_scheduler_lost_mid_campaign_is_one_line_keeps_the_verdicts_so_far_and_resume_finishes(
+    whole_campaign, tmp_path, capsys
+):
+    journal = tmp_path / "j.jsonl"
+    code = _with_the_scheduler_killed([*CAMPAIGN, "--out", str(journal)], journal)
     err = capsys.readouterr().err
     kept = journal.read_text().count("\n") - 1
     assert code == 3 and len(err.strip().splitlines()) == 1, err
-    assert f"lost the Dask scheduler {address}" in err and f"{kept} of 6 scenarios kept in {journal}" in err
+    assert "lost the Dask scheduler tcp://" in err and f"{kept} of 6 scenarios kept in {journal}" in err
     assert 1 <= kept < 6
     assert main([*CAMPAIGN, "--workers", "1", "--resume", str(journal)]) == 0
     assert json.loads(capsys.readouterr().out) == whole_campaign[0]
+
+
+def test_a_scheduler_lost_mid_sweep_is_one_line_keeps_the_rows_so_far_and_resume_writes_the_whole_table(
+    tmp_path, capsys
+):
+    sweep = ["sweep", "--soc0", "0.2:0.5:0.1", "--duration", "300", "--quiet"]
+    assert main([*sweep, "--workers", "1", "--out", str(tmp_path / "here.csv")]) == 0
+    journal = tmp_path / "j.jsonl"
+    code = _with_the_scheduler_killed([*sweep, "--journal", str(journal), "--out", str(tmp_path / "x.csv")], journal)
+    err = capsys.readouterr().err
+    kept = journal.read_text().count("\n") - 1
+    assert code == 3 and len(err.strip().splitlines()) == 1, err
+    assert f"{kept} of 12 runs kept in {journal}: --resume {journal} runs the rest" in err
+    assert 1 <= kept < 12 and not (tmp_path / "x.csv").exists()
+    assert main([*sweep, "--workers", "1", "--resume", str(journal), "--out", str(tmp_path / "resumed.csv")]) == 0
+    assert (tmp_path / "resumed.csv").read_text() == (tmp_path / "here.csv").read_text()
+    assert sorted(e["index"] for e in _lines(journal)[1:]) == list(range(12))  # each run once

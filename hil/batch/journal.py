@@ -3,7 +3,8 @@ batch stopped midway (a lost Dask scheduler, a kill, Ctrl-C) keeps what it finis
 FILE`) so that a rerun runs only the rest.
 
 Line 1 is the header, `{"journal": KIND, "batch": {...}}`: what decides the batch's tasks and their results
-(its cycle, vehicle, controller, bus, and every task's label in order). Each further line is one finished task,
+(its cycle, vehicle, controller, bus, the code that computes them: `code_version`, and every task's label in
+order). Each further line is one finished task,
 `{"index": I, "label": "...", "result": {...}}`, handed to the operating system as it is written. Resuming, the
 header must be this batch's (else one line says what differs); a torn last line (a writer killed mid-line) is left
 out and written again; a task's line whose label is not the batch's I-th is a damaged journal.
@@ -11,13 +12,16 @@ out and written again; a task's line whose label is not the batch's I-th is a da
 
 from __future__ import annotations
 
+import hashlib
 import json
 import stat
 from collections.abc import Mapping, Sequence
+from functools import cache
 from pathlib import Path
 from typing import IO, Any
 
 MAX_BYTES = 256 * 1024 * 1024  # a journal larger than this is not one the bench wrote
+PACKAGES = ("dbc", "firmware_model", "hil", "plant")  # the code a result depends on (its data files too)
 
 
 class JournalError(ValueError):
@@ -29,12 +33,31 @@ def _normal(value: Any) -> Any:
     return json.loads(json.dumps(value))
 
 
+@cache
+def code_version() -> str:
+    """The package's version and a digest of every file of its packages: a journal written by other code (an
+    upgrade, an edit) is not resumed, since its results need not equal this code's."""
+    from importlib import metadata
+
+    root = Path(__file__).resolve().parents[2]
+    digest = hashlib.sha256()
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    try:
+        version = metadata.version("shuttle-hil")
+    except metadata.PackageNotFoundError:  # run from a source tree that is not installed
+        version = "source"
+    return f"{version}+{digest.hexdigest()[:16]}"
+
+
 class Journal:
     """The journal of one batch at `path`: new (`resume` False: any file there is replaced) or resumed."""
 
     def __init__(self, path: Path, kind: str, batch: Mapping[str, Any], labels: Sequence[str], resume: bool) -> None:
         self.path = path
-        self.header = {"journal": kind, "batch": _normal({**batch, "tasks": list(labels)})}
+        self.header = {"journal": kind, "batch": _normal({**batch, "code": code_version(), "tasks": list(labels)})}
         self.done: dict[int, Any] = _read(path, self.header, list(labels)) if resume else {}
         self._file: IO[str] = _open(path, resume)
         if not resume:
@@ -115,4 +138,3 @@ def _parse(path: Path, line_no: int, raw: bytes) -> dict[str, Any]:
     if not isinstance(doc, dict):
         raise JournalError(f"--resume {path}:{line_no}: not a JSON object")
     return doc
-

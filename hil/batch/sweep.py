@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,6 +67,12 @@ class Point:
     controller: str
     tables: str
     strategy: str
+
+    @property
+    def label(self) -> str:
+        """Every axis, numbers exactly (a retry note's and a journal's name for the run)."""
+        return (f"{self.vehicle} {self.cycle} SOC {self.soc0!r} aux {self.aux_w!r} W R {self.battery_r_mohm!r} mOhm "
+                f"{self.idle_loss} {self.controller} {self.tables} {self.strategy}")  # fmt: skip
 
     @property
     def group(self) -> tuple:
@@ -148,8 +154,11 @@ def run(
     executor: Executor | DaskExecutor,
     progress: Callable[[], None] | None = None,
     on_retry: Callable[[Task, str], None] | None = None,
+    done: Mapping[int, dict[str, Any]] | None = None,
+    on_result: Callable[[int, str, dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Every point of the grid, in the grid's order, with `benefit_pct`."""
+    """Every point of the grid, in the grid's order, with `benefit_pct`. `done`: the rows of points already run,
+    by index (a resumed sweep, `hil.batch.journal`): not run again; `on_result(i, label, row)` as each finishes."""
     from hil.ecu.fixed_controller import calibration_for
     from plant.gamma_tables import table_format
     from plant.table_cost import resolution
@@ -162,11 +171,15 @@ def run(
             cal = calibration_for(params_for(vehicle, r_mohm), idle, maps[name], fmt)
             cals[(name, r_mohm, idle, tables)] = cal
     points = grid.points()
-    tasks = [Task(f"{p.vehicle} {p.cycle} SOC {p.soc0:g} {p.strategy} {p.controller} {p.tables}", (p,))
-             for p in points]  # fmt: skip
-    rows: list[dict[str, Any] | None] = [None] * len(points)
-    for i, row in executor.run(_run, Shared(grid.vehicles, grid.cycles, maps, cals), tasks, on_retry):
+    done = done or {}
+    rows: list[dict[str, Any] | None] = [done.get(i) for i in range(len(points))]
+    todo = [i for i in range(len(points)) if i not in done]
+    tasks = [Task(points[i].label, (points[i],)) for i in todo]
+    for j, row in executor.run(_run, Shared(grid.vehicles, grid.cycles, maps, cals), tasks, on_retry):
+        i = todo[j]
         rows[i] = row
+        if on_result is not None:
+            on_result(i, points[i].label, row)
         if progress is not None:
             progress()
     uniform = {p.group: rows[i] for i, p in enumerate(points) if p.strategy == "uniform"}

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from hil.cli import options
+from hil.cli import journaling, options
 from hil.cli.main import EXIT_OK, EXIT_VIOLATION, PROG, UsageError
 
 
@@ -29,34 +28,18 @@ def register(sub) -> None:
     options.add_executor(p)
     options.add_firmware(p)
     options.add_vehicle(p)
-    p.add_argument(
-        "--out", type=Path, metavar="FILE",
-        help="each scenario's verdict appended to FILE (JSON Lines) as it finishes: a campaign stopped midway (a "
-        "lost scheduler, a kill) keeps them",
-    )  # fmt: skip
-    p.add_argument(
-        "--resume", type=Path, metavar="FILE",
-        help="go on with the campaign whose --out FILE this is: run only the scenarios it lacks, appending them",
-    )  # fmt: skip
+    journaling.add(p, "--out", "scenario")
     options.add_json(p)
     options.add_quiet(p)
 
 
 def _journal(args: argparse.Namespace, cycle, params, scenarios):
-    """The campaign's journal (`hil.batch.journal`) that --out or --resume names, or None."""
-    from hil.batch.journal import Journal
+    """The campaign's journal that --out or --resume names, or None."""
     from hil.faults import campaign
 
-    if args.out is not None and args.resume is not None:
-        raise UsageError(f"{PROG}: --resume FILE goes on writing FILE: give it without --out")
-    path = args.resume or args.out
-    if path is None:
-        return None
-    if args.out is not None:
-        options.output_file("--out", args.out)
     batch = {"cycle": cycle.name, "duration_s": cycle.duration_s, "vehicle": params.sha, "controller": args.controller,
              "bus": "fd+secoc" if args.secoc else "fd" if args.fd else "classical"}  # fmt: skip
-    return Journal(path, "faults", batch, [campaign.label(s) for s in scenarios], resume=args.resume is not None)
+    return journaling.open_journal(args, "--out", "faults", batch, [campaign.label(s) for s in scenarios])
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,7 +47,6 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from firmware_model.secoc_port import FdBus
-    from hil.batch.executor import ClusterError
     from hil.ecu.fixed_controller import build_vcu
     from hil.faults import campaign
     from hil.report import campaign_table
@@ -89,24 +71,18 @@ def run(args: argparse.Namespace) -> int:
     quiet = args.quiet or args.json
     executor = options.executor(args)
     try:
-        with tqdm(total=len(scenarios), initial=len(journal.done) if journal else 0, desc="faults", unit="run",
-                  disable=True if quiet else None) as bar:  # fmt: skip
+        with journaling.kept(journal, len(scenarios), "scenario") as record, tqdm(
+            total=len(scenarios), initial=len(journal.done) if journal else 0, desc="faults", unit="run",
+            disable=True if quiet else None,
+        ) as bar:  # fmt: skip
             firmware = build_vcu(args.controller, "paper", params, None)
             report = campaign.campaign(
                 cycle, scenarios, executor, bar.update, firmware, on_retry=options.retry_note, params=params, fd=fd,
                 done=journal.done if journal else None,
-                on_result=(lambda i, verdict: journal.add(i, campaign.label(scenarios[i]), verdict)) if journal
-                else None,
+                on_result=(lambda i, verdict: record(i, campaign.label(scenarios[i]), verdict)) if record else None,
             )  # fmt: skip
-    except ClusterError as exc:
-        if journal is None:
-            raise
-        raise ClusterError(f"{exc}; {len(journal.done)} of {len(scenarios)} scenarios kept in {journal.path}: "
-                           f"--resume {journal.path} runs the rest") from None  # fmt: skip
     finally:
         executor.close()
-        if journal is not None:
-            journal.close()
     if args.json:
         options.print_json(report, "faults")
     else:

@@ -7,7 +7,7 @@ import argparse
 import math
 from pathlib import Path
 
-from hil.cli import options
+from hil.cli import journaling, options
 from hil.cli.main import EXIT_OK, PROG, UsageError
 
 MAX_POINTS = 100_000
@@ -44,6 +44,7 @@ def register(sub) -> None:
     )  # fmt: skip
     p.add_argument("--out", type=Path, help="the table: .csv or .parquet (default: a summary on stdout only)")
     p.add_argument("--figure", type=Path, help="a PNG of the benefit against SOC, per cycle and convention")
+    journaling.add(p, "--journal", "run")
     options.add_executor(p)
     options.add_quiet(p)
 
@@ -143,11 +144,17 @@ def run(args: argparse.Namespace) -> int:
         if path is not None:
             options.output_file(flag, path)  # before any run, so that a refusal writes nothing
     grid = _grid(args)
+    points = grid.points()
+    batch = {"vehicles": {name: v.sha for name, v in grid.vehicles.items()},
+             "cycles": {name: c.sha for name, c in grid.cycles.items()}}  # fmt: skip
+    journal = journaling.open_journal(args, "--journal", "sweep", batch, [p.label for p in points])
     executor = options.executor(args)
     try:
-        total = len(grid.points())
-        with tqdm(total=total, desc="sweep", unit="run", disable=True if args.quiet else None) as bar:
-            rows = sweep.run(grid, executor, bar.update, options.retry_note)
+        with journaling.kept(journal, len(points), "run") as record, tqdm(
+            total=len(points), initial=len(journal.done) if journal else 0, desc="sweep", unit="run",
+            disable=True if args.quiet else None,
+        ) as bar:  # fmt: skip
+            rows = sweep.run(grid, executor, bar.update, options.retry_note, journal.done if journal else None, record)
     finally:
         executor.close()
     if args.out is not None:

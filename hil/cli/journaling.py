@@ -1,0 +1,56 @@
+"""A batch verb's journal flags (`faults --out`, `sweep --journal`; both `--resume`): each result appended to a
+JSON Lines file as it finishes (`hil.batch.journal`), and a batch that stopped midway gone on with."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from hil.cli import options
+from hil.cli.main import PROG, UsageError
+
+
+def add(p: argparse.ArgumentParser, flag: str, noun: str) -> None:
+    """`flag FILE` (the journal written) and `--resume FILE` (one gone on with); `noun`: what a task is."""
+    p.add_argument(
+        flag, type=Path, metavar="FILE", dest="journal",
+        help=f"each {noun}'s result appended to FILE (JSON Lines) as it finishes: a batch stopped midway (a lost "
+        "scheduler, a kill) keeps them",
+    )  # fmt: skip
+    p.add_argument(
+        "--resume", type=Path, metavar="FILE",
+        help=f"go on with the batch whose {flag} FILE this is: run only the {noun}s it lacks, appending them",
+    )  # fmt: skip
+
+
+def open_journal(args: argparse.Namespace, flag: str, kind: str, batch: Mapping[str, Any], labels: Sequence[str]):
+    """The journal that `flag` or --resume names (checked before any work), or None."""
+    from hil.batch.journal import Journal
+
+    if args.journal is not None and args.resume is not None:
+        raise UsageError(f"{PROG}: --resume FILE goes on writing FILE: give it without {flag}")
+    if args.journal is not None:
+        options.output_file(flag, args.journal)
+    path = args.resume or args.journal
+    return None if path is None else Journal(path, kind, batch, labels, resume=args.resume is not None)
+
+
+@contextmanager
+def kept(journal, total: int, noun: str) -> Iterator[Callable[[int, str, Any], None] | None]:
+    """Around the batch: yields what records a result (None without a journal); a lost scheduler's error says what
+    the journal kept and how to go on; the journal is closed whatever happens."""
+    from hil.batch.executor import ClusterError
+
+    try:
+        yield None if journal is None else journal.add
+    except ClusterError as exc:
+        if journal is None:
+            raise
+        raise ClusterError(f"{exc}; {len(journal.done)} of {total} {noun}s kept in {journal.path}: "
+                           f"--resume {journal.path} runs the rest") from None  # fmt: skip
+    finally:
+        if journal is not None:
+            journal.close()
