@@ -6,7 +6,6 @@ import csv
 import hashlib
 import math
 import re
-import stat
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -14,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from plant.bounded_read import RefusedFileError, read_regular
 from plant.params import DT_S
 
 HEADER = ["time_s", "speed_kmh"]
@@ -136,22 +136,14 @@ MAX_FILE_BYTES = 64 << 20  # a cycle file: 10 hours at 10 Hz is a few MB; beyond
 
 
 def load_file(path: str | Path) -> Cycle:
-    """A cycle from a regular file of at most MAX_FILE_BYTES (a device, a FIFO or a directory is refused before it
-    is opened, so /dev/zero is not read forever)."""
+    """A cycle from a regular file of at most MAX_FILE_BYTES (`plant.bounded_read`)."""
     p = Path(path)
     try:
-        info = p.stat()
-        if not stat.S_ISREG(info.st_mode):
-            raise CycleError(f"cycle file {p}: not a regular file")
-        if info.st_size > MAX_FILE_BYTES:
-            raise CycleError(f"cycle file {p}: {info.st_size} bytes, more than a cycle ({MAX_FILE_BYTES} at most)")
-        with p.open("rb") as f:
-            data = f.read(MAX_FILE_BYTES + 1)
-        if len(data) > MAX_FILE_BYTES:
-            raise CycleError(f"cycle file {p}: more than a cycle ({MAX_FILE_BYTES} bytes at most)")
-        text = data.decode("utf-8")
+        text = read_regular(p, MAX_FILE_BYTES, "a cycle file").decode("utf-8")
     except FileNotFoundError:
         raise CycleError(f"cycle file not found: {p}") from None
+    except RefusedFileError as exc:
+        raise CycleError(f"cycle file {p}: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CycleError(f"cannot read cycle file {p}: {exc}") from None
     return parse(text, p.name)

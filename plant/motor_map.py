@@ -27,6 +27,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from plant.bounded_read import RefusedFileError, read_regular
+
+MAX_FILE_BYTES = 64 << 20  # a measured map at 50 rpm x 1 Nm x 10 voltages is a few MB
 SPEED_STEP_RPM = 50.0  # the loss maps' speed step (`plant.maps`), here where the vehicle file can check it
 LOSS_HEADERS = (["speed_rpm", "torque_nm", "vdc_v", "loss_w"], ["speed_rpm", "torque_nm", "vdc_v", "efficiency"])
 ENVELOPE_HEADER = ["speed_rpm", "vdc_v", "max_motoring_nm", "max_generating_nm"]
@@ -50,9 +53,11 @@ class MotorTable(NamedTuple):
 
 def _rows(path: Path, headers: tuple[list[str], ...]) -> tuple[list[str], list[tuple[int, list[float]]]]:
     try:
-        data = path.read_bytes()
+        data = read_regular(path, MAX_FILE_BYTES, "a motor table")
     except FileNotFoundError:
         raise MotorMapError(f"motor table not found: {path}") from None
+    except RefusedFileError as exc:
+        raise MotorMapError(f"motor table {path}: {exc}") from None
     except OSError as exc:
         raise MotorMapError(f"cannot read motor table {path}: {exc.strerror}") from None
     if data.startswith(b"\xef\xbb\xbf"):

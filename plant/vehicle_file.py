@@ -23,9 +23,11 @@ import numpy as np
 
 from plant import motor_map
 from plant import params as pp
+from plant.bounded_read import RefusedFileError, read_regular
 from plant.motor_map import SPEED_STEP_RPM
 
 SCHEMA = 2
+MAX_FILE_BYTES = 1 << 20  # a vehicle file is a few kB: beyond this it is not one
 # schema 1 had no [driveline] driven_axles, motors_per_axle: its one layout, a motor in each wheel, read as such
 SCHEMA_1_DRIVELINE = {"driven_axles": "both", "motors_per_axle": 2}
 NAME = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")
@@ -69,9 +71,11 @@ def load(ref: str | Path) -> VehicleSpec:
     if isinstance(ref, Path) or is_path(text_ref):
         path = Path(ref)
         try:
-            data = path.read_bytes()
+            data = read_regular(path, MAX_FILE_BYTES, "a vehicle file")
         except FileNotFoundError:
             raise VehicleFileError(f"vehicle file not found: {path}") from None
+        except RefusedFileError as exc:
+            raise VehicleFileError(f"vehicle file {path}: {exc}") from None
         except OSError as exc:
             raise VehicleFileError(f"cannot read vehicle file {path}: {exc.strerror}") from None
         return parse(data, str(path), path.parent)

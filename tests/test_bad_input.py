@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -89,6 +90,39 @@ def test_what_is_not_a_regular_cycle_file_or_is_too_big_is_refused_without_readi
                          (tmp_path, "not a regular file"), (big, "more than a cycle")):  # fmt: skip
         code, _out, err = _run(capsys, "sim", "--cycle-file", str(path))
         assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and needle in err, err
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ["sim", "--vehicle", "{f}"],
+        ["sim", "--vehicle", "{d}/mapped.toml"],
+        ["report", "--faults-json", "{f}", "--out", "{d}/r"],
+        ["diag", "--description", "{f}", "--read-dtc"],
+    ],
+    ids=["vehicle_file", "motor_table", "campaign_json", "diag_description"],
+)
+@pytest.mark.parametrize("kind", ["device", "fifo"])
+def test_every_file_a_user_names_that_is_not_a_regular_file_is_refused_without_reading_it(
+    capsys, tmp_path, flags, kind
+):
+    """`--vehicle /dev/zero` was read until the process held all the memory it could get, as the cycle was: a
+    vehicle file, the motor table it names, a campaign report and a diagnostic description are read through
+    `plant.bounded_read` (a device or a FIFO refused before it is opened: a FIFO with no writer would block)."""
+    import os
+    import shutil
+
+    from plant import vehicle_file
+
+    path = "/dev/zero" if kind == "device" else str(tmp_path / "fifo")
+    if kind == "fifo":
+        os.mkfifo(path)
+    source = Path(vehicle_file.__file__).parent / "data" / "vehicles" / "shuttle-pm25.toml"
+    text = source.read_text().replace('"mc_pm25_loss.csv"', f'"{path}"')
+    shutil.copy(source.parent / "mc_pm25_envelope.csv", tmp_path)
+    (tmp_path / "mapped.toml").write_text(text)
+    code, _out, err = _run(capsys, *(f.format(f=path, d=tmp_path) for f in flags))
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and "not a regular file" in err, err
 
 
 def test_a_cycle_file_with_a_byte_order_mark_is_read(capsys, tmp_path):  # D18

@@ -69,12 +69,14 @@ def test_clear_one_then_all_and_read_dids_and_write_the_strategy(ecu, capsys):
     [
         (["--clear-dtc", "U9999-00"], EXIT_BAD_INPUT, "no DTC 'U9999-00'"),
         (["--read-did", "colour"], EXIT_BAD_INPUT, "no data identifier 'colour'"),
-        (["--read-did", "soc", "--description", "/dev/null"], EXIT_BAD_INPUT, "not JSON"),
+        (["--read-did", "soc", "--description", "{d}/empty.json"], EXIT_BAD_INPUT, "not JSON"),
+        (["--read-did", "soc", "--description", "/dev/null"], EXIT_BAD_INPUT, "not a regular file"),
     ],
 )
-def test_a_wrong_request_is_one_line(ecu, capsys, argv, code, message):
+def test_a_wrong_request_is_one_line(ecu, capsys, tmp_path, argv, code, message):
     _, bus = ecu
-    assert main(["diag", *bus, *argv]) == code
+    (tmp_path / "empty.json").write_bytes(b"")
+    assert main(["diag", *bus, *(a.format(d=tmp_path) for a in argv)]) == code
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
 

@@ -73,7 +73,7 @@ def test_what_is_not_a_regular_key_file_is_refused_without_reading_it(tmp_path):
         with pytest.raises(KeyFileError, match="not a regular file"):
             load_keys(__import__("pathlib").Path("/dev/zero"))
     big = key_file(tmp_path, key_file_text(KEYS) + "#" * 70_000 + "\n")
-    with pytest.raises(KeyFileError, match="not a key file"):
+    with pytest.raises(KeyFileError, match="more than a key file holds"):
         load_keys(big)
 
 

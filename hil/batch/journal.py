@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import stat
 from collections.abc import Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import IO, Any
+
+from plant.bounded_read import RefusedFileError, read_regular
 
 MAX_BYTES = 256 * 1024 * 1024  # a journal larger than this is not one the bench wrote
 PACKAGES = ("dbc", "firmware_model", "hil", "plant")  # the code a result depends on (its data files too)
@@ -96,15 +97,11 @@ def _drop_torn_line(path: Path) -> None:
 def _read(path: Path, header: dict[str, Any], labels: list[str]) -> dict[int, Any]:
     """The results a journal holds, by task index; a file that is not this batch's journal is one line."""
     try:
-        info = path.stat()
+        data = read_regular(path, MAX_BYTES, "a journal")
+    except RefusedFileError as exc:
+        raise JournalError(f"--resume {path}: {exc}") from None
     except OSError as exc:
         raise JournalError(f"--resume {path}: {exc.strerror}") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise JournalError(f"--resume {path}: not a regular file")
-    if info.st_size > MAX_BYTES:
-        raise JournalError(f"--resume {path}: {info.st_size} bytes, more than a journal holds ({MAX_BYTES})")
-    with path.open("rb") as f:
-        data = f.read(MAX_BYTES + 1)
     whole = data.split(b"\n")[:-1]  # what follows the last newline is a torn line: written again
     if not whole:
         raise JournalError(f"--resume {path}: empty (no header line)")

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from firmware_model.secoc import KEY_BYTES
 from firmware_model.wire_layout import SECOC_SENDERS
+from plant.bounded_read import RefusedFileError, read_regular
 
 MAX_BYTES = 64 * 1024  # a key file is a few hundred bytes: anything bigger is not one
 
@@ -33,20 +34,16 @@ class KeyFileError(ValueError):
 def load_keys(path: Path) -> dict[str, bytes]:
     """Sender -> 16-byte key, every sender of `SECOC_SENDERS`."""
     try:
-        info = os.stat(path)
+        data = read_regular(path, MAX_BYTES, "a key file")
+        mode = stat.S_IMODE(os.stat(path).st_mode)
+    except RefusedFileError as exc:
+        raise KeyFileError(f"SecOC key file {path}: {exc}") from None
     except OSError as exc:
         raise KeyFileError(f"SecOC key file {path}: {exc.strerror}") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise KeyFileError(f"SecOC key file {path}: not a regular file")
-    if info.st_mode & 0o077:
-        raise KeyFileError(f"SecOC key file {path}: readable by others (mode {stat.S_IMODE(info.st_mode):04o}): "
-                           f"chmod 600 {path}")  # fmt: skip
-    if info.st_size > MAX_BYTES:
-        raise KeyFileError(f"SecOC key file {path}: {info.st_size} bytes, not a key file (at most {MAX_BYTES})")
+    if mode & 0o077:
+        raise KeyFileError(f"SecOC key file {path}: readable by others (mode {mode:04o}): chmod 600 {path}")
     try:
-        doc = tomllib.loads(path.read_bytes()[:MAX_BYTES].decode("utf-8"))
-    except OSError as exc:
-        raise KeyFileError(f"SecOC key file {path}: {exc.strerror}") from None
+        doc = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise KeyFileError(f"SecOC key file {path}: not TOML ({exc})") from None
     table = doc.get("keys")

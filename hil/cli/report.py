@@ -11,6 +11,8 @@ from hil.cli import options
 from hil.cli.compare import compare_runs
 from hil.cli.main import EXIT_OK, PROG, UsageError
 
+MAX_CAMPAIGN_BYTES = 256 << 20  # a `faults --json` report of the whole matrix is some 100 kB
+
 
 def register(sub) -> None:
     p = options.command(
@@ -118,9 +120,10 @@ def _sweep(args: argparse.Namespace, cycle, params) -> list[dict]:
 def _read_campaign(path: Path) -> dict:
     """A `faults --json` report, checked row by row."""
     from hil.report import campaign_table
+    from plant.bounded_read import read_regular
 
     try:
-        faults = json.loads(path.read_text(encoding="utf-8"))
+        faults = json.loads(read_regular(path, MAX_CAMPAIGN_BYTES, "a campaign report"))
         campaign_table.check(faults)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise UsageError(f"{PROG} report: cannot read the campaign JSON {path}: {exc}") from None

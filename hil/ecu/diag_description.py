@@ -13,8 +13,10 @@ from dbc import transport_ids
 from dbc.scaling import Scales, database
 from firmware_model import diag
 from firmware_model.calib import Calibration
+from plant.bounded_read import RefusedFileError, read_regular
 
 FORMAT = "shuttle-hil diagnostic description 1"
+MAX_BYTES = 16 << 20  # a description is some 10 kB: beyond this it is not one
 KEY_ALGORITHM = ("seed_key_v1: k = seed xor secret; twice k = (k xor k >> 16) * 0x045D9F3B mod 2^32; "
                  "key = k xor k >> 16; seed and key big-endian")  # fmt: skip
 
@@ -70,7 +72,9 @@ def write(cal: Calibration, path: Path) -> None:
 def load(path: Path) -> dict[str, Any]:
     """A description file, checked for what a tester needs (DescriptionError otherwise)."""
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(read_regular(path, MAX_BYTES, "a description"))
+    except RefusedFileError as exc:
+        raise DescriptionError(f"{path}: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise DescriptionError(f"{path}: cannot be read ({exc.__class__.__name__})") from None
     except json.JSONDecodeError as exc:
