@@ -88,6 +88,23 @@ def test_a_task_that_fails_twice_stops_the_batch_and_names_itself(where, in_proc
         list(_executors(in_process_cluster)[where].run(always_fails, None, TASKS[:3]))
 
 
+def test_the_dask_clients_log_is_silenced_only_while_an_executor_is_open(in_process_cluster):
+    """A lost scheduler's reconnection lines are the executor's to word (one line); the process's own logging
+    of distributed.client is back as it was once the executor closes."""
+    import logging
+
+    log = logging.getLogger("distributed.client")
+    before = log.level
+    log.setLevel(logging.INFO)
+    try:
+        executor = DaskExecutor(in_process_cluster.scheduler)
+        assert log.level == logging.CRITICAL
+        executor.close()
+        assert log.level == logging.INFO
+    finally:
+        log.setLevel(before)
+
+
 def test_a_pool_batch_stopped_midway_leaves_no_worker_process():
     import multiprocessing
 

@@ -156,10 +156,16 @@ class DaskExecutor:
             raise ClusterError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
         self.scheduler = scheduler
         # a lost scheduler: the client logs its reconnection attempts, then cancels every future; `run` says so
-        logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
+        # (silenced while this executor is open, the level the process had restored at `close`)
+        self._client_log = logging.getLogger("distributed.client")
+        self._client_level = self._client_log.level
+        self._client_log.setLevel(logging.CRITICAL)
 
     def close(self) -> None:
-        self.client.close()
+        try:
+            self.client.close()
+        finally:
+            self._client_log.setLevel(self._client_level)
 
     def run(
         self, fn: Fn, shared: Any, tasks: Sequence[Task], on_retry: Callable[[Task, str], None] | None = None

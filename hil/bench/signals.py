@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from typing import NoReturn
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_TERMINATED: list[bool] = []  # SIGTERM came (in this process, since `reset`)
+_terminated = False  # SIGTERM came (in this process, since `reset`); a plain flag: no lock in a handler
 
 
 class Terminated(KeyboardInterrupt):
@@ -23,22 +23,24 @@ class Terminated(KeyboardInterrupt):
 
 def terminate() -> NoReturn:
     """SIGTERM's handler's part: remember it, and raise Terminated where the program is."""
-    _TERMINATED.append(True)
+    global _terminated
+    _terminated = True
     raise Terminated
 
 
 def terminated() -> bool:
-    return bool(_TERMINATED)
+    return _terminated
 
 
 def reset() -> None:
     """A command's start (`hil.cli.main.main`, which may run several times in one process)."""
-    _TERMINATED.clear()
+    global _terminated
+    _terminated = False
 
 
 def check() -> None:
     """At a step's end: a SIGTERM whose exception was lost raised again, here where nothing swallows it."""
-    if _TERMINATED:
+    if _terminated:
         raise Terminated
 
 
