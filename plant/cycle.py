@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from plant.bounded_read import RefusedFileError, read_regular
 from plant.params import DT_S
+from plant.user_files import RefusedFileError, read_regular
 
 HEADER = ["time_s", "speed_kmh"]
 SHIPPED = {
@@ -136,7 +136,7 @@ MAX_FILE_BYTES = 64 << 20  # a cycle file: 10 hours at 10 Hz is a few MB; beyond
 
 
 def load_file(path: str | Path) -> Cycle:
-    """A cycle from a regular file of at most MAX_FILE_BYTES (`plant.bounded_read`)."""
+    """A cycle from a regular file of at most MAX_FILE_BYTES (`plant.user_files`)."""
     p = Path(path)
     try:
         text = read_regular(p, MAX_FILE_BYTES, "a cycle file").decode("utf-8")

@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from plant.bounded_read import RefusedFileError, read_regular
+from plant.user_files import RefusedFileError, read_regular
 
 MAX_FILE_BYTES = 64 << 20  # a measured map at 50 rpm x 1 Nm x 10 voltages is a few MB
 SPEED_STEP_RPM = 50.0  # the loss maps' speed step (`plant.maps`), here where the vehicle file can check it

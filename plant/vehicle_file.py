@@ -23,8 +23,8 @@ import numpy as np
 
 from plant import motor_map
 from plant import params as pp
-from plant.bounded_read import RefusedFileError, read_regular
 from plant.motor_map import SPEED_STEP_RPM
+from plant.user_files import RefusedFileError, read_regular
 
 SCHEMA = 2
 MAX_FILE_BYTES = 1 << 20  # a vehicle file is a few kB: beyond this it is not one

@@ -108,7 +108,7 @@ def test_every_file_a_user_names_that_is_not_a_regular_file_is_refused_without_r
 ):
     """`--vehicle /dev/zero` was read until the process held all the memory it could get, as the cycle was: a
     vehicle file, the motor table it names, a campaign report and a diagnostic description are read through
-    `plant.bounded_read` (a device or a FIFO refused before it is opened: a FIFO with no writer would block)."""
+    `plant.user_files` (a device or a FIFO refused before it is opened: a FIFO with no writer would block)."""
     import os
     import shutil
 

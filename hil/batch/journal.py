@@ -19,7 +19,7 @@ from functools import cache
 from pathlib import Path
 from typing import IO, Any
 
-from plant.bounded_read import RefusedFileError, read_regular
+from plant.user_files import RefusedFileError, read_regular
 
 MAX_BYTES = 256 * 1024 * 1024  # a journal larger than this is not one the bench wrote
 PACKAGES = ("dbc", "firmware_model", "hil", "plant")  # the code a result depends on (its data files too)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from firmware_model.secoc import KEY_BYTES
 from firmware_model.wire_layout import SECOC_SENDERS
-from plant.bounded_read import RefusedFileError, read_regular
+from plant.user_files import RefusedFileError, read_regular
 
 MAX_BYTES = 64 * 1024  # a key file is a few hundred bytes: anything bigger is not one
 

@@ -8,7 +8,6 @@ time is seconds from the run's start; the MDF's start time is the log's wall-clo
 
 from __future__ import annotations
 
-import os
 from collections import defaultdict
 from datetime import UTC, datetime
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 from dbc.fd import database as fd_database
 from dbc.scaling import UNIT, Scales, database
 from plant.trace import Trace
+from plant.user_files import unwritable
 
 FORMATS = (".mf4", ".parquet", ".csv")
 PLANT_UNITS = {
@@ -35,11 +35,9 @@ def check_signals_path(path: Path) -> None:
     """Before the run: a known suffix, and a directory to write into (not found out after a long run)."""
     if path.suffix.lower() not in FORMATS:
         raise SignalExportError(f"--signals {path}: the suffix must be one of {', '.join(FORMATS)}")
-    if path.is_dir():
-        raise SignalExportError(f"--signals {path} is a directory (name a file)")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir() or not os.access(folder, os.W_OK):
-        raise SignalExportError(f"--signals {path}: no directory {folder} to write into")
+    why = unwritable(path)
+    if why is not None:
+        raise SignalExportError(f"--signals {why}")
 
 
 class FrameRecorder:

@@ -317,13 +317,11 @@ def add_json(p: argparse.ArgumentParser) -> None:
 
 def output_file(flag: str, path: Path) -> Path:
     """An output file checked before any work: not a directory, in a directory that exists and may be written."""
-    import os
+    from plant.user_files import unwritable
 
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise UsageError(f"{PROG}: {flag} {path} is a directory (name a file)")
-    if not folder.is_dir() or not os.access(folder, os.W_OK):
-        raise UsageError(f"{PROG}: {flag} {path}: no directory {folder} to write into")
+    why = unwritable(path)
+    if why is not None:
+        raise UsageError(f"{PROG}: {flag} {why}")
     return path
 
 

@@ -120,7 +120,7 @@ def _sweep(args: argparse.Namespace, cycle, params) -> list[dict]:
 def _read_campaign(path: Path) -> dict:
     """A `faults --json` report, checked row by row."""
     from hil.report import campaign_table
-    from plant.bounded_read import read_regular
+    from plant.user_files import read_regular
 
     try:
         faults = json.loads(read_regular(path, MAX_CAMPAIGN_BYTES, "a campaign report"))

@@ -13,7 +13,7 @@ from dbc import transport_ids
 from dbc.scaling import Scales, database
 from firmware_model import diag
 from firmware_model.calib import Calibration
-from plant.bounded_read import RefusedFileError, read_regular
+from plant.user_files import RefusedFileError, read_regular
 
 FORMAT = "shuttle-hil diagnostic description 1"
 MAX_BYTES = 16 << 20  # a description is some 10 kB: beyond this it is not one

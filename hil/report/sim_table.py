@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import cache
 from typing import Any
 
 from plant import paper
@@ -52,6 +53,7 @@ def paper_run(first: SimResult) -> bool:
     return first.vehicle == "shuttle" and first.cycle == "manhattan"
 
 
+@cache
 def _whole_cycle_steps() -> int:
     from plant.cycle import load_shipped
 

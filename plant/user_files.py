@@ -1,7 +1,8 @@
-"""Reading a file a user names (a cycle, a vehicle, a motor table, a journal, a key file, a report's input, a
-log): a regular file only, refused before it is opened when it is a device, a FIFO or a directory (so that
-`/dev/zero` is not read until the machine runs out of memory), and no more than a bound, even a file that grows
-while it is read."""
+"""Files a user names. Read (a cycle, a vehicle, a motor table, a journal, a key file, a report's input): a
+regular file only, refused before it is opened when it is a device, a FIFO or a directory (so that `/dev/zero`
+is not read until the machine runs out of memory), and no more than a bound, even a file that grows while it is
+read. Written (`--out`, `--signals`, ...): checked before any work, so that a refusal comes first and writes
+nothing."""
 
 from __future__ import annotations
 
@@ -27,3 +28,14 @@ def read_regular(path: Path, max_bytes: int | None, what: str) -> bytes:
     if max_bytes is not None and len(data) > max_bytes:
         raise RefusedFileError(f"more than {what} holds ({max_bytes} bytes at most)")
     return data
+
+
+def unwritable(path: Path) -> str | None:
+    """Why an output file cannot be written, to follow its name ("x is a directory (name a file)", "x: no
+    directory d to write into"), or None."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        return f"{path} is a directory (name a file)"
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        return f"{path}: no directory {folder} to write into"
+    return None
