@@ -1,18 +1,23 @@
-"""Coverage-guided fuzzing of the ECU's C with libFuzzer (clang), under AddressSanitizer and UBSan.
+"""Coverage-guided fuzzing of the ECU's C with libFuzzer (clang), under AddressSanitizer and UBSan, and of the
+plant's side of the wire and the log readers with atheris (libFuzzer for Python).
 
     .venv/bin/python -m bench.fuzz --seconds 3600            # every harness an hour, one after the other
     .venv/bin/python -m bench.fuzz --harness ecu xcp --seconds 600 --jobs 2 --merge   # and keep what it found
     .venv/bin/python -m bench.fuzz --seed-corpus              # (re)write tests/fuzz/corpus from the bench's logs
+    .venv/bin/python -m bench.fuzz --seed-corpus --harness logs   # only that harness's seeds
 
 The harnesses are tests/fuzz/fuzz_<name>.c (each states its input and the invariants it checks): `ecu` (the whole
 application: receive path, E2E, SecOC, mailbox, step, XCP, ISO-TP and UDS), `wire` (the generated unpack and
 range checks), `e2e`, `xcp` (the slave on a guarded memory map), `isotp` (against a model of ISO 15765-2),
-`secoc` (the receiver against a hostile node). Each runs from its committed seed corpus (tests/fuzz/corpus/<name>,
-from bus logs of the bench: `--seed-corpus`) and its regression inputs (tests/fuzz/regressions/<name>: inputs
-that once failed, each run first) with a dictionary of the DBC's frame IDs; what it finds new goes to a scratch
-corpus, never into the committed one. Prints per harness the executions and executions per second, the edges
-covered (of the instrumented edges), the corpus, the peak memory and the findings (a crash, a sanitizer report or
-a broken invariant: its input is kept under out/fuzz/<name>/); exits 1 on a finding.
+`secoc` (the receiver against a hostile node); and tests/fuzz/fuzz_<name>.py: `plant_rx` (the plant's receive
+path and inverters against a hostile VCU), `logs` (`replay`'s readers of every log format). Each runs from its
+committed seed corpus (tests/fuzz/corpus/<name>, from bus logs of the bench: `--seed-corpus`) and its regression
+inputs (tests/fuzz/regressions/<name>: inputs that once failed, each run first) with a dictionary (the DBC's
+frame IDs; the logs harness: the formats' tokens); what it finds new goes to a scratch corpus, added to the
+committed one only with `--merge`. Prints per harness the executions and executions per second, the edges
+covered (of the instrumented edges; a Python harness's total is not known), the corpus, the peak memory and the
+findings (a crash, a sanitizer report, an uncaught Python exception or a broken invariant: its input is kept
+under out/fuzz/<name>/); exits 1 on a finding.
 """
 
 from __future__ import annotations
@@ -47,8 +52,12 @@ SOURCES = {
     "isotp": ("isotp.c",),
     "secoc": ("aes128.c", "cmac.c", "secoc.c"),
 }
-HARNESSES = ("ecu", *SOURCES)
-MAX_LEN = {"ecu": 8192, "xcp": 2048, "isotp": 2048, "secoc": 2048}  # bytes of an input (libFuzzer's -max_len)
+# atheris (Python) harnesses: the plant's side of the wire, the bus log readers `replay` uses
+PY_HARNESSES = ("plant_rx", "logs")
+HARNESSES = ("ecu", *SOURCES, *PY_HARNESSES)
+PACKAGES = ("dbc", "firmware_model", "hil", "plant")  # what a Python harness's planted bug is given a copy of
+# bytes of an input (libFuzzer's -max_len)
+MAX_LEN = {"ecu": 8192, "xcp": 2048, "isotp": 2048, "secoc": 2048, "plant_rx": 8192, "logs": 16384}
 
 
 class FuzzError(RuntimeError):
@@ -98,7 +107,9 @@ def _run(cmd: list[str], what: str) -> None:
 def build(harness: str, out: Path, patch: Callable[[Path], None] | None = None) -> Path:
     """tests/fuzz/fuzz_<harness>.c with the ECU's C (written to out, then given to `patch`: a test plants a bug
     there) as a libFuzzer executable. The SecOC room's comparisons are not traced: the fuzzer is an attacker, who
-    does not see the tag a receiver computes."""
+    does not see the tag a receiver computes. A Python harness (`PY_HARNESSES`): a launcher of its script."""
+    if harness in PY_HARNESSES:
+        return _python_launcher(harness, out, patch)
     from firmware_model.calibration import CALIBRATION
     from hil.ecu.host_c import SECOC_FILES, write_ecu_sources
 
@@ -118,8 +129,47 @@ def build(harness: str, out: Path, patch: Callable[[Path], None] | None = None) 
     return exe
 
 
-def dictionary(path: Path) -> Path:
-    """libFuzzer's dictionary: every frame ID of the DBC as the two little-endian bytes an input gives it."""
+def _python_launcher(harness: str, out: Path, patch: Callable[[Path], None] | None) -> Path:
+    """out/fuzz_<harness>: runs tests/fuzz/fuzz_<harness>.py with this Python; with `patch`, on a copy of the
+    project's packages (out/src, given to `patch`: a test plants a bug there) put first on the path."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = ""
+    if patch is not None:
+        src = out / "src"
+        for package in PACKAGES:  # copy2: the sources' times kept, so numba's cache still holds their kernels
+            shutil.copytree(ROOT / package, src / package, ignore=shutil.ignore_patterns("__pycache__"))
+        patch(src)
+        path = f"PYTHONPATH='{src}' "
+    exe = out / f"fuzz_{harness}"
+    exe.write_text(f"#!/bin/sh\n{path}exec '{sys.executable}' '{HARNESS_DIR / f'fuzz_{harness}.py'}' \"$@\"\n")
+    exe.chmod(0o755)
+    return exe
+
+
+def available(harness: str) -> str | None:
+    """Why this machine cannot run the harness (`missing` for the C ones; atheris for the Python ones), or None."""
+    if harness not in PY_HARNESSES:
+        return missing()
+    try:
+        import atheris  # noqa: F401
+    except ImportError:
+        return "atheris is not installed (pip install atheris)"
+    return None
+
+
+# the logs harness's dictionary: what each format's reader looks for (python-can's readers; SQLite, MDF 4)
+LOG_TOKENS = ("(0.000000) ", " can0 ", "0A0#", "##1", " R", "date Mon Jan 1 00:00:00.000 am 2026", "base hex",
+              "timestamps absolute", "Begin Triggerblock", "End TriggerBlock", " Rx ", " Tx ", " d 8 ", "CANFD",
+              "LOGG", "LOBJ", ";$FILEVERSION=2.1", ";$STARTTIME=", "timestamp,arbitration_id,extended,remote,"
+              "error,dlc,data", "SQLite format 3", "MDF     4.10    ")  # fmt: skip
+
+
+def dictionary(path: Path, harness: str = "ecu") -> Path:
+    """libFuzzer's dictionary: every frame ID of the DBC as the two little-endian bytes an input gives it (the
+    logs harness: `LOG_TOKENS`)."""
+    if harness == "logs":
+        path.write_text("".join(f"t{i}={json.dumps(t)}\n" for i, t in enumerate(LOG_TOKENS)))
+        return path
     ids = sorted({m.frame_id for m in database().messages})
     path.write_text("".join(f'id_{i:03x}="\\x{i & 0xFF:02x}\\x{i >> 8:02x}"\n' for i in ids))
     return path
@@ -145,7 +195,10 @@ def _finding(text: str) -> str | None:
     broken = re.search(r"invariant broken: .*", text)
     if broken:
         return broken.group(0).strip()
-    for line in text.splitlines():
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
+        if "Uncaught Python exception" in line:  # atheris: the exception's own line follows
+            return next((f"uncaught {ln.strip()}" for ln in lines[i + 1 :] if ln.strip()), line.strip())
         if "ERROR: AddressSanitizer" in line or "ERROR: libFuzzer" in line or "runtime error:" in line:
             return line.strip()
     return None
@@ -165,11 +218,12 @@ def fuzz(harness: str, seconds: float, work: Path, keep: Path | None = None,
     seeds = CORPUS_DIR / harness
     cmd = [str(exe), f"-max_total_time={max(1, round(seconds))}", "-print_final_stats=1", "-timeout=10",
            "-rss_limit_mb=2048", f"-max_len={MAX_LEN.get(harness, 512)}", f"-artifact_prefix={artifacts}/",
-           f"-dict={dictionary(work / 'ids.dict')}", *OPTIONS.get(harness, ()), str(scratch)]  # fmt: skip
+           f"-dict={dictionary(work / f'{harness}.dict', harness)}", *OPTIONS.get(harness, ()),
+           str(scratch)]  # fmt: skip
     cmd += [str(seeds)] if seeds.is_dir() else []
     cmd += [str(p) for p in [REGRESSION_DIR / harness] if p.is_dir()]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    text = proc.stderr
+    text = proc.stderr + proc.stdout  # atheris prints an uncaught exception to stdout
     counters = re.search(r"INFO: Loaded \d+ modules\s+\((\d+) inline 8-bit counters\)", text)
     covered = re.findall(r"cov: (\d+)", text)
     if merge and proc.returncode == 0:
@@ -204,7 +258,7 @@ def table(results: list[Result]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--harness", nargs="+", choices=HARNESSES, default=list(HARNESSES))
+    ap.add_argument("--harness", nargs="+", choices=HARNESSES, help="the harnesses (default every one)")
     ap.add_argument("--seconds", type=float, default=60.0, help="fuzzing time per harness (default 60)")
     ap.add_argument("--jobs", type=int, default=1, help="harnesses fuzzed at once (default 1)")
     ap.add_argument("--merge", action="store_true", help="add the inputs of new coverage to tests/fuzz/corpus")
@@ -214,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed_corpus:
         from bench.fuzz_corpus import write_corpus
 
-        for harness, n in write_corpus(CORPUS_DIR).items():
+        for harness, n in write_corpus(CORPUS_DIR, args.harness).items():
             print(f"{harness}: {n} seed inputs")
         return 0
     out = ROOT / "out" / "fuzz"
@@ -227,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         with ThreadPoolExecutor(args.jobs) as pool:  # each harness is a process of its own
-            results = list(pool.map(one, args.harness))
+            results = list(pool.map(one, args.harness or HARNESSES))
     except FuzzError as e:
         print(f"fuzz: {e}", file=sys.stderr)
         return 2

@@ -7,24 +7,31 @@
   drive-offs, stops and faults.
 - `xcp`, `isotp`, `secoc`: sessions written here from the standards' command sequences (a calibration tool's
   XCP session, a UDS tester's ISO-TP requests and responses, a sender's frames delivered, repeated and lost).
+- `plant_rx`: the frames the plant hears (the VCU's) in the same runs, classical and CAN FD.
+- `logs`: the bus log of a short lockstep run in every format `replay` reads (each text one gzipped too), whole
+  and cut at 60 % as a killed writer leaves it.
 """
 
 from __future__ import annotations
 
 import hashlib
 import struct
+from collections.abc import Sequence
 from pathlib import Path
 
 import can
 
+from bench.fuzz_records import ecu_record
 from dbc import database
 from firmware_model.config import VDCLINK
 from firmware_model.secoc_port import FdBus
 from firmware_model.wire_layout import MESSAGES, SECOC_SENDERS
 from hil.bench.bus_config import BusConfig
 from hil.bench.clock import TICK
+from hil.bench.log_read import SUFFIXES
 from hil.bench.run import run_in_process
-from hil.faults.inject import ATTACKS, KINDS, Fault, FaultyBus, Injector
+from hil.faults.campaign import FAULTS
+from hil.faults.inject import Fault, FaultyBus, Injector
 from plant.cycle import load_shipped
 from plant.maps import default_map
 from plant.params import DEFAULT
@@ -41,23 +48,24 @@ def harness_keys() -> dict[str, bytes]:
     return {name: block[16 * i : 16 * (i + 1)] for i, name in enumerate(SECOC_SENDERS)}
 
 
-def _heard(fault: Fault | None, fd: bool) -> list[can.Message]:
-    """The frames on the bus the VCU hears, in order, of one run of the cycle's first SECONDS."""
+def _heard(fault: Fault | None, fd: bool, keys: bool = True) -> tuple[list[can.Message], list[can.Message]]:
+    """The frames on the bus the VCU hears and those the plant hears, in order, of one run of the cycle's first
+    SECONDS (`fd`: on CAN FD, with SecOC if `keys`)."""
     cycle = load_shipped("manhattan").truncated(SECONDS)
-    keys = harness_keys() if fd else None
+    keys = harness_keys() if fd and keys else None
     fd_bus = FdBus(keys) if fd else None
     injector = Injector([fault] if fault else [], seed=1, fd=fd_bus)
-    heard: list[can.Message] = []
+    heard: dict[str, list[can.Message]] = {"vcu": [], "plant": []}
 
     class Listening(FaultyBus):
         def recv(self, timeout=None):
             msg = self.inner.recv(timeout)
             if msg is not None:
-                heard.append(msg)
+                heard["plant" if self.is_plant else "vcu"].append(msg)
             return msg
 
     def wrap(bus, node: str):
-        return Listening(bus, injector, node) if node == "vcu" else FaultyBus(bus, injector, node)
+        return Listening(bus, injector, node)
 
     from hil.ecu.fixed_controller import build_vcu
 
@@ -65,27 +73,34 @@ def _heard(fault: Fault | None, fd: bool) -> list[can.Message]:
     firmware = build_vcu("fixed", "paper", DEFAULT, lm)
     run_in_process(cycle, "vdclink", firmware.make("vdclink"), "fixed", DEFAULT, lm, wrap=wrap,
                    bus=BusConfig(fd=fd or None), secoc_keys=keys, keep_trace=False)  # fmt: skip
-    return [m for m in heard if m.arbitration_id not in VCU_SENDERS]
+    return ([m for m in heard["vcu"] if m.arbitration_id not in VCU_SENDERS],
+            [m for m in heard["plant"] if m.arbitration_id in VCU_SENDERS])  # fmt: skip
 
 
-def ecu_record(msg: can.Message) -> bytes:
-    length = len(msg.data) | (0x80 if msg.is_fd else 0)
-    return struct.pack("<HB", msg.arbitration_id, length) + bytes(msg.data)
+def _logs() -> list[bytes]:
+    """A 0.2 s lockstep run's bus log in each format the logs harness picks by its first byte, whole and cut."""
+    import tempfile
+
+    from hil.ecu.fixed_controller import build_vcu
 
 
-def ecu_input(data: bytes) -> tuple[int, list[can.Message]]:
-    """An ecu harness input read as fuzz_ecu.c reads it: its configuration byte and its frames."""
-    frames, at = [], 1
-    while at + 3 <= len(data):
-        frame_id = (data[at] | data[at + 1] << 8) & 0x7FF
-        fd = bool(data[at + 2] & 0x80)
-        length = min(data[at + 2] & 0x7F, 64)
-        at += 3
-        payload = data[at : at + length]
-        at += len(payload)
-        frames.append(can.Message(arbitration_id=frame_id, data=payload, is_fd=fd, bitrate_switch=fd,
-                                  is_extended_id=False, check=False))  # fmt: skip
-    return data[0] if data else 0, frames
+    lm = default_map(DEFAULT)
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for index, suffix in enumerate(SUFFIXES):
+            path = Path(tmp) / f"seed{suffix}"
+            run_in_process(load_shipped("manhattan").truncated(0.2), "vdclink", build_vcu("fixed", "paper", DEFAULT, lm)
+                           .make("vdclink"), "fixed", DEFAULT, lm, log_path=path, keep_trace=False)  # fmt: skip
+            data = path.read_bytes()
+            out += [bytes([index]) + data, bytes([index]) + data[: len(data) * 3 // 5]]
+    return out
+
+
+def _plant_inputs(frames: list[can.Message], config: int) -> list[bytes]:
+    """The plant_rx harness's inputs: its configuration byte (bit 0 CAN FD) and FRAMES_PER_INPUT frames from the
+    run's start, a third and two thirds in."""
+    starts = [0, len(frames) // 3, 2 * len(frames) // 3]
+    return [bytes([config]) + b"".join(ecu_record(m) for m in frames[s : s + FRAMES_PER_INPUT]) for s in starts]
 
 
 def _ecu_inputs(frames: list[can.Message], bus: int, starts: list[int]) -> list[bytes]:
@@ -150,26 +165,32 @@ def _secoc() -> list[bytes]:
             sends + b"\x03\x14" + bytes(20)]
 
 
-def write_corpus(root: Path) -> dict[str, int]:
-    """Every harness's seed inputs into root/<harness>/ (named by their SHA-1, as libFuzzer names them)."""
+def write_corpus(root: Path, harnesses: Sequence[str] | None = None) -> dict[str, int]:
+    """The seed inputs of `harnesses` (default every one) into root/<harness>/, replacing what is there (named by
+    their SHA-1, as libFuzzer names them)."""
     inputs: dict[str, list[bytes]] = {"ecu": [], "wire": [], "e2e": [], "xcp": _xcp(), "isotp": _isotp(),
-                                      "secoc": _secoc()}  # fmt: skip
-    faults = [None, *(Fault.timed(k, 12.0, 3.0) for k in KINDS if k not in ATTACKS and k != "bus_off"),
+                                      "secoc": _secoc(), "plant_rx": [], "logs": _logs()}  # fmt: skip
+    faults = [None, *(Fault.timed(k, 12.0, 3.0) for k in FAULTS if k != "bus_off"),
               Fault.timed("bus_off", 12.0, 0.5, target="BMS")]  # fmt: skip
     for fault in faults:
-        frames = _heard(fault, fd=False)
+        frames, plant = _heard(fault, fd=False)
         inputs["ecu"] += _ecu_inputs(frames, BUS_CLASSICAL, _starts(frames, fault))
+        inputs["plant_rx"] += _plant_inputs(plant, 0)
         if fault is None:
             wire, e2e = _wire_and_e2e(frames)
             inputs["wire"] += wire
             inputs["e2e"] += e2e
-    frames = _heard(None, fd=True)
+    frames, _ = _heard(None, fd=True)
     inputs["ecu"] += _ecu_inputs(frames, BUS_FD_SECOC, _starts(frames, None))
+    _, plant = _heard(None, fd=True, keys=False)
+    inputs["plant_rx"] += _plant_inputs(plant, 1)
     for harness, items in inputs.items():
+        if harnesses is not None and harness not in harnesses:
+            continue
         folder = root / harness
         folder.mkdir(parents=True, exist_ok=True)
         for old in folder.iterdir():
             old.unlink()
         for item in items:
             (folder / hashlib.sha1(item).hexdigest()).write_bytes(item)
-    return {h: len(v) for h, v in inputs.items()}
+    return {h: len(v) for h, v in inputs.items() if harnesses is None or h in harnesses}

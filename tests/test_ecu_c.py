@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from bench.fuzz_corpus import ecu_input, harness_keys
+from bench.fuzz_corpus import harness_keys
+from bench.fuzz_records import ecu_input
 from dbc import transport_ids
 from firmware_model.calibration import CALIBRATION
 from firmware_model.io import Inputs

@@ -1,6 +1,7 @@
-"""The ECU C's fuzz harnesses (tests/fuzz/, run by bench/fuzz.py) in CI: each built with libFuzzer, ASan and
-UBSan, its committed corpus and regression inputs run clean, a short fuzzing budget finding nothing; and each
-harness's invariants shown to catch a bug planted in the C it fuzzes."""
+"""The fuzz harnesses (tests/fuzz/, run by bench/fuzz.py) in CI: the ECU C's each built with libFuzzer, ASan and
+UBSan, the Python ones (the plant's receive path, the log readers) run by atheris; each one's committed corpus and
+regression inputs run clean, a short fuzzing budget finding nothing; and each harness's invariants shown to catch
+a bug planted in the code it fuzzes."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import pytest
 
 from bench import fuzz
 
-WHY_NOT = fuzz.missing()
-pytestmark = pytest.mark.skipif(WHY_NOT is not None, reason=WHY_NOT or "")
+HARNESSES = [pytest.param(h, marks=pytest.mark.skipif(fuzz.available(h) is not None, reason=fuzz.available(h) or ""))
+             for h in fuzz.HARNESSES]  # fmt: skip
 
 BUDGET_S = 20.0  # of fuzzing per harness in CI; bench/fuzz.py runs them for hours
 PLANT_BUDGET_S = 120.0  # the most a planted bug may take to be found (it stops at the finding)
@@ -26,6 +27,9 @@ PLANTED = {
     "xcp": ("xcp_cal.c", "if ((v < lim->min) || (v > lim->max)) {", "if (v < lim->min) {"),
     "isotp": ("isotp.c", "!= (uint32_t)t->rx_sn) {", "== 16U) {"),
     "secoc": ("secoc.c", "&frame[SECOC_MAC_OFFSET], SECOC_MAC_BYTES)", "&frame[SECOC_MAC_OFFSET], 1U)"),
+    # the Python harnesses': a path under the copy of the packages
+    "plant_rx": ("firmware_model/wire_rx.py", "if data[0] != crc(data):", "if False:"),  # the CRC not checked
+    "logs": ("hil/bench/log_read.py", "    except Exception as exc:  # a third-party", "    except OSError as exc:  #"),
 }
 
 
@@ -42,14 +46,15 @@ def built(tmp_path_factory) -> Callable[[str], Path]:
     return get
 
 
-@pytest.mark.parametrize("harness", fuzz.HARNESSES)
+@pytest.mark.parametrize("harness", HARNESSES)
 def test_fuzzing_each_harness_from_its_corpus_finds_no_crash_and_breaks_no_invariant(harness, built, tmp_path):
     result = fuzz.fuzz(harness, BUDGET_S, tmp_path, exe=built(harness))
     assert result.finding is None, (result.finding, result.artifact)
-    assert result.executions > 100 and 0 < result.edges <= result.edges_total
+    assert result.executions > 100 and 0 < result.edges
+    assert harness in fuzz.PY_HARNESSES or result.edges <= result.edges_total  # atheris's total is not known
 
 
-@pytest.mark.parametrize("harness", fuzz.HARNESSES)
+@pytest.mark.parametrize("harness", HARNESSES)
 def test_every_committed_seed_and_regression_input_runs_clean(harness, built):
     exe = built(harness)
     inputs = sorted((fuzz.CORPUS_DIR / harness).iterdir()) + fuzz.regressions(harness)
@@ -58,8 +63,8 @@ def test_every_committed_seed_and_regression_input_runs_clean(harness, built):
     assert run.returncode == 0, run.stderr[-2000:]
 
 
-@pytest.mark.parametrize("harness", fuzz.HARNESSES)
-def test_a_bug_planted_in_the_c_a_harness_fuzzes_is_found(harness, tmp_path):
+@pytest.mark.parametrize("harness", HARNESSES)
+def test_a_bug_planted_in_the_code_a_harness_fuzzes_is_found(harness, tmp_path):
     name, text, bug = PLANTED[harness]
 
     def plant(sources: Path) -> None:

@@ -233,3 +233,34 @@ def test_a_time_series_into_a_missing_directory_is_refused_before_the_run(capsys
     assert main(["compare", "--duration", "1", "--strategy", "vdclink", "--signals", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"--signals {path}: no directory" in err, err
+
+
+@pytest.mark.parametrize(
+    ("column", "value", "says"),
+    [("ts", None, "has no time stamp (it reads None)"), ("ts", "abc", "has no time stamp (it reads 'abc')"),
+     ("arbitration_id", None, "has no 11-bit identifier (it reads None)"),
+     ("arbitration_id", 0x800, "has no 11-bit identifier (it reads 2048)")],
+)  # fmt: skip
+def test_a_log_row_that_is_no_frame_a_bus_carries_is_a_damaged_log_in_one_line(
+    written, tmp_path, capsys, column, value, says
+):
+    """python-can's SQLite reader hands on a row of NULLs as a frame stamped None (found by the logs fuzz harness:
+    replay then compared it and reported the firmware as differing); every reader's frames are checked."""
+    import sqlite3
+
+    path = tmp_path / "bus.db"
+    shutil.copy(written[".db"][0], path)
+    with sqlite3.connect(path) as db:
+        db.execute(f"UPDATE messages SET {column} = ? WHERE rowid = 7", (value,))
+    assert main(["replay", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"bus.db: a damaged log: frame 7 {says}" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_reader_error_that_holds_the_files_bytes_is_still_one_line(tmp_path, capsys):
+    """asammdf's message quotes the file's version field, a newline in it (found by the logs fuzz harness)."""
+    path = tmp_path / "bad.mf4"
+    path.write_bytes(b"MDF     1.\n")
+    assert main(["replay", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot read the log: MdfException" in err and len(err.strip().splitlines()) == 1, err

@@ -11,6 +11,7 @@ anything else a reader cannot parse is a damaged log.
 from __future__ import annotations
 
 import io
+import math
 import re
 import zlib
 from pathlib import Path
@@ -27,6 +28,7 @@ from hil.bench.signals import interrupted
 
 READ_FORMATS = tuple(sorted(MESSAGE_READERS))
 TEXT_FORMATS = (".asc", ".csv", ".log", ".trc")  # a frame per line, each line ended by its writer
+SUFFIXES = (*READ_FORMATS, *(s + COMPRESSED for s in TEXT_FORMATS))  # every one `read_log` reads
 CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
 
 
@@ -66,10 +68,11 @@ def read_log(path: Path) -> LogRead:
     except Exception as exc:  # a third-party parser on untrusted bytes: anything it raises means a damaged file
         if interrupted(exc):
             raise  # but Ctrl-C or SIGTERM inside a C reader
-        raise ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {exc}") from None
+        said = " ".join(str(exc).split())  # one line: a reader's message may hold the file's bytes (asammdf's does)
+        raise ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {said}") from None
     if not frames:
         raise ReplayError(f"{path}: holds no frames in the format its suffix names ({suffix})")
-    _check_lengths(path, frames)
+    _check_frames(path, frames)
     return LogRead(frames, torn)
 
 
@@ -122,9 +125,14 @@ def _check_candump_lines(path: Path, text: str) -> None:
             raise ReplayError(f"{path}:{line_no}: not a candump log line: '{line.strip()[:60]}'")
 
 
-def _check_lengths(path: Path, frames: list[can.Message]) -> None:
+def _check_frames(path: Path, frames: list[can.Message]) -> None:
+    """Every frame one a bus carries (a reader hands on what the file says: a .db row of NULLs, a stamp of NaN),
+    and a DBC message's of the DBC's length."""
     lengths = {fid: layout.dlc for fid, layout in MESSAGES.items()}
     for i, msg in enumerate(frames, start=1):
+        why = _not_a_frame(msg)
+        if why is not None:
+            raise ReplayError(f"{path}: a damaged log: frame {i} {why}")
         fd = msg.is_fd and msg.arbitration_id in SECURED_IDS  # the CAN FD bus's frame of it (`dbc.fd`)
         want = secoc.FRAME_BYTES if fd else lengths.get(msg.arbitration_id)
         if want is not None and not msg.is_extended_id and len(msg.data) != want:
@@ -132,3 +140,17 @@ def _check_lengths(path: Path, frames: list[can.Message]) -> None:
                 f"{path}: a damaged log: frame {i} (ID 0x{msg.arbitration_id:03X}) has {len(msg.data)} bytes, "
                 f"the {'FD ' if fd else ''}DBC's is {want}"
             )
+
+
+def _not_a_frame(msg: can.Message) -> str | None:
+    """Why a frame read is not one a bus could have carried, or None."""
+    t = msg.timestamp
+    if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t):
+        return f"has no time stamp (it reads {t!r})"
+    fid, bits = msg.arbitration_id, 29 if msg.is_extended_id else 11
+    if isinstance(fid, bool) or not isinstance(fid, int) or not 0 <= fid < 1 << bits:
+        return f"has no {bits}-bit identifier (it reads {fid!r})"
+    if len(msg.data) > (64 if msg.is_fd else 8):
+        kind = "CAN FD" if msg.is_fd else "classical"
+        return f"(ID 0x{fid:03X}) has {len(msg.data)} data bytes, more than a {kind} frame carries"
+    return None

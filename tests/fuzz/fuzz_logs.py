@@ -1,0 +1,66 @@
+"""atheris harness: the bus log readers `replay` uses (`hil.bench.log_read.read_log`: python-can's reader of each
+suffix, the torn-tail handling of text, gzip and BLF logs) on hostile files.
+
+Input: one byte choosing the file's suffix (`hil.bench.log_read.SUFFIXES`: every format `replay` reads and each
+text one gzipped), then the file's bytes (written to a file of this process's, removed after each input).
+
+Invariants (an AssertionError "invariant broken: ..." is a finding; any other exception too): read_log returns a
+log or raises ReplayError (its one-line error), nothing else; a log read has at least one frame, each with a
+finite time stamp, an identifier its kind can carry (11 or 29 bits) and at most 64 data bytes (8 if classical);
+`torn` is None or one line."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import atheris
+
+with contextlib.suppress(ImportError):  # imported before the block, so not instrumented: what python-can's MF4
+    import asammdf  # noqa: F401  reader brings in (asammdf, pandas, numpy), instrumented, takes minutes to import
+
+with atheris.instrument_imports():
+    from hil.bench.log_read import SUFFIXES, ReplayError, read_log
+
+WORK = Path("/dev/shm" if os.path.isdir("/dev/shm") else tempfile.gettempdir())  # memory, where it can be
+
+
+def broken(what: str) -> None:
+    raise AssertionError(f"invariant broken: {what}")
+
+
+def test_one_input(data: bytes) -> None:
+    if not data:
+        return
+    path = WORK / f"shuttle-hil-fuzz-logs-{os.getpid()}{SUFFIXES[data[0] % len(SUFFIXES)]}"
+    path.write_bytes(data[1:])
+    try:
+        log = read_log(path)
+    except ReplayError as exc:
+        if "\n" in str(exc):
+            broken(f"a ReplayError of several lines: {str(exc)[:200]!r}")
+        return
+    finally:
+        path.unlink()
+    if not log.frames:
+        broken("a log read with no frame")
+    if log.torn is not None and "\n" in log.torn:
+        broken(f"torn of several lines: {log.torn[:200]!r}")
+    for m in log.frames:
+        if not isinstance(m.timestamp, float | int) or not math.isfinite(m.timestamp):
+            broken(f"frame stamped {m.timestamp!r}")
+        if not isinstance(m.arbitration_id, int) or not 0 <= m.arbitration_id < (1 << (29 if m.is_extended_id else 11)):
+            broken(f"identifier {m.arbitration_id!r} (extended {m.is_extended_id})")
+        if len(m.data) > (64 if m.is_fd else 8):
+            broken(f"{len(m.data)} data bytes in a {'CAN FD' if m.is_fd else 'classical'} frame")
+
+
+if __name__ == "__main__":
+    logging.disable(logging.CRITICAL)  # python-can's readers warn on every line they skip
+    atheris.Setup(sys.argv, test_one_input)
+    atheris.Fuzz()

@@ -1,0 +1,94 @@
+"""atheris harness: the plant's side of the wire (`hil.bench.plant_port.PlantPort.received`, its receive path
+`firmware_model.wire_rx` with E2E, and the inverters applying what it passes) over a sequence of frames from a
+hostile VCU.
+
+Input: one configuration byte (bit 0: the CAN FD bus, without keys), then the ecu harness's records
+([id low, id high (11 bits), length | 0x80 for a CAN FD frame, payload]: `bench.fuzz_records.ecu_input`). After
+each HIL_TICK_ACK frame the inverters step once.
+
+Invariants (an AssertionError "invariant broken: ..." is a finding; any other exception too): `received` raises
+nothing; each torque the inverters apply is within the DBC's TrqCmd_Setpoint range and is what the DBC
+(cantools) decodes of the wheel's last command the receive path took: its setpoint, 0 when TrqCmd_Enable is not
+1 or TrqCmd_Mode is OFF, and 0 once the command is more than COMMAND_TIMEOUT_STEPS steps old; the gamma the plant
+takes from VCU_STATUS within the DBC's Vcu_Gamma range; every frame taken passes autosar-e2e's Profile 1 check
+(its CRC over the message's data ID); each frame counted once (received or foreign)."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import atheris
+
+sys.path.append(str(Path(__file__).resolve().parents[2]))  # the bench package, after the installed ones
+# imported before the block, so not instrumented: the plant's numba kernels, instrumented, would be compiled anew
+# (for minutes) on every start
+import can
+import e2e as autosar_e2e
+
+import plant.simulate  # noqa: F401
+from bench.fuzz_records import ecu_input
+
+with atheris.instrument_imports():
+    from dbc import database
+    from firmware_model.secoc_port import FdBus
+    from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
+    from firmware_model.wire_layout import MESSAGES
+    from hil.bench.plant_port import COMMAND_TIMEOUT_STEPS, TICK_ID, PlantPort
+    from plant.params import DEFAULT
+
+DB = database()
+COMMAND = DB.get_message_by_frame_id(COMMAND_IDS[0])  # FL's; FR, RL and RR have its layout
+MODES = COMMAND.get_signal_by_name("TrqCmd_Mode").choices
+SETPOINT = COMMAND.get_signal_by_name("TrqCmd_Setpoint")
+GAMMA = DB.get_message_by_frame_id(STATUS_ID).get_signal_by_name("Vcu_Gamma")
+BUS = can.Bus(interface="virtual", channel="fuzz-plant-rx", receive_own_messages=False)
+
+
+def broken(what: str) -> None:
+    raise AssertionError(f"invariant broken: {what}")
+
+
+def expected_nm(command: bytes | None, steps_old: int) -> float:
+    """What an inverter applies, from the DBC alone (cantools' decoding of the last command taken)."""
+    if command is None or steps_old > COMMAND_TIMEOUT_STEPS:
+        return 0.0
+    signals = COMMAND.decode(command, decode_choices=False)
+    on = signals["TrqCmd_Enable"] == 1 and MODES[signals["TrqCmd_Mode"]] != "OFF"
+    return float(signals["TrqCmd_Setpoint"]) if on else 0.0
+
+
+def test_one_input(data: bytes) -> None:
+    config, frames = ecu_input(data)
+    port = PlantPort(BUS, DEFAULT, fd=FdBus(None) if config & 1 else None)
+    taken: list[bytes | None] = [None] * 4  # each wheel's last command the receive path took
+    steps_old = [0] * 4
+    for msg in frames:
+        before, accepted = port.timing.received + port.timing.foreign, port.rx.accepted
+        port.received(msg)
+        fid = msg.arbitration_id
+        if port.rx.accepted > accepted:
+            layout = MESSAGES[fid]
+            if not autosar_e2e.p01.e2e_p01_check(bytearray(msg.data[: layout.dlc]), layout.data_id):
+                broken(f"frame {fid:#x} {bytes(msg.data).hex()} taken, its E2E check fails (autosar-e2e)")
+        if fid in COMMAND_IDS and port.rx.accepted > accepted and not msg.is_extended_id:
+            taken[fid - COMMAND_IDS[0]], steps_old[fid - COMMAND_IDS[0]] = bytes(msg.data[: COMMAND.length]), 0
+        if port.timing.received + port.timing.foreign not in (before, before + 1):  # START is not counted
+            broken(f"frame {fid:#x} counted {port.timing.received + port.timing.foreign - before} times")
+        if not GAMMA.minimum <= port.gamma <= GAMMA.maximum:
+            broken(f"gamma {port.gamma} outside {GAMMA.minimum}..{GAMMA.maximum}")
+        if fid == TICK_ID:
+            for w, torque in enumerate(port.inverters.torques_nm()):
+                if not SETPOINT.minimum <= torque <= SETPOINT.maximum:
+                    broken(f"wheel {w} torque {torque} Nm outside {SETPOINT.minimum}..{SETPOINT.maximum}")
+                want = expected_nm(taken[w], steps_old[w])
+                if abs(torque - want) > 1e-9:
+                    broken(f"wheel {w} applies {torque} Nm, its last command taken says {want} Nm")
+                steps_old[w] += 1
+
+
+if __name__ == "__main__":
+    logging.disable(logging.CRITICAL)  # python-can's readers warn on every line they skip
+    atheris.Setup(sys.argv, test_one_input)
+    atheris.Fuzz()
