@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from dbc import database
+from hil.batch.journal import PACKAGES  # what a Python harness's planted bug is given a copy of
 
 ROOT = Path(__file__).resolve().parents[1]
 HARNESS_DIR = ROOT / "tests" / "fuzz"
@@ -55,7 +56,6 @@ SOURCES = {
 # atheris (Python) harnesses: the plant's side of the wire, the bus log readers `replay` uses
 PY_HARNESSES = ("plant_rx", "logs")
 HARNESSES = ("ecu", *SOURCES, *PY_HARNESSES)
-PACKAGES = ("dbc", "firmware_model", "hil", "plant")  # what a Python harness's planted bug is given a copy of
 # bytes of an input (libFuzzer's -max_len)
 MAX_LEN = {"ecu": 8192, "xcp": 2048, "isotp": 2048, "secoc": 2048, "plant_rx": 8192, "logs": 16384}
 
@@ -196,9 +196,10 @@ def _finding(text: str) -> str | None:
     if broken:
         return broken.group(0).strip()
     lines = text.splitlines()
-    for i, line in enumerate(lines):
-        if "Uncaught Python exception" in line:  # atheris: the exception's own line follows
+    for i, line in enumerate(lines):  # atheris (on stdout, read after stderr): the exception's own line follows
+        if "Uncaught Python exception" in line:
             return next((f"uncaught {ln.strip()}" for ln in lines[i + 1 :] if ln.strip()), line.strip())
+    for line in lines:
         if "ERROR: AddressSanitizer" in line or "ERROR: libFuzzer" in line or "runtime error:" in line:
             return line.strip()
     return None

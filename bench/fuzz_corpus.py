@@ -83,7 +83,6 @@ def _logs() -> list[bytes]:
 
     from hil.ecu.fixed_controller import build_vcu
 
-
     lm = default_map(DEFAULT)
     out = []
     with tempfile.TemporaryDirectory() as tmp:

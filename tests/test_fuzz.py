@@ -31,6 +31,7 @@ PLANTED = {
     "plant_rx": ("firmware_model/wire_rx.py", "if data[0] != crc(data):", "if False:"),  # the CRC not checked
     "logs": ("hil/bench/log_read.py", "    except Exception as exc:  # a third-party", "    except OSError as exc:  #"),
 }
+FOUND_AS = {"plant_rx": "its E2E check fails (autosar-e2e)", "logs": "uncaught "}  # the Python ones' findings
 
 
 @pytest.fixture(scope="module")
@@ -75,3 +76,4 @@ def test_a_bug_planted_in_the_code_a_harness_fuzzes_is_found(harness, tmp_path):
 
     result = fuzz.fuzz(harness, PLANT_BUDGET_S, tmp_path, patch=plant)
     assert result.finding is not None, f"{harness}: {result.executions} executions found no trace of {bug!r}"
+    assert FOUND_AS.get(harness, "") in result.finding, result.finding  # the bug, not a broken copy of the code

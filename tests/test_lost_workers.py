@@ -132,7 +132,7 @@ def test_the_journal_of_another_campaign_is_refused_naming_what_differs(tmp_path
     assert main([*short, "--workers", "1", "--seeds", "1", "--out", str(journal)]) == 0
     capsys.readouterr()
     assert main([*CAMPAIGN, "--workers", "1", "--resume", str(journal)]) == 2
-    assert "another batch's journal (its tasks differ from this command's)" in capsys.readouterr().err
+    assert "another batch's journal (not this command's tasks)" in capsys.readouterr().err
 
 
 def _with_the_scheduler_killed(args: list[str], journal: Path) -> int:

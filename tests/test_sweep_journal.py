@@ -61,10 +61,11 @@ def test_a_finished_journal_resumed_runs_nothing_and_writes_the_same_table(whole
 @pytest.mark.parametrize(
     ("change", "flags", "says"),
     [
-        (None, ["--soc0", "0.2,0.6"], "its tasks differ"),
-        (None, ["--duration", "200"], "its cycles differ"),
-        (None, ["--vehicle", "shuttle-pm25"], "its tasks, vehicles differ"),
-        (lambda h: h["batch"].update(code="0.1.0+0000000000000000"), [], "its code differ"),
+        (None, ["--soc0", "0.2,0.6"], "(not this command's tasks)"),
+        (None, ["--duration", "200"], "(not this command's cycles)"),
+        (None, ["--vehicle", "shuttle-pm25"], "(not this command's tasks, vehicles)"),
+        (lambda h: h["batch"].update(code="0.1.0+0000000000000000"), [],
+         "(not this command's code: written by 0.1.0+0000000000000000, this is "),
         (lambda h: h.update(journal="faults"), [], "not a sweep journal"),
     ],
     ids=["grid", "cycle", "vehicle", "code", "other_verb"],
@@ -93,3 +94,35 @@ def test_journal_with_resume_is_refused_before_any_run(tmp_path, capsys):
 def test_a_journal_in_a_missing_directory_is_refused_before_any_run(tmp_path, capsys):
     code = main([*SWEEP, "--journal", str(tmp_path / "no" / "j.jsonl")])
     assert code == 2 and "--journal" in capsys.readouterr().err
+
+
+def test_a_journal_flag_naming_a_journal_already_there_is_refused_and_leaves_it_whole(whole, tmp_path, capsys):
+    """A rerun that forgot --resume would have replaced what the stopped sweep kept."""
+    copy = tmp_path / "j.jsonl"
+    copy.write_bytes(whole[1].read_bytes())
+    assert main([*SWEEP, "--journal", str(copy)]) == 2
+    err = capsys.readouterr().err
+    assert f"{copy} holds a journal already: --resume {copy} goes on with it" in err, err
+    assert copy.read_bytes() == whole[1].read_bytes()
+
+
+def test_a_resumed_row_without_its_columns_is_a_damaged_journal_in_one_line(whole, tmp_path, capsys):
+    lines = whole[1].read_text().splitlines(keepends=True)
+    entry = json.loads(lines[2])
+    del entry["result"]["energy_kj"]
+    copy = tmp_path / "j.jsonl"
+    copy.write_text(lines[0] + lines[1] + json.dumps(entry) + "\n")
+    assert main([*SWEEP, "--resume", str(copy), "--out", str(tmp_path / "t.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "j.jsonl:3: a result without its 'energy_kj'" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_an_output_that_is_a_fifo_is_refused_before_any_run(tmp_path, capsys):
+    """Opened for writing, a FIFO with no reader would block the command for ever, after the whole sweep."""
+    import os
+
+    fifo = tmp_path / "t.csv"
+    os.mkfifo(fifo)
+    assert main([*SWEEP, "--out", str(fifo)]) == 2
+    assert "not a regular file" in capsys.readouterr().err

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import IO, Any
@@ -56,10 +56,14 @@ def code_version() -> str:
 class Journal:
     """The journal of one batch at `path`: new (`resume` False: any file there is replaced) or resumed."""
 
-    def __init__(self, path: Path, kind: str, batch: Mapping[str, Any], labels: Sequence[str], resume: bool) -> None:
+    def __init__(self, path: Path, kind: str, batch: Mapping[str, Any], labels: Sequence[str], resume: bool,
+                 keys: Collection[str] = ()) -> None:  # fmt: skip
+        """`keys`: what each result holds (a resumed one without them is a damaged journal)."""
         self.path = path
         self.header = {"journal": kind, "batch": _normal({**batch, "code": code_version(), "tasks": list(labels)})}
-        self.done: dict[int, Any] = _read(path, self.header, list(labels)) if resume else {}
+        self.done: dict[int, Any] = _read(path, self.header, list(labels), set(keys)) if resume else {}
+        if not resume and path.is_file() and path.stat().st_size > 0:  # a rerun that forgot --resume
+            raise JournalError(f"{path} holds a journal already: --resume {path} goes on with it (or remove it)")
         self._file: IO[str] = _open(path, resume)
         if not resume:
             self._line(self.header)
@@ -70,8 +74,11 @@ class Journal:
         self.done[index] = _normal(result)
 
     def _line(self, doc: Mapping[str, Any]) -> None:
-        self._file.write(json.dumps(doc, separators=(",", ":")) + "\n")
-        self._file.flush()
+        try:
+            self._file.write(json.dumps(doc, separators=(",", ":")) + "\n")
+            self._file.flush()
+        except OSError as exc:  # a full disk: the batch stops, what is on disk stays resumable
+            raise JournalError(f"{self.path}: cannot write the journal: {exc.strerror}") from None
 
     def close(self) -> None:
         self._file.close()
@@ -94,7 +101,7 @@ def _drop_torn_line(path: Path) -> None:
             f.truncate(data.rfind(b"\n") + 1)
 
 
-def _read(path: Path, header: dict[str, Any], labels: list[str]) -> dict[int, Any]:
+def _read(path: Path, header: dict[str, Any], labels: list[str], keys: set[str]) -> dict[int, Any]:
     """The results a journal holds, by task index; a file that is not this batch's journal is one line."""
     try:
         data = read_regular(path, MAX_BYTES, "a journal")
@@ -113,8 +120,9 @@ def _read(path: Path, header: dict[str, Any], labels: list[str]) -> dict[int, An
     if first["batch"] != header["batch"]:
         theirs, ours = first["batch"], header["batch"]
         differs = sorted(k for k in {*theirs, *ours} if theirs.get(k) != ours.get(k))
-        raise JournalError(f"--resume {path}: another batch's journal (its {', '.join(differs)} differ from this "
-                           "command's)")  # fmt: skip
+        code = f": written by {theirs.get('code', 'older code')}, this is {ours['code']}" if "code" in differs else ""
+        raise JournalError(f"--resume {path}: another batch's journal (not this command's {', '.join(differs)}"
+                           f"{code})")  # fmt: skip
     done: dict[int, Any] = {}
     for line_no, raw in enumerate(whole[1:], start=2):
         entry = _parse(path, line_no, raw)
@@ -123,6 +131,9 @@ def _read(path: Path, header: dict[str, Any], labels: list[str]) -> dict[int, An
             raise JournalError(f"--resume {path}:{line_no}: not a task of this batch")
         if not isinstance(entry.get("result"), dict):
             raise JournalError(f"--resume {path}:{line_no}: a task without its result (an object)")
+        missing = sorted(keys - set(entry["result"]))
+        if missing:
+            raise JournalError(f"--resume {path}:{line_no}: a result without its '{missing[0]}'")
         done.setdefault(index, entry["result"])
     return done
 

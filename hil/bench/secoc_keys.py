@@ -33,15 +33,17 @@ class KeyFileError(ValueError):
 
 def load_keys(path: Path) -> dict[str, bytes]:
     """Sender -> 16-byte key, every sender of `SECOC_SENDERS`."""
+    def private(info: os.stat_result) -> None:  # the file read, not whatever the name points to after
+        mode = stat.S_IMODE(info.st_mode)
+        if mode & 0o077:
+            raise KeyFileError(f"SecOC key file {path}: readable by others (mode {mode:04o}): chmod 600 {path}")
+
     try:
-        data = read_regular(path, MAX_BYTES, "a key file")
-        mode = stat.S_IMODE(os.stat(path).st_mode)
+        data = read_regular(path, MAX_BYTES, "a key file", private)
     except RefusedFileError as exc:
         raise KeyFileError(f"SecOC key file {path}: {exc}") from None
     except OSError as exc:
         raise KeyFileError(f"SecOC key file {path}: {exc.strerror}") from None
-    if mode & 0o077:
-        raise KeyFileError(f"SecOC key file {path}: readable by others (mode {mode:04o}): chmod 600 {path}")
     try:
         doc = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:

@@ -36,10 +36,12 @@ def register(sub) -> None:
 def _journal(args: argparse.Namespace, cycle, params, scenarios):
     """The campaign's journal that --out or --resume names, or None."""
     from hil.faults import campaign
+    from hil.report import campaign_table
 
     batch = {"cycle": cycle.name, "duration_s": cycle.duration_s, "vehicle": params.sha, "controller": args.controller,
              "bus": "fd+secoc" if args.secoc else "fd" if args.fd else "classical"}  # fmt: skip
-    return journaling.open_journal(args, "--out", "faults", batch, [campaign.label(s) for s in scenarios])
+    labels = [campaign.label(s) for s in scenarios]
+    return journaling.open_journal(args, "faults", batch, labels, campaign_table.ROW_KEYS)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -67,10 +69,11 @@ def run(args: argparse.Namespace) -> int:
     cycle = options.load_cycle(args)
     params = options.params(args)
     scenarios = campaign.matrix(cycle, args.seeds, kinds, params)
-    journal = _journal(args, cycle, params, scenarios)
+    journaling.check(args, "--out")
     quiet = args.quiet or args.json
     executor = options.executor(args)
     try:
+        journal = _journal(args, cycle, params, scenarios)  # opened once the executor is: none left if it fails
         with journaling.kept(journal, len(scenarios), "scenario") as record, tqdm(
             total=len(scenarios), initial=len(journal.done) if journal else 0, desc="faults", unit="run",
             disable=True if quiet else None,

@@ -4,11 +4,12 @@ JSON Lines file as it finishes (`hil.batch.journal`), and a batch that stopped m
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from hil.batch.journal import Journal
 from hil.cli import options
 from hil.cli.main import PROG, UsageError
 
@@ -26,20 +27,26 @@ def add(p: argparse.ArgumentParser, flag: str, noun: str) -> None:
     )  # fmt: skip
 
 
-def open_journal(args: argparse.Namespace, flag: str, kind: str, batch: Mapping[str, Any], labels: Sequence[str]):
-    """The journal that `flag` or --resume names (checked before any work), or None."""
-    from hil.batch.journal import Journal
-
+def check(args: argparse.Namespace, flag: str) -> None:
+    """The journal flags before any work (and before a cluster is reached): not both; a journal to write in a
+    directory that takes it."""
     if args.journal is not None and args.resume is not None:
         raise UsageError(f"{PROG}: --resume FILE goes on writing FILE: give it without {flag}")
     if args.journal is not None:
         options.output_file(flag, args.journal)
+
+
+def open_journal(
+    args: argparse.Namespace, kind: str, batch: Mapping[str, Any], labels: Sequence[str], keys: Collection[str]
+) -> Journal | None:
+    """The journal that the flags name (`check`ed), or None; `keys`: what each result holds. Opened once the
+    executor is, so that a cluster that cannot be reached leaves no journal behind."""
     path = args.resume or args.journal
-    return None if path is None else Journal(path, kind, batch, labels, resume=args.resume is not None)
+    return None if path is None else Journal(path, kind, batch, labels, resume=args.resume is not None, keys=keys)
 
 
 @contextmanager
-def kept(journal, total: int, noun: str) -> Iterator[Callable[[int, str, Any], None] | None]:
+def kept(journal: Journal | None, total: int, noun: str) -> Iterator[Callable[[int, str, Any], None] | None]:
     """Around the batch: yields what records a result (None without a journal); a lost scheduler's error says what
     the journal kept and how to go on; the journal is closed whatever happens."""
     from hil.batch.executor import ClusterError

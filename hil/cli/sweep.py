@@ -147,9 +147,11 @@ def run(args: argparse.Namespace) -> int:
     points = grid.points()
     batch = {"vehicles": {name: v.sha for name, v in grid.vehicles.items()},
              "cycles": {name: c.sha for name, c in grid.cycles.items()}}  # fmt: skip
-    journal = journaling.open_journal(args, "--journal", "sweep", batch, [p.label for p in points])
+    journaling.check(args, "--journal")
     executor = options.executor(args)
-    try:
+    try:  # the journal opened once the executor is: none left behind if it cannot be had
+        keys = set(sweep.COLUMNS) - {"benefit_pct"}
+        journal = journaling.open_journal(args, "sweep", batch, [p.label for p in points], keys)
         with journaling.kept(journal, len(points), "run") as record, tqdm(
             total=len(points), initial=len(journal.done) if journal else 0, desc="sweep", unit="run",
             disable=True if args.quiet else None,

@@ -11,7 +11,7 @@ nothing; each torque the inverters apply is within the DBC's TrqCmd_Setpoint ran
 (cantools) decodes of the wheel's last command the receive path took: its setpoint, 0 when TrqCmd_Enable is not
 1 or TrqCmd_Mode is OFF, and 0 once the command is more than COMMAND_TIMEOUT_STEPS steps old; the gamma the plant
 takes from VCU_STATUS within the DBC's Vcu_Gamma range; every frame taken passes autosar-e2e's Profile 1 check
-(its CRC over the message's data ID); each frame counted once (received or foreign)."""
+(its CRC over the DBC's E2EDataID of the message); each frame counted once (received or foreign)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,6 @@ with atheris.instrument_imports():
     from dbc import database
     from firmware_model.secoc_port import FdBus
     from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
-    from firmware_model.wire_layout import MESSAGES
     from hil.bench.plant_port import COMMAND_TIMEOUT_STEPS, TICK_ID, PlantPort
     from plant.params import DEFAULT
 
@@ -68,9 +67,10 @@ def test_one_input(data: bytes) -> None:
         before, accepted = port.timing.received + port.timing.foreign, port.rx.accepted
         port.received(msg)
         fid = msg.arbitration_id
-        if port.rx.accepted > accepted:
-            layout = MESSAGES[fid]
-            if not autosar_e2e.p01.e2e_p01_check(bytearray(msg.data[: layout.dlc]), layout.data_id):
+        if port.rx.accepted > accepted:  # the data ID and length from the DBC, not from the wire's own tables
+            message = DB.get_message_by_frame_id(fid)
+            data_id = message.dbc.attributes["E2EDataID"].value
+            if not autosar_e2e.p01.e2e_p01_check(bytearray(msg.data[: message.length]), data_id):
                 broken(f"frame {fid:#x} {bytes(msg.data).hex()} taken, its E2E check fails (autosar-e2e)")
         if fid in COMMAND_IDS and port.rx.accepted > accepted and not msg.is_extended_id:
             taken[fid - COMMAND_IDS[0]], steps_old[fid - COMMAND_IDS[0]] = bytes(msg.data[: COMMAND.length]), 0
