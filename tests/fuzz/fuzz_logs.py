@@ -42,17 +42,17 @@ def test_one_input(data: bytes) -> None:
     try:
         log = read_log(path)
     except ReplayError as exc:
-        if "\n" in str(exc):
+        if len(str(exc).splitlines()) > 1:
             broken(f"a ReplayError of several lines: {str(exc)[:200]!r}")
         return
     finally:
         path.unlink()
     if not log.frames:
         broken("a log read with no frame")
-    if log.torn is not None and "\n" in log.torn:
+    if log.torn is not None and len(log.torn.splitlines()) > 1:
         broken(f"torn of several lines: {log.torn[:200]!r}")
     for m in log.frames:
-        if not isinstance(m.timestamp, float | int) or not math.isfinite(m.timestamp):
+        if isinstance(m.timestamp, bool) or not isinstance(m.timestamp, float | int) or not math.isfinite(m.timestamp):
             broken(f"frame stamped {m.timestamp!r}")
         if not isinstance(m.arbitration_id, int) or not 0 <= m.arbitration_id < (1 << (29 if m.is_extended_id else 11)):
             broken(f"identifier {m.arbitration_id!r} (extended {m.is_extended_id})")
