@@ -14,7 +14,7 @@ import hashlib
 import logging
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
 
@@ -31,16 +31,22 @@ def root() -> Path:
     return Path(base) / "shuttle-hil"
 
 
+def files_digest(paths: Iterable[Path], base: Path) -> str:
+    """The SHA-256 (hex) of `paths`, each as its path relative to `base`, a NUL and its bytes: what a cache entry or
+    a journal's results were made by."""
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(str(path.relative_to(base)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
 @functools.cache
 def code_digest() -> str:
-    """16 hex digits of the SHA-256 of the code and data a build depends on."""
+    """16 hex digits of the digest of the code and data a build depends on."""
     here = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
     sources = [*sorted(here.glob("*.py")), here.parent / "firmware_model" / "calib.py",
                *sorted((here.parent / "dbc").glob("*.dbc")), here.parent / "dbc" / "scaling.py"]  # fmt: skip
-    for path in sources:
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    return digest.hexdigest()[:16]
+    return files_digest(sources, here.parent)[:16]
 
 
 def key(text: str) -> str:

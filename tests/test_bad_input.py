@@ -305,3 +305,28 @@ def test_the_papers_whole_cycle_figures_are_not_set_beside_part_of_the_cycle(cap
     assert code == 0 and "2380.6" not in out and "paper, Table 6" not in out  # the whole cycle's figures
     assert "The paper's Table 6 is not shown: it is the whole cycle's (1089 s); this run drove its first 30 s." in out
 
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "large"])
+def test_an_nv_image_that_is_not_a_small_regular_file_is_refused_and_left_as_it_was(capsys, tmp_path, kind):
+    """`ecu --nv` names the file the DTC memory is written to (a file beside it renamed over it): `--nv /dev/null`
+    run as root replaced the device with a regular file, and a large file named by mistake was read whole and
+    then replaced. Each is refused before the ECU starts, and left as it was."""
+    import os
+    import stat
+
+    path = tmp_path / "dtc.nv"
+    if kind == "device":
+        try:
+            os.mknod(path, 0o666 | stat.S_IFCHR, os.makedev(1, 3))  # a /dev/null of its own
+        except PermissionError:
+            pytest.skip("mknod needs root")
+    elif kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.write_bytes(bytes(1 << 20))
+    before = path.lstat()
+    code, _out, err = _run(capsys, "ecu", "--controller", "c", "--nv", str(path), "--peer-timeout", "1")
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and "--nv" in err, err
+    after = path.lstat()
+    assert (after.st_mode, after.st_ino, after.st_size) == (before.st_mode, before.st_ino, before.st_size)

@@ -264,3 +264,40 @@ def test_a_reader_error_that_holds_the_files_bytes_is_still_one_line(tmp_path, c
     assert main(["replay", str(path)]) == 2
     err = capsys.readouterr().err
     assert "cannot read the log: MdfException" in err and len(err.strip().splitlines()) == 1, err
+
+
+def _script() -> str:
+    return str(Path(sys.executable).with_name("shuttle-hil"))
+
+
+def test_a_blf_object_of_size_0_is_a_damaged_log_not_a_reader_that_never_ends(tmp_path):
+    """python-can's BLF reader steps from object to object by their sizes: one of 0 bytes kept it in place for ever,
+    printing a warning each turn (found by the logs fuzz harness; python-can issues #1581, #1584)."""
+    path = tmp_path / "bus.blf"
+    with can.BLFWriter(str(path), compression_level=0) as writer:  # objects uncompressed: their sizes at hand
+        for i in range(4):
+            writer.on_message_received(can.Message(timestamp=1.0 + i, arbitration_id=0x100 + i, data=[i] * 8))
+    data = bytearray(path.read_bytes())
+    objects = [m.start() for m in re.finditer(b"LOBJ", data)]  # the container, then its frames
+    data[objects[2] + 8 : objects[2] + 12] = bytes(4)  # the second frame's object size
+    path.write_bytes(data)
+    done = subprocess.run([_script(), "replay", str(path)], capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 2 and "an object of 0 bytes" in done.stderr, done.stderr[-500:]
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr[-500:]
+
+
+def test_a_damaged_unfinalised_mf4_is_one_line_and_leaves_nothing_in_the_temporary_folder(written, tmp_path):
+    """asammdf reads an unfinalised MF4 (ASAM MDF 4.1: its identification block's flags) from a copy in the
+    temporary folder: a failed read left the copy there, and the half-made reader printed a traceback when it was
+    collected (found by the logs fuzz harness)."""
+    path = tmp_path / "bus.mf4"
+    data = bytearray(written[".mf4"][0].read_bytes()[:400])  # cut: damaged
+    data[0:8], data[60:62] = b"UnFinMF ", (1).to_bytes(2, "little")  # "unfinalised: cycle counters not updated"
+    path.write_bytes(data)
+    (tmp := tmp_path / "tmp").mkdir()
+    env = {**__import__("os").environ, "TMPDIR": str(tmp)}
+    done = subprocess.run([_script(), "replay", str(path)], capture_output=True, text=True, timeout=120,
+                          check=False, env=env)  # fmt: skip
+    assert done.returncode == 2 and "cannot read the log" in done.stderr, done.stderr[-800:]
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr[-800:]
+    assert list(tmp.iterdir()) == []

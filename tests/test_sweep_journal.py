@@ -126,3 +126,31 @@ def test_an_output_that_is_a_fifo_is_refused_before_any_run(tmp_path, capsys):
     os.mkfifo(fifo)
     assert main([*SWEEP, "--out", str(fifo)]) == 2
     assert "not a regular file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("stop", [KeyboardInterrupt, ZeroDivisionError], ids=["ctrl_c", "failed_twice"])
+def test_a_sweep_stopped_by_ctrl_c_or_a_failing_run_says_what_it_kept_and_how_to_go_on(
+    whole, tmp_path, capsys, monkeypatch, stop
+):
+    """A lost scheduler's line said how many runs the journal kept and `--resume FILE`; Ctrl-C and a run that
+    failed twice said nothing of the journal. Each now says it, and the journal resumes to the whole table."""
+    from hil.batch import sweep
+
+    table, _journal = whole
+    real, calls = sweep._run, []
+
+    def third_stops(shared, point):
+        calls.append(point)
+        if len(calls) >= 3:
+            raise stop()
+        return real(shared, point)
+
+    monkeypatch.setattr(sweep, "_run", third_stops)
+    journal = tmp_path / "j.jsonl"
+    code = main([*SWEEP, "--journal", str(journal)])
+    err = capsys.readouterr().err
+    assert code == (130 if stop is KeyboardInterrupt else 1), err
+    assert f"2 of 6 runs kept in {journal}: --resume {journal} runs the rest" in err, err
+    monkeypatch.setattr(sweep, "_run", real)
+    assert main([*SWEEP, "--resume", str(journal), "--out", str(tmp_path / "t.csv")]) == 0
+    assert (tmp_path / "t.csv").read_text() == table.read_text()

@@ -12,13 +12,13 @@ out and written again; a task's line whose label is not the batch's I-th is a da
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Collection, Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import IO, Any
 
+from plant.cache import files_digest
 from plant.user_files import RefusedFileError, read_regular
 
 MAX_BYTES = 256 * 1024 * 1024  # a journal larger than this is not one the bench wrote
@@ -41,16 +41,13 @@ def code_version() -> str:
     from importlib import metadata
 
     root = Path(__file__).resolve().parents[2]
-    digest = hashlib.sha256()
-    for package in PACKAGES:
-        for path in sorted((root / package).rglob("*")):
-            if path.is_file() and "__pycache__" not in path.parts:
-                digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    paths = [path for package in PACKAGES for path in sorted((root / package).rglob("*"))
+             if path.is_file() and "__pycache__" not in path.parts]  # fmt: skip
     try:
         version = metadata.version("shuttle-hil")
     except metadata.PackageNotFoundError:  # run from a source tree that is not installed
         version = "source"
-    return f"{version}+{digest.hexdigest()[:16]}"
+    return f"{version}+{files_digest(paths, root)[:16]}"
 
 
 class Journal:

@@ -10,14 +10,18 @@ anything else a reader cannot parse is a damaged log.
 
 from __future__ import annotations
 
+import gc
 import io
 import math
 import re
+import sys
 import zlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import NamedTuple
 
 import can
+from can.io.blf import BLFParseError
 from can.io.player import MESSAGE_READERS
 
 from firmware_model import secoc
@@ -29,6 +33,7 @@ from hil.bench.signals import interrupted
 READ_FORMATS = tuple(sorted(MESSAGE_READERS))
 TEXT_FORMATS = (".asc", ".csv", ".log", ".trc")  # a frame per line, each line ended by its writer
 SUFFIXES = (*READ_FORMATS, *(s + COMPRESSED for s in TEXT_FORMATS))  # every one `read_log` reads
+BLF_OBJECT_HEADER_BYTES = 16  # an object's base header: "LOBJ", header size, header version, object size, type
 CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
 
 
@@ -61,15 +66,17 @@ def read_log(path: Path) -> LogRead:
             frames = list(MESSAGE_READERS[suffix](io.StringIO(text), **absolute))
         elif suffix == ".blf":
             frames, torn = _blf(path)
+        elif suffix == ".mf4":
+            frames = _mf4(path)
         else:
-            frames = list(can.LogReader(str(path)))
+            with can.LogReader(str(path)) as reader:
+                frames = list(reader)
     except ReplayError:
         raise
     except Exception as exc:  # a third-party parser on untrusted bytes: anything it raises means a damaged file
         if interrupted(exc):
             raise  # but Ctrl-C or SIGTERM inside a C reader
-        said = " ".join(str(exc).split())  # one line: a reader's message may hold the file's bytes (asammdf's does)
-        raise ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {said}") from None
+        raise _unreadable(path, exc) from None
     if not frames:
         raise ReplayError(f"{path}: holds no frames in the format its suffix names ({suffix})")
     _check_frames(path, frames)
@@ -104,12 +111,12 @@ def _blf(path: Path) -> tuple[list[can.Message], str | None]:
     the file; anywhere else it is a damaged log), or its header's size not the file's (the writer's last flush
     was not its close)."""
     actual = path.stat().st_size
-    reader = can.BLFReader(str(path))
+    reader = _SizedBlfReader(str(path))
     frames: list[can.Message] = []
     try:
         frames.extend(reader)
     except Exception as exc:
-        if interrupted(exc) or reader.file.tell() < actual:  # not at its end: a damaged log (the caller's line)
+        if interrupted(exc) or isinstance(exc, BLFObjectError) or reader.file.tell() < actual:  # a damaged log
             raise
         return frames, "its last object is cut"
     finally:
@@ -117,6 +124,54 @@ def _blf(path: Path) -> tuple[list[can.Message], str | None]:
     if reader.file_size != actual:
         return frames, f"its header states {reader.file_size} bytes, the file has {actual}"
     return frames, None
+
+
+class BLFObjectError(BLFParseError):
+    """An object no writer makes: a damaged log wherever it is (not a torn last object)."""
+
+
+class _SizedBlfReader(can.BLFReader):
+    """python-can's BLF reader, refusing an object smaller than an object's header: the reader steps from object
+    to object by their sizes, and one of 0 bytes keeps it in one place for ever (python-can issues #1581, #1584)."""
+
+    def _parse_data(self, data: bytes) -> Iterator[can.Message]:
+        pos = 0  # the objects of a container as the reader walks them: each at most 8 bytes (padding) after the last
+        while (pos := data.find(b"LOBJ", pos, pos + 8)) >= 0 and pos + BLF_OBJECT_HEADER_BYTES <= len(data):
+            size = int.from_bytes(data[pos + 8 : pos + 12], "little")  # signature, header size, version, then size
+            if size < BLF_OBJECT_HEADER_BYTES:
+                raise BLFObjectError(f"an object of {size} bytes (its header alone takes {BLF_OBJECT_HEADER_BYTES})")
+            pos += size
+        yield from super()._parse_data(data)
+
+
+def _mf4(path: Path) -> list[can.Message]:
+    """An MF4's frames, read from a file object: given a name, asammdf reads an unfinalised file from a copy in the
+    temporary folder, which a failed read left there. A failed read's half-made MDF4 raises in its `__del__` when it
+    is collected (a traceback on stderr): that one is dropped."""
+    previous = sys.unraisablehook
+
+    def drop_asammdfs(unraisable: sys.UnraisableHookArgs) -> None:
+        if not getattr(unraisable.object, "__module__", "").startswith("asammdf."):
+            previous(unraisable)
+
+    sys.unraisablehook = drop_asammdfs
+    try:
+        try:
+            with path.open("rb") as file, can.MF4Reader(file) as reader:
+                return list(reader)
+        except Exception as exc:  # left at the block's end, and with its frames the half-made MDF4
+            if interrupted(exc):
+                raise
+            failed = _unreadable(path, exc)
+        gc.collect()  # the half-made object, if a cycle kept it
+    finally:
+        sys.unraisablehook = previous
+    raise failed
+
+
+def _unreadable(path: Path, exc: Exception) -> ReplayError:
+    said = " ".join(str(exc).split())  # one line: a reader's message may hold the file's bytes (asammdf's does)
+    return ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {said}")
 
 
 def _check_candump_lines(path: Path, text: str) -> None:

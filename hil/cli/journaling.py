@@ -4,12 +4,14 @@ JSON Lines file as it finishes (`hil.batch.journal`), and a batch that stopped m
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from hil.batch.journal import Journal
+from hil.bench import signals
 from hil.cli import options
 from hil.cli.main import PROG, UsageError
 
@@ -47,17 +49,25 @@ def open_journal(
 
 @contextmanager
 def kept(journal: Journal | None, total: int, noun: str) -> Iterator[Callable[[int, str, Any], None] | None]:
-    """Around the batch: yields what records a result (None without a journal); a lost scheduler's error says what
-    the journal kept and how to go on; the journal is closed whatever happens."""
-    from hil.batch.executor import ClusterError
+    """Around the batch: yields what records a result (None without a journal); a batch stopped midway (a lost
+    scheduler, a task that failed twice, Ctrl-C or SIGTERM) says what the journal kept and how to go on; the
+    journal is closed whatever happens."""
+    from hil.batch.executor import ClusterError, TaskFailedError
 
     try:
         yield None if journal is None else journal.add
-    except ClusterError as exc:
+    except (ClusterError, TaskFailedError) as exc:
         if journal is None:
             raise
-        raise ClusterError(f"{exc}; {len(journal.done)} of {total} {noun}s kept in {journal.path}: "
-                           f"--resume {journal.path} runs the rest") from None  # fmt: skip
+        raise type(exc)(f"{exc}; {_how_to_go_on(journal, total, noun)}") from None
+    except BaseException as exc:
+        if journal is not None and (isinstance(exc, KeyboardInterrupt) or signals.interrupted(exc)):
+            print(f"{PROG}: {_how_to_go_on(journal, total, noun)}", file=sys.stderr)
+        raise
     finally:
         if journal is not None:
             journal.close()
+
+
+def _how_to_go_on(journal: Journal, total: int, noun: str) -> str:
+    return f"{len(journal.done)} of {total} {noun}s kept in {journal.path}: --resume {journal.path} runs the rest"

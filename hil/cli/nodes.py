@@ -11,6 +11,7 @@ from hil.cli import options
 from hil.cli.main import EXIT_OK, PROG, UsageError
 
 XCP_CONTROLLERS = ("c", "pil")  # the C application's controllers, which have the XCP slave
+NV_MAX_BYTES = 64 * 1024  # far above any build's DTC memory image (firmware_model/c/uds/dtc.h: dtc_nv_t)
 
 
 def register(sub) -> None:
@@ -64,6 +65,23 @@ def register(sub) -> None:
     options.add_quiet(p, "no summary")
 
 
+def _check_nv_file(path: Path) -> None:
+    """`--nv`: a regular file (or a new one's name), since the image is written to a file beside it and renamed
+    over it, and small enough to be an image: a device or a large file named by mistake is refused, not replaced."""
+    from plant.user_files import RefusedFileError, read_regular, unwritable
+
+    why = unwritable(path)
+    if why is None and path.exists():
+        try:
+            read_regular(path, NV_MAX_BYTES, "a DTC memory image")
+        except RefusedFileError as exc:
+            why = f"{path}: {exc}"
+        except OSError as exc:
+            why = f"{path}: {exc.strerror}"
+    if why is not None:
+        raise UsageError(f"{PROG} ecu: --nv {why}")
+
+
 def run_plant(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -113,8 +131,8 @@ def run_ecu(args: argparse.Namespace) -> int:
     if args.nv is not None and args.controller not in XCP_CONTROLLERS:
         raise UsageError(f"{PROG} ecu: --nv: the {args.controller!r} controller keeps no DTC memory across runs "
                          f"(--controller {' or '.join(XCP_CONTROLLERS)})")  # fmt: skip
-    if args.nv is not None and args.nv.is_dir():
-        raise UsageError(f"{PROG} ecu: --nv {args.nv} is a directory; give the image's file")
+    if args.nv is not None:
+        _check_nv_file(args.nv)
     keys = options.secoc_keys(args)
     vcu = make_vcu(args.controller, args.strategy, args.idle_loss, params, None, args.nv)
     bus = options.bus_config(args)

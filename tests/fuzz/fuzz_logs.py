@@ -7,7 +7,8 @@ text one gzipped), then the file's bytes (written to a file of this process's, r
 Invariants (an AssertionError "invariant broken: ..." is a finding; any other exception too): read_log returns a
 log or raises ReplayError (its one-line error), nothing else; a log read has at least one frame, each with a
 finite time stamp, an identifier its kind can carry (11 or 29 bits) and at most 64 data bytes (8 if classical);
-`torn` is None or one line."""
+`torn` is None or one line; no exception reported as unraisable (a traceback on stderr: a reader's `__del__`);
+nothing left in the temporary folder (this process's own, emptied after each input)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import contextlib
 import logging
 import math
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -28,6 +30,8 @@ with atheris.instrument_imports():
     from hil.bench.log_read import SUFFIXES, ReplayError, read_log
 
 WORK = Path("/dev/shm" if os.path.isdir("/dev/shm") else tempfile.gettempdir())  # memory, where it can be
+HERE = WORK / f"shuttle-hil-fuzz-logs-{os.getpid()}"  # the input's file and the temporary folder (HERE/tmp)
+UNRAISABLE: list[str] = []  # what sys.unraisablehook saw during an input
 
 
 def broken(what: str) -> None:
@@ -37,7 +41,7 @@ def broken(what: str) -> None:
 def test_one_input(data: bytes) -> None:
     if not data:
         return
-    path = WORK / f"shuttle-hil-fuzz-logs-{os.getpid()}{SUFFIXES[data[0] % len(SUFFIXES)]}"
+    path = HERE / f"log{SUFFIXES[data[0] % len(SUFFIXES)]}"
     path.write_bytes(data[1:])
     try:
         log = read_log(path)
@@ -47,6 +51,13 @@ def test_one_input(data: bytes) -> None:
         return
     finally:
         path.unlink()
+        left = os.listdir(tempfile.gettempdir())
+        for name in left:
+            Path(tempfile.gettempdir(), name).unlink()
+        if left:
+            broken(f"left in the temporary folder: {left}")
+        if UNRAISABLE:
+            broken(f"an unraisable exception (a traceback on stderr): {UNRAISABLE.pop()}")
     if not log.frames:
         broken("a log read with no frame")
     if log.torn is not None and len(log.torn.splitlines()) > 1:
@@ -62,5 +73,13 @@ def test_one_input(data: bytes) -> None:
 
 if __name__ == "__main__":
     logging.disable(logging.CRITICAL)  # python-can's readers warn on every line they skip
+    for stale in WORK.glob("shuttle-hil-fuzz-logs-*"):  # a killed run's (libFuzzer ends without Python's atexit)
+        with contextlib.suppress(ProcessLookupError, ValueError):
+            os.kill(int(stale.name.rsplit("-", 1)[1]), 0)
+            continue
+        shutil.rmtree(stale, ignore_errors=True)
+    (HERE / "tmp").mkdir(parents=True)
+    tempfile.tempdir = str(HERE / "tmp")
+    sys.unraisablehook = lambda unraisable: UNRAISABLE.append(f"{unraisable.exc_type.__name__} in {unraisable.object}")
     atheris.Setup(sys.argv, test_one_input)
     atheris.Fuzz()
