@@ -164,11 +164,9 @@ def _secoc() -> list[bytes]:
             sends + b"\x03\x14" + bytes(20)]
 
 
-def write_corpus(root: Path, harnesses: Sequence[str] | None = None) -> dict[str, int]:
-    """The seed inputs of `harnesses` (default every one) into root/<harness>/, replacing what is there (named by
-    their SHA-1, as libFuzzer names them)."""
-    inputs: dict[str, list[bytes]] = {"ecu": [], "wire": [], "e2e": [], "xcp": _xcp(), "isotp": _isotp(),
-                                      "secoc": _secoc(), "plant_rx": [], "logs": _logs()}  # fmt: skip
+def _from_runs() -> dict[str, list[bytes]]:
+    """The ecu, wire, e2e and plant_rx seeds: the frames of the cycle's runs, fault-free and with each fault."""
+    inputs: dict[str, list[bytes]] = {"ecu": [], "wire": [], "e2e": [], "plant_rx": []}
     faults = [None, *(Fault.timed(k, 12.0, 3.0) for k in FAULTS if k != "bus_off"),
               Fault.timed("bus_off", 12.0, 0.5, target="BMS")]  # fmt: skip
     for fault in faults:
@@ -176,20 +174,30 @@ def write_corpus(root: Path, harnesses: Sequence[str] | None = None) -> dict[str
         inputs["ecu"] += _ecu_inputs(frames, BUS_CLASSICAL, _starts(frames, fault))
         inputs["plant_rx"] += _plant_inputs(plant, 0)
         if fault is None:
-            wire, e2e = _wire_and_e2e(frames)
-            inputs["wire"] += wire
-            inputs["e2e"] += e2e
+            inputs["wire"], inputs["e2e"] = _wire_and_e2e(frames)
     frames, _ = _heard(None, fd=True)
     inputs["ecu"] += _ecu_inputs(frames, BUS_FD_SECOC, _starts(frames, None))
     _, plant = _heard(None, fd=True, keys=False)
     inputs["plant_rx"] += _plant_inputs(plant, 1)
+    return inputs
+
+
+WRITTEN = {"xcp": _xcp, "isotp": _isotp, "secoc": _secoc, "logs": _logs}  # seeds that need no run of the cycle
+FROM_RUNS = ("ecu", "wire", "e2e", "plant_rx")
+
+
+def write_corpus(root: Path, harnesses: Sequence[str] | None = None) -> dict[str, int]:
+    """The seed inputs of `harnesses` (default every one) into root/<harness>/, replacing what is there (named by
+    their SHA-1, as libFuzzer names them); the cycle's runs are made only for the harnesses seeded from them."""
+    wanted = [*FROM_RUNS, *WRITTEN] if harnesses is None else list(harnesses)
+    inputs = {h: make() for h, make in WRITTEN.items() if h in wanted}
+    if set(wanted) & set(FROM_RUNS):
+        inputs.update({h: items for h, items in _from_runs().items() if h in wanted})
     for harness, items in inputs.items():
-        if harnesses is not None and harness not in harnesses:
-            continue
         folder = root / harness
         folder.mkdir(parents=True, exist_ok=True)
         for old in folder.iterdir():
             old.unlink()
         for item in items:
             (folder / hashlib.sha1(item).hexdigest()).write_bytes(item)
-    return {h: len(v) for h, v in inputs.items() if harnesses is None or h in harnesses}
+    return {h: len(v) for h, v in inputs.items()}

@@ -330,3 +330,21 @@ def test_an_nv_image_that_is_not_a_small_regular_file_is_refused_and_left_as_it_
     assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1 and "--nv" in err, err
     after = path.lstat()
     assert (after.st_mode, after.st_ino, after.st_size) == (before.st_mode, before.st_ino, before.st_size)
+
+
+@pytest.mark.parametrize("argv", [["a2l", "--out"], ["diag", "--describe"]], ids=["a2l_out", "diag_describe"])
+def test_a_file_a_verb_writes_that_is_a_fifo_is_refused_instead_of_blocking(capsys, tmp_path, argv):
+    """`a2l --out FIFO` (and `diag --describe FIFO`) opened the FIFO to write and waited for a reader for ever;
+    they check their file as every other output is checked (`options.output_file`)."""
+    import os
+    import threading
+
+    fifo = tmp_path / "out"
+    os.mkfifo(fifo)
+    opened = threading.Timer(60, lambda: os.close(os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)))  # unblocks a writer
+    opened.start()
+    try:
+        code, _out, err = _run(capsys, *argv, str(fifo))
+    finally:
+        opened.cancel()
+    assert code == EXIT_BAD_INPUT and "not a regular file" in err and len(err.strip().splitlines()) == 1, err

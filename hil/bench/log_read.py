@@ -32,7 +32,11 @@ from hil.bench.signals import interrupted
 
 READ_FORMATS = tuple(sorted(MESSAGE_READERS))
 TEXT_FORMATS = (".asc", ".csv", ".log", ".trc")  # a frame per line, each line ended by its writer
-SUFFIXES = (*READ_FORMATS, *(s + COMPRESSED for s in TEXT_FORMATS))  # every one `read_log` reads
+FIRST_FORMATS = (".asc", ".blf", ".csv", ".db", ".log", ".mf4", ".trc")  # python-can 4.6's, in a fixed order
+# every suffix `read_log` reads, in an order that stays (a logs fuzz input's first byte indexes it): a reader a later
+# python-can adds comes last
+SUFFIXES = (*FIRST_FORMATS, *(s + COMPRESSED for s in TEXT_FORMATS),
+            *sorted(set(READ_FORMATS) - set(FIRST_FORMATS)))  # fmt: skip
 BLF_OBJECT_HEADER_BYTES = 16  # an object's base header: "LOBJ", header size, header version, object size, type
 CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
 

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from hil.cli import options
-from hil.cli.main import EXIT_OK, PROG, UsageError
+from hil.cli.main import EXIT_OK
 
 
 def register(sub) -> None:
@@ -32,8 +32,7 @@ def run_a2l(args: argparse.Namespace) -> int:
     from plant import gamma_tables, wire_fit
     from plant.maps import default_map
 
-    if args.out.is_dir():
-        raise UsageError(f"{PROG} a2l: --out {args.out} is a directory; give the file to write")
+    options.output_file("--out", args.out)
     params = options.params(args)
     lm = default_map(params)
     wire_fit.scales(params, lm)  # a vehicle its wire cannot carry is refused here, as by every other verb

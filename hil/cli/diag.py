@@ -112,6 +112,7 @@ def run_diag(args: argparse.Namespace) -> int:
     from hil.ecu import diag_description, uds_client
 
     if args.describe is not None:
+        options.output_file("--describe", args.describe)
         options.writing("diag", args.describe, lambda: diag_description.write(_calibration(args), args.describe))
         if not args.json:
             print(f"{args.describe}: the diagnostic description")
