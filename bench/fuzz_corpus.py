@@ -96,8 +96,8 @@ def _logs() -> list[bytes]:
 
 
 def _plant_inputs(frames: list[can.Message], config: int) -> list[bytes]:
-    """The plant_rx harness's inputs: its configuration byte (bit 0 CAN FD) and FRAMES_PER_INPUT frames from the
-    run's start, a third and two thirds in."""
+    """The plant_rx harness's inputs: its configuration byte (bit 0 CAN FD, bit 1 sealed) and FRAMES_PER_INPUT
+    frames from the run's start, a third and two thirds in."""
     starts = [0, len(frames) // 3, 2 * len(frames) // 3]
     return [bytes([config]) + b"".join(ecu_record(m) for m in frames[s : s + FRAMES_PER_INPUT]) for s in starts]
 
@@ -172,13 +172,13 @@ def _from_runs() -> dict[str, list[bytes]]:
     for fault in faults:
         frames, plant = _heard(fault, fd=False)
         inputs["ecu"] += _ecu_inputs(frames, BUS_CLASSICAL, _starts(frames, fault))
-        inputs["plant_rx"] += _plant_inputs(plant, 0)
+        inputs["plant_rx"] += _plant_inputs(plant, 0) + _plant_inputs(plant, 2)  # as heard, and sealed
         if fault is None:
             inputs["wire"], inputs["e2e"] = _wire_and_e2e(frames)
     frames, _ = _heard(None, fd=True)
     inputs["ecu"] += _ecu_inputs(frames, BUS_FD_SECOC, _starts(frames, None))
     _, plant = _heard(None, fd=True, keys=False)
-    inputs["plant_rx"] += _plant_inputs(plant, 1)
+    inputs["plant_rx"] += _plant_inputs(plant, 1) + _plant_inputs(plant, 3)
     return inputs
 
 

@@ -19,19 +19,25 @@ BUDGET_S = 20.0  # of fuzzing per harness in CI; bench/fuzz.py runs them for hou
 PLANT_BUDGET_S = 120.0  # the most a planted bug may take to be found (it stops at the finding)
 
 _UNPACK_FL = "const uint8_t *src_p,\n    size_t size)\n{\n    uint16_t trq_cmd_setpoint;\n\n    "  # cantools' code
-# one bug per harness, in the C it fuzzes: (file, the text, the bug)
-PLANTED = {
-    "ecu": ("vcu.c", "int32_t value = min_i32(targets[w], previous + rate);", "int32_t value = targets[w];"),
-    "wire": ("shuttle_wire.c", _UNPACK_FL + "if (size < 4u) {", _UNPACK_FL + "if (size < 1u) {"),  # reads past
-    "e2e": ("e2e_p01.c", "(delta <= rx->max_delta)", "(delta <= (rx->max_delta + 1U))"),
-    "xcp": ("xcp_cal.c", "if ((v < lim->min) || (v > lim->max)) {", "if (v < lim->min) {"),
-    "isotp": ("isotp.c", "!= (uint32_t)t->rx_sn) {", "== 16U) {"),
-    "secoc": ("secoc.c", "&frame[SECOC_MAC_OFFSET], SECOC_MAC_BYTES)", "&frame[SECOC_MAC_OFFSET], 1U)"),
-    # the Python harnesses': a path under the copy of the packages
-    "plant_rx": ("firmware_model/wire_rx.py", "if data[0] != crc(data):", "if False:"),  # the CRC not checked
-    "logs": ("hil/bench/log_read.py", "    except Exception as exc:  # a third-party", "    except OSError as exc:  #"),
-}
-FOUND_AS = {"plant_rx": "its E2E check fails (autosar-e2e)", "logs": "uncaught "}  # the Python ones' findings
+_TAKEN = "its last command taken says"  # plant_rx's finding: a torque its command does not call for
+# a bug per harness (the plant's receive path: three), in the code it fuzzes: (harness, file, the text, the bug, what
+# the finding says); the Python harnesses' files are paths under their copy of the packages
+PLANTED = [
+    ("ecu", "vcu.c", "int32_t value = min_i32(targets[w], previous + rate);", "int32_t value = targets[w];", ""),
+    ("wire", "shuttle_wire.c", _UNPACK_FL + "if (size < 4u) {", _UNPACK_FL + "if (size < 1u) {", ""),  # reads past
+    ("e2e", "e2e_p01.c", "(delta <= rx->max_delta)", "(delta <= (rx->max_delta + 1U))", ""),
+    ("xcp", "xcp_cal.c", "if ((v < lim->min) || (v > lim->max)) {", "if (v < lim->min) {", ""),
+    ("isotp", "isotp.c", "!= (uint32_t)t->rx_sn) {", "== 16U) {", ""),
+    ("secoc", "secoc.c", "&frame[SECOC_MAC_OFFSET], SECOC_MAC_BYTES)", "&frame[SECOC_MAC_OFFSET], 1U)", ""),
+    ("plant_rx", "firmware_model/wire_rx.py", "if data[0] != crc(data):", "if False:",  # the CRC not checked
+     "its E2E check fails (autosar-e2e)"),
+    ("plant_rx", "hil/bench/plant_port.py", "self.enabled[wheel] = enable == 1 and mode != CMD_OFF",
+     "self.enabled[wheel] = mode != CMD_OFF", _TAKEN),  # Enable ignored: found by sealed inputs only
+    ("plant_rx", "hil/bench/plant_port.py", "timed_out = self.age[w] > COMMAND_TIMEOUT_STEPS", "timed_out = False",
+     _TAKEN),  # the command timeout gone: as well
+    ("logs", "hil/bench/log_read.py", "    except Exception as exc:  # a third-party", "    except OSError as exc:  #",
+     "uncaught "),
+]
 
 
 @pytest.fixture(scope="module")
@@ -64,10 +70,12 @@ def test_every_committed_seed_and_regression_input_runs_clean(harness, built):
     assert run.returncode == 0, run.stderr[-2000:]
 
 
-@pytest.mark.parametrize("harness", HARNESSES)
-def test_a_bug_planted_in_the_code_a_harness_fuzzes_is_found(harness, tmp_path):
-    name, text, bug = PLANTED[harness]
-
+@pytest.mark.parametrize(
+    ("harness", "name", "text", "bug", "found_as"),
+    [pytest.param(*p, marks=h.marks, id=f"{p[0]}-{p[1].rsplit('/', 1)[-1]}-{i}")
+     for i, p in enumerate(PLANTED) for h in HARNESSES if h.values[0] == p[0]],
+)  # fmt: skip
+def test_a_bug_planted_in_the_code_a_harness_fuzzes_is_found(harness, name, text, bug, found_as, tmp_path):
     def plant(sources: Path) -> None:
         source = sources / name
         code = source.read_text()
@@ -76,4 +84,4 @@ def test_a_bug_planted_in_the_code_a_harness_fuzzes_is_found(harness, tmp_path):
 
     result = fuzz.fuzz(harness, PLANT_BUDGET_S, tmp_path, patch=plant)
     assert result.finding is not None, f"{harness}: {result.executions} executions found no trace of {bug!r}"
-    assert FOUND_AS.get(harness, "") in result.finding, result.finding  # the bug, not a broken copy of the code
+    assert found_as in result.finding, result.finding  # the bug, not a broken copy of the code

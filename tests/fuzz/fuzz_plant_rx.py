@@ -2,9 +2,11 @@
 `firmware_model.wire_rx` with E2E, and the inverters applying what it passes) over a sequence of frames from a
 hostile VCU.
 
-Input: one configuration byte (bit 0: the CAN FD bus, without keys), then the ecu harness's records
+Input: one configuration byte (bit 0: the CAN FD bus, without keys; bit 1: sealed), then the ecu harness's records
 ([id low, id high (11 bits), length | 0x80 for a CAN FD frame, payload]: `bench.fuzz_records.ecu_input`). After
-each HIL_TICK_ACK frame the inverters step once.
+each HIL_TICK_ACK frame the inverters step once. Sealed, every frame of a message with an E2E data ID gets the CRC
+its bytes call for (autosar-e2e's Profile 1 protect, its counter as the input has it): the fuzzer's changes to a
+command's signals then reach the inverters, which a CRC it cannot forge kept them from.
 
 Invariants (an AssertionError "invariant broken: ..." is a finding; any other exception too): `received` raises
 nothing; each torque the inverters apply is within the DBC's TrqCmd_Setpoint range and is what the DBC
@@ -42,6 +44,7 @@ COMMAND = DB.get_message_by_frame_id(COMMAND_IDS[0])  # FL's; FR, RL and RR have
 MODES = COMMAND.get_signal_by_name("TrqCmd_Mode").choices
 SETPOINT = COMMAND.get_signal_by_name("TrqCmd_Setpoint")
 GAMMA = DB.get_message_by_frame_id(STATUS_ID).get_signal_by_name("Vcu_Gamma")
+MESSAGES = {m.frame_id: m for m in DB.messages}
 BUS = can.Bus(interface="virtual", channel="fuzz-plant-rx", receive_own_messages=False)
 
 
@@ -58,8 +61,22 @@ def expected_nm(command: bytes | None, steps_old: int) -> float:
     return float(signals["TrqCmd_Setpoint"]) if on else 0.0
 
 
+def sealed(msg: can.Message) -> can.Message:
+    """`msg` with the E2E CRC its bytes call for (if its message has a data ID and the frame its length)."""
+    message = MESSAGES.get(msg.arbitration_id)
+    if message is None or "E2EDataID" not in message.dbc.attributes or len(msg.data) < message.length:
+        return msg
+    data = bytearray(msg.data)
+    autosar_e2e.p01.e2e_p01_protect(data, message.dbc.attributes["E2EDataID"].value, length=message.length,
+                                    increment_counter=False)  # fmt: skip
+    msg.data = data
+    return msg
+
+
 def test_one_input(data: bytes) -> None:
     config, frames = ecu_input(data)
+    if config & 2:
+        frames = [sealed(m) for m in frames]
     port = PlantPort(BUS, DEFAULT, fd=FdBus(None) if config & 1 else None)
     taken: list[bytes | None] = [None] * 4  # each wheel's last command the receive path took
     steps_old = [0] * 4
@@ -68,7 +85,7 @@ def test_one_input(data: bytes) -> None:
         port.received(msg)
         fid = msg.arbitration_id
         if port.rx.accepted > accepted:  # the data ID and length from the DBC, not from the wire's own tables
-            message = DB.get_message_by_frame_id(fid)
+            message = MESSAGES[fid]
             data_id = message.dbc.attributes["E2EDataID"].value
             if not autosar_e2e.p01.e2e_p01_check(bytearray(msg.data[: message.length]), data_id):
                 broken(f"frame {fid:#x} {bytes(msg.data).hex()} taken, its E2E check fails (autosar-e2e)")
