@@ -88,21 +88,30 @@ def test_a_task_that_fails_twice_stops_the_batch_and_names_itself(where, in_proc
         list(_executors(in_process_cluster)[where].run(always_fails, None, TASKS[:3]))
 
 
-def test_the_dask_clients_log_is_silenced_only_while_an_executor_is_open(in_process_cluster):
-    """A lost scheduler's reconnection lines are the executor's to word (one line); the process's own logging
-    of distributed.client is back as it was once the executor closes."""
+def test_the_dask_clients_log_is_silenced_only_while_an_executor_is_open():
+    """A lost scheduler's reconnection lines are the executor's to word (one line); distributed.client logs again
+    once every executor is closed, whatever order two open at once close in (each restoring the level it found
+    left it silenced for good), and its level is the process's."""
     import logging
 
+    from distributed import LocalCluster
+
     log = logging.getLogger("distributed.client")
-    before = log.level
-    log.setLevel(logging.INFO)
-    try:
-        executor = DaskExecutor(in_process_cluster.scheduler)
-        assert log.level == logging.CRITICAL
-        executor.close()
-        assert log.level == logging.INFO
-    finally:
-        log.setLevel(before)
+    record = log.makeRecord(log.name, logging.ERROR, __file__, 0, "reconnecting", (), None)
+
+    def emitted() -> bool:
+        return log.isEnabledFor(record.levelno) and bool(log.filter(record))
+
+    level = log.level
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0") as c:
+        assert emitted()
+        first = DaskExecutor(c.scheduler_address)
+        second = DaskExecutor(c.scheduler_address)
+        assert not emitted()
+        first.close()
+        assert not emitted()  # the second still open
+        second.close()
+        assert emitted() and log.level == level
 
 
 def test_a_pool_batch_stopped_midway_leaves_no_worker_process():

@@ -142,6 +142,12 @@ def _call(*args: Any) -> Any:
     return fn(shared, *args)
 
 
+def _drop_every_record() -> logging.Filter:
+    silenced = logging.Filter()
+    silenced.filter = lambda record: False  # type: ignore[method-assign]
+    return silenced
+
+
 class DaskExecutor:
     """Runs a batch on a Dask cluster; its workers import this project (the same installation)."""
 
@@ -156,16 +162,17 @@ class DaskExecutor:
             raise ClusterError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
         self.scheduler = scheduler
         # a lost scheduler: the client logs its reconnection attempts, then cancels every future; `run` says so
-        # (silenced while this executor is open, the level the process had restored at `close`)
+        # (silenced while this executor is open: a filter of its own, so that executors open at once each take
+        # theirs away at `close` and the process's level is never touched)
         self._client_log = logging.getLogger("distributed.client")
-        self._client_level = self._client_log.level
-        self._client_log.setLevel(logging.CRITICAL)
+        self._silenced = _drop_every_record()
+        self._client_log.addFilter(self._silenced)
 
     def close(self) -> None:
         try:
             self.client.close()
         finally:
-            self._client_log.setLevel(self._client_level)
+            self._client_log.removeFilter(self._silenced)
 
     def run(
         self, fn: Fn, shared: Any, tasks: Sequence[Task], on_retry: Callable[[Task, str], None] | None = None
