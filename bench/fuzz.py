@@ -141,7 +141,9 @@ def _python_launcher(harness: str, out: Path, patch: Callable[[Path], None] | No
         patch(src)
         path = f"PYTHONPATH='{src}' "
     exe = out / f"fuzz_{harness}"
-    exe.write_text(f"#!/bin/sh\n{path}exec '{sys.executable}' '{HARNESS_DIR / f'fuzz_{harness}.py'}' \"$@\"\n")
+    # the harness hands libFuzzer "$0" as its argv[0]: -merge=1 runs argv[0] again, and the script alone cannot be run
+    exe.write_text(f"#!/bin/sh\n{path}SHUTTLE_HIL_FUZZ_LAUNCHER=\"$0\" exec '{sys.executable}' "
+                   f"'{HARNESS_DIR / f'fuzz_{harness}.py'}' \"$@\"\n")  # fmt: skip
     exe.chmod(0o755)
     return exe
 
@@ -251,7 +253,8 @@ def table(results: list[Result]) -> str:
     rows = ["| harness | seconds | executions | exec/s | edges covered | corpus | peak RSS | findings |",
             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]  # fmt: skip
     for r in results:
-        share = f"{r.edges} of {r.edges_total} ({100.0 * r.edges / r.edges_total:.0f} %)" if r.edges_total else "?"
+        share = (f"{r.edges} of {r.edges_total} ({100.0 * r.edges / r.edges_total:.0f} %)" if r.edges_total
+                 else f"{r.edges} (of a total atheris does not print)")  # fmt: skip
         rows.append(f"| {r.harness} | {r.seconds:.0f} | {r.executions:,} | {r.per_second:,} | {share} | {r.corpus} "
                     f"| {r.peak_rss_mb} MB | {r.finding or 'none'} |")  # fmt: skip
     return "\n".join(rows)

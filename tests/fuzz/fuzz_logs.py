@@ -81,5 +81,6 @@ if __name__ == "__main__":
     (HERE / "tmp").mkdir(parents=True)
     tempfile.tempdir = str(HERE / "tmp")
     sys.unraisablehook = lambda unraisable: UNRAISABLE.append(f"{unraisable.exc_type.__name__} in {unraisable.object}")
-    atheris.Setup(sys.argv, test_one_input)
+    launcher = os.environ.get("SHUTTLE_HIL_FUZZ_LAUNCHER", sys.argv[0])  # what libFuzzer's -merge=1 runs again
+    atheris.Setup([launcher, *sys.argv[1:]], test_one_input)
     atheris.Fuzz()

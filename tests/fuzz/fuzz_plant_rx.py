@@ -18,6 +18,7 @@ takes from VCU_STATUS within the DBC's Vcu_Gamma range; every frame taken passes
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -107,5 +108,6 @@ def test_one_input(data: bytes) -> None:
 
 if __name__ == "__main__":
     logging.disable(logging.CRITICAL)  # python-can's readers warn on every line they skip
-    atheris.Setup(sys.argv, test_one_input)
+    launcher = os.environ.get("SHUTTLE_HIL_FUZZ_LAUNCHER", sys.argv[0])  # what libFuzzer's -merge=1 runs again
+    atheris.Setup([launcher, *sys.argv[1:]], test_one_input)
     atheris.Fuzz()
