@@ -230,9 +230,7 @@ def fuzz(harness: str, seconds: float, work: Path, keep: Path | None = None,
     counters = re.search(r"INFO: Loaded \d+ modules\s+\((\d+) inline 8-bit counters\)", text)
     covered = re.findall(r"cov: (\d+)", text)
     if merge and proc.returncode == 0:
-        seeds.mkdir(parents=True, exist_ok=True)
-        subprocess.run([str(exe), "-merge=1", f"-max_len={MAX_LEN.get(harness, 512)}", str(seeds), str(scratch)],
-                       capture_output=True, check=True)  # fmt: skip
+        merge_into(exe, harness, seeds, scratch)
     found = sorted(artifacts.iterdir())
     artifact = None
     if found and keep is not None:
@@ -247,6 +245,15 @@ def fuzz(harness: str, seconds: float, work: Path, keep: Path | None = None,
         int(covered[-1]) if covered else 0, int(counters.group(1)) if counters else 0,
         sum(1 for _ in scratch.iterdir()), _stat(text, "peak_rss_mb"), finding, artifact,
     )  # fmt: skip
+
+
+def merge_into(exe: Path, harness: str, seeds: Path, scratch: Path) -> int:
+    """The inputs of `scratch` that cover what `seeds` does not, added to `seeds` (libFuzzer's -merge=1); how many."""
+    seeds.mkdir(parents=True, exist_ok=True)
+    before = sum(1 for _ in seeds.iterdir())
+    subprocess.run([str(exe), "-merge=1", f"-max_len={MAX_LEN.get(harness, 512)}", str(seeds), str(scratch)],
+                   capture_output=True, check=True)  # fmt: skip
+    return sum(1 for _ in seeds.iterdir()) - before
 
 
 def table(results: list[Result]) -> str:

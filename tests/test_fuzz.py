@@ -85,3 +85,15 @@ def test_a_bug_planted_in_the_code_a_harness_fuzzes_is_found(harness, name, text
     result = fuzz.fuzz(harness, PLANT_BUDGET_S, tmp_path, patch=plant)
     assert result.finding is not None, f"{harness}: {result.executions} executions found no trace of {bug!r}"
     assert found_as in result.finding, result.finding  # the bug, not a broken copy of the code
+
+
+@pytest.mark.parametrize("harness", [h for h in HARNESSES if h.values[0] == "logs"])
+def test_merging_adds_the_inputs_of_new_coverage_to_a_python_harnesss_corpus(harness, built, tmp_path):
+    """libFuzzer's -merge=1 runs the program again by its argv[0]: atheris's harness script, which cannot be run
+    by itself, so every merge of a Python harness added nothing (the logs hour's corpus was lost so)."""
+    seeds, scratch = tmp_path / "seeds", tmp_path / "scratch"
+    seeds.mkdir()
+    scratch.mkdir()
+    (seeds / "candump").write_bytes(b"\x04(1.000000) can0 123#1122\n")  # SUFFIXES[4]: .log
+    (scratch / "asc").write_bytes(b"\x00date Mon Jan 1 00:00:00.000 am 2024\nbase hex timestamps absolute\n")
+    assert fuzz.merge_into(built(harness), harness, seeds, scratch) == 1
