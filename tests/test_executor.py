@@ -102,16 +102,22 @@ def test_the_dask_clients_log_is_silenced_only_while_an_executor_is_open():
     def emitted() -> bool:
         return log.isEnabledFor(record.levelno) and bool(log.filter(record))
 
-    level = log.level
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0") as c:
-        assert emitted()
-        first = DaskExecutor(c.scheduler_address)
-        second = DaskExecutor(c.scheduler_address)
-        assert not emitted()
-        first.close()
-        assert not emitted()  # the second still open
-        second.close()
-        assert emitted() and log.level == level
+    level, others = log.level, list(log.filters)  # the module's own executor (`in_process_cluster`) may be open
+    for other in others:
+        log.removeFilter(other)
+    try:
+        with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0") as c:
+            assert emitted()
+            first = DaskExecutor(c.scheduler_address)
+            second = DaskExecutor(c.scheduler_address)
+            assert not emitted()
+            first.close()
+            assert not emitted()  # the second still open
+            second.close()
+            assert emitted() and log.level == level
+    finally:
+        for other in others:
+            log.addFilter(other)
 
 
 def test_a_pool_batch_stopped_midway_leaves_no_worker_process():

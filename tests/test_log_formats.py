@@ -286,6 +286,24 @@ def test_a_blf_object_of_size_0_is_a_damaged_log_not_a_reader_that_never_ends(tm
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr[-500:]
 
 
+@pytest.mark.parametrize("size", [0, 15])
+def test_a_blf_container_smaller_than_its_header_is_a_damaged_log_not_a_short_one(tmp_path, capsys, size):
+    """The file's own objects (containers) are stepped over by their sizes too: one of 15 bytes had python-can's
+    reader take the rest of the file as it, and a 6-frame log replayed as 3 frames without a word (found by a
+    review of the fix above); one of 0 was read as a torn last object."""
+    path = tmp_path / "bus.blf"
+    with can.BLFWriter(str(path), max_container_size=80) as writer:  # a container per frame or two
+        for i in range(6):
+            writer.on_message_received(can.Message(timestamp=1.0 + i, arbitration_id=0x100 + i, data=[i] * 8))
+    data = bytearray(path.read_bytes())
+    first = data.index(b"LOBJ")  # the first container: the file's header ends there
+    data[first + 8 : first + 12] = size.to_bytes(4, "little")
+    path.write_bytes(data)
+    assert main(["replay", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"an object of {size} bytes" in err and len(err.strip().splitlines()) == 1, err
+
+
 def test_a_damaged_unfinalised_mf4_is_one_line_and_leaves_nothing_in_the_temporary_folder(written, tmp_path):
     """asammdf reads an unfinalised MF4 (ASAM MDF 4.1: its identification block's flags) from a copy in the
     temporary folder: a failed read left the copy there, and the half-made reader printed a traceback when it was

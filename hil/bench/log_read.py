@@ -136,7 +136,24 @@ class BLFObjectError(BLFParseError):
 
 class _SizedBlfReader(can.BLFReader):
     """python-can's BLF reader, refusing an object smaller than an object's header: the reader steps from object
-    to object by their sizes, and one of 0 bytes keeps it in one place for ever (python-can issues #1581, #1584)."""
+    to object by their sizes, and one of 0 bytes inside a container keeps it in one place for ever (python-can
+    issues #1581, #1584); one of the file's own (a container's) of 15 bytes had it read the rest of the file as
+    that object, and a log came back short without a word."""
+
+    def __init__(self, file: str) -> None:
+        super().__init__(file)
+        start = pos = self.file.tell()  # the file's objects, each its size and padding to 4 bytes after the last
+        while len(header := self.file.read(BLF_OBJECT_HEADER_BYTES)) == BLF_OBJECT_HEADER_BYTES:
+            size = int.from_bytes(header[8:12], "little")
+            if header[:4] != b"LOBJ":
+                break  # python-can's own error, where it meets it
+            if size < BLF_OBJECT_HEADER_BYTES:
+                self.stop()
+                raise BLFObjectError(f"an object of {size} bytes at byte {pos} (its header alone takes "
+                                     f"{BLF_OBJECT_HEADER_BYTES})")  # fmt: skip
+            pos += size + size % 4
+            self.file.seek(pos)
+        self.file.seek(start)
 
     def _parse_data(self, data: bytes) -> Iterator[can.Message]:
         pos = 0  # the objects of a container as the reader walks them: each at most 8 bytes (padding) after the last
@@ -149,9 +166,10 @@ class _SizedBlfReader(can.BLFReader):
 
 
 def _mf4(path: Path) -> list[can.Message]:
-    """An MF4's frames, read from a file object: given a name, asammdf reads an unfinalised file from a copy in the
-    temporary folder, which a failed read left there. A failed read's half-made MDF4 raises in its `__del__` when it
-    is collected (a traceback on stderr): that one is dropped."""
+    """An MF4's frames. Given its name, asammdf reads an unfinalised file from a copy in the temporary folder,
+    which a failed read left there: such a file is given as a file object (read from memory); a finalised one by
+    its name (mapped). A failed read's half-made MDF4 raises in its `__del__` when it is collected (a traceback on
+    stderr): that one is dropped."""
     previous = sys.unraisablehook
 
     def drop_asammdfs(unraisable: sys.UnraisableHookArgs) -> None:
@@ -161,7 +179,7 @@ def _mf4(path: Path) -> list[can.Message]:
     sys.unraisablehook = drop_asammdfs
     try:
         try:
-            with path.open("rb") as file, can.MF4Reader(file) as reader:
+            with path.open("rb") as file, can.MF4Reader(file if _unfinalised(file) else str(path)) as reader:
                 return list(reader)
         except Exception as exc:  # left at the block's end, and with its frames the half-made MDF4
             if interrupted(exc):
@@ -173,8 +191,17 @@ def _mf4(path: Path) -> list[can.Message]:
     raise failed
 
 
+def _unfinalised(file: io.BufferedReader) -> bool:
+    """An MF4 whose identification block says it was not finalised (ASAM MDF 4.1: "UnFinMF ", or its standard
+    flags set), which asammdf would read from a copy; the file left at its start."""
+    block = file.read(64)
+    file.seek(0)
+    return block[:8] == b"UnFinMF " or block[60:62] not in (b"", b"\0\0")
+
+
 def _unreadable(path: Path, exc: Exception) -> ReplayError:
     said = " ".join(str(exc).split())  # one line: a reader's message may hold the file's bytes (asammdf's does)
+    said = re.sub(r"<_io\.BytesIO object at 0x[0-9a-f]+>", path.name, said)  # asammdf names the file object it read
     return ReplayError(f"{path}: cannot read the log: {type(exc).__name__}: {said}")
 
 

@@ -61,7 +61,8 @@ def kept(journal: Journal | None, total: int, noun: str) -> Iterator[Callable[[i
             raise
         raise type(exc)(f"{exc}; {_how_to_go_on(journal, total, noun)}") from None
     except BaseException as exc:
-        if journal is not None and (isinstance(exc, KeyboardInterrupt) or signals.interrupted(exc)):
+        if journal is not None and (isinstance(exc, KeyboardInterrupt) or signals.interrupted(exc)
+                                    or signals.terminated()):  # a SIGTERM whose exception was lost
             print(f"{PROG}: {_how_to_go_on(journal, total, noun)}", file=sys.stderr)
         raise
     finally:

@@ -38,6 +38,24 @@ def broken(what: str) -> None:
     raise AssertionError(f"invariant broken: {what}")
 
 
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+def _running(pid: str) -> bool:
+    """Whether the harness of that pid may still be running (a process of another user's counts)."""
+    try:
+        os.kill(int(pid), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def test_one_input(data: bytes) -> None:
     if not data:
         return
@@ -53,11 +71,13 @@ def test_one_input(data: bytes) -> None:
         path.unlink()
         left = os.listdir(tempfile.gettempdir())
         for name in left:
-            Path(tempfile.gettempdir(), name).unlink()
+            _remove(Path(tempfile.gettempdir(), name))
         if left:
             broken(f"left in the temporary folder: {left}")
         if UNRAISABLE:
-            broken(f"an unraisable exception (a traceback on stderr): {UNRAISABLE.pop()}")
+            said = "; ".join(UNRAISABLE)
+            UNRAISABLE.clear()
+            broken(f"an unraisable exception (a traceback on stderr): {said}")
     if not log.frames:
         broken("a log read with no frame")
     if log.torn is not None and len(log.torn.splitlines()) > 1:
@@ -74,10 +94,8 @@ def test_one_input(data: bytes) -> None:
 if __name__ == "__main__":
     logging.disable(logging.CRITICAL)  # python-can's readers warn on every line they skip
     for stale in WORK.glob("shuttle-hil-fuzz-logs-*"):  # a killed run's (libFuzzer ends without Python's atexit)
-        with contextlib.suppress(ProcessLookupError, ValueError):
-            os.kill(int(stale.name.rsplit("-", 1)[1]), 0)
-            continue
-        shutil.rmtree(stale, ignore_errors=True)
+        if stale == HERE or not _running(stale.name.rsplit("-", 1)[-1]):
+            _remove(stale)
     (HERE / "tmp").mkdir(parents=True)
     tempfile.tempdir = str(HERE / "tmp")
     sys.unraisablehook = lambda unraisable: UNRAISABLE.append(f"{unraisable.exc_type.__name__} in {unraisable.object}")

@@ -37,9 +37,11 @@ with atheris.instrument_imports():
     from dbc import database
     from firmware_model.secoc_port import FdBus
     from firmware_model.tx_map import COMMAND_IDS, STATUS_ID
-    from hil.bench.plant_port import COMMAND_TIMEOUT_STEPS, TICK_ID, PlantPort
+    from hil.bench.plant_port import TICK_ID, PlantPort
     from plant.params import DEFAULT
 
+COMMAND_TIMEOUT_STEPS = 3  # an inverter without a valid command for more than 3 steps (30 ms) applies 0 Nm: the
+# design's figure (docs/design/hil.md), stated here, not taken from the code under test
 DB = database()
 COMMAND = DB.get_message_by_frame_id(COMMAND_IDS[0])  # FL's; FR, RL and RR have its layout
 MODES = COMMAND.get_signal_by_name("TrqCmd_Mode").choices
