@@ -45,6 +45,9 @@ SANITIZERS = ("-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all"
 # libFuzzer options of a harness: the SecOC one holds the sender, whose frames the fuzzer must not learn from the
 # harness's own comparisons (it would then "forge" a frame it has seen the sender make in another input)
 OPTIONS = {"secoc": ("-use_cmp=0",)}
+# libFuzzer's memory bound (an input over it is a finding): the logs harness runs in ~200 MB, and an MF4 that took
+# 1.9 GB of it stayed under the default 2 GB for two hours (hil.bench.log_read.MF4_RECORD_MAX_BYTES)
+RSS_LIMIT_MB = {"logs": 1024}
 # the ECU C each harness links (the names write_ecu_sources writes); `ecu` takes the whole application
 SOURCES = {
     "wire": ("shuttle_wire.c", "shuttle_wire_glue.c"),
@@ -182,10 +185,15 @@ def regressions(harness: str) -> list[Path]:
     return sorted(p for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
 
 
-def replay(exe: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
-    """Each input run once (libFuzzer given files): rc 0 when none fails (a failing one is written beside exe)."""
-    return subprocess.run([str(exe), f"-artifact_prefix={exe.parent}/", *map(str, inputs)], capture_output=True,
-                          text=True, check=False)  # fmt: skip
+def replay(exe: Path, inputs: list[Path], harness: str) -> subprocess.CompletedProcess:
+    """Each input run once (libFuzzer given files, under the harness's memory bound): rc 0 when none fails (a
+    failing one is written beside exe)."""
+    return subprocess.run([str(exe), f"-artifact_prefix={exe.parent}/", f"-rss_limit_mb={rss_limit_mb(harness)}",
+                           *map(str, inputs)], capture_output=True, text=True, check=False)  # fmt: skip
+
+
+def rss_limit_mb(harness: str) -> int:
+    return RSS_LIMIT_MB.get(harness, 2048)
 
 
 def _stat(text: str, name: str) -> int:
@@ -220,7 +228,8 @@ def fuzz(harness: str, seconds: float, work: Path, keep: Path | None = None,
     artifacts.mkdir(exist_ok=True)
     seeds = CORPUS_DIR / harness
     cmd = [str(exe), f"-max_total_time={max(1, round(seconds))}", "-print_final_stats=1", "-timeout=10",
-           "-rss_limit_mb=2048", f"-max_len={MAX_LEN.get(harness, 512)}", f"-artifact_prefix={artifacts}/",
+           f"-rss_limit_mb={rss_limit_mb(harness)}", f"-max_len={MAX_LEN.get(harness, 512)}",
+           f"-artifact_prefix={artifacts}/",
            f"-dict={dictionary(work / f'{harness}.dict', harness)}", *OPTIONS.get(harness, ()),
            str(scratch)]  # fmt: skip
     cmd += [str(seeds)] if seeds.is_dir() else []

@@ -37,6 +37,9 @@ FIRST_FORMATS = (".asc", ".blf", ".csv", ".db", ".log", ".mf4", ".trc")  # pytho
 # python-can adds comes last
 SUFFIXES = (*FIRST_FORMATS, *(s + COMPRESSED for s in TEXT_FORMATS),
             *sorted(set(READ_FORMATS) - set(FIRST_FORMATS)))  # fmt: skip
+# an MF4 channel group's record: python-can's CAN_DataFrame one is 84 bytes (64 data bytes inline), an Ethernet
+# frame's ~1.5 kB: a bound with room for any bus log's
+MF4_RECORD_MAX_BYTES = 1 << 20
 BLF_OBJECT_HEADER_BYTES = 16  # an object's base header: "LOBJ", header size, header version, object size, type
 CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
 
@@ -179,8 +182,13 @@ def _mf4(path: Path) -> list[can.Message]:
     sys.unraisablehook = drop_asammdfs
     try:
         try:
-            with path.open("rb") as file, can.MF4Reader(file if _unfinalised(file) else str(path)) as reader:
-                return list(reader)
+            with path.open("rb") as file:
+                source = file if _unfinalised(file) else str(path)
+                failed = _record_too_large(path, source)
+                if failed is None:
+                    file.seek(0)
+                    with can.MF4Reader(source) as reader:
+                        return list(reader)
         except Exception as exc:  # left at the block's end, and with its frames the half-made MDF4
             if interrupted(exc):
                 raise
@@ -189,6 +197,22 @@ def _mf4(path: Path) -> list[can.Message]:
     finally:
         sys.unraisablehook = previous
     raise failed
+
+
+def _record_too_large(path: Path, source: io.BufferedReader | str) -> ReplayError | None:
+    """A channel group whose records are larger than any bus log's: asammdf allocates a buffer of at least one
+    record (ASAM MDF 4.1 CGBLOCK: cg_data_bytes + cg_inval_bytes, two UINT32) before it reads any, so a 9 kB file
+    stating 2.5 GB of invalidation bytes took 2.7 GB of memory (found by the logs fuzz harness). The blocks are
+    read first without the data (asammdf's process_bus_logging off)."""
+    import asammdf  # python-can's MF4 reader brings it in; a second or so to import
+
+    with asammdf.MDF(source, process_bus_logging=False) as mdf:
+        for number, group in enumerate(mdf.groups, start=1):
+            record_bytes = group.channel_group.samples_byte_nr + group.channel_group.invalidation_bytes_nr
+            if record_bytes > MF4_RECORD_MAX_BYTES:
+                return ReplayError(f"{path}: a damaged log: channel group {number} states records of {record_bytes} "
+                                   f"bytes (replay takes at most {MF4_RECORD_MAX_BYTES})")  # fmt: skip
+    return None
 
 
 def _unfinalised(file: io.BufferedReader) -> bool:
