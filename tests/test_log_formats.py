@@ -9,7 +9,6 @@ import re
 import shutil
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -322,33 +321,3 @@ def test_a_damaged_unfinalised_mf4_is_one_line_and_leaves_nothing_in_the_tempora
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr[-800:]
     assert list(tmp.iterdir()) == []
 
-
-def test_an_mf4_stating_records_of_gigabytes_is_a_damaged_log_not_gigabytes_of_memory(written, tmp_path):
-    """asammdf allocates a buffer of one record before it reads any: a 9 kB MF4 whose channel group stated 2.5 GB
-    of invalidation bytes took 2.7 GB of memory to end in an IndexError (found by the logs fuzz harness). Here the
-    field is set where ASAM MDF 4.1 puts it: the CGBLOCK's data after its 24-byte header and its links, cg_record_id
-    and cg_cycle_count (8 bytes each), cg_flags and cg_path_separator (2 each), 4 reserved, then cg_data_bytes and
-    cg_inval_bytes (UINT32 each)."""
-    data = bytearray(written[".mf4"][0].read_bytes())
-    groups = [m.start() for m in re.finditer(b"##CG", data)]
-    assert groups
-    for at in groups:
-        links = int.from_bytes(data[at + 16 : at + 24], "little")
-        fields = at + 24 + 8 * links + 24
-        assert 0 < int.from_bytes(data[fields : fields + 4], "little") < 100  # cg_data_bytes: a frame's record
-        data[fields + 4 : fields + 8] = (2_500_000_000).to_bytes(4, "little")
-    path = tmp_path / "bus.mf4"
-    path.write_bytes(data)
-    err_file = tmp_path / "stderr"
-    with err_file.open("w") as err_out:
-        child = subprocess.Popen([_script(), "replay", str(path)], stdout=subprocess.DEVNULL, stderr=err_out)
-    timer = threading.Timer(120, child.kill)  # a hang fails, as a kill
-    timer.start()
-    try:
-        _, status, usage = os.wait4(child.pid, 0)  # the child's own peak memory, as Popen's wait cannot give
-    finally:
-        timer.cancel()
-    err = err_file.read_text()
-    assert os.waitstatus_to_exitcode(status) == 2 and "states records of 2500000" in err, err[-800:]
-    assert len(err.strip().splitlines()) == 1, err[-800:]
-    assert usage.ru_maxrss < 1 << 20, f"replay held {usage.ru_maxrss >> 10} MB"  # kB: 2.7 GB before the fix

@@ -40,6 +40,9 @@ SUFFIXES = (*FIRST_FORMATS, *(s + COMPRESSED for s in TEXT_FORMATS),
 # an MF4 channel group's record: python-can's CAN_DataFrame one is 84 bytes (64 data bytes inline), an Ethernet
 # frame's ~1.5 kB: a bound with room for any bus log's
 MF4_RECORD_MAX_BYTES = 1 << 20
+# what asammdf reads (and allocates, zero-filled) at once of a group's records: its default, 256 MiB, is allocated
+# whole for a file that states that many (cg_cycle_count), whatever the file holds
+MF4_FRAGMENT_BYTES = 4 << 20
 BLF_OBJECT_HEADER_BYTES = 16  # an object's base header: "LOBJ", header size, header version, object size, type
 CANDUMP_LINE = re.compile(r"\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]{1,8}#(R\d?|[0-9A-Fa-f]*)(\s+[RT])?")
 
@@ -172,22 +175,26 @@ def _mf4(path: Path) -> list[can.Message]:
     """An MF4's frames. Given its name, asammdf reads an unfinalised file from a copy in the temporary folder,
     which a failed read left there: such a file is given as a file object (read from memory); a finalised one by
     its name (mapped). A failed read's half-made MDF4 raises in its `__del__` when it is collected (a traceback on
-    stderr): that one is dropped."""
+    stderr): that one is dropped. asammdf reads at most `MF4_FRAGMENT_BYTES` at once here."""
+    import asammdf  # python-can's MF4 reader brings it in; a second or so to import
+
     previous = sys.unraisablehook
+    fragment_bytes = asammdf.get_global_option("read_fragment_size")
 
     def drop_asammdfs(unraisable: sys.UnraisableHookArgs) -> None:
         if not getattr(unraisable.object, "__module__", "").startswith("asammdf."):
             previous(unraisable)
 
     sys.unraisablehook = drop_asammdfs
+    asammdf.set_global_option("read_fragment_size", MF4_FRAGMENT_BYTES)  # an MDF takes it when it is made
     try:
         try:
             with path.open("rb") as file:
-                source = file if _unfinalised(file) else str(path)
-                failed = _record_too_large(path, source)
+                unfinalised = _unfinalised(file)  # asammdf finalises it as it reads: in a copy of its own
+                failed = _mf4_damaged(path, io.BytesIO(file.read()) if unfinalised else str(path))
                 if failed is None:
                     file.seek(0)
-                    with can.MF4Reader(source) as reader:
+                    with can.MF4Reader(file if unfinalised else str(path)) as reader:
                         return list(reader)
         except Exception as exc:  # left at the block's end, and with its frames the half-made MDF4
             if interrupted(exc):
@@ -196,22 +203,34 @@ def _mf4(path: Path) -> list[can.Message]:
         gc.collect()  # the half-made object, if a cycle kept it
     finally:
         sys.unraisablehook = previous
+        asammdf.set_global_option("read_fragment_size", fragment_bytes)
     raise failed
 
 
-def _record_too_large(path: Path, source: io.BufferedReader | str) -> ReplayError | None:
-    """A channel group whose records are larger than any bus log's: asammdf allocates a buffer of at least one
-    record (ASAM MDF 4.1 CGBLOCK: cg_data_bytes + cg_inval_bytes, two UINT32) before it reads any, so a 9 kB file
-    stating 2.5 GB of invalidation bytes took 2.7 GB of memory (found by the logs fuzz harness). The blocks are
-    read first without the data (asammdf's process_bus_logging off)."""
-    import asammdf  # python-can's MF4 reader brings it in; a second or so to import
+def _mf4_damaged(path: Path, source: io.BytesIO | str) -> ReplayError | None:
+    """What no writer makes and asammdf would take at its word, read from the blocks before the bus frames are
+    (asammdf's process_bus_logging off); both found by the logs fuzz harness:
+    - a channel group whose records are larger than any bus log's: asammdf allocates a buffer of at least one
+      record (ASAM MDF 4.1 CGBLOCK: cg_data_bytes + cg_inval_bytes, two UINT32) before it reads any: a 9 kB file
+      stating 2.5 GB of invalidation bytes took 2.7 GB. A VLSD group's two fields are one UINT64, the size of its
+      variable-length data, not a record's (cg_flags bit 0): not checked;
+    - data blocks holding more bytes than the file: a list block (DLBLOCK) naming one block many times, an 11 kB
+      file whose 255 links to one DZBLOCK inflated to 255 MiB of records, 3 million frames and 0.9 GB."""
+    import asammdf
+    from asammdf.blocks.v4_constants import FLAG_CG_VLSD
 
+    file_bytes = len(source.getbuffer()) if isinstance(source, io.BytesIO) else path.stat().st_size
     with asammdf.MDF(source, process_bus_logging=False) as mdf:
+        stored = 0
         for number, group in enumerate(mdf.groups, start=1):
             record_bytes = group.channel_group.samples_byte_nr + group.channel_group.invalidation_bytes_nr
-            if record_bytes > MF4_RECORD_MAX_BYTES:
+            if not group.channel_group.flags & FLAG_CG_VLSD and record_bytes > MF4_RECORD_MAX_BYTES:
                 return ReplayError(f"{path}: a damaged log: channel group {number} states records of {record_bytes} "
                                    f"bytes (replay takes at most {MF4_RECORD_MAX_BYTES})")  # fmt: skip
+            stored += sum(block.compressed_size or 0 for block in group.get_data_blocks())
+        if stored > file_bytes:
+            return ReplayError(f"{path}: a damaged log: its data blocks hold {stored} bytes, the file has {file_bytes} "
+                               "(a block listed more than once)")  # fmt: skip
     return None
 
 
