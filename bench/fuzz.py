@@ -48,6 +48,7 @@ OPTIONS = {"secoc": ("-use_cmp=0",)}
 # libFuzzer's memory bound (an input over it is a finding): the logs harness runs in ~200 MB, and an MF4 that took
 # 1.9 GB of it stayed under the default 2 GB for two hours (hil.bench.log_read.MF4_RECORD_MAX_BYTES)
 RSS_LIMIT_MB = {"logs": 1024}
+REPLAY_TIMEOUT_S = 60  # an input's, replayed (fuzzing's is 10 s): room for a loaded CI machine
 # the ECU C each harness links (the names write_ecu_sources writes); `ecu` takes the whole application
 SOURCES = {
     "wire": ("shuttle_wire.c", "shuttle_wire_glue.c"),
@@ -186,10 +187,11 @@ def regressions(harness: str) -> list[Path]:
 
 
 def replay(exe: Path, inputs: list[Path], harness: str) -> subprocess.CompletedProcess:
-    """Each input run once (libFuzzer given files, under the harness's memory bound): rc 0 when none fails (a
-    failing one is written beside exe)."""
+    """Each input run once (libFuzzer given files, under the harness's memory bound and a time bound: a hang
+    fails, libFuzzer's own bound is 20 minutes): rc 0 when none fails (a failing one is written beside exe)."""
     return subprocess.run([str(exe), f"-artifact_prefix={exe.parent}/", f"-rss_limit_mb={rss_limit_mb(harness)}",
-                           *map(str, inputs)], capture_output=True, text=True, check=False)  # fmt: skip
+                           f"-timeout={REPLAY_TIMEOUT_S}", *map(str, inputs)], capture_output=True, text=True,
+                          check=False)  # fmt: skip
 
 
 def rss_limit_mb(harness: str) -> int:

@@ -141,6 +141,27 @@ def test_a_data_list_naming_one_block_255_times_is_a_damaged_log(tmp_path, whole
     _refused(path, tmp_path, whole_kb, "(a block listed more than once)")
 
 
+@pytest.mark.parametrize(("block", "through_junk"), [("DG", False), ("CG", False), ("CG", True)])
+def test_a_block_list_that_comes_back_to_its_block_is_a_damaged_log_not_a_reader_that_never_ends(
+        tmp_path, whole_kb, block, through_junk):  # fmt: skip
+    """A 6 kB file whose first data group named itself as the next (dg_dg_next, link 0): asammdf's count of the
+    channel groups walked the list for ever (found by the logs fuzz harness). The same with a channel group's
+    cg_cg_next, and with one naming 32 bytes that are no block whose "next" names it back: that count follows the
+    DG and CG lists by their offsets alone."""
+    path = tmp_path / "bus.mf4"
+    data = _written(path)
+    at = dict(zip(("DG", "CG"), _first_group(data), strict=True))[block]
+    if through_junk:
+        _pad(data)
+        junk = len(data)
+        data += b"JUNK" + bytes(20) + struct.pack("<Q", at)  # where a block's link 0 would be: the CG's offset
+        struct.pack_into("<Q", data, at + HEADER, junk)
+    else:
+        struct.pack_into("<Q", data, at + HEADER, at)
+    path.write_bytes(data)
+    _refused(path, tmp_path, whole_kb, f"its {block} blocks link back to the one at byte {at}")
+
+
 def test_an_unfinalised_log_whose_last_block_length_was_not_updated_is_read_whole(tmp_path):
     """ASAM MDF 4.1 id_unfin_flags bit 2: the last DTBLOCK's length not updated. asammdf mends it by writing to
     what it reads (python-can gives it a copy in memory); the check before it must too (a review found it handed

@@ -27,6 +27,7 @@ from can.io.player import MESSAGE_READERS
 from firmware_model import secoc
 from firmware_model.secoc_port import SECURED_IDS
 from firmware_model.wire_layout import MESSAGES
+from hil.bench import mf4_check
 from hil.bench.buslog import COMPRESSED, log_suffix
 from hil.bench.signals import interrupted
 
@@ -37,9 +38,6 @@ FIRST_FORMATS = (".asc", ".blf", ".csv", ".db", ".log", ".mf4", ".trc")  # pytho
 # python-can adds comes last
 SUFFIXES = (*FIRST_FORMATS, *(s + COMPRESSED for s in TEXT_FORMATS),
             *sorted(set(READ_FORMATS) - set(FIRST_FORMATS)))  # fmt: skip
-# an MF4 channel group's record: python-can's CAN_DataFrame one is 84 bytes (64 data bytes inline), an Ethernet
-# frame's ~1.5 kB: a bound with room for any bus log's
-MF4_RECORD_MAX_BYTES = 1 << 20
 # what asammdf reads (and allocates, zero-filled) at once of a group's records: its default, 256 MiB, is allocated
 # whole for a file that states that many (cg_cycle_count), whatever the file holds
 MF4_FRAGMENT_BYTES = 4 << 20
@@ -191,11 +189,14 @@ def _mf4(path: Path) -> list[can.Message]:
         try:
             with path.open("rb") as file:
                 unfinalised = _unfinalised(file)  # asammdf finalises it as it reads: in a copy of its own
-                failed = _mf4_damaged(path, io.BytesIO(file.read()) if unfinalised else str(path))
-                if failed is None:
-                    file.seek(0)
-                    with can.MF4Reader(file if unfinalised else str(path)) as reader:
-                        return list(reader)
+                why = mf4_check.damaged(io.BytesIO(file.read()) if unfinalised else path)
+                if why is not None:
+                    raise ReplayError(f"{path}: a damaged log: {why}")
+                file.seek(0)
+                with can.MF4Reader(file if unfinalised else str(path)) as reader:
+                    return list(reader)
+        except ReplayError:
+            raise
         except Exception as exc:  # left at the block's end, and with its frames the half-made MDF4
             if interrupted(exc):
                 raise
@@ -205,33 +206,6 @@ def _mf4(path: Path) -> list[can.Message]:
         sys.unraisablehook = previous
         asammdf.set_global_option("read_fragment_size", fragment_bytes)
     raise failed
-
-
-def _mf4_damaged(path: Path, source: io.BytesIO | str) -> ReplayError | None:
-    """What no writer makes and asammdf would take at its word, read from the blocks before the bus frames are
-    (asammdf's process_bus_logging off); both found by the logs fuzz harness:
-    - a channel group whose records are larger than any bus log's: asammdf allocates a buffer of at least one
-      record (ASAM MDF 4.1 CGBLOCK: cg_data_bytes + cg_inval_bytes, two UINT32) before it reads any: a 9 kB file
-      stating 2.5 GB of invalidation bytes took 2.7 GB. A VLSD group's two fields are one UINT64, the size of its
-      variable-length data, not a record's (cg_flags bit 0): not checked;
-    - data blocks holding more bytes than the file: a list block (DLBLOCK) naming one block many times, an 11 kB
-      file whose 255 links to one DZBLOCK inflated to 255 MiB of records, 3 million frames and 0.9 GB."""
-    import asammdf
-    from asammdf.blocks.v4_constants import FLAG_CG_VLSD
-
-    file_bytes = len(source.getbuffer()) if isinstance(source, io.BytesIO) else path.stat().st_size
-    with asammdf.MDF(source, process_bus_logging=False) as mdf:
-        stored = 0
-        for number, group in enumerate(mdf.groups, start=1):
-            record_bytes = group.channel_group.samples_byte_nr + group.channel_group.invalidation_bytes_nr
-            if not group.channel_group.flags & FLAG_CG_VLSD and record_bytes > MF4_RECORD_MAX_BYTES:
-                return ReplayError(f"{path}: a damaged log: channel group {number} states records of {record_bytes} "
-                                   f"bytes (replay takes at most {MF4_RECORD_MAX_BYTES})")  # fmt: skip
-            stored += sum(block.compressed_size or 0 for block in group.get_data_blocks())
-        if stored > file_bytes:
-            return ReplayError(f"{path}: a damaged log: its data blocks hold {stored} bytes, the file has {file_bytes} "
-                               "(a block listed more than once)")  # fmt: skip
-    return None
 
 
 def _unfinalised(file: io.BufferedReader) -> bool:

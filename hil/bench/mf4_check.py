@@ -1,0 +1,82 @@
+"""What an MF4 bus log states that no writer makes and asammdf (python-can's MF4 reader) takes at its word,
+checked before its frames are read; each found by the logs fuzz harness or built after it by a review.
+
+ASAM MDF 4.1 blocks: "##XX", 4 reserved bytes, the block's length and its link count (UINT64 each), its links
+(UINT64 file offsets, 0 for none), then its data. A file of kilobytes that states gigabytes had `replay` hold them,
+and one whose block list comes back to itself had it walk for ever.
+"""
+
+from __future__ import annotations
+
+import io
+import mmap
+import struct
+from pathlib import Path
+
+# an MF4 channel group's record: python-can's CAN_DataFrame one is 84 bytes (64 data bytes inline), an Ethernet
+# frame's ~1.5 kB: a bound with room for any bus log's
+RECORD_MAX_BYTES = 1 << 20
+HEADER_BYTES = 24
+HD_DG_FIRST = 64 + HEADER_BYTES  # the HDBLOCK follows the 64-byte identification block; hd_dg_first is its link 0
+# the lists asammdf walks to their end (link index, the block it names): DG -> next DG, first CG, data list; CG ->
+# next CG, first CN; CN -> next CN, composition; DL -> next DL; HL -> first DL
+LISTS = {b"##DG": ((0, b"##DG"), (1, b"##CG"), (2, b"##DL"), (2, b"##HL")), b"##CG": ((0, b"##CG"), (1, b"##CN")),
+         b"##CN": ((0, b"##CN"), (1, b"##CN")), b"##DL": ((0, b"##DL"),), b"##HL": ((0, b"##DL"),)}  # fmt: skip
+BY_OFFSET = (b"##DG", b"##CG")  # the lists asammdf counts by their links' offsets, not checking the blocks' ids
+
+
+def damaged(source: io.BytesIO | Path) -> str | None:
+    """Why the MF4 (a copy in memory, or a file, mapped) is a damaged log, or None: a block list that comes back
+    to a block, records larger than any bus log's, data blocks holding more bytes than the file."""
+    if isinstance(source, io.BytesIO):
+        with source.getbuffer() as data:  # released before asammdf reads: it may write (finalise) the copy
+            why, file_bytes = _loop(data), len(data)
+    else:
+        with source.open("rb") as file, mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as data:
+            why, file_bytes = _loop(data), len(data)
+    return why or _oversized(source if isinstance(source, io.BytesIO) else str(source), file_bytes)
+
+
+def _u64(data: memoryview | mmap.mmap, at: int) -> int:
+    return struct.unpack_from("<Q", data, at)[0] if at + 8 <= len(data) else 0  # past the end: asammdf says so
+
+
+def _loop(data: memoryview | mmap.mmap) -> str | None:
+    """A list of LISTS that names a block twice: every DG, CG, CN, DL and HL block is in one list once, and
+    asammdf's walk of one that comes back never ends. Its count of the channel groups (count_channel_groups)
+    follows the DG and CG lists' links by their offsets alone, whatever block is there: so does this."""
+    seen: set[tuple[int, bytes]] = set()
+    todo = [(_u64(data, HD_DG_FIRST), b"##DG")]  # (a block's offset, the list it is in)
+    while todo:
+        at, kind = todo.pop()
+        if at == 0 or at + HEADER_BYTES > len(data):
+            continue  # the list's end, or past the file's: asammdf says so itself
+        if kind not in BY_OFFSET and bytes(data[at : at + 4]) != kind:
+            continue  # not the list's block: asammdf's reader of it refuses it
+        if (at, kind) in seen:
+            return f"its {kind[2:].decode()} blocks link back to the one at byte {at}"
+        seen.add((at, kind))
+        links = len(LISTS[kind]) if kind in BY_OFFSET else _u64(data, at + 16)
+        todo.extend((_u64(data, at + HEADER_BYTES + 8 * i), k) for i, k in LISTS[kind] if i < links)
+    return None
+
+
+def _oversized(source: io.BytesIO | str, file_bytes: int) -> str | None:
+    """Records larger than any bus log's: asammdf allocates a buffer of at least one record (CGBLOCK cg_data_bytes
+    + cg_inval_bytes, two UINT32) before it reads any: a 9 kB file stating 2.5 GB of invalidation bytes took
+    2.7 GB (a VLSD group's two fields are one UINT64, the size of its variable-length data: cg_flags bit 0, not
+    checked). Data blocks holding more bytes than the file: a DLBLOCK naming one DZBLOCK 255 times, an 11 kB file,
+    made 3 million frames and 0.9 GB. The blocks are read by asammdf, its bus frames not (process_bus_logging)."""
+    import asammdf  # python-can's MF4 reader brings it in; a second or so to import
+    from asammdf.blocks.v4_constants import FLAG_CG_VLSD
+
+    with asammdf.MDF(source, process_bus_logging=False) as mdf:  # a file object is left open
+        stored = 0
+        for number, group in enumerate(mdf.groups, start=1):
+            record_bytes = group.channel_group.samples_byte_nr + group.channel_group.invalidation_bytes_nr
+            if not group.channel_group.flags & FLAG_CG_VLSD and record_bytes > RECORD_MAX_BYTES:
+                return f"channel group {number} states records of {record_bytes} bytes (at most {RECORD_MAX_BYTES})"
+            stored += sum(block.compressed_size or 0 for block in group.get_data_blocks())
+    if stored > file_bytes:
+        return f"its data blocks hold {stored} bytes, the file has {file_bytes} (a block listed more than once)"
+    return None
