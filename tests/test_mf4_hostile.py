@@ -141,16 +141,18 @@ def test_a_data_list_naming_one_block_255_times_is_a_damaged_log(tmp_path, whole
     _refused(path, tmp_path, whole_kb, "(a block listed more than once)")
 
 
-@pytest.mark.parametrize(("block", "through_junk"), [("DG", False), ("CG", False), ("CG", True)])
+@pytest.mark.parametrize(("block", "through_junk"), [("DG", False), ("CG", False), ("CG", True), ("FH", False)])
 def test_a_block_list_that_comes_back_to_its_block_is_a_damaged_log_not_a_reader_that_never_ends(
         tmp_path, whole_kb, block, through_junk):  # fmt: skip
     """A 6 kB file whose first data group named itself as the next (dg_dg_next, link 0): asammdf's count of the
     channel groups walked the list for ever (found by the logs fuzz harness). The same with a channel group's
     cg_cg_next, and with one naming 32 bytes that are no block whose "next" names it back: that count follows the
-    DG and CG lists by their offsets alone."""
+    DG and CG lists by their offsets alone; and with the file history's fh_fh_next (the HDBLOCK's link 1 names
+    the first FHBLOCK)."""
     path = tmp_path / "bus.mf4"
     data = _written(path)
-    at = dict(zip(("DG", "CG"), _first_group(data), strict=True))[block]
+    at = {**dict(zip(("DG", "CG"), _first_group(data), strict=True)), "FH": _link(data, HD_AT, 1)}[block]
+    assert data[at : at + 4] == f"##{block}".encode()
     if through_junk:
         _pad(data)
         junk = len(data)

@@ -17,11 +17,18 @@ from pathlib import Path
 # frame's ~1.5 kB: a bound with room for any bus log's
 RECORD_MAX_BYTES = 1 << 20
 HEADER_BYTES = 24
-HD_DG_FIRST = 64 + HEADER_BYTES  # the HDBLOCK follows the 64-byte identification block; hd_dg_first is its link 0
-# the lists asammdf walks to their end (link index, the block it names): DG -> next DG, first CG, data list; CG ->
-# next CG, first CN; CN -> next CN, composition; DL -> next DL; HL -> first DL
-LISTS = {b"##DG": ((0, b"##DG"), (1, b"##CG"), (2, b"##DL"), (2, b"##HL")), b"##CG": ((0, b"##CG"), (1, b"##CN")),
-         b"##CN": ((0, b"##CN"), (1, b"##CN")), b"##DL": ((0, b"##DL"),), b"##HL": ((0, b"##DL"),)}  # fmt: skip
+HD_AT = 64  # the HDBLOCK follows the 64-byte identification block
+# the lists asammdf walks to their end: a block's (link index, the block it names) of ASAM MDF 4.1's links. HD:
+# hd_dg_first, hd_fh_first, hd_ch_first, hd_at_first, hd_ev_first; DG: dg_dg_next, dg_cg_first, dg_data; CG:
+# cg_cg_next, cg_cn_first, cg_sr_first; CN: cn_cn_next, cn_composition, cn_data; CA: ca_composition; the next
+# of FH, CH (and ch_ch_first), AT, EV, SR, DL; HL: hl_dl_first
+DATA = (b"##DL", b"##HL")
+LISTS = {b"##HD": ((0, b"##DG"), (1, b"##FH"), (2, b"##CH"), (3, b"##AT"), (4, b"##EV")),
+         b"##DG": ((0, b"##DG"), (1, b"##CG"), *((2, k) for k in DATA)),
+         b"##CG": ((0, b"##CG"), (1, b"##CN"), (4, b"##SR")),
+         b"##CN": ((0, b"##CN"), (1, b"##CN"), (1, b"##CA"), *((5, k) for k in DATA)),
+         b"##CA": ((0, b"##CN"), (0, b"##CA")), b"##CH": ((0, b"##CH"), (1, b"##CH")),
+         **{k: ((0, k),) for k in (b"##FH", b"##AT", b"##EV", b"##SR", b"##DL")}, b"##HL": ((0, b"##DL"),)}  # fmt: skip
 BY_OFFSET = (b"##DG", b"##CG")  # the lists asammdf counts by their links' offsets, not checking the blocks' ids
 
 
@@ -42,11 +49,11 @@ def _u64(data: memoryview | mmap.mmap, at: int) -> int:
 
 
 def _loop(data: memoryview | mmap.mmap) -> str | None:
-    """A list of LISTS that names a block twice: every DG, CG, CN, DL and HL block is in one list once, and
-    asammdf's walk of one that comes back never ends. Its count of the channel groups (count_channel_groups)
+    """A list of LISTS that names a block twice: each of their blocks is in one list once, and asammdf's walk of
+    one that comes back never ends. Its count of the channel groups (count_channel_groups)
     follows the DG and CG lists' links by their offsets alone, whatever block is there: so does this."""
     seen: set[tuple[int, bytes]] = set()
-    todo = [(_u64(data, HD_DG_FIRST), b"##DG")]  # (a block's offset, the list it is in)
+    todo = [(HD_AT, b"##HD")]  # (a block's offset, the list it is in)
     while todo:
         at, kind = todo.pop()
         if at == 0 or at + HEADER_BYTES > len(data):
