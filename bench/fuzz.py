@@ -45,9 +45,10 @@ SANITIZERS = ("-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all"
 # libFuzzer options of a harness: the SecOC one holds the sender, whose frames the fuzzer must not learn from the
 # harness's own comparisons (it would then "forge" a frame it has seen the sender make in another input)
 OPTIONS = {"secoc": ("-use_cmp=0",)}
-# libFuzzer's memory bound (an input over it is a finding): the logs harness runs in ~200 MB, and an MF4 that took
-# 1.9 GB of it stayed under the default 2 GB for two hours (hil.bench.log_read.MF4_RECORD_MAX_BYTES)
-RSS_LIMIT_MB = {"logs": 1024}
+# libFuzzer's memory bound (an input over it is a finding). Not lower for the Python harnesses: Linux keeps a
+# process's peak RSS across exec, so a harness started by a test counts the test process's RSS at the start (a
+# 1 GB bound for `logs` failed so in CI, at 1,633 MB before any input)
+RSS_LIMIT_MB = 2048
 REPLAY_TIMEOUT_S = 60  # an input's, replayed (fuzzing's is 10 s): room for a loaded CI machine
 # the ECU C each harness links (the names write_ecu_sources writes); `ecu` takes the whole application
 SOURCES = {
@@ -186,16 +187,15 @@ def regressions(harness: str) -> list[Path]:
     return sorted(p for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
 
 
-def replay(exe: Path, inputs: list[Path], harness: str) -> subprocess.CompletedProcess:
-    """Each input run once (libFuzzer given files, under the harness's memory bound and a time bound: a hang
+def replay(exe: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
+    """Each input run once (libFuzzer given files, under the memory bound and a time bound: a hang
     fails, libFuzzer's own bound is 20 minutes): rc 0 when none fails (a failing one is written beside exe)."""
-    return subprocess.run([str(exe), f"-artifact_prefix={exe.parent}/", f"-rss_limit_mb={rss_limit_mb(harness)}",
+    return subprocess.run([str(exe), f"-artifact_prefix={exe.parent}/", f"-rss_limit_mb={RSS_LIMIT_MB}",
                            f"-timeout={REPLAY_TIMEOUT_S}", *map(str, inputs)], capture_output=True, text=True,
                           check=False)  # fmt: skip
 
 
-def rss_limit_mb(harness: str) -> int:
-    return RSS_LIMIT_MB.get(harness, 2048)
+
 
 
 def _stat(text: str, name: str) -> int:
@@ -230,7 +230,7 @@ def fuzz(harness: str, seconds: float, work: Path, keep: Path | None = None,
     artifacts.mkdir(exist_ok=True)
     seeds = CORPUS_DIR / harness
     cmd = [str(exe), f"-max_total_time={max(1, round(seconds))}", "-print_final_stats=1", "-timeout=10",
-           f"-rss_limit_mb={rss_limit_mb(harness)}", f"-max_len={MAX_LEN.get(harness, 512)}",
+           f"-rss_limit_mb={RSS_LIMIT_MB}", f"-max_len={MAX_LEN.get(harness, 512)}",
            f"-artifact_prefix={artifacts}/",
            f"-dict={dictionary(work / f'{harness}.dict', harness)}", *OPTIONS.get(harness, ()),
            str(scratch)]  # fmt: skip

@@ -66,7 +66,7 @@ def test_every_committed_seed_and_regression_input_runs_clean(harness, built):
     exe = built(harness)
     inputs = sorted((fuzz.CORPUS_DIR / harness).iterdir()) + fuzz.regressions(harness)
     assert inputs, f"tests/fuzz/corpus/{harness} is empty: python -m bench.fuzz --seed-corpus"
-    run = fuzz.replay(exe, inputs, harness)
+    run = fuzz.replay(exe, inputs)
     assert run.returncode == 0, run.stderr[-2000:]
 
 

@@ -5,11 +5,9 @@ as UINT64, then its links, then its data), and `replay` must end in one line wit
 
 from __future__ import annotations
 
-import os
 import struct
 import subprocess
 import sys
-import threading
 import zlib
 from pathlib import Path
 
@@ -60,20 +58,24 @@ def _pad(data: bytearray) -> None:
     data.extend(bytes(-len(data) % 8))  # blocks start on 8-byte boundaries
 
 
+# Linux keeps a process's peak RSS across exec, and a forked child starts from its parent's RSS: `replay` is
+# started by a small Python process, which reports its child's peak (kB) on its stdout, not this test's RSS
+PEAK_OF_CHILD = """import os, signal, sys
+pid = os.fork()
+if pid == 0:
+    signal.alarm(100)  # kept across exec: a hung replay ends (SIGALRM), and fails
+    os.execv(sys.argv[1], sys.argv[1:])
+_, status, usage = os.wait4(pid, 0)
+print(usage.ru_maxrss)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
 def _replayed(path: Path, tmp_path: Path) -> tuple[int, str, int]:
-    """`shuttle-hil replay PATH`: its exit code, its stderr and its peak memory (kB, the child's own)."""
-    err_file = tmp_path / f"{path.name}.stderr"
-    with err_file.open("w") as err_out:
-        child = subprocess.Popen([str(Path(sys.executable).with_name("shuttle-hil")), "replay", str(path)],
-                                 stdout=subprocess.DEVNULL, stderr=err_out)  # fmt: skip
-    timer = threading.Timer(120, child.kill)  # a hang fails, as a kill
-    timer.start()
-    try:
-        _, status, usage = os.wait4(child.pid, 0)  # the child's own peak, as Popen's wait cannot give
-        child.returncode = os.waitstatus_to_exitcode(status)
-    finally:
-        timer.cancel()
-    return child.returncode, err_file.read_text(), usage.ru_maxrss
+    """`shuttle-hil replay PATH`: its exit code, its stderr and its own peak memory (kB)."""
+    done = subprocess.run([sys.executable, "-c", PEAK_OF_CHILD, str(Path(sys.executable).with_name("shuttle-hil")),
+                           "replay", str(path)], capture_output=True, text=True, timeout=150, check=False)  # fmt: skip
+    return done.returncode, done.stderr, int(done.stdout.split()[-1])
 
 
 @pytest.fixture(scope="module")
@@ -83,6 +85,7 @@ def whole_kb(tmp_path_factory) -> int:
     _written(out / "bus.mf4")
     rc, err, kb = _replayed(out / "bus.mf4", out)
     assert rc == 2 and "has no VCU_STATUS" in err, err[-800:]
+    assert kb < 600 << 10, f"{kb} kB: not replay's own peak"
     return kb
 
 
@@ -164,6 +167,23 @@ def test_a_block_list_that_comes_back_to_its_block_is_a_damaged_log_not_a_reader
     _refused(path, tmp_path, whole_kb, f"its {block} blocks link back to the one at byte {at}")
 
 
+@pytest.mark.parametrize("block", ["HD", "CN"])
+def test_a_list_is_walked_by_its_fixed_links_whatever_link_count_its_block_states(tmp_path, whole_kb, block):
+    """asammdf reads an HDBLOCK's and a CNBLOCK's links at their places, not by the link count the block states: a
+    count of 0 kept a data group naming itself next (HD) or a channel naming itself next (cn_cn_next, the first
+    CN of a CG: cg_cn_first, link 1) from the walk, and asammdf walked them for ever (found by a review)."""
+    path = tmp_path / "bus.mf4"
+    data = _written(path)
+    dg, cg = _first_group(data)
+    cn = _link(data, cg, 1)
+    assert data[cn : cn + 4] == b"##CN"
+    looped, counted = {"HD": (dg, HD_AT), "CN": (cn, cn)}[block]
+    struct.pack_into("<Q", data, looped + HEADER, looped)
+    struct.pack_into("<Q", data, counted + 16, 0)  # its link count
+    path.write_bytes(data)
+    _refused(path, tmp_path, whole_kb, f"blocks link back to the one at byte {looped}")
+
+
 def test_an_unfinalised_log_whose_last_block_length_was_not_updated_is_read_whole(tmp_path):
     """ASAM MDF 4.1 id_unfin_flags bit 2: the last DTBLOCK's length not updated. asammdf mends it by writing to
     what it reads (python-can gives it a copy in memory); the check before it must too (a review found it handed
@@ -175,3 +195,26 @@ def test_an_unfinalised_log_whose_last_block_length_was_not_updated_is_read_whol
     path.write_bytes(data)
     log = read_log(path)
     assert [m.arbitration_id for m in log.frames] == [0x100 + i % 3 for i in range(FRAMES)]
+
+
+def test_an_unfinalised_log_asammdf_cannot_mend_is_a_damaged_log_not_a_reader_that_never_ends(tmp_path, whole_kb):
+    """id_unfin_flags bit 2 (the last DTBLOCK's length not updated): asammdf looks for a data group's last DLBLOCK
+    by reading the first again and again, for ever when the list has two (found by a review). DLBLOCK: links
+    dl_dl_next and dl_data[n]; data dl_flags, 3 reserved bytes, dl_count (UINT32), then (dl_flags bit 0 clear)
+    dl_offset[n] (UINT64)."""
+    path = tmp_path / "bus.mf4"
+    data = _written(path, compression_level=0)
+    dg, _ = _first_group(data)
+    dt = _link(data, dg, 2)
+    assert data[dt : dt + 4] == b"##DT"
+    _pad(data)
+    second = len(data)
+    data += b"##DL" + bytes(4) + struct.pack("<QQ", HEADER + 16 + 16, 2) + struct.pack("<QQ", 0, dt)
+    data += struct.pack("<B3xIQ", 0, 1, 0)
+    first = len(data)
+    data += b"##DL" + bytes(4) + struct.pack("<QQ", HEADER + 16 + 16, 2) + struct.pack("<QQ", second, dt)
+    data += struct.pack("<B3xIQ", 0, 1, 0)
+    struct.pack_into("<Q", data, dg + HEADER + 16, first)  # dg_data
+    data[0:8], data[60:62] = b"UnFinMF ", (1 << 2).to_bytes(2, "little")
+    path.write_bytes(data)
+    _refused(path, tmp_path, whole_kb, "asammdf cannot finalise it")

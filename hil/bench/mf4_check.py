@@ -29,6 +29,9 @@ LISTS = {b"##HD": ((0, b"##DG"), (1, b"##FH"), (2, b"##CH"), (3, b"##AT"), (4, b
          b"##CN": ((0, b"##CN"), (1, b"##CN"), (1, b"##CA"), *((5, k) for k in DATA)),
          b"##CA": ((0, b"##CN"), (0, b"##CA")), b"##CH": ((0, b"##CH"), (1, b"##CH")),
          **{k: ((0, k),) for k in (b"##FH", b"##AT", b"##EV", b"##SR", b"##DL")}, b"##HL": ((0, b"##DL"),)}  # fmt: skip
+# id_unfin_flags (UINT16 at byte 60) asammdf mends by finding a data group's last DLBLOCK: the last DTBLOCK's
+# length, the last DLBLOCK. Its _finalize (asammdf 8.8) reads the list's first DLBLOCK again and again for it
+LAST_DL_MENDED = 0x04 | 0x10
 BY_OFFSET = (b"##DG", b"##CG")  # the lists asammdf counts by their links' offsets, not checking the blocks' ids
 
 
@@ -37,7 +40,7 @@ def damaged(source: io.BytesIO | Path) -> str | None:
     to a block, records larger than any bus log's, data blocks holding more bytes than the file."""
     if isinstance(source, io.BytesIO):
         with source.getbuffer() as data:  # released before asammdf reads: it may write (finalise) the copy
-            why, file_bytes = _loop(data), len(data)
+            why, file_bytes = _loop(data) or _unmendable(data), len(data)
     else:
         with source.open("rb") as file, mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as data:
             why, file_bytes = _loop(data), len(data)
@@ -63,8 +66,26 @@ def _loop(data: memoryview | mmap.mmap) -> str | None:
         if (at, kind) in seen:
             return f"its {kind[2:].decode()} blocks link back to the one at byte {at}"
         seen.add((at, kind))
-        links = len(LISTS[kind]) if kind in BY_OFFSET else _u64(data, at + 16)
-        todo.extend((_u64(data, at + HEADER_BYTES + 8 * i), k) for i, k in LISTS[kind] if i < links)
+        # each link at its place in the block's fixed links, whatever link count the block states: asammdf's
+        # readers of HD, FH and CN blocks take them so
+        todo.extend((_u64(data, at + HEADER_BYTES + 8 * i), k) for i, k in LISTS[kind])
+    return None
+
+
+def _unmendable(data: memoryview) -> str | None:
+    """An unfinalised file asammdf would mend by walking to a data list's last DLBLOCK, whose list has two: its
+    walk never ends. Only a copy is finalised (an unfinalised file), and its lists do not come back (`_loop`)."""
+    if len(data) < 62 or not struct.unpack_from("<H", data, 60)[0] & LAST_DL_MENDED:
+        return None
+    dg = _u64(data, HD_AT + HEADER_BYTES)
+    while dg and dg + HEADER_BYTES <= len(data):
+        listed = _u64(data, dg + HEADER_BYTES + 16)  # dg_data
+        if bytes(data[listed : listed + 4]) == b"##HL":
+            listed = _u64(data, listed + HEADER_BYTES)  # hl_dl_first
+        if bytes(data[listed : listed + 4]) == b"##DL" and _u64(data, listed + HEADER_BYTES):
+            return (f"unfinalised, and its data list at byte {listed} has more than one DLBLOCK: asammdf cannot "
+                    "finalise it (its finalisation reads the list's first block for ever)")  # fmt: skip
+        dg = _u64(data, dg + HEADER_BYTES)  # dg_dg_next
     return None
 
 
