@@ -195,9 +195,6 @@ def replay(exe: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
                           check=False)  # fmt: skip
 
 
-
-
-
 def _stat(text: str, name: str) -> int:
     m = re.search(rf"stat::{name}:\s+(\d+)", text)
     return int(m.group(1)) if m else 0

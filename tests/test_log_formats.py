@@ -320,4 +320,3 @@ def test_a_damaged_unfinalised_mf4_is_one_line_and_leaves_nothing_in_the_tempora
     assert done.returncode == 2 and "cannot read the log" in done.stderr, done.stderr[-800:]
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr[-800:]
     assert list(tmp.iterdir()) == []
-

@@ -71,7 +71,7 @@ sys.exit(os.waitstatus_to_exitcode(status))
 """
 
 
-def _replayed(path: Path, tmp_path: Path) -> tuple[int, str, int]:
+def _replayed(path: Path) -> tuple[int, str, int]:
     """`shuttle-hil replay PATH`: its exit code, its stderr and its own peak memory (kB)."""
     done = subprocess.run([sys.executable, "-c", PEAK_OF_CHILD, str(Path(sys.executable).with_name("shuttle-hil")),
                            "replay", str(path)], capture_output=True, text=True, timeout=150, check=False)  # fmt: skip
@@ -83,14 +83,14 @@ def whole_kb(tmp_path_factory) -> int:
     """What `replay` holds for a whole log python-can wrote (read whole, then exit 2: it is not a run's log)."""
     out = tmp_path_factory.mktemp("whole")
     _written(out / "bus.mf4")
-    rc, err, kb = _replayed(out / "bus.mf4", out)
+    rc, err, kb = _replayed(out / "bus.mf4")
     assert rc == 2 and "has no VCU_STATUS" in err, err[-800:]
     assert kb < 600 << 10, f"{kb} kB: not replay's own peak"
     return kb
 
 
-def _refused(path: Path, tmp_path: Path, whole_kb: int, said: str) -> None:
-    rc, err, kb = _replayed(path, tmp_path)
+def _refused(path: Path, whole_kb: int, said: str) -> None:
+    rc, err, kb = _replayed(path)
     assert rc == 2 and said in err, err[-800:]
     assert len(err.strip().splitlines()) == 1, err[-800:]
     assert kb < whole_kb + (64 << 10), f"replay held {kb >> 10} MB, a whole log's {whole_kb >> 10} MB"
@@ -106,7 +106,7 @@ def test_records_of_gigabytes_are_a_damaged_log(tmp_path, whole_kb):
     assert 0 < struct.unpack_from("<I", data, record)[0] < 100  # a frame's record
     struct.pack_into("<I", data, record + 4, 2_500_000_000)
     path.write_bytes(data)
-    _refused(path, tmp_path, whole_kb, "states records of 2500000")
+    _refused(path, whole_kb, "states records of 2500000")
 
 
 def test_a_cycle_count_of_billions_costs_no_more_than_a_whole_log(tmp_path, whole_kb):
@@ -116,7 +116,7 @@ def test_a_cycle_count_of_billions_costs_no_more_than_a_whole_log(tmp_path, whol
     data = _written(path)
     _cycles(data, _first_group(data)[1], 1 << 32)
     path.write_bytes(data)
-    _refused(path, tmp_path, whole_kb, "cannot read the log")
+    _refused(path, whole_kb, "cannot read the log")
 
 
 def test_a_data_list_naming_one_block_255_times_is_a_damaged_log(tmp_path, whole_kb):
@@ -141,7 +141,7 @@ def test_a_data_list_naming_one_block_255_times_is_a_damaged_log(tmp_path, whole
     struct.pack_into("<Q", data, dg + HEADER + 16, dl_at)  # dg_data
     _cycles(data, cg, 1 << 32)
     path.write_bytes(data)
-    _refused(path, tmp_path, whole_kb, "(a block listed more than once)")
+    _refused(path, whole_kb, "(a block listed more than once)")
 
 
 @pytest.mark.parametrize(("block", "through_junk"), [("DG", False), ("CG", False), ("CG", True), ("FH", False)])
@@ -164,7 +164,7 @@ def test_a_block_list_that_comes_back_to_its_block_is_a_damaged_log_not_a_reader
     else:
         struct.pack_into("<Q", data, at + HEADER, at)
     path.write_bytes(data)
-    _refused(path, tmp_path, whole_kb, f"its {block} blocks link back to the one at byte {at}")
+    _refused(path, whole_kb, f"its {block} blocks link back to the one at byte {at}")
 
 
 @pytest.mark.parametrize("block", ["HD", "CN"])
@@ -181,7 +181,7 @@ def test_a_list_is_walked_by_its_fixed_links_whatever_link_count_its_block_state
     struct.pack_into("<Q", data, looped + HEADER, looped)
     struct.pack_into("<Q", data, counted + 16, 0)  # its link count
     path.write_bytes(data)
-    _refused(path, tmp_path, whole_kb, f"blocks link back to the one at byte {looped}")
+    _refused(path, whole_kb, f"blocks link back to the one at byte {looped}")
 
 
 def test_an_unfinalised_log_whose_last_block_length_was_not_updated_is_read_whole(tmp_path):
@@ -217,4 +217,4 @@ def test_an_unfinalised_log_asammdf_cannot_mend_is_a_damaged_log_not_a_reader_th
     struct.pack_into("<Q", data, dg + HEADER + 16, first)  # dg_data
     data[0:8], data[60:62] = b"UnFinMF ", (1 << 2).to_bytes(2, "little")
     path.write_bytes(data)
-    _refused(path, tmp_path, whole_kb, "asammdf cannot finalise it")
+    _refused(path, whole_kb, "asammdf cannot finalise it")
